@@ -1,0 +1,29 @@
+# shearcell: stresses in a granular Couette shear cell with real DEM engines.
+#
+#   snakemake --cores 2                                  # the studies in config.yaml
+#   snakemake --cores 2 --configfile studies/smoke.yaml  # another study file, used instead
+#
+# Data path: config -> scene -> deck -> engine run -> snapshots -> bins -> figures.
+
+from snakemake.utils import min_version
+
+min_version("8.0")
+
+# A study file given with --configfile replaces config.yaml instead of being
+# merged into it, so that its studies are the only ones run.
+if not workflow.overwrite_configfiles:
+
+    configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/decks.smk"
+include: "workflow/rules/simulate.smk"
+include: "workflow/rules/analyse.smk"
+include: "workflow/rules/figures.smk"
+
+
+rule all:
+    input:
+        all_targets(),
+    default_target: True

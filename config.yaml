@@ -1,0 +1,33 @@
+# shearcell default study: the thesis's solid-fraction study (figs 4.4-4.5).
+# Every key is described in workflow/schemas/config.schema.yaml and in the README.
+engine: lammps
+results: results
+
+# Base scene = the thesis standard case (table 4.1); omitted keys take the
+# schema defaults.
+scene:
+  diameter: 0.01          # d [m]
+  density: 964            # [kg/m^3]
+  youngs_modulus: 6.0e+8  # E [Pa]
+  poisson_ratio: 0.35
+  friction: 0.8           # particle-particle
+  wall_friction_inner: 1.0
+  wall_friction_outer: 1.0
+  damping: 0.12           # Tsuji alpha -> restitution 0.79
+  inner_radius: 0.1       # R [m] = 10 d
+  gap: 0.15               # H [m] = 15 d
+  omega: 10               # [rad/s]
+  packing: triangular
+  agitation: 0.1          # [m/s]
+  seed: 1
+  n_res: 12
+  time: 10                # [s]
+  transient: 2            # [s]
+  sample_interval: 0.05   # [s]
+  n_bins: 13
+
+studies:
+  solid_fraction:
+    description: Influence of the global solid fraction (thesis 4.2.1, figs 4.4-4.5).
+    vary:
+      solid_fraction: [0.73, 0.77, 0.81]

@@ -1,0 +1,19 @@
+"""Snakemake entry point: run the engine on a rendered deck."""
+
+import json
+from pathlib import Path
+
+from shearcell import engines
+from shearcell.smk import logged
+
+smk = snakemake  # noqa: F821 (provided by Snakemake)
+with logged(smk.log[0], "simulate") as log:
+    record = json.loads(Path(smk.input.scene).read_text())
+    run_dir = Path(smk.input.deck).parent
+    meta = engines.run(
+        smk.params.engine, run_dir, Path(smk.input.deck).name, smk.log[0],
+        n_steps=record["derived"]["n_steps"], n_atoms=record["packing"]["n_particles"],
+        label=f"{record['study']}/{record['name']}", mpi=smk.resources.get("mpi", ""),
+        tasks=int(smk.resources.get("tasks", 1)), meta_path=smk.output.meta)
+    log.info("%s %s: %.1f s wall, %.3g atom-steps/s", meta["engine"], meta["engine_version"],
+             meta["wall_time_s"], meta["atom_steps_per_s"])

@@ -1,0 +1,29 @@
+# Snapshots -> radial bins and time series per run; one long table per study.
+
+
+rule bin_run:
+    input:
+        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+        atoms=f"{RESULTS}/{{study}}/{{run}}/atoms.dump",
+        contacts=f"{RESULTS}/{{study}}/{{run}}/contacts.dump",
+        meta=f"{RESULTS}/{{study}}/{{run}}/run.json",
+    output:
+        bins=f"{RESULTS}/{{study}}/{{run}}/bins.csv",
+        timeseries=f"{RESULTS}/{{study}}/{{run}}/timeseries.csv",
+    log:
+        f"{RESULTS}/{{study}}/{{run}}/logs/bin_run.log",
+    script:
+        "../../scripts/bin_run.py"
+
+
+rule study_table:
+    input:
+        study_bins,
+    output:
+        f"{RESULTS}/{{study}}/bins.csv",
+    params:
+        run_dirs=run_dirs,
+    log:
+        f"{RESULTS}/{{study}}/logs/study_table.log",
+    script:
+        "../../scripts/study_table.py"

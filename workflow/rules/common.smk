@@ -1,0 +1,58 @@
+# Config loading, validation and study expansion; helpers shared by the rules.
+
+import sys
+from pathlib import Path
+
+from snakemake.exceptions import WorkflowError
+from snakemake.utils import validate
+
+# the package lives in workflow/; importable even without `pip install -e .`
+sys.path.insert(0, str(Path(workflow.basedir) / "workflow"))
+
+from shearcell import config as sc_config  # noqa: E402
+
+try:
+    # one line naming the key and the allowed values, before anything runs
+    sc_config.check(config)
+    validate(config, "../schemas/config.schema.yaml", set_default=True)
+    STUDIES = sc_config.expand(config)
+except sc_config.ConfigError as err:
+    raise WorkflowError(f"invalid config: {err}") from None
+
+RESULTS = config["results"]
+SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}
+
+wildcard_constraints:
+    study=r"[A-Za-z][A-Za-z0-9_-]*",
+    run=r"[A-Za-z0-9][A-Za-z0-9._-]*",
+
+
+def scene_of(wildcards):
+    """The Scene of a (study, run) pair."""
+    return SCENES[(wildcards.study, wildcards.run)]
+
+
+def scene_params(wildcards):
+    """The scene's parameters: a change reruns the run and everything after it."""
+    return scene_of(wildcards).parameters()
+
+
+def run_dirs(wildcards):
+    """Run directories of a study, in config order."""
+    return [f"{RESULTS}/{wildcards.study}/{s.name}" for s in STUDIES[wildcards.study]]
+
+
+def study_bins(wildcards):
+    """Bin tables of every run of a study."""
+    return [f"{d}/bins.csv" for d in run_dirs(wildcards)]
+
+
+def all_targets():
+    """Every study's figures and tables, and every run's time-development plot."""
+    out = []
+    for study, scenes in STUDIES.items():
+        out += [f"{RESULTS}/{study}/bins.csv",
+                f"{RESULTS}/{study}/deviatoric_fraction.png",
+                f"{RESULTS}/{study}/sigma_T.png"]
+        out += [f"{RESULTS}/{study}/{s.name}/timeseries.png" for s in scenes]
+    return out

@@ -1,0 +1,14 @@
+# Scene -> packing and deck: the rendered inputs of one engine run.
+
+
+rule render_deck:
+    output:
+        deck=f"{RESULTS}/{{study}}/{{run}}/deck.lmp",
+        data=f"{RESULTS}/{{study}}/{{run}}/atoms.data",
+        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+    params:
+        scene=scene_params,
+    log:
+        f"{RESULTS}/{{study}}/{{run}}/logs/render_deck.log",
+    script:
+        "../../scripts/render_deck.py"

@@ -1,0 +1,37 @@
+# Tables -> figures.
+
+
+rule plot_study:
+    input:
+        f"{RESULTS}/{{study}}/bins.csv",
+    output:
+        deviatoric=report(
+            f"{RESULTS}/{{study}}/deviatoric_fraction.png",
+            caption="../report/deviatoric_fraction.rst",
+            category="{study}",
+        ),
+        trace=report(
+            f"{RESULTS}/{{study}}/sigma_T.png",
+            caption="../report/sigma_T.rst",
+            category="{study}",
+        ),
+    log:
+        f"{RESULTS}/{{study}}/logs/plot_study.log",
+    script:
+        "../../scripts/plot_study.py"
+
+
+rule plot_timeseries:
+    input:
+        timeseries=f"{RESULTS}/{{study}}/{{run}}/timeseries.csv",
+        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+    output:
+        report(
+            f"{RESULTS}/{{study}}/{{run}}/timeseries.png",
+            caption="../report/timeseries.rst",
+            category="{study}",
+        ),
+    log:
+        f"{RESULTS}/{{study}}/{{run}}/logs/plot_timeseries.log",
+    script:
+        "../../scripts/plot_timeseries.py"

@@ -1,0 +1,176 @@
+$schema: "http://json-schema.org/draft-07/schema#"
+description: >
+  shearcell configuration: one base scene (defaults = thesis table 4.1) and named
+  studies, each a list or grid of overrides of that scene. SI units throughout.
+type: object
+additionalProperties: false
+properties:
+  engine:
+    type: string
+    enum: [lammps]
+    default: lammps
+    description: DEM engine that runs the decks (LAMMPS from PyPI).
+  results:
+    type: string
+    pattern: "^[A-Za-z0-9_][A-Za-z0-9_./-]{0,127}$"
+    default: results
+    description: Folder (relative to the working directory) that receives one sub-folder per study and run.
+  scene:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: The base scene; every study starts from it. Defaults reproduce the thesis standard case (table 4.1).
+    properties:
+      diameter:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.01
+        description: Particle diameter d [m] (thesis 10 mm).
+      density:
+        type: number
+        exclusiveMinimum: 0
+        default: 964
+        description: Particle material density [kg/m^3]; particles carry the mass of a sphere of this density.
+      youngs_modulus:
+        type: number
+        exclusiveMinimum: 0
+        default: 6.0e+8
+        description: Young's modulus E of particles and rings [Pa] (thesis 600 MPa).
+      poisson_ratio:
+        type: number
+        minimum: 0
+        exclusiveMaximum: 0.5
+        default: 0.35
+        description: Poisson ratio nu of particles and rings [-].
+      friction:
+        type: number
+        minimum: 0
+        maximum: 10
+        default: 0.8
+        description: Particle-particle Coulomb friction coefficient mu [-].
+      wall_friction_inner:
+        type: number
+        minimum: 0
+        maximum: 10
+        default: 1.0
+        description: Particle-inner-ring friction coefficient [-].
+      wall_friction_outer:
+        type: number
+        minimum: 0
+        maximum: 10
+        default: 1.0
+        description: Particle-outer-ring friction coefficient [-].
+      damping:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1.2
+        default: 0.12
+        description: >
+          Tsuji viscous damping scale alpha of thesis table 2.1 [-]; mapped once, in
+          shearcell.contact, to the restitution coefficient the engine takes (0.12 -> e = 0.79).
+      inner_radius:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.1
+        description: Radius R of the rotating inner ring [m] (10 d; the thesis does not state it).
+      gap:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.15
+        description: Gap width H between inner and outer ring [m] (thesis ~15 d); must hold at least 3 diameters.
+      omega:
+        type: number
+        exclusiveMinimum: 0
+        default: 10
+        description: Angular velocity Omega of the inner ring [rad/s], counter-clockwise.
+      solid_fraction:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 0.9069
+        default: 0.81
+        description: Target global solid fraction alpha (eq 2.14); the packing reports the value it reaches.
+      packing:
+        type: string
+        enum: [triangular, circular]
+        default: triangular
+        description: Initial placement (thesis 3.4) - triangular lattice (alpha up to ~0.85) or concentric rings (up to ~0.78).
+      agitation:
+        type: number
+        minimum: 0
+        default: 0.1
+        description: Standard deviation of the random initial velocity components [m/s]; lets a volume-controlled lattice reach the ring.
+      seed:
+        type: integer
+        minimum: 0
+        maximum: 2147483647
+        default: 1
+        description: Random seed of the initial velocities; the same scene, engine build and rank count reproduce the same run.
+      n_res:
+        type: number
+        minimum: 1
+        default: 12
+        description: Collision resolution - time steps per Hertz collision time at the ring speed (eq 3.1).
+      time:
+        type: number
+        exclusiveMinimum: 0
+        default: 10
+        description: Simulated time [s].
+      transient:
+        type: number
+        minimum: 0
+        default: 2
+        description: Initial period discarded from time averages [s] (thesis 2 s); must be shorter than time.
+      sample_interval:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.05
+        description: Simulated time between snapshots (atom and contact dumps) [s].
+      n_bins:
+        type: integer
+        minimum: 1
+        maximum: 1000
+        default: 13
+        description: Number of radial bins across the gap (thesis 13).
+      weights:
+        type: string
+        enum: [exact, chord]
+        default: exact
+        description: Lätzel bin weights - exact circle-annulus intersection area, or the thesis's straight-chord approximation (eq 3.4).
+      thickness:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: Cell thickness h [m] that turns 2D stresses [N/m] into Pa; null means one particle diameter (a monolayer).
+      inertia:
+        type: string
+        enum: [sphere, disc]
+        default: sphere
+        description: Rotational inertia of a particle - solid sphere (2/5 m r^2, as the thesis) or disc (1/2 m r^2).
+  studies:
+    type: object
+    minProperties: 1
+    description: Named studies; the workflow runs all of them. Study names are letters, digits, '_' and '-'.
+    propertyNames:
+      pattern: "^[A-Za-z][A-Za-z0-9_-]{0,63}$"
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        description:
+          type: string
+          description: Free text for humans; never rendered into a deck.
+        scene:
+          type: object
+          description: Overrides of the base scene that hold for every run of this study (same keys as scene).
+        vary:
+          type: object
+          description: Grid of overrides - each key lists values; one run per combination, named from the values (e.g. alpha0.81).
+          additionalProperties:
+            type: array
+            minItems: 1
+        runs:
+          type: array
+          description: Explicit list of runs, each a mapping of overrides with an optional 'name'.
+          items:
+            type: object
+required: [studies]

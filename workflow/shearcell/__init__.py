@@ -1,0 +1,20 @@
+"""shearcell: stresses in a granular Couette shear cell with real DEM engines.
+
+The data path, one module per stage::
+
+    config -> scene -> packing -> decks -> engines (run, dumps) -> runs.load_run
+           -> stress (force moments) -> binning (weights) -> tables (bins, time series)
+           -> plots
+"""
+
+__version__ = "0.1.0"
+
+
+def load_run(run_dir):
+    """Open a finished run directory; see :class:`shearcell.runs.Run`."""
+    from .runs import load_run as _load_run
+
+    return _load_run(run_dir)
+
+
+__all__ = ["__version__", "load_run"]

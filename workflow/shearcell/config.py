@@ -1,0 +1,219 @@
+"""Configuration: validation against the JSON schema and expansion of studies into scenes.
+
+The schema (``workflow/schemas/config.schema.yaml``) is the single list of
+keys, types, limits, defaults and descriptions. :func:`check` turns the first
+violation into one line that names the key and what is allowed; the physics
+limits a schema cannot express (a gap of a few diameters, a solid fraction the
+packing can reach, a transient shorter than the run) are checked in
+:func:`expand` once the scenes exist.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import re
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import yaml
+
+from .scene import Scene
+
+SCHEMA_PATH = Path(__file__).resolve().parents[1] / "schemas" / "config.schema.yaml"
+
+#: Short prefixes for run names built from varied keys (``alpha0.81``).
+NAME_PREFIX = {"solid_fraction": "alpha", "friction": "mu", "omega": "omega", "packing": ""}
+RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+#: The narrowest gap, in particle diameters, that still makes a shear cell.
+MIN_GAP_DIAMETERS = 3.0
+
+
+class ConfigError(ValueError):
+    """A configuration problem, described in one line naming the key."""
+
+
+def load_schema() -> dict[str, Any]:
+    """The config schema as a dict."""
+    with open(SCHEMA_PATH) as fh:
+        return yaml.safe_load(fh)
+
+
+def _key(path: list[Any] | tuple[Any, ...]) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "<top level>"
+
+
+def _allowed(schema: dict[str, Any]) -> str:
+    parts = []
+    if "enum" in schema:
+        parts.append("one of " + ", ".join(map(str, schema["enum"])))
+    if "type" in schema:
+        t = schema["type"]
+        parts.append(" or ".join(t) if isinstance(t, list) else t)
+    for word, op in (("exclusiveMinimum", ">"), ("minimum", ">="),
+                     ("exclusiveMaximum", "<"), ("maximum", "<=")):
+        if word in schema:
+            parts.append(f"{op} {schema[word]:g}")
+    if "pattern" in schema:
+        parts.append(f"matching {schema['pattern']}")
+    if "properties" in schema:
+        parts.append("keys " + ", ".join(schema["properties"]))
+    return ", ".join(parts) or "see workflow/schemas/config.schema.yaml"
+
+
+def _one_line(err: jsonschema.ValidationError, prefix: tuple[Any, ...] = ()) -> str:
+    path = prefix + tuple(err.absolute_path)
+    sch = err.schema if isinstance(err.schema, dict) else {}
+    if err.validator == "additionalProperties":
+        extra = sorted(set(err.instance) - set(sch.get("properties", {})))
+        names = ", ".join(map(repr, extra))
+        return f"config key {_key(path + (extra[0],)) if extra else _key(path)}: unknown key {names}; allowed keys: {', '.join(sch.get('properties', {}))}"
+    if err.validator == "propertyNames":
+        return (f"config key {_key(path)}: name {err.instance!r} is not allowed; "
+                f"allowed: names matching {sch['propertyNames']['pattern']}")
+    if err.validator == "required":
+        return f"config key {_key(path)}: {err.message}"
+    value = err.instance
+    shown = repr(value) if not isinstance(value, (dict, list)) else type(value).__name__
+    return f"config key {_key(path)}: {shown} is not allowed; allowed: {_allowed(sch)}"
+
+
+def _validate(instance: Any, schema: dict[str, Any], prefix: tuple[Any, ...] = ()) -> None:
+    validator = jsonschema.Draft7Validator(schema)
+    err = jsonschema.exceptions.best_match(validator.iter_errors(instance))
+    if err is not None:
+        raise ConfigError(_one_line(err, prefix))
+
+
+def with_defaults(config: dict[str, Any], schema: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A copy of ``config`` with the schema's defaults filled in (top level and scene)."""
+    schema = schema or load_schema()
+    out = copy.deepcopy(config)
+    for key, sub in schema["properties"].items():
+        if "default" in sub:
+            out.setdefault(key, copy.deepcopy(sub["default"]))
+    scene = out.setdefault("scene", {})
+    for key, sub in schema["properties"]["scene"]["properties"].items():
+        scene.setdefault(key, sub.get("default"))
+    return out
+
+
+def check(config: dict[str, Any], schema: dict[str, Any] | None = None) -> None:
+    """Validate a raw config; raise :class:`ConfigError` with one line on the first problem."""
+    schema = schema or load_schema()
+    if not isinstance(config, dict):
+        raise ConfigError("config: expected a mapping with keys " + ", ".join(schema["properties"]))
+    _validate(config, schema)
+    scene_schema = schema["properties"]["scene"]
+    for study, spec in config["studies"].items():
+        base = ("studies", study)
+        _validate(spec.get("scene", {}), scene_schema, base + ("scene",))
+        for key, values in spec.get("vary", {}).items():
+            for i, value in enumerate(values):
+                _validate({key: value}, scene_schema, base + ("vary",))
+                if key in ("study", "name"):
+                    raise ConfigError(f"config key {_key(base + ('vary', key))}: not a scene key")
+        for i, run in enumerate(spec.get("runs", [])):
+            run = dict(run)
+            name = run.pop("name", None)
+            if name is not None and not (isinstance(name, str) and RUN_NAME.match(name)):
+                raise ConfigError(
+                    f"config key {_key(base + ('runs', i, 'name'))}: {name!r} is not allowed; "
+                    f"allowed: names matching {RUN_NAME.pattern}")
+            _validate(run, scene_schema, base + ("runs", i))
+
+
+def _fmt(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+
+
+def run_name(overrides: dict[str, Any]) -> str:
+    """Readable run name from the overrides that define a run, e.g. ``alpha0.81``."""
+    if not overrides:
+        return "base"
+    return "_".join(NAME_PREFIX.get(k, k) + _fmt(v) for k, v in overrides.items())
+
+
+def _runs_of(spec: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    runs: list[tuple[str, dict[str, Any]]] = []
+    vary = spec.get("vary", {})
+    if vary:
+        keys = list(vary)
+        for combo in itertools.product(*(vary[k] for k in keys)):
+            over = dict(zip(keys, combo))
+            runs.append((run_name(over), over))
+    for run in spec.get("runs", []):
+        over = dict(run)
+        name = over.pop("name", None) or run_name(over)
+        runs.append((name, over))
+    return runs or [("base", {})]
+
+
+def _physics_checks(scene: Scene, where: str) -> None:
+    from .packing import max_solid_fraction  # local: packing imports scene
+
+    if scene.gap < MIN_GAP_DIAMETERS * scene.diameter:
+        raise ConfigError(
+            f"{where}scene.gap = {scene.gap:g} m holds {scene.gap / scene.diameter:.2g} diameters; "
+            f"allowed: gap >= {MIN_GAP_DIAMETERS:g} d = {MIN_GAP_DIAMETERS * scene.diameter:g} m")
+    if scene.transient >= scene.time:
+        raise ConfigError(
+            f"{where}scene.transient = {scene.transient:g} s; allowed: 0 <= transient < time = {scene.time:g} s")
+    if scene.sample_interval > scene.time - scene.transient:
+        raise ConfigError(
+            f"{where}scene.sample_interval = {scene.sample_interval:g} s leaves no snapshot after the "
+            f"transient; allowed: sample_interval <= time - transient = {scene.time - scene.transient:g} s")
+    best = max_solid_fraction(scene)
+    from .packing import ALPHA_TOLERANCE
+
+    if scene.solid_fraction > best + ALPHA_TOLERANCE:
+        raise ConfigError(
+            f"{where}scene.solid_fraction = {scene.solid_fraction:g} is above what a {scene.packing} "
+            f"packing reaches in this cell; allowed: solid_fraction <= {best:.3f}")
+
+
+def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
+    """Validate ``config`` and expand every study into its scenes.
+
+    Parameters
+    ----------
+    config : dict
+        The raw or default-filled configuration.
+
+    Returns
+    -------
+    dict
+        Study name -> list of :class:`~shearcell.scene.Scene`, in config order.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the offending key and the allowed values.
+    """
+    check(config)
+    config = with_defaults(config)
+    studies: dict[str, list[Scene]] = {}
+    for study, spec in config["studies"].items():
+        scenes = []
+        seen: set[str] = set()
+        for name, over in _runs_of(spec):
+            if name in seen:
+                raise ConfigError(f"config key studies.{study}: run name {name!r} appears twice; "
+                                  "allowed: unique names (set 'name' in runs)")
+            seen.add(name)
+            params = {**config["scene"], **spec.get("scene", {}), **over}
+            scene = Scene(study=study, name=name, engine=config["engine"], **params)
+            _physics_checks(scene, f"config key studies.{study} run {name}: ")
+            scenes.append(scene)
+        studies[study] = scenes
+    return studies
+
+
+def load(path: str | Path) -> dict[str, list[Scene]]:
+    """Read a YAML config file and expand it (see :func:`expand`)."""
+    with open(path) as fh:
+        return expand(yaml.safe_load(fh))

@@ -1,0 +1,171 @@
+"""Rendering a scene into an engine deck: the only place where values become deck text.
+
+A deck is a program (LAMMPS has a ``shell`` command), so nothing from the
+config reaches it unchecked: numbers must be finite reals and are formatted
+here; the only strings are identifiers matched against a strict pattern and
+enum values checked against the allowed set. The templates live in
+``decks/`` at the repository root.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import jinja2
+import numpy as np
+
+from . import __version__
+from .packing import Packing, initial_velocities, pack
+from .scene import Scene
+
+DECKS_DIR = Path(__file__).resolve().parents[2] / "decks"
+TEMPLATES = {"lammps": "lammps.in.j2"}
+_IDENT = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+#: Neighbour skin as a fraction of the particle diameter.
+SKIN_FRACTION = 0.2
+#: Progress lines per run.
+THERMO_LINES = 100
+
+
+class DeckError(ValueError):
+    """A value that cannot be rendered safely into a deck."""
+
+
+def number(value: Any, key: str) -> str:
+    """Format a finite real number for a deck, or raise :class:`DeckError` naming ``key``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise DeckError(f"deck value {key}: {value!r} is not a number; allowed: finite real numbers")
+    if not math.isfinite(float(value)):
+        raise DeckError(f"deck value {key}: {value!r} is not finite; allowed: finite real numbers")
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    return f"{float(value):.12g}"
+
+
+def identifier(value: Any, key: str) -> str:
+    """Check a name for a deck comment: letters, digits, '.', '_' and '-' only."""
+    if not isinstance(value, str) or not _IDENT.match(value):
+        raise DeckError(f"deck value {key}: {value!r} is not allowed; allowed: names matching {_IDENT.pattern}")
+    return value
+
+
+def choice(value: Any, key: str, allowed: tuple[str, ...]) -> str:
+    """Check an enum value against ``allowed``."""
+    if value not in allowed:
+        raise DeckError(f"deck value {key}: {value!r} is not allowed; allowed: one of {', '.join(allowed)}")
+    return value
+
+
+def deck_values(scene: Scene, stress_output: bool = True) -> dict[str, Any]:
+    """Every template variable of a scene, checked and formatted.
+
+    Parameters
+    ----------
+    scene : Scene
+        The run to render.
+    stress_output : bool
+        Emit the per-atom stress compute and the contact dump (needed for the
+        stress tables); without them the deck dumps positions and velocities only.
+    """
+    n = {
+        "inner_radius": scene.inner_radius,
+        "outer_radius": scene.outer_radius,
+        "omega": scene.omega,
+        "youngs_modulus": scene.youngs_modulus,
+        "poisson_ratio": scene.poisson_ratio,
+        "restitution": scene.restitution,
+        "damping": scene.damping,
+        "friction": scene.friction,
+        "wall_friction_inner": scene.wall_friction_inner,
+        "wall_friction_outer": scene.wall_friction_outer,
+        "timestep": scene.timestep,
+        "collision_time": scene.collision_time,
+        "n_res": scene.n_res,
+        "n_steps": scene.n_steps,
+        "time": scene.time,
+        "sample_every": scene.sample_every,
+        "sample_interval": scene.sample_interval,
+        "thermo_every": max(1, scene.n_steps // THERMO_LINES),
+        "skin": SKIN_FRACTION * scene.diameter,
+    }
+    values: dict[str, Any] = {k: number(v, k) for k, v in n.items()}
+    values["study"] = identifier(scene.study, "study")
+    values["name"] = identifier(scene.name, "name")
+    values["hash"] = identifier(scene.hash, "hash")
+    values["version"] = identifier(__version__, "version")
+    values["inertia"] = choice(scene.inertia, "inertia", ("sphere", "disc"))
+    values["stress_output"] = bool(stress_output)
+    return values
+
+
+def render_deck(scene: Scene, stress_output: bool = True) -> str:
+    """The deck text for ``scene`` on its engine."""
+    engine = choice(scene.engine, "engine", tuple(TEMPLATES))
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(DECKS_DIR),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    return env.get_template(TEMPLATES[engine]).render(**deck_values(scene, stress_output))
+
+
+def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
+    """The LAMMPS data file (atom_style sphere) with positions and initial velocities."""
+    margin = 2.0 * scene.diameter
+    half = scene.outer_radius + margin
+    lines = [
+        f"shearcell packing for {identifier(scene.study, 'study')}/{identifier(scene.name, 'name')}: "
+        f"{packing.n} particles, {scene.packing} spacing {number(packing.spacing, 'spacing')} m, "
+        f"solid fraction {number(packing.solid_fraction, 'solid_fraction')}",
+        "",
+        f"{packing.n} atoms",
+        "1 atom types",
+        f"{number(-half, 'xlo')} {number(half, 'xhi')} xlo xhi",
+        f"{number(-half, 'ylo')} {number(half, 'yhi')} ylo yhi",
+        f"{number(-scene.radius, 'zlo')} {number(scene.radius, 'zhi')} zlo zhi",
+        "",
+        "Atoms # sphere",
+        "",
+    ]
+    rho = number(scene.density, "density")
+    for i, (x, y, r) in enumerate(zip(packing.x, packing.y, packing.radius), start=1):
+        lines.append(f"{i} 1 {number(2.0 * r, 'diameter')} {rho} {number(x, 'x')} {number(y, 'y')} 0")
+    lines += ["", "Velocities", ""]
+    for i, (vx, vy) in enumerate(velocities, start=1):
+        lines.append(f"{i} {number(vx, 'vx')} {number(vy, 'vy')} 0 0 0 0")
+    return "\n".join(lines) + "\n"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path: Path) -> Packing:
+    """Pack the scene and write its deck, data file and ``scene.json`` (each atomically).
+
+    Returns
+    -------
+    Packing
+        The placement written, with its achieved solid fraction.
+    """
+    import json
+
+    packing = pack(scene)
+    velocities = initial_velocities(packing.n, scene.agitation, scene.seed)
+    for p in (deck_path, data_path, scene_path):
+        Path(p).parent.mkdir(parents=True, exist_ok=True)
+    record = scene.to_json()
+    record["packing"] = {"n_particles": packing.n, "spacing": packing.spacing,
+                         "solid_fraction": packing.solid_fraction}
+    _write_atomic(Path(data_path), render_data(scene, packing, velocities))
+    _write_atomic(Path(deck_path), render_deck(scene))
+    _write_atomic(Path(scene_path), json.dumps(record, indent=2) + "\n")
+    return packing

@@ -1,0 +1,99 @@
+"""A finished run directory as Python objects: ``load_run(run_dir)``.
+
+Layout of a run directory (written by the workflow)::
+
+    scene.json      parameters, derived values (time step, ...), hash, packing
+    deck.lmp        the rendered deck;  atoms.data  the initial packing
+    log.lammps      engine log;  run.json  engine version, timings, commit
+    atoms.dump      per-atom snapshots;  contacts.dump  pair contacts
+    bins.csv        radial bin table;  timeseries.csv  domain averages per snapshot
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .engines import READERS, Frame
+from .scene import Scene
+from .stress import force_moments
+
+SNAPSHOT_COLUMNS = ["id", "radius", "x", "y", "vx", "vy", "omega", "mxx", "mxy", "myx", "myy"]
+
+
+def snapshot_table(frame: Frame) -> pd.DataFrame:
+    """The atoms of a frame with their force moments ``mxx, mxy, myx, myy`` [N m]."""
+    m = force_moments(frame.atoms, frame.contacts, frame.walls)
+    df = frame.atoms.copy()
+    df["mxx"], df["mxy"], df["myx"], df["myy"] = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
+    extra = [c for c in df.columns if c not in SNAPSHOT_COLUMNS]
+    return df[SNAPSHOT_COLUMNS + extra]
+
+
+class Run:
+    """One run directory.
+
+    Attributes
+    ----------
+    path : Path
+        The run directory.
+    scene : Scene
+        The scene the run was rendered from.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        scene_file = self.path / "scene.json"
+        if not scene_file.exists():
+            raise FileNotFoundError(f"{self.path} is not a shearcell run directory (no scene.json)")
+        self.record: dict[str, Any] = json.loads(scene_file.read_text())
+        self.scene = Scene.from_json(self.record)
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        """Engine metadata from ``run.json`` (version, wall time, atom-steps/s, ...)."""
+        return json.loads((self.path / "run.json").read_text())
+
+    def frames(self) -> Iterator[Frame]:
+        """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format."""
+        return READERS[self.scene.engine](self.path, self.scene.timestep)
+
+    def snapshots(self) -> Iterator[tuple[float, pd.DataFrame]]:
+        """Yield ``(time [s], DataFrame)`` per snapshot.
+
+        The frame has the columns ``id, radius [m], x, y [m], vx, vy [m/s],
+        omega [rad/s], mxx, mxy, myx, myy`` — the force moment
+        ``M^p_ab = sum_c f_a l_b`` over pair and ring contacts [N m] — plus
+        ``type``, ``mass`` and, where dumped, the engine's pair stress x area
+        ``sxx, syy, sxy`` [N m].
+        """
+        for frame in self.frames():
+            yield frame.time, snapshot_table(frame)
+
+    @cached_property
+    def bins(self) -> pd.DataFrame:
+        """The radial bin table ``bins.csv`` (see :func:`shearcell.tables.bins_table`)."""
+        return pd.read_csv(self.path / "bins.csv")
+
+    @cached_property
+    def timeseries(self) -> pd.DataFrame:
+        """Domain averages per snapshot ``timeseries.csv``."""
+        return pd.read_csv(self.path / "timeseries.csv")
+
+
+def load_run(run_dir: str | Path) -> Run:
+    """Open a run directory written by the workflow.
+
+    Examples
+    --------
+    >>> run = load_run("results/smoke/alpha0.8")          # doctest: +SKIP
+    >>> for t, df in run.snapshots():                     # doctest: +SKIP
+    ...     print(t, df[["mxx", "myy"]].sum().values)
+    >>> run.bins[["x_over_d", "sigma_T", "deviatoric_fraction"]]  # doctest: +SKIP
+    """
+    return Run(run_dir)

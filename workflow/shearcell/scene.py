@@ -1,0 +1,166 @@
+"""The validated scene: one run's parameters and everything that follows from them.
+
+A :class:`Scene` is built from a fully validated parameter mapping (see
+:mod:`shearcell.config`) and is the only input of packing and deck rendering.
+Derived values (masses, collision time, time step, restitution) come from
+:mod:`shearcell.contact`; nothing here retypes a formula.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from . import contact
+
+
+@dataclass(frozen=True)
+class Scene:
+    """All parameters of one run (SI units); see the config schema for each key."""
+
+    study: str
+    name: str
+    diameter: float
+    density: float
+    youngs_modulus: float
+    poisson_ratio: float
+    friction: float
+    wall_friction_inner: float
+    wall_friction_outer: float
+    damping: float
+    inner_radius: float
+    gap: float
+    omega: float
+    solid_fraction: float
+    packing: str
+    agitation: float
+    seed: int
+    n_res: float
+    time: float
+    transient: float
+    sample_interval: float
+    n_bins: int
+    weights: str
+    thickness: float | None
+    inertia: str
+    engine: str = "lammps"
+
+    # ---- geometry -------------------------------------------------------
+    @property
+    def radius(self) -> float:
+        """Particle radius [m]."""
+        return 0.5 * self.diameter
+
+    @property
+    def outer_radius(self) -> float:
+        """Radius of the fixed outer ring [m]."""
+        return self.inner_radius + self.gap
+
+    @property
+    def annulus_area(self) -> float:
+        """Area of the gap between the rings [m^2]."""
+        return math.pi * (self.outer_radius**2 - self.inner_radius**2)
+
+    @property
+    def cell_thickness(self) -> float:
+        """Thickness h [m] that turns 2D stresses [N/m] into Pa (default: d)."""
+        return self.diameter if self.thickness is None else self.thickness
+
+    # ---- contact law ----------------------------------------------------
+    @property
+    def ring_speed(self) -> float:
+        """Surface speed of the inner ring, Omega R [m/s]."""
+        return self.omega * self.inner_radius
+
+    @property
+    def impact_speed(self) -> float:
+        """Speed used for the collision time: the larger of ring speed and agitation [m/s]."""
+        return max(self.ring_speed, self.agitation)
+
+    @property
+    def collision_time(self) -> float:
+        """Hertz collision time of two particles at :attr:`impact_speed` [s]."""
+        return contact.hertz_collision_time(
+            self.radius, self.density, self.youngs_modulus, self.poisson_ratio, self.impact_speed
+        )
+
+    @property
+    def timestep(self) -> float:
+        """Integration time step, collision time / n_res (eq 3.1) [s]."""
+        return self.collision_time / self.n_res
+
+    @property
+    def restitution(self) -> float:
+        """Normal restitution coefficient equivalent to the Tsuji damping scale."""
+        return contact.restitution_from_tsuji_alpha(self.damping)
+
+    @property
+    def particle_mass(self) -> float:
+        """Mass of one particle (a sphere) [kg]."""
+        return float(contact.sphere_mass(self.radius, self.density))
+
+    # ---- time stepping ----------------------------------------------------
+    @property
+    def n_steps(self) -> int:
+        """Number of time steps for :attr:`time`."""
+        return int(math.ceil(self.time / self.timestep))
+
+    @property
+    def sample_every(self) -> int:
+        """Steps between snapshots (at least 1)."""
+        return max(1, int(round(self.sample_interval / self.timestep)))
+
+    @property
+    def tardos_shear_rate(self) -> float:
+        """Application shear rate Omega R / H (eq 2.16) [1/s]."""
+        return self.ring_speed / self.gap
+
+    # ---- identity ---------------------------------------------------------
+    def parameters(self) -> dict[str, Any]:
+        """The physical parameters only (no study or run name)."""
+        d = asdict(self)
+        d.pop("study")
+        d.pop("name")
+        return d
+
+    @property
+    def hash(self) -> str:
+        """Stable 12-hex-digit hash of the parameters (signac-style run id)."""
+        blob = json.dumps(self.parameters(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+    def derived(self) -> dict[str, float | int]:
+        """Values that follow from the parameters, stored beside them in scene.json."""
+        return {
+            "radius": self.radius,
+            "outer_radius": self.outer_radius,
+            "annulus_area": self.annulus_area,
+            "cell_thickness": self.cell_thickness,
+            "particle_mass": self.particle_mass,
+            "ring_speed": self.ring_speed,
+            "impact_speed": self.impact_speed,
+            "collision_time": self.collision_time,
+            "timestep": self.timestep,
+            "restitution": self.restitution,
+            "n_steps": self.n_steps,
+            "sample_every": self.sample_every,
+            "tardos_shear_rate": self.tardos_shear_rate,
+        }
+
+    def to_json(self) -> dict[str, Any]:
+        """The record written to ``scene.json``."""
+        return {
+            "study": self.study,
+            "name": self.name,
+            "hash": self.hash,
+            "parameters": self.parameters(),
+            "derived": self.derived(),
+        }
+
+    @classmethod
+    def from_json(cls, record: dict[str, Any]) -> "Scene":
+        """Rebuild a scene from a ``scene.json`` record."""
+        return cls(study=record["study"], name=record["name"], **record["parameters"])

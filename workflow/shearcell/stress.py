@@ -1,0 +1,114 @@
+"""Force moments and stress invariants: the one home of the stress formulas.
+
+Conventions (documented in docs/physics.md):
+
+* force moment of particle p: ``M^p_ab = sum_c f_a l_b`` (eq 2.9 times V^p), f the
+  force on p at contact c, l the vector from p's centre to the contact point;
+  for a pair the contact point is the middle of the overlap,
+  ``l = -n (r_p - xi/2)`` with n the unit vector from the partner to p; for a
+  ring it is the ring's contact point. M is tension-positive [N m].
+* stresses are reported compression-positive, ``sigma = -M / V``;
+* 2D invariants of the symmetric part: trace ``sigma_T = s_rr + s_tt`` and
+  ``sigma_D = sqrt(((s_rr - s_tt)/2)^2 + s_rt^2)``, the maximum in-plane shear
+  stress (radius of Mohr's circle); ``sigma_D_3d`` is thesis eq 2.10 with the
+  out-of-plane principal stress zero, which is 1/sqrt(3) of the in-plane mean
+  stress for an isotropic state (the thesis's "limit of 0.3" of sigma_D/sigma_T).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+
+def _rows(ids: np.ndarray, query: np.ndarray) -> np.ndarray:
+    lookup = np.full(int(max(ids.max(initial=0), query.max(initial=0))) + 1, -1, dtype=np.int64)
+    lookup[ids] = np.arange(ids.size)
+    rows = lookup[query]
+    if (rows < 0).any():
+        missing = np.unique(query[rows < 0])[:5]
+        raise ValueError(f"contacts name atom ids not in the snapshot: {missing.tolist()}")
+    return rows
+
+
+def force_moments(atoms: pd.DataFrame, contacts: pd.DataFrame, walls: pd.DataFrame) -> np.ndarray:
+    """Per-particle force moment tensors from pair and wall contacts.
+
+    Parameters
+    ----------
+    atoms : DataFrame
+        Columns ``id, radius, x, y``.
+    contacts : DataFrame
+        Columns ``i, j, fx, fy`` (force on i), ``bx, by`` (x_i - x_j); each pair once.
+    walls : DataFrame
+        Columns ``id, fx, fy`` (force on the particle), ``cx, cy`` (contact point).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n_atoms, 2, 2)``; ``M[p, a, b] = sum_c f_a l_b`` [N m].
+    """
+    ids = atoms["id"].to_numpy()
+    n = ids.size
+    out = np.zeros((4, n))
+    radius = atoms["radius"].to_numpy()
+    if len(contacts):
+        i = _rows(ids, contacts["i"].to_numpy().astype(np.int64))
+        j = _rows(ids, contacts["j"].to_numpy().astype(np.int64))
+        f = contacts[["fx", "fy"]].to_numpy()
+        b = contacts[["bx", "by"]].to_numpy()
+        dist = np.hypot(b[:, 0], b[:, 1])
+        nhat = b / dist[:, None]
+        overlap = radius[i] + radius[j] - dist
+        l_i = -nhat * (radius[i] - 0.5 * overlap)[:, None]
+        l_j = nhat * (radius[j] - 0.5 * overlap)[:, None]
+        for k, (a, c) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+            out[k] += np.bincount(i, f[:, a] * l_i[:, c], minlength=n)
+            out[k] += np.bincount(j, -f[:, a] * l_j[:, c], minlength=n)
+    if len(walls):
+        w = _rows(ids, walls["id"].to_numpy().astype(np.int64))
+        f = walls[["fx", "fy"]].to_numpy()
+        lx = walls["cx"].to_numpy() - atoms["x"].to_numpy()[w]
+        ly = walls["cy"].to_numpy() - atoms["y"].to_numpy()[w]
+        for k, (a, l) in enumerate(((0, lx), (0, ly), (1, lx), (1, ly))):
+            out[k] += np.bincount(w, f[:, a] * l, minlength=n)
+    return out.T.reshape(n, 2, 2)
+
+
+def to_polar(m: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Rotate tensors at positions (x, y) into the local polar frame (e_r, e_theta).
+
+    Parameters
+    ----------
+    m : numpy.ndarray
+        Shape ``(n, 2, 2)`` Cartesian tensors.
+    x, y : numpy.ndarray
+        Positions [m] defining the polar angle of each tensor.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n, 2, 2)`` with ``[:, 0, 0] = rr, [:, 0, 1] = r theta,
+        [:, 1, 0] = theta r, [:, 1, 1] = theta theta``.
+    """
+    phi = np.arctan2(y, x)
+    c, s = np.cos(phi), np.sin(phi)
+    q = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)  # rows e_r, e_theta
+    return q @ m @ np.swapaxes(q, -1, -2)
+
+
+def trace(s_rr: np.ndarray, s_tt: np.ndarray) -> np.ndarray:
+    """Trace sigma_T of a 2D stress tensor (eq 2.12 in the plane)."""
+    return s_rr + s_tt
+
+
+def deviatoric(s_rr: np.ndarray, s_tt: np.ndarray, s_rt: np.ndarray) -> np.ndarray:
+    """In-plane deviatoric stress sigma_D = sqrt(((s_rr - s_tt)/2)^2 + s_rt^2)."""
+    return np.hypot(0.5 * (s_rr - s_tt), s_rt)
+
+
+def deviatoric_3d(s_rr: np.ndarray, s_tt: np.ndarray, s_rt: np.ndarray) -> np.ndarray:
+    """Thesis eq 2.10 for a plane stress state (third principal stress zero)."""
+    mean, rad = 0.5 * trace(s_rr, s_tt), deviatoric(s_rr, s_tt, s_rt)
+    s1, s2 = mean + rad, mean - rad
+    return np.sqrt((s1 - s2) ** 2 + s1**2 + s2**2) / np.sqrt(6.0)
