@@ -10,6 +10,7 @@ scene:
   transient: 0.01
   sample_interval: 0.005
   n_bins: 6
+  solid_fraction: 0.75
 studies:
   smoke:
     description: Two solid fractions on a small cell.

@@ -1,4 +1,4 @@
-$schema: "http://json-schema.org/draft-07/schema#"
+$schema: "https://json-schema.org/draft/2020-12/schema"
 description: >
   shearcell configuration: one base scene (defaults = thesis table 4.1) and named
   studies, each a list or grid of overrides of that scene. SI units throughout.
@@ -12,7 +12,7 @@ properties:
     description: DEM engine that runs the decks (LAMMPS from PyPI).
   results:
     type: string
-    pattern: "^[A-Za-z0-9_][A-Za-z0-9_./-]{0,127}$"
+    pattern: "^[A-Za-z0-9_/][A-Za-z0-9_./-]{0,127}$"
     default: results
     description: Folder (relative to the working directory) that receives one sub-folder per study and run.
   scene:

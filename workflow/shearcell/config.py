@@ -83,7 +83,7 @@ def _one_line(err: jsonschema.ValidationError, prefix: tuple[Any, ...] = ()) -> 
 
 
 def _validate(instance: Any, schema: dict[str, Any], prefix: tuple[Any, ...] = ()) -> None:
-    validator = jsonschema.Draft7Validator(schema)
+    validator = jsonschema.Draft202012Validator(schema)
     err = jsonschema.exceptions.best_match(validator.iter_errors(instance))
     if err is not None:
         raise ConfigError(_one_line(err, prefix))

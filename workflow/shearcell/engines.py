@@ -46,8 +46,9 @@ class Frame:
         Simulated time [s].
     atoms : pandas.DataFrame
         One row per particle: ``id, type, radius [m], mass [kg], x, y [m],
-        vx, vy [m/s], omega [rad/s]`` and, where the engine dumps it, its
-        pair-force stress x area ``sxx, syy, sxy [N m]`` (``sxy`` = sum of l_x f_y).
+        vx, vy [m/s], omega [rad/s]`` and, where the engine dumps them, its
+        pair-force stress x area ``sxx, syy, sxy [N m]`` (``sxy`` = sum of l_x f_y)
+        and the total z torque ``tqz [N m]``.
     contacts : pandas.DataFrame
         One row per touching pair: ``i, j`` (ids), ``fx, fy`` total contact
         force on i [N], ``bx, by`` = x_i - x_j [m].
@@ -86,7 +87,7 @@ def _git_commit() -> str | None:
                              capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
-    return out.stdout.strip() or None
+    return out.stdout.strip() if out.returncode == 0 else None
 
 
 def _progress(line: str, n_steps: int, label: str, shown: list[int], err: TextIO) -> None:
@@ -173,7 +174,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
 
 _ATOM_COLUMNS = {"id": "id", "type": "type", "radius": "radius", "mass": "mass", "x": "x", "y": "y",
                  "vx": "vx", "vy": "vy", "omegaz": "omega",
-                 "c_stress[1]": "sxx", "c_stress[2]": "syy", "c_stress[4]": "sxy"}
+                 "c_stress[1]": "sxx", "c_stress[2]": "syy", "c_stress[4]": "sxy", "tqz": "tqz"}
 _WALLS = (("f_wall_in", 0), ("f_wall_out", 1))
 
 

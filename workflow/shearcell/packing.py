@@ -5,8 +5,9 @@ Two patterns of thesis section 3.4:
 * ``triangular`` — a hexagonal lattice centred on the cell axis; the lattice
   spacing ``s >= d`` is scanned for the value whose particles (those wholly
   inside the gap) reach the target solid fraction most closely;
-* ``circular`` — concentric rings ``s`` apart, each holding as many particles
-  as fit with centre distance ``>= s``.
+* ``circular`` — as many concentric rings as fit at radial distance ``>= d``,
+  spread evenly over the gap, each holding as many particles as fit with
+  centre distance ``>= s``.
 
 The achieved solid fraction is reported; a target above what the pattern can
 reach is an error naming ``scene.solid_fraction`` and the reachable maximum.
@@ -56,7 +57,7 @@ class Packing:
         return int(self.x.size)
 
 
-def _triangular(spacing: float, r_min: float, r_max: float) -> tuple[np.ndarray, np.ndarray]:
+def _triangular(spacing: float, r_min: float, r_max: float, diameter: float) -> tuple[np.ndarray, np.ndarray]:
     n = int(math.ceil(r_max / spacing)) + 2
     j, i = np.mgrid[-n : n + 1, -n : n + 1]
     x = (i + 0.5 * (j % 2)) * spacing
@@ -66,18 +67,16 @@ def _triangular(spacing: float, r_min: float, r_max: float) -> tuple[np.ndarray,
     return x[keep], y[keep]
 
 
-def _circular(spacing: float, r_min: float, r_max: float) -> tuple[np.ndarray, np.ndarray]:
+def _circular(spacing: float, r_min: float, r_max: float, diameter: float) -> tuple[np.ndarray, np.ndarray]:
+    # as many rings as fit at radial distance >= d, spread evenly over the gap;
+    # along each ring, neighbours are `spacing` apart (chord) or a little more
+    k = int(math.floor((r_max - r_min) / diameter + 1e-9)) + 1
     xs, ys = [], []
-    rho = r_min
-    k = 0
-    while rho <= r_max + 1e-12:
-        # largest n with chord 2 rho sin(pi/n) >= spacing
+    for i, rho in enumerate(np.linspace(r_min, r_max, k) if k > 1 else [r_min]):
         n = int(math.floor(math.pi / math.asin(min(1.0, spacing / (2.0 * rho)))))
-        phi = 2.0 * math.pi * (np.arange(n) + 0.5 * (k % 2)) / n
+        phi = 2.0 * math.pi * (np.arange(n) + 0.5 * (i % 2)) / n
         xs.append(rho * np.cos(phi))
         ys.append(rho * np.sin(phi))
-        rho += spacing
-        k += 1
     return np.concatenate(xs), np.concatenate(ys)
 
 
@@ -100,7 +99,7 @@ def _scan_counts(packing: str, diameter: float, inner_radius: float, gap: float)
     place = _PATTERNS[packing]
     r_min, r_max = inner_radius + r, inner_radius + gap - r
     area = math.pi * ((inner_radius + gap) ** 2 - inner_radius**2)
-    return tuple(place(s, r_min, r_max)[0].size * math.pi * r**2 / area
+    return tuple(place(s, r_min, r_max, diameter)[0].size * math.pi * r**2 / area
                  for s in _SPACING_SCAN * diameter)
 
 
@@ -131,7 +130,8 @@ def pack(scene: Scene) -> Packing:
         )
     k = int(np.argmin(np.abs(np.asarray(alphas) - scene.solid_fraction)))
     r = scene.radius
-    x, y = _PATTERNS[scene.packing](spacings[k], scene.inner_radius + r, scene.outer_radius - r)
+    x, y = _PATTERNS[scene.packing](spacings[k], scene.inner_radius + r, scene.outer_radius - r,
+                                    scene.diameter)
     return Packing(x=x, y=y, radius=np.full(x.size, r), spacing=float(spacings[k]),
                    solid_fraction=float(alphas[k]))
 

@@ -21,14 +21,36 @@ import pandas as pd
 
 from .engines import READERS, Frame
 from .scene import Scene
-from .stress import force_moments
+from .stress import engine_moments, force_moments
 
 SNAPSHOT_COLUMNS = ["id", "radius", "x", "y", "vx", "vy", "omega", "mxx", "mxy", "myx", "myy"]
 
 
-def snapshot_table(frame: Frame) -> pd.DataFrame:
-    """The atoms of a frame with their force moments ``mxx, mxy, myx, myy`` [N m]."""
-    m = force_moments(frame.atoms, frame.contacts, frame.walls)
+ENGINE_ROUTE_COLUMNS = {"sxx", "syy", "sxy", "tqz"}
+
+
+def snapshot_table(frame: Frame, route: str = "auto") -> pd.DataFrame:
+    """The atoms of a frame with their force moments ``mxx, mxy, myx, myy`` [N m].
+
+    Parameters
+    ----------
+    frame : Frame
+        One snapshot.
+    route : {"auto", "engine", "contacts"}
+        ``engine``: the engine's per-atom virial and torque plus the ring
+        contacts (:func:`~shearcell.stress.engine_moments`; the forces that
+        moved the particles in that step); ``contacts``: sums over the dumped
+        pair contacts (:func:`~shearcell.stress.force_moments`); ``auto``:
+        engine where the dump has its columns, else contacts.
+    """
+    if route == "auto":
+        route = "engine" if ENGINE_ROUTE_COLUMNS <= set(frame.atoms.columns) else "contacts"
+    if route == "engine":
+        m = engine_moments(frame.atoms, frame.walls)
+    elif route == "contacts":
+        m = force_moments(frame.atoms, frame.contacts, frame.walls)
+    else:
+        raise ValueError(f"route {route!r} is not allowed; allowed: auto, engine, contacts")
     df = frame.atoms.copy()
     df["mxx"], df["mxy"], df["myx"], df["myy"] = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
     extra = [c for c in df.columns if c not in SNAPSHOT_COLUMNS]
@@ -63,17 +85,17 @@ class Run:
         """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format."""
         return READERS[self.scene.engine](self.path, self.scene.timestep)
 
-    def snapshots(self) -> Iterator[tuple[float, pd.DataFrame]]:
+    def snapshots(self, route: str = "auto") -> Iterator[tuple[float, pd.DataFrame]]:
         """Yield ``(time [s], DataFrame)`` per snapshot.
 
         The frame has the columns ``id, radius [m], x, y [m], vx, vy [m/s],
         omega [rad/s], mxx, mxy, myx, myy`` — the force moment
-        ``M^p_ab = sum_c f_a l_b`` over pair and ring contacts [N m] — plus
-        ``type``, ``mass`` and, where dumped, the engine's pair stress x area
-        ``sxx, syy, sxy`` [N m].
+        ``M^p_ab = sum_c f_a l_b`` over pair and ring contacts [N m], by the
+        ``route`` of :func:`snapshot_table` — plus ``type``, ``mass`` and, where
+        dumped, the engine's pair stress x area ``sxx, syy, sxy`` and torque ``tqz`` [N m].
         """
         for frame in self.frames():
-            yield frame.time, snapshot_table(frame)
+            yield frame.time, snapshot_table(frame, route)
 
     @cached_property
     def bins(self) -> pd.DataFrame:

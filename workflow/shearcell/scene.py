@@ -105,8 +105,8 @@ class Scene:
     # ---- time stepping ----------------------------------------------------
     @property
     def n_steps(self) -> int:
-        """Number of time steps for :attr:`time`."""
-        return int(math.ceil(self.time / self.timestep))
+        """Number of time steps: :attr:`time` rounded up to a whole number of sampling intervals."""
+        return self.sample_every * max(1, int(math.ceil(self.time / (self.sample_every * self.timestep) - 0.01)))
 
     @property
     def sample_every(self) -> int:

@@ -65,14 +65,56 @@ def force_moments(atoms: pd.DataFrame, contacts: pd.DataFrame, walls: pd.DataFra
         for k, (a, c) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
             out[k] += np.bincount(i, f[:, a] * l_i[:, c], minlength=n)
             out[k] += np.bincount(j, -f[:, a] * l_j[:, c], minlength=n)
+    return out.T.reshape(n, 2, 2) + wall_moments(atoms, walls)
+
+
+def _wall_levers(atoms: pd.DataFrame, walls: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ids = atoms["id"].to_numpy()
+    w = _rows(ids, walls["id"].to_numpy().astype(np.int64))
+    lx = walls["cx"].to_numpy() - atoms["x"].to_numpy()[w]
+    ly = walls["cy"].to_numpy() - atoms["y"].to_numpy()[w]
+    return w, lx, ly
+
+
+def wall_moments(atoms: pd.DataFrame, walls: pd.DataFrame) -> np.ndarray:
+    """Force moments ``f_a l_b`` of the ring contacts alone, shape ``(n_atoms, 2, 2)`` [N m]."""
+    n = len(atoms)
+    out = np.zeros((4, n))
     if len(walls):
-        w = _rows(ids, walls["id"].to_numpy().astype(np.int64))
+        w, lx, ly = _wall_levers(atoms, walls)
         f = walls[["fx", "fy"]].to_numpy()
-        lx = walls["cx"].to_numpy() - atoms["x"].to_numpy()[w]
-        ly = walls["cy"].to_numpy() - atoms["y"].to_numpy()[w]
         for k, (a, l) in enumerate(((0, lx), (0, ly), (1, lx), (1, ly))):
-            out[k] += np.bincount(w, f[:, a] * l, minlength=n)
+            out[k] = np.bincount(w, f[:, a] * l, minlength=n)
     return out.T.reshape(n, 2, 2)
+
+
+def engine_moments(atoms: pd.DataFrame, walls: pd.DataFrame) -> np.ndarray:
+    """Force moments from the engine's per-atom virial and torque, plus the ring contacts.
+
+    LAMMPS ``stress/atom`` (pair part) holds ``sxx = sum l_x f_x``, ``syy`` and
+    ``sxy = sum l_x f_y`` with the lever split half-way between centres, using
+    exactly the forces that moved the particles in that step. The component it
+    lacks, ``sum l_y f_x``, follows from the z torque of the pair contacts,
+    ``tau = sum (l_x f_y - l_y f_x)``, which is the particle's total torque
+    ``tqz`` minus the torque of its ring contacts.
+
+    Parameters
+    ----------
+    atoms : DataFrame
+        Columns ``id, x, y, sxx, syy, sxy, tqz``.
+    walls : DataFrame
+        Ring contacts, as for :func:`force_moments`.
+    """
+    n = len(atoms)
+    wall = wall_moments(atoms, walls)
+    tau_wall = wall[:, 1, 0] - wall[:, 0, 1]
+    tau_pair = atoms["tqz"].to_numpy() - tau_wall
+    m = np.empty((n, 2, 2))
+    m[:, 0, 0] = atoms["sxx"].to_numpy()
+    m[:, 1, 1] = atoms["syy"].to_numpy()
+    m[:, 1, 0] = atoms["sxy"].to_numpy()
+    m[:, 0, 1] = atoms["sxy"].to_numpy() - tau_pair
+    return m + wall
 
 
 def to_polar(m: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:

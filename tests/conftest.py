@@ -1,0 +1,40 @@
+"""Shared fixtures: tiny scenes and real LAMMPS runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from shearcell import config as sc_config
+from shearcell.decks import write_run_inputs
+from shearcell.engines import run as run_engine
+from shearcell.scene import Scene
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def make_scene(**over) -> Scene:
+    """A scene from the schema defaults plus overrides (study 'test', run 'r')."""
+    cfg = sc_config.with_defaults({"studies": {"test": {}}})
+    params = {**cfg["scene"], **over}
+    return Scene(study="test", name="r", engine="lammps", **params)
+
+
+TINY = dict(inner_radius=0.05, gap=0.06, solid_fraction=0.75, time=0.01, transient=0.004,
+            sample_interval=0.002, n_bins=6)
+
+
+def run_scene(scene: Scene, run_dir: Path) -> Path:
+    """Render and run a scene with the real engine in run_dir."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    packing = write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json")
+    run_engine("lammps", run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
+               n_atoms=packing.n, meta_path=run_dir / "run.json")
+    return run_dir
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory) -> Path:
+    """A real ~300-particle LAMMPS run of 0.01 s."""
+    return run_scene(make_scene(**TINY), tmp_path_factory.mktemp("tiny") / "run")

@@ -1,0 +1,93 @@
+"""Bad input fails at start-up with one line naming the key and what is allowed."""
+
+import copy
+
+import pytest
+import yaml
+
+from shearcell import config as sc_config
+from shearcell.config import ConfigError
+
+from conftest import ROOT
+
+BASE = yaml.safe_load((ROOT / "config.yaml").read_text())
+
+
+def _with(path, value):
+    cfg = copy.deepcopy(BASE)
+    node = cfg
+    for key in path[:-1]:
+        node = node.setdefault(key, {})
+    node[path[-1]] = value
+    return cfg
+
+
+CASES = [
+    # (config path, value, text the message must contain)
+    (("scene", "diameter"), "10mm", "scene.diameter"),
+    (("scene", "diameter"), -0.01, "scene.diameter"),
+    (("scene", "gap"), 0, "scene.gap"),
+    (("scene", "gap"), 0.02, "scene.gap"),                    # < 3 d
+    (("scene", "n_bins"), 2.5, "scene.n_bins"),
+    (("studies", "solid_fraction", "vary"), {"solid_fraction": [0.89]}, "scene.solid_fraction"),  # > packing limit
+    (("scene", "solid_fraction"), 0.95, "scene.solid_fraction"),
+    (("scene", "packing"), "hexagonal", "scene.packing"),
+    (("scene", "colour"), "red", "scene.colour"),             # unknown key
+    (("scene", "time"), True, "scene.time"),
+    (("scene", "transient"), 20, "transient"),
+    (("scene", "seed"), "1\nshell rm -rf /", "scene.seed"),
+    (("engine",), "gromacs", "engine"),
+    (("engine",), "lammps; shell ls", "engine"),
+    (("studies",), {}, "studies"),
+    (("studies", "bad name"), {}, "studies"),
+    (("studies", "x\nshell ls"), {}, "studies"),
+    (("studies", "sf", "runs"), [{"name": "a\nshell ls"}], "studies.sf.runs[0].name"),
+    (("studies", "sf", "runs"), [{"name": "a;b"}], "studies.sf.runs[0].name"),
+    (("studies", "sf", "runs"), [{"name": "shell rm"}], "studies.sf.runs[0].name"),
+    (("studies", "sf", "runs"), [{"omega": -1}], "studies.sf.runs[0].omega"),
+    (("studies", "sf", "vary"), {"friction": ["high"]}, "studies.sf.vary.friction"),
+    (("studies", "sf", "vary"), {"speed": [1]}, "studies.sf.vary.speed"),
+    (("studies", "sf", "scene"), {"inertia": "cube"}, "studies.sf.scene.inertia"),
+]
+
+
+@pytest.mark.parametrize("path,value,key", CASES, ids=[".".join(map(str, c[0])) + "=" + repr(c[1])[:20] for c in CASES])
+def test_malformed_config_gives_one_line_naming_the_key(path, value, key):
+    with pytest.raises(ConfigError) as info:
+        sc_config.expand(_with(path, value))
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert key in msg
+    assert "allowed" in msg or "required" in msg
+
+
+def test_default_config_expands_to_the_thesis_study():
+    studies = sc_config.expand(BASE)
+    assert [s.name for s in studies["solid_fraction"]] == ["alpha0.73", "alpha0.77", "alpha0.81"]
+    hashes = {s.hash for s in studies["solid_fraction"]}
+    assert len(hashes) == 3
+    again = sc_config.expand(copy.deepcopy(BASE))
+    assert [s.hash for s in again["solid_fraction"]] == [s.hash for s in studies["solid_fraction"]]
+
+
+def test_grid_and_runs():
+    cfg = _with(("studies",), {"g": {"vary": {"friction": [0.2, 0.4], "omega": [1, 10]},
+                                     "runs": [{"name": "slow", "omega": 0.5}]}})
+    names = [s.name for s in sc_config.expand(cfg)["g"]]
+    assert names == ["mu0.2_omega1", "mu0.2_omega10", "mu0.4_omega1", "mu0.4_omega10", "slow"]
+
+
+def test_duplicate_run_names_rejected():
+    cfg = _with(("studies",), {"g": {"runs": [{"omega": 1}, {"omega": 1}]}})
+    with pytest.raises(ConfigError, match="appears twice"):
+        sc_config.expand(cfg)
+
+
+def test_every_scene_key_is_documented():
+    schema = sc_config.load_schema()
+    for key, sub in schema["properties"]["scene"]["properties"].items():
+        assert sub.get("description"), key
+        assert "default" in sub, key
+    readme = (ROOT / "README.md").read_text()
+    for key in list(schema["properties"]["scene"]["properties"]) + ["engine", "results", "studies"]:
+        assert f"`{key}`" in readme, f"README does not document {key}"

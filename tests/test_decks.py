@@ -1,0 +1,69 @@
+"""Deck rendering: required commands present, unused ones absent, bad values rejected."""
+
+import math
+import re
+
+import pytest
+
+from shearcell import decks
+from shearcell.decks import DeckError, render_deck
+
+from conftest import make_scene
+
+REQUIRED = [r"^units\s+si$", r"^dimension\s+2$", r"^atom_style\s+sphere$", r"^pair_style\s+granular$",
+            r"hertz/material .* tangential mindlin NULL 1.0 \$\{mu\} damping tsuji",
+            r"^region\s+inner cylinder z 0 0 \$\{R_in\} INF INF side out rotate v_theta",
+            r"^fix\s+wall_in all wall/gran/region granular .* region inner contacts",
+            r"^fix\s+wall_out all wall/gran/region granular .* region outer contacts",
+            r"^fix\s+plane all enforce2d$", r"^compute\s+stress all stress/atom NULL pair",
+            r"^dump\s+contacts all local", r"^thermo_style\s+custom step time ke cpuremain"]
+
+
+def test_required_commands_present():
+    deck = render_deck(make_scene())
+    for pattern in REQUIRED:
+        assert re.search(pattern, deck, re.M), pattern
+
+
+def test_enforce2d_after_all_force_fixes():
+    deck = render_deck(make_scene())
+    assert deck.index("fix             plane all enforce2d") > deck.index("wall_out all wall/gran/region")
+
+
+def test_time_step_and_values_come_from_the_scene():
+    scene = make_scene(omega=5.0, friction=0.4)
+    deck = render_deck(scene)
+    dt = float(re.search(r"^variable dt\s+equal (\S+)", deck, re.M).group(1))
+    assert math.isclose(dt, scene.timestep, rel_tol=1e-11)
+    assert re.search(r"^variable mu\s+equal 0.4\b", deck, re.M)
+    assert re.search(r"^variable omega\s+equal 5\b", deck, re.M)
+    assert re.search(r"^variable e_rest\s+equal 0.78", deck, re.M)
+
+
+def test_unused_pieces_absent():
+    deck = render_deck(make_scene())
+    for absent in ("gravity", "wall/gran ", "disc", "shell", "zplane", "fix addforce", "python"):
+        assert absent not in deck.replace("wall/gran/region", ""), absent
+    lean = render_deck(make_scene(), stress_output=False)
+    assert "stress/atom" not in lean and "pair/local" not in lean and "dump            contacts" not in lean
+    assert "nve/sphere disc" in render_deck(make_scene(inertia="disc"))
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), "1; shell rm -rf /", True, None, "1e3"])
+def test_bad_numbers_rejected(value):
+    with pytest.raises(DeckError, match="deck value k"):
+        decks.number(value, "k")
+
+
+@pytest.mark.parametrize("name", ["a\nshell rm -rf ~", "x;y", "shell echo", "", "a b", "${x}"])
+def test_injected_names_rejected(name):
+    with pytest.raises(DeckError, match="deck value name"):
+        render_deck(make_scene().__class__(**{**make_scene().__dict__, "name": name}))
+
+
+def test_unknown_engine_and_inertia_rejected():
+    base = make_scene().__dict__
+    with pytest.raises(DeckError, match="engine"):
+        render_deck(make_scene().__class__(**{**base, "engine": "lammps\nshell ls"}))
+    with pytest.raises(DeckError, match="inertia"):
+        render_deck(make_scene().__class__(**{**base, "inertia": "cube"}))

@@ -1,0 +1,93 @@
+"""Real LAMMPS runs on tiny decks: snapshots, the two stress routes, errors."""
+
+import shutil
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from shearcell import contact, engines, load_run
+from shearcell.dumps import DumpError
+from shearcell.runs import SNAPSHOT_COLUMNS, snapshot_table
+from shearcell.tables import analyse
+
+
+def test_tiny_run_produces_snapshots(tiny_run):
+    run = load_run(tiny_run)
+    snaps = list(run.snapshots())
+    assert len(snaps) == run.scene.n_steps // run.scene.sample_every + 1
+    t, df = snaps[-1]
+    assert_allclose(t, run.scene.n_steps * run.scene.timestep)
+    assert list(df.columns[: len(SNAPSHOT_COLUMNS)]) == SNAPSHOT_COLUMNS
+    assert len(df) == run.record["packing"]["n_particles"]
+    # particles carry the sphere mass (thesis), not the disc mass
+    assert_allclose(df["mass"], contact.sphere_mass(df["radius"], run.scene.density), rtol=1e-8)
+    assert run.meta["engine_version"].startswith("22 Jul 2025")
+    assert run.meta["atom_steps_per_s"] > 0
+
+
+@pytest.fixture(scope="module")
+def undamped_run(tmp_path_factory):
+    """A tiny run with (almost) no damping, where dump-time contact forces are exact."""
+    from conftest import TINY, make_scene, run_scene
+
+    return run_scene(make_scene(**{**TINY, "damping": 0.001}), tmp_path_factory.mktemp("undamped") / "run")
+
+
+def _route_gap(run_dir):
+    run = load_run(run_dir)
+    worst, checked = 0.0, 0
+    for frame in run.frames():
+        m1 = snapshot_table(frame, "contacts")[["mxx", "mxy", "myx", "myy"]].to_numpy()
+        m2 = snapshot_table(frame, "engine")[["mxx", "mxy", "myx", "myy"]].to_numpy()
+        if not len(frame.contacts):
+            continue
+        worst = max(worst, np.abs(m1 - m2).max() / np.abs(m1).max())
+        checked += int((m1[:, 0] != 0).sum())
+    assert checked > 100
+    return worst
+
+
+def test_two_moment_routes_agree_when_forces_do_not_depend_on_velocity(undamped_run):
+    """Route 1 (dumped pair contacts) and route 2 (engine virial + torque + rings) are the same sum."""
+    assert _route_gap(undamped_run) < 3e-3
+
+
+def test_damping_makes_dump_time_contact_forces_lag(tiny_run):
+    """pair/local re-evaluates damping with end-of-step velocities: a few % per particle."""
+    gap = _route_gap(tiny_run)
+    assert 1e-3 < gap < 0.1
+
+
+def test_tiny_run_bins_are_finite(tiny_run):
+    bins, ts = analyse(load_run(tiny_run))
+    assert np.isfinite(bins[["sigma_rr", "sigma_tt", "sigma_rt", "sigma_T", "solid_fraction"]]).all().all()
+    assert (bins["sigma_T"] > 0).all()  # compression positive
+    assert (ts["n_contacts"] > 0).any()
+    # area-weighted bin solid fractions recover the global one
+    assert_allclose(np.sum(bins["solid_fraction"] * bins["area"]) / bins["area"].sum(),
+                    load_run(tiny_run).record["packing"]["solid_fraction"], rtol=0.01)
+
+
+def test_engine_error_line_is_reported(tmp_path):
+    (tmp_path / "deck.lmp").write_text("units si\nfrobnicate now\n")
+    with pytest.raises(engines.EngineError, match="ERROR: Unknown command"):
+        engines.run("lammps", tmp_path, "deck.lmp", tmp_path / "log", n_steps=1, n_atoms=0)
+
+
+def test_missing_engine_names_the_install_command(monkeypatch):
+    monkeypatch.setattr(shutil, "which", lambda *a, **k: None)
+    with pytest.raises(engines.EngineError, match=r"pip install 'lammps\[mpi\]'"):
+        engines.executable("lammps")
+
+
+def test_truncated_dump_gives_a_clear_error(tiny_run, tmp_path):
+    for name in ("scene.json", "run.json", "contacts.dump"):
+        shutil.copy(tiny_run / name, tmp_path / name)
+    text = (tiny_run / "atoms.dump").read_text()
+    (tmp_path / "atoms.dump").write_text(text[: len(text) - 500])
+    with pytest.raises(DumpError, match="truncated or corrupt"):
+        list(load_run(tmp_path).frames())
+    (tmp_path / "atoms.dump").write_text("garbage\n")
+    with pytest.raises(DumpError, match="not a LAMMPS dump"):
+        list(load_run(tmp_path).frames())

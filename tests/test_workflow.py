@@ -1,0 +1,113 @@
+"""The smoke study end to end through Snakemake, and what the workflow promises around it."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from shearcell import binning, load_run
+
+from conftest import ROOT
+
+SNAKEMAKE = [sys.executable, "-m", "snakemake"]
+
+
+def _smk(workdir, configfile, *args):
+    return subprocess.run(SNAKEMAKE + ["-s", str(ROOT / "Snakefile"), "-d", str(workdir),
+                                       "--configfile", str(configfile), "--cores", "2", *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    work = tmp_path_factory.mktemp("smoke")
+    cfg = work / "smoke.yaml"
+    shutil.copy(ROOT / "studies" / "smoke.yaml", cfg)
+    out = _smk(work, cfg)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return work, cfg
+
+
+def test_smoke_outputs(smoke):
+    work, cfg = smoke
+    study = work / "results" / "smoke"
+    spec = yaml.safe_load(cfg.read_text())
+    runs = [f"alpha{v:g}" for v in spec["studies"]["smoke"]["vary"]["solid_fraction"]]
+    for name in ("bins.csv", "deviatoric_fraction.png", "sigma_T.png"):
+        assert (study / name).stat().st_size > 0
+    for run in runs:
+        for name in ("deck.lmp", "atoms.data", "scene.json", "run.json", "log.lammps", "bins.csv",
+                     "timeseries.csv", "timeseries.png", "logs/simulate.log"):
+            assert (study / run / name).exists(), name
+    table = pd.read_csv(study / "bins.csv")
+    assert set(table["run"]) == set(runs)
+    for col in ("r_lo", "r_hi", "x_over_d", "solid_fraction", "sigma_rr", "sigma_tt", "sigma_rt", "sigma_T",
+                "sigma_D", "deviatoric_fraction", "u_theta", "n_snapshots"):
+        assert col in table.columns, col
+    assert (study / runs[0] / "logs" / "simulate.log").read_text().count("LAMMPS (") == 1
+
+
+def test_bins_recomputed_independently_from_snapshots(smoke):
+    """Loop over particles with plain numpy: polar rotation, weights, bin sums, time mean."""
+    work, _ = smoke
+    for run_dir in sorted((work / "results" / "smoke").glob("alpha*")):
+        run = load_run(run_dir)
+        sc = run.scene
+        edges = np.linspace(sc.inner_radius, sc.outer_radius, sc.n_bins + 1)
+        area = np.pi * (edges[1:] ** 2 - edges[:-1] ** 2)
+        acc, n = np.zeros((sc.n_bins, 3)), 0
+        for t, df in run.snapshots():
+            if t < sc.transient - 1e-12:
+                continue
+            n += 1
+            for row in df.itertuples():
+                r = np.hypot(row.x, row.y)
+                c, s = row.x / r, row.y / r
+                m = np.array([[row.mxx, row.mxy], [row.myx, row.myy]])
+                er, et = np.array([c, s]), np.array([-s, c])
+                w = binning.weights(np.array([r]), np.array([row.radius]), edges)[0]
+                acc[:, 0] += w * (er @ m @ er)
+                acc[:, 1] += w * (et @ m @ et)
+                acc[:, 2] += w * 0.5 * (er @ m @ et + et @ m @ er)
+        sigma = -acc / n / (area * sc.cell_thickness)[:, None]
+        bins = run.bins
+        assert (bins["n_snapshots"] == n).all()
+        for k, col in enumerate(("sigma_rr", "sigma_tt", "sigma_rt")):
+            np.testing.assert_allclose(bins[col], sigma[:, k], rtol=1e-6, atol=1e-9 * np.abs(sigma).max())
+
+
+def test_rerun_does_nothing_and_a_change_reruns_only_its_runs(smoke):
+    work, cfg = smoke
+    out = _smk(work, cfg, "-n")
+    assert out.returncode == 0 and "Nothing to be done" in out.stdout + out.stderr
+    spec = yaml.safe_load(cfg.read_text())
+    spec["studies"]["smoke"]["runs"] = [{"name": "slow", "omega": 5}]
+    changed = work / "changed.yaml"
+    changed.write_text(yaml.safe_dump(spec))
+    out = _smk(work, changed, "-n", "--quiet", "rules")
+    text = out.stdout + out.stderr
+    assert out.returncode == 0, text
+    assert "simulate" in text and "render_deck" in text
+    dry = _smk(work, changed, "-n")
+    log = dry.stdout + dry.stderr
+    assert "smoke/slow/deck.lmp" in log
+    assert "alpha0.7/deck.lmp" not in log
+
+
+def test_bad_config_fails_at_start_with_one_line(tmp_path):
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["scene"]["friction"] = -1
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(cfg))
+    out = _smk(tmp_path, bad, "-n")
+    assert out.returncode != 0
+    lines = [l for l in (out.stdout + out.stderr).splitlines() if "invalid config" in l]
+    assert lines and "scene.friction" in lines[0] and "allowed" in lines[0]
+    assert not (tmp_path / "results").exists()
