@@ -44,8 +44,11 @@ def test_unused_pieces_absent():
     deck = render_deck(make_scene())
     for absent in ("gravity", "wall/gran ", "disc", "shell", "zplane", "fix addforce", "python"):
         assert absent not in deck.replace("wall/gran/region", ""), absent
-    lean = render_deck(make_scene(), stress_output=False)
+    lean = render_deck(make_scene(), outputs="motion")
     assert "stress/atom" not in lean and "pair/local" not in lean and "dump            contacts" not in lean
+    assert "dump            atoms" in lean
+    bare = render_deck(make_scene(), outputs="none")
+    assert "dump" not in bare and "compute" not in bare and " contacts" not in bare
     assert "nve/sphere disc" in render_deck(make_scene(inertia="disc"))
 
 

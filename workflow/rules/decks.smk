@@ -2,6 +2,9 @@
 
 
 rule render_deck:
+    input:
+        # the deck template is part of the run's provenance: editing it re-renders
+        template=workflow.source_path("../../decks/lammps.in.j2"),
     output:
         deck=f"{RESULTS}/{{study}}/{{run}}/deck.lmp",
         data=f"{RESULTS}/{{study}}/{{run}}/atoms.data",

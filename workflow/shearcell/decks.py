@@ -61,16 +61,22 @@ def choice(value: Any, key: str, allowed: tuple[str, ...]) -> str:
     return value
 
 
-def deck_values(scene: Scene, stress_output: bool = True) -> dict[str, Any]:
+#: What a deck writes besides progress lines: everything the stress tables
+#: need; positions and velocities only; nothing (the bare-physics reference).
+OUTPUTS = ("stress", "motion", "none")
+
+
+def deck_values(scene: Scene, outputs: str = "stress") -> dict[str, Any]:
     """Every template variable of a scene, checked and formatted.
 
     Parameters
     ----------
     scene : Scene
         The run to render.
-    stress_output : bool
-        Emit the per-atom stress compute and the contact dump (needed for the
-        stress tables); without them the deck dumps positions and velocities only.
+    outputs : {"stress", "motion", "none"}
+        ``stress``: per-atom stress, torque and ring contacts in the atom dump,
+        plus the pair-contact dump (what the tables need); ``motion``: an atom
+        dump of positions and velocities only; ``none``: no dump at all.
     """
     n = {
         "inner_radius": scene.inner_radius,
@@ -99,11 +105,11 @@ def deck_values(scene: Scene, stress_output: bool = True) -> dict[str, Any]:
     values["hash"] = identifier(scene.hash, "hash")
     values["version"] = identifier(__version__, "version")
     values["inertia"] = choice(scene.inertia, "inertia", ("sphere", "disc"))
-    values["stress_output"] = bool(stress_output)
+    values["outputs"] = choice(outputs, "outputs", OUTPUTS)
     return values
 
 
-def render_deck(scene: Scene, stress_output: bool = True) -> str:
+def render_deck(scene: Scene, outputs: str = "stress") -> str:
     """The deck text for ``scene`` on its engine."""
     engine = choice(scene.engine, "engine", tuple(TEMPLATES))
     env = jinja2.Environment(
@@ -112,7 +118,7 @@ def render_deck(scene: Scene, stress_output: bool = True) -> str:
         keep_trailing_newline=True,
         autoescape=False,
     )
-    return env.get_template(TEMPLATES[engine]).render(**deck_values(scene, stress_output))
+    return env.get_template(TEMPLATES[engine]).render(**deck_values(scene, outputs))
 
 
 def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
@@ -148,8 +154,11 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path: Path) -> Packing:
+def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path: Path,
+                     outputs: str = "stress") -> Packing:
     """Pack the scene and write its deck, data file and ``scene.json`` (each atomically).
+
+    ``outputs`` is passed to :func:`render_deck`.
 
     Returns
     -------
@@ -166,6 +175,6 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
     record["packing"] = {"n_particles": packing.n, "spacing": packing.spacing,
                          "solid_fraction": packing.solid_fraction}
     _write_atomic(Path(data_path), render_data(scene, packing, velocities))
-    _write_atomic(Path(deck_path), render_deck(scene))
+    _write_atomic(Path(deck_path), render_deck(scene, outputs))
     _write_atomic(Path(scene_path), json.dumps(record, indent=2) + "\n")
     return packing

@@ -1,0 +1,84 @@
+"""Throughput of the pipeline deck against leaner decks, and the analysis cost.
+
+Usage::
+
+    python bench/throughput.py [--time 0.3] [--repeats 3] [--solid-fraction 0.81]
+
+Renders the standard-case scene (thesis table 4.1) for a short simulated time
+with each output level of ``shearcell.decks.OUTPUTS`` — ``stress`` (what the
+pipeline runs), ``motion`` (atom positions only) and ``none`` (bare physics) —
+runs each ``--repeats`` times serially with LAMMPS, and prints the median
+atom-steps/s, its ratio to the bare deck, and the analysis time per snapshot
+next to the simulation time per snapshot. The machine is shared: medians and
+ratios are what to quote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from shearcell import config as sc_config
+from shearcell.decks import OUTPUTS, write_run_inputs
+from shearcell.engines import run as run_engine
+from shearcell.runs import Run
+from shearcell.scene import Scene
+from shearcell.tables import analyse
+
+
+def scene_for(time_s: float, alpha: float) -> Scene:
+    cfg = sc_config.with_defaults({"studies": {"bench": {}}})
+    params = {**cfg["scene"], "time": time_s, "transient": 0.0, "solid_fraction": alpha}
+    return Scene(study="bench", name="standard", **params)
+
+
+def one_run(scene: Scene, outputs: str, work: Path) -> tuple[float, int, int]:
+    work.mkdir(parents=True, exist_ok=True)
+    packing = write_run_inputs(scene, work / "deck.lmp", work / "atoms.data", work / "scene.json", outputs)
+    meta = run_engine(scene.engine, work, "deck.lmp", work / "engine.log", n_steps=scene.n_steps,
+                      n_atoms=packing.n)
+    return meta["wall_time_s"], packing.n, scene.n_steps
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--time", type=float, default=0.3, help="simulated time per run [s]")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--solid-fraction", type=float, default=0.81)
+    args = ap.parse_args(argv)
+    scene = scene_for(args.time, args.solid_fraction)
+    results: dict[str, list[float]] = {k: [] for k in OUTPUTS}
+    analysis: list[float] = []
+    n_snap = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(args.repeats):
+            for outputs in OUTPUTS:  # interleaved, so drifts in machine load hit all alike
+                work = Path(tmp) / f"{outputs}{rep}"
+                wall, n_atoms, n_steps = one_run(scene, outputs, work)
+                results[outputs].append(n_atoms * n_steps / wall)
+                if outputs == "stress":
+                    t0 = time.perf_counter()
+                    bins, ts = analyse(Run(work))
+                    analysis.append(time.perf_counter() - t0)
+                    n_snap = len(ts)
+    bare = statistics.median(results["none"])
+    print(f"scene: {n_atoms} particles, {n_steps} steps of {scene.timestep:.4g} s, "
+          f"{n_snap} snapshots, {args.repeats} repeats (median)")
+    print(f"{'outputs':<8} {'atom-steps/s':>14} {'vs bare':>8}")
+    for outputs in OUTPUTS:
+        med = statistics.median(results[outputs])
+        print(f"{outputs:<8} {med:14.4g} {med / bare:8.3f}")
+    sim_per_snap = n_atoms * n_steps / statistics.median(results["stress"]) / max(n_snap, 1)
+    ana_per_snap = statistics.median(analysis) / max(n_snap, 1)
+    print(f"simulation per snapshot {sim_per_snap * 1e3:.1f} ms, analysis per snapshot "
+          f"{ana_per_snap * 1e3:.1f} ms ({100 * ana_per_snap / sim_per_snap:.1f} % of simulation)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,57 @@
+"""Statistics on constructed series with known answers."""
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+from shearcell import stats
+
+
+def _ar1(phi, n, replicas, seed=0):
+    rng = np.random.default_rng(seed)
+    e = rng.normal(size=(n + 200, replicas))
+    x = np.empty_like(e)
+    x[0] = e[0]
+    for i in range(1, len(e)):
+        x[i] = phi * x[i - 1] + e[i]
+    return x[200:]
+
+
+def test_autocorrelation_time_of_ar1():
+    phi = 0.8
+    x = _ar1(phi, 20000, 1)[:, 0]
+    assert_allclose(stats.autocorrelation_time(x), (1 + phi) / (2 * (1 - phi)), rtol=0.15)
+    assert stats.autocorrelation_time(np.ones(50)) == 0.5
+
+
+def test_block_error_matches_the_true_scatter_of_the_mean():
+    """AR(1), phi = 0.8: var(mean) = var(x) 2 tau / n with tau = 4.5 samples."""
+    phi, n = 0.8, 2000
+    x = _ar1(phi, n, 300)
+    est = stats.block_mean(x)
+    true = np.sqrt(1 / (1 - phi**2) * (1 + phi) / (1 - phi) / n)
+    assert_allclose(np.sqrt(np.nanmean(est.error**2)), true, rtol=0.1)
+    assert_allclose(x.mean(axis=0).std(), true, rtol=0.15)  # the replicas agree with theory
+    assert_allclose(np.median(est.n_eff), n / (2 * 4.5), rtol=0.2)
+    assert 20 <= np.median(est.block) <= 35  # 6 tau_int
+
+
+def test_too_short_series_has_no_error():
+    est = stats.block_mean(np.array([1.0, 2.0, 3.0]))
+    assert np.isnan(est.error)
+
+
+def test_mser_finds_a_known_step():
+    rng = np.random.default_rng(3)
+    x = np.concatenate([5 + 0.3 * rng.normal(size=60), 2 + 0.3 * rng.normal(size=240)])
+    start = stats.mser_start(x)
+    assert 58 <= start <= 62
+    assert stats.mser_start(0.3 * rng.normal(size=200)) < 20  # stationary: (almost) nothing cut
+
+
+def test_planted_spike_is_found_and_only_it():
+    rng = np.random.default_rng(4)
+    x = 1 + 0.1 * rng.normal(size=500)
+    x[123] = 5.0
+    mask = stats.spikes(x)
+    assert mask[123] and mask.sum() == 1
+    assert not stats.spikes(np.ones(10)).any()
