@@ -32,9 +32,8 @@ from shearcell.tables import analyse
 
 
 def scene_for(time_s: float, alpha: float) -> Scene:
-    cfg = sc_config.with_defaults({"studies": {"bench": {}}})
-    params = {**cfg["scene"], "time": time_s, "transient": 0.0, "solid_fraction": alpha}
-    return Scene(study="bench", name="standard", **params)
+    return sc_config.scene_from("bench", "standard", {"time": time_s, "transient": 0.0,
+                                                      "transient_method": "fixed", "solid_fraction": alpha})
 
 
 def one_run(scene: Scene, outputs: str, work: Path) -> tuple[float, int, int]:
@@ -63,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
                 results[outputs].append(n_atoms * n_steps / wall)
                 if outputs == "stress":
                     t0 = time.perf_counter()
-                    bins, ts = analyse(Run(work))
+                    bins, ts, _ = analyse(Run(work))
                     analysis.append(time.perf_counter() - t0)
                     n_snap = len(ts)
     bare = statistics.median(results["none"])

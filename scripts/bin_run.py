@@ -1,15 +1,19 @@
-"""Snakemake entry point: snapshots -> bins.csv and timeseries.csv of one run."""
+"""Snakemake entry point: snapshots -> bins.csv, timeseries.csv and summary.json of one run."""
 
 from pathlib import Path
 
 from shearcell.runs import Run
 from shearcell.smk import logged
-from shearcell.tables import analyse, write_csv_atomic
+from shearcell.tables import analyse, write_csv_atomic, write_json_atomic
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "bin_run") as log:
-    run = Run(Path(smk.input.scene).parent)
-    bins, ts = analyse(run)
+    run = Run(Path(smk.input.scene).parent, analysis=dict(smk.params.analysis))
+    bins, ts, summary = analyse(run)
     write_csv_atomic(ts, smk.output.timeseries)
     write_csv_atomic(bins, smk.output.bins)
-    log.info("%d snapshots, %d after the transient, %d bins", len(ts), bins["n_snapshots"].iloc[0], len(bins))
+    write_json_atomic(summary, smk.output.summary)
+    tb = summary["torque_balance"]
+    log.info("%d snapshots, steady from %.3g s (%s), %d averaged, %d spikes; torque balance %s %s",
+             summary["n_snapshots"], summary["steady_state_start"], summary["cut_method"],
+             summary["n_steady"], len(summary["spikes"]), tb["balance"], "; ".join(tb["reasons"]))

@@ -13,3 +13,5 @@ with logged(smk.log[0], "plot_study"):
                   f"{study}: deviatoric fraction", smk.output.deviatoric)
     plots.profile(table, "sigma_T", r"trace $\sigma_T$ [Pa]", f"{study}: trace of the stress",
                   smk.output.trace, log=True)
+    plots.velocity(table, f"{study}: velocity profile", smk.output.velocity)
+    plots.torque(table, f"{study}: torque balance", smk.output.torque)

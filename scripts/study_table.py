@@ -1,10 +1,12 @@
-"""Snakemake entry point: every run's bins.csv -> the study's long bin table."""
+"""Snakemake entry point: every run's tables -> the study's long bin table and run summary."""
 
 from shearcell.smk import logged
-from shearcell.tables import study_table, write_csv_atomic
+from shearcell.tables import study_summary, study_table, write_csv_atomic
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "study_table") as log:
-    table = study_table(list(smk.params.run_dirs))
-    write_csv_atomic(table, smk.output[0])
-    log.info("%d rows from %d runs", len(table), len(smk.params.run_dirs))
+    run_dirs = list(smk.params.run_dirs)
+    table = study_table(run_dirs)
+    write_csv_atomic(study_summary(run_dirs), smk.output.summary)
+    write_csv_atomic(table, smk.output.bins)
+    log.info("%d rows from %d runs", len(table), len(run_dirs))

@@ -9,20 +9,26 @@ import pytest
 from shearcell import config as sc_config
 from shearcell.decks import write_run_inputs
 from shearcell.engines import run as run_engine
-from shearcell.scene import Scene
+from shearcell.scene import Scene  # noqa: F401 (re-exported for tests)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def make_scene(**over) -> Scene:
     """A scene from the schema defaults plus overrides (study 'test', run 'r')."""
-    cfg = sc_config.with_defaults({"studies": {"test": {}}})
-    params = {**cfg["scene"], **over}
-    return Scene(study="test", name="r", engine="lammps", **params)
+    return sc_config.scene_from("test", "r", over)
 
 
 TINY = dict(inner_radius=0.05, gap=0.06, solid_fraction=0.75, time=0.01, transient=0.004,
-            sample_interval=0.002, n_bins=6)
+            transient_method="fixed", sample_interval=0.002, n_bins=6)
+
+
+def analysis_of(scene: Scene) -> dict:
+    """The analysis parameters of a scene, to pass to load_run for runs made by run_scene."""
+    return scene.analysis_parameters()
+
+
+TINY_ANALYSIS = analysis_of(make_scene(**TINY))
 
 
 def run_scene(scene: Scene, run_dir: Path) -> Path:

@@ -11,9 +11,11 @@ from shearcell.dumps import DumpError
 from shearcell.runs import SNAPSHOT_COLUMNS, snapshot_table
 from shearcell.tables import analyse
 
+from conftest import TINY_ANALYSIS
+
 
 def test_tiny_run_produces_snapshots(tiny_run):
-    run = load_run(tiny_run)
+    run = load_run(tiny_run, TINY_ANALYSIS)
     snaps = list(run.snapshots())
     assert len(snaps) == run.scene.n_steps // run.scene.sample_every + 1
     t, df = snaps[-1]
@@ -60,13 +62,13 @@ def test_damping_makes_dump_time_contact_forces_lag(tiny_run):
 
 
 def test_tiny_run_bins_are_finite(tiny_run):
-    bins, ts = analyse(load_run(tiny_run))
+    bins, ts, summary = analyse(load_run(tiny_run, TINY_ANALYSIS))
     assert np.isfinite(bins[["sigma_rr", "sigma_tt", "sigma_rt", "sigma_T", "solid_fraction"]]).all().all()
     assert (bins["sigma_T"] > 0).all()  # compression positive
     assert (ts["n_contacts"] > 0).any()
     # area-weighted bin solid fractions recover the global one
     assert_allclose(np.sum(bins["solid_fraction"] * bins["area"]) / bins["area"].sum(),
-                    load_run(tiny_run).record["packing"]["solid_fraction"], rtol=0.01)
+                    load_run(tiny_run, TINY_ANALYSIS).record["packing"]["solid_fraction"], rtol=0.01)
 
 
 def test_engine_error_line_is_reported(tmp_path):
@@ -91,3 +93,18 @@ def test_truncated_dump_gives_a_clear_error(tiny_run, tmp_path):
     (tmp_path / "atoms.dump").write_text("garbage\n")
     with pytest.raises(DumpError, match="not a LAMMPS dump"):
         list(load_run(tmp_path).frames())
+
+
+def test_tiny_run_summary_reports_what_the_issue_asks(tiny_run):
+    bins, ts, summary = analyse(load_run(tiny_run, TINY_ANALYSIS))
+    scene = load_run(tiny_run, TINY_ANALYSIS).scene
+    assert 0 <= summary["steady_state_start"] <= scene.time / 2 + scene.sample_interval
+    assert summary["cut"] == pytest.approx(scene.transient)  # TINY uses the fixed cut
+    tb = summary["torque_balance"]
+    assert tb["balance"] in ("ok", "fails") and isinstance(tb["reasons"], list)
+    assert tb["balance"] == "fails"  # 4 snapshots of a 0.01 s run cannot balance
+    for col in ("sigma_T_err", "deviatoric_fraction_err", "u_theta_err", "solid_fraction_err",
+                "sigma_k_T", "kinetic_fraction", "torque_profile", "shear_rate_local", "sigma_T_no_spikes"):
+        assert col in bins.columns, col
+    assert set(ts["steady"]) <= {0, 1} and ts["steady"].sum() == bins["n_snapshots"].iloc[0]
+    assert (bins["sigma_k_T"] >= 0).all()

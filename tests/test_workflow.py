@@ -40,10 +40,10 @@ def test_smoke_outputs(smoke):
     study = work / "results" / "smoke"
     spec = yaml.safe_load(cfg.read_text())
     runs = [f"alpha{v:g}" for v in spec["studies"]["smoke"]["vary"]["solid_fraction"]]
-    for name in ("bins.csv", "deviatoric_fraction.png", "sigma_T.png"):
+    for name in ("bins.csv", "summary.csv", "deviatoric_fraction.png", "sigma_T.png", "velocity.png", "torque.png"):
         assert (study / name).stat().st_size > 0
     for run in runs:
-        for name in ("deck.lmp", "atoms.data", "scene.json", "run.json", "log.lammps", "bins.csv",
+        for name in ("deck.lmp", "atoms.data", "scene.json", "run.json", "log.lammps", "bins.csv", "summary.json",
                      "timeseries.csv", "timeseries.png", "logs/simulate.log"):
             assert (study / run / name).exists(), name
     table = pd.read_csv(study / "bins.csv")
@@ -64,7 +64,7 @@ def test_bins_recomputed_independently_from_snapshots(smoke):
         area = np.pi * (edges[1:] ** 2 - edges[:-1] ** 2)
         acc, n = np.zeros((sc.n_bins, 3)), 0
         for t, df in run.snapshots():
-            if t < sc.transient - 1e-12:
+            if t < run.summary["cut"] - 1e-12:
                 continue
             n += 1
             for row in df.itertuples():

@@ -10,6 +10,9 @@ rule bin_run:
     output:
         bins=f"{RESULTS}/{{study}}/{{run}}/bins.csv",
         timeseries=f"{RESULTS}/{{study}}/{{run}}/timeseries.csv",
+        summary=f"{RESULTS}/{{study}}/{{run}}/summary.json",
+    params:
+        analysis=analysis_params,
     log:
         f"{RESULTS}/{{study}}/{{run}}/logs/bin_run.log",
     script:
@@ -20,7 +23,8 @@ rule study_table:
     input:
         study_bins,
     output:
-        f"{RESULTS}/{{study}}/bins.csv",
+        bins=f"{RESULTS}/{{study}}/bins.csv",
+        summary=f"{RESULTS}/{{study}}/summary.csv",
     params:
         run_dirs=run_dirs,
     log:

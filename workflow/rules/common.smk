@@ -32,9 +32,14 @@ def scene_of(wildcards):
     return SCENES[(wildcards.study, wildcards.run)]
 
 
-def scene_params(wildcards):
-    """The scene's parameters: a change reruns the run and everything after it."""
-    return scene_of(wildcards).parameters()
+def simulation_params(wildcards):
+    """The parameters of the engine run: a change reruns the run and everything after it."""
+    return scene_of(wildcards).simulation_parameters()
+
+
+def analysis_params(wildcards):
+    """The parameters of the analysis (bins, weights, cut): a change only re-bins."""
+    return scene_of(wildcards).analysis_parameters()
 
 
 def run_dirs(wildcards):
@@ -51,8 +56,8 @@ def all_targets():
     """Every study's figures and tables, and every run's time-development plot."""
     out = []
     for study, scenes in STUDIES.items():
-        out += [f"{RESULTS}/{study}/bins.csv",
-                f"{RESULTS}/{study}/deviatoric_fraction.png",
-                f"{RESULTS}/{study}/sigma_T.png"]
+        out += [f"{RESULTS}/{study}/{name}" for name in
+                ("bins.csv", "summary.csv", "deviatoric_fraction.png", "sigma_T.png",
+                 "velocity.png", "torque.png")]
         out += [f"{RESULTS}/{study}/{s.name}/timeseries.png" for s in scenes]
     return out

@@ -10,7 +10,7 @@ rule render_deck:
         data=f"{RESULTS}/{{study}}/{{run}}/atoms.data",
         scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
     params:
-        scene=scene_params,
+        scene=simulation_params,
     log:
         f"{RESULTS}/{{study}}/{{run}}/logs/render_deck.log",
     script:

@@ -15,6 +15,16 @@ rule plot_study:
             caption="../report/sigma_T.rst",
             category="{study}",
         ),
+        velocity=report(
+            f"{RESULTS}/{{study}}/velocity.png",
+            caption="../report/velocity.rst",
+            category="{study}",
+        ),
+        torque=report(
+            f"{RESULTS}/{{study}}/torque.png",
+            caption="../report/torque.rst",
+            category="{study}",
+        ),
     log:
         f"{RESULTS}/{{study}}/logs/plot_study.log",
     script:
@@ -25,6 +35,7 @@ rule plot_timeseries:
     input:
         timeseries=f"{RESULTS}/{{study}}/{{run}}/timeseries.csv",
         scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+        summary=f"{RESULTS}/{{study}}/{{run}}/summary.json",
     output:
         report(
             f"{RESULTS}/{{study}}/{{run}}/timeseries.png",

@@ -119,7 +119,12 @@ properties:
         type: number
         minimum: 0
         default: 2
-        description: Initial period discarded from time averages [s] (thesis 2 s); must be shorter than time.
+        description: Fixed initial period discarded from time averages [s] (thesis 2 s), used when transient_method is fixed; must be shorter than time.
+      transient_method:
+        type: string
+        enum: [mser, fixed]
+        default: mser
+        description: How the start of the steady state is chosen - mser (detected from the domain sigma_D series, MSER-5) or fixed (the transient key).
       sample_interval:
         type: number
         exclusiveMinimum: 0

@@ -10,11 +10,11 @@ The data path, one module per stage::
 __version__ = "0.1.0"
 
 
-def load_run(run_dir):
-    """Open a finished run directory; see :class:`shearcell.runs.Run`."""
+def load_run(run_dir, analysis=None):
+    """Open a finished run directory; see :func:`shearcell.runs.load_run`."""
     from .runs import load_run as _load_run
 
-    return _load_run(run_dir)
+    return _load_run(run_dir, analysis)
 
 
 __all__ = ["__version__", "load_run"]

@@ -102,6 +102,16 @@ def with_defaults(config: dict[str, Any], schema: dict[str, Any] | None = None) 
     return out
 
 
+def scene_defaults() -> dict[str, Any]:
+    """The schema's default scene."""
+    return with_defaults({"studies": {}})["scene"]
+
+
+def scene_from(study: str, name: str, params: dict[str, Any]) -> Scene:
+    """A Scene from a (possibly partial) parameter mapping; missing keys take the schema defaults."""
+    return Scene(study=study, name=name, **{**scene_defaults(), **params})
+
+
 def check(config: dict[str, Any], schema: dict[str, Any] | None = None) -> None:
     """Validate a raw config; raise :class:`ConfigError` with one line on the first problem."""
     schema = schema or load_schema()

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import os
 import re
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,7 @@ from typing import Any
 import jinja2
 import numpy as np
 
-from . import __version__
+from . import __version__, atomic
 from .packing import Packing, initial_velocities, pack
 from .scene import Scene
 
@@ -148,12 +147,6 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path: Path,
                      outputs: str = "stress") -> Packing:
     """Pack the scene and write its deck, data file and ``scene.json`` (each atomically).
@@ -165,8 +158,6 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
     Packing
         The placement written, with its achieved solid fraction.
     """
-    import json
-
     packing = pack(scene)
     velocities = initial_velocities(packing.n, scene.agitation, scene.seed)
     for p in (deck_path, data_path, scene_path):
@@ -174,7 +165,7 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
     record = scene.to_json()
     record["packing"] = {"n_particles": packing.n, "spacing": packing.spacing,
                          "solid_fraction": packing.solid_fraction}
-    _write_atomic(Path(data_path), render_data(scene, packing, velocities))
-    _write_atomic(Path(deck_path), render_deck(scene, outputs))
-    _write_atomic(Path(scene_path), json.dumps(record, indent=2) + "\n")
+    atomic.write_text(data_path, render_data(scene, packing, velocities))
+    atomic.write_text(deck_path, render_deck(scene, outputs))
+    atomic.write_json(scene_path, record)
     return packing

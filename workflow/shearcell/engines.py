@@ -6,7 +6,6 @@ everything downstream (force moments, bins, tables) has one code path.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import re
@@ -23,7 +22,7 @@ from typing import Any, TextIO
 import numpy as np
 import pandas as pd
 
-from . import __version__
+from . import __version__, atomic
 from .dumps import DumpError, read_frames
 
 INSTALL_HINT = {"lammps": "pip install 'lammps[mpi]'"}
@@ -164,9 +163,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         "finished": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     if meta_path is not None:
-        tmp = Path(str(meta_path) + ".tmp")
-        tmp.write_text(json.dumps(meta, indent=2) + "\n")
-        os.replace(tmp, meta_path)
+        atomic.write_json(meta_path, meta)
     return meta
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -19,16 +20,20 @@ def _save(fig, path: str | Path) -> None:
 
 def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, path: str | Path,
             log: bool = False) -> None:
-    """One curve per run of ``column`` against x/d (thesis figs 4.4-4.5 style).
+    """One curve per run of ``column`` against x/d, with error bars where the table has them.
 
     Parameters
     ----------
     table : DataFrame
-        The study's long bin table (columns ``run, x_over_d`` and ``column``).
+        The study's long bin table (columns ``run, x_over_d``, ``column`` and
+        optionally ``column + "_err"``, the standard error).
     """
     fig, ax = plt.subplots(figsize=(6, 4))
+    err = f"{column}_err"
     for run, part in table.groupby("run", sort=False):
-        ax.plot(part["x_over_d"], part[column], marker="o", ms=4, label=str(run))
+        yerr = part[err] if err in part else None
+        ax.errorbar(part["x_over_d"], part[column], yerr=yerr, marker="o", ms=4, capsize=2,
+                    label=str(run))
     ax.set_xlabel("distance from inner ring x / d [-]")
     ax.set_ylabel(ylabel)
     if log:
@@ -39,15 +44,50 @@ def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, path: str
     _save(fig, path)
 
 
-def time_development(ts: pd.DataFrame, transient: float, title: str, path: str | Path) -> None:
-    """Domain-averaged sigma_D per snapshot and its 0.4 s moving average (thesis fig 4.1)."""
+def time_development(ts: pd.DataFrame, summary: dict[str, Any], title: str, path: str | Path) -> None:
+    """Domain-averaged sigma_D per snapshot, its 0.4 s moving average, the cut and the spikes (fig 4.1)."""
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(ts["time"], ts["sigma_D"], color="0.7", lw=0.8, label=r"$\sigma_D$ snapshot")
     ax.plot(ts["time"], ts["sigma_D_ma"], color="C0", lw=1.8, label=r"$\sigma_D$, 0.4 s moving average")
-    ax.axvline(transient, color="C3", ls="--", lw=1, label=f"transient cut {transient:g} s")
+    ax.axvline(summary["steady_state_start"], color="C2", ls="-", lw=1,
+               label=f"steady from {summary['steady_state_start']:.2g} s (MSER-5)")
+    ax.axvline(summary["cut"], color="C3", ls="--", lw=1, label=f"averages from {summary['cut']:.2g} s")
+    if "spike" in ts and ts["spike"].any():
+        sp = ts[ts["spike"] == 1]
+        ax.plot(sp["time"], sp["sigma_D"], "v", color="C1", ms=5, label=f"spikes ({len(sp)})")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(r"domain mean $\sigma_D$ [Pa]")
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def velocity(table: pd.DataFrame, title: str, path: str | Path) -> None:
+    """u_theta / (Omega R) against x/d on a log scale, one curve per run, with error bars."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for run, part in table.groupby("run", sort=False):
+        ax.errorbar(part["x_over_d"], part["u_theta_norm"], yerr=part.get("u_theta_norm_err"),
+                    marker="o", ms=4, capsize=2, label=str(run))
+    ax.set_yscale("log")
+    ax.set_xlabel("distance from inner ring x / d [-]")
+    ax.set_ylabel(r"$u_\theta / (\Omega R)$ [-]")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    _save(fig, path)
+
+
+def torque(table: pd.DataFrame, title: str, path: str | Path) -> None:
+    """Torque carried across each radius (contacts + streaming) per run: flat when balanced."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for run, part in table.groupby("run", sort=False):
+        ax.errorbar(part["x_over_d"], part["torque_profile"], yerr=part.get("torque_profile_err"),
+                    marker="o", ms=4, capsize=2, label=str(run))
+    ax.set_yscale("log")
+    ax.set_xlabel("distance from inner ring x / d [-]")
+    ax.set_ylabel(r"$2\pi r^2 h\,(\sigma_{r\theta}+\sigma^k_{r\theta})$ [N m]")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
     _save(fig, path)

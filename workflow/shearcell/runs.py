@@ -7,6 +7,7 @@ Layout of a run directory (written by the workflow)::
     log.lammps      engine log;  run.json  engine version, timings, commit
     atoms.dump      per-atom snapshots;  contacts.dump  pair contacts
     bins.csv        radial bin table;  timeseries.csv  domain averages per snapshot
+    summary.json    analysis parameters, steady-state start, torque balance, spikes
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ from typing import Any
 import pandas as pd
 
 from .engines import READERS, Frame
-from .scene import Scene
+from .config import scene_defaults
+from .scene import ANALYSIS_KEYS, Scene
 from .stress import engine_moments, force_moments
 
 SNAPSHOT_COLUMNS = ["id", "radius", "x", "y", "vx", "vy", "omega", "mxx", "mxy", "myx", "myy"]
@@ -68,13 +70,20 @@ class Run:
         The scene the run was rendered from.
     """
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, analysis: dict[str, Any] | None = None):
         self.path = Path(path)
         scene_file = self.path / "scene.json"
         if not scene_file.exists():
             raise FileNotFoundError(f"{self.path} is not a shearcell run directory (no scene.json)")
         self.record: dict[str, Any] = json.loads(scene_file.read_text())
-        self.scene = Scene.from_json(self.record)
+        if analysis is None:
+            summary = self.path / "summary.json"
+            if summary.exists():
+                analysis = json.loads(summary.read_text())["analysis"]
+            else:
+                defaults = scene_defaults()
+                analysis = {k: defaults[k] for k in ANALYSIS_KEYS}
+        self.scene = Scene.from_json(self.record, analysis)
 
     @property
     def meta(self) -> dict[str, Any]:
@@ -107,9 +116,18 @@ class Run:
         """Domain averages per snapshot ``timeseries.csv``."""
         return pd.read_csv(self.path / "timeseries.csv")
 
+    @cached_property
+    def summary(self) -> dict[str, Any]:
+        """Per-run figures ``summary.json``: steady state, torque balance, spikes, shear band."""
+        return json.loads((self.path / "summary.json").read_text())
 
-def load_run(run_dir: str | Path) -> Run:
+
+def load_run(run_dir: str | Path, analysis: dict[str, Any] | None = None) -> Run:
     """Open a run directory written by the workflow.
+
+    ``analysis`` overrides the analysis parameters (``n_bins``, ``weights``,
+    ``transient``, ``transient_method``, ``thickness``); by default they are
+    those recorded in ``summary.json``.
 
     Examples
     --------
@@ -118,4 +136,4 @@ def load_run(run_dir: str | Path) -> Run:
     ...     print(t, df[["mxx", "myy"]].sum().values)
     >>> run.bins[["x_over_d", "sigma_T", "deviatoric_fraction"]]  # doctest: +SKIP
     """
-    return Run(run_dir)
+    return Run(run_dir, analysis)

@@ -16,6 +16,10 @@ from typing import Any
 
 from . import contact
 
+#: Keys that only change the analysis of a run, not the simulation: changing
+#: them re-bins the snapshots but never reruns the engine.
+ANALYSIS_KEYS = ("transient", "transient_method", "n_bins", "weights", "thickness")
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -41,6 +45,7 @@ class Scene:
     n_res: float
     time: float
     transient: float
+    transient_method: str
     sample_interval: float
     n_bins: int
     weights: str
@@ -120,16 +125,24 @@ class Scene:
 
     # ---- identity ---------------------------------------------------------
     def parameters(self) -> dict[str, Any]:
-        """The physical parameters only (no study or run name)."""
+        """All parameters (no study or run name)."""
         d = asdict(self)
         d.pop("study")
         d.pop("name")
         return d
 
+    def simulation_parameters(self) -> dict[str, Any]:
+        """The parameters that define the engine run (all but :data:`ANALYSIS_KEYS`)."""
+        return {k: v for k, v in self.parameters().items() if k not in ANALYSIS_KEYS}
+
+    def analysis_parameters(self) -> dict[str, Any]:
+        """The parameters of the analysis only (:data:`ANALYSIS_KEYS`)."""
+        return {k: getattr(self, k) for k in ANALYSIS_KEYS}
+
     @property
     def hash(self) -> str:
-        """Stable 12-hex-digit hash of the parameters (signac-style run id)."""
-        blob = json.dumps(self.parameters(), sort_keys=True, separators=(",", ":"))
+        """Stable 12-hex-digit hash of the simulation parameters (signac-style run id)."""
+        blob = json.dumps(self.simulation_parameters(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
     def derived(self) -> dict[str, float | int]:
@@ -151,16 +164,16 @@ class Scene:
         }
 
     def to_json(self) -> dict[str, Any]:
-        """The record written to ``scene.json``."""
+        """The record written to ``scene.json`` (simulation parameters only)."""
         return {
             "study": self.study,
             "name": self.name,
             "hash": self.hash,
-            "parameters": self.parameters(),
+            "parameters": self.simulation_parameters(),
             "derived": self.derived(),
         }
 
     @classmethod
-    def from_json(cls, record: dict[str, Any]) -> "Scene":
-        """Rebuild a scene from a ``scene.json`` record."""
-        return cls(study=record["study"], name=record["name"], **record["parameters"])
+    def from_json(cls, record: dict[str, Any], analysis: dict[str, Any]) -> "Scene":
+        """Rebuild a scene from a ``scene.json`` record and the analysis parameters."""
+        return cls(study=record["study"], name=record["name"], **{**record["parameters"], **analysis})

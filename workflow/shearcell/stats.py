@@ -11,9 +11,10 @@ Methods (documented in docs/statistics.md):
   to 10 samples and 2000 samples, the error matches the true scatter of the
   mean within 5 % (shorter blocks, 2 tau_int, underestimate it by 20 %). The
   effective number of independent samples is ``n / (2 tau_int)``.
-* **Steady-state start** — MSER (White 1997): the truncation point d that
-  minimises ``sum_{i>=d} (x_i - mean_d)^2 / (n - d)^2``, searched over the
-  first half of the series.
+* **Steady-state start** — MSER-5 (White 1997; Franklin & White 2008): on
+  means of 5 consecutive samples, the truncation point d that minimises
+  ``sum_{i>=d} (x_i - mean_d)^2 / (n - d)^2``, searched over the first half
+  of the series.
 * **Spikes** — samples more than ``k`` robust standard deviations above the
   median, the robust standard deviation being 1.4826 x the median absolute
   deviation; default k = 6.
@@ -115,9 +116,17 @@ def block_mean(samples: np.ndarray) -> MeanError:
     return MeanError(mean.reshape(shape), err.reshape(shape), neff.reshape(shape), blocks.reshape(shape))
 
 
-def mser_start(x: np.ndarray) -> int:
-    """Index where the steady part of a series starts (MSER over the first half)."""
+def mser_start(x: np.ndarray, batch: int = 1) -> int:
+    """Index where the steady part of a series starts (MSER over the first half).
+
+    With ``batch > 1`` the rule is applied to means of ``batch`` consecutive
+    samples (MSER-5 for batch = 5), which tames single spikes; the returned
+    index is in samples of ``x``.
+    """
     x = np.asarray(x, dtype=float)
+    if batch > 1:
+        nb = x.size // batch
+        return batch * mser_start(x[: nb * batch].reshape(nb, batch).mean(axis=1))
     n = x.size
     if n < 4:
         return 0

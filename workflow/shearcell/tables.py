@@ -1,51 +1,77 @@
-"""Per-run tables: the radial bin table and the domain time series.
+"""Per-run tables: the radial bin table, the domain time series and the run summary.
 
-``bins.csv`` (one row per radial bin, averaged over the snapshots after the transient):
+``bins.csv`` (one row per radial bin, averaged over the steady snapshots):
 
-==========================  =======  ==================================================
-column                      unit     meaning
-==========================  =======  ==================================================
-bin                         -        0 at the inner ring
-r_lo, r_hi, r_mid           m        bin edges and middle radius
-x_over_d                    -        (r_mid - R) / d, distance from the inner ring
-area                        m^2      bin area A_b
-solid_fraction              -        sum_p w A^p / A_b (eq 2.14 per bin), time mean
-sigma_rr, sigma_tt          Pa       polar normal stresses, compression positive
-sigma_rt                    Pa       polar shear stress (symmetric part)
-sigma_T                     Pa       trace sigma_rr + sigma_tt
-sigma_D                     Pa       in-plane deviatoric stress (max shear stress)
-deviatoric_fraction         -        sigma_D / sigma_T
-sigma_D_3d                  Pa       thesis eq 2.10 with the out-of-plane stress zero
-deviatoric_fraction_3d      -        sigma_D_3d / sigma_T (thesis-comparable)
-u_theta                     m/s      weighted mean azimuthal velocity
-u_theta_norm                -        u_theta / (Omega R)
-n_snapshots                 -        snapshots averaged
-t_from                      s        first snapshot time used
-==========================  =======  ==================================================
+============================  =======  ================================================
+column                        unit     meaning
+============================  =======  ================================================
+bin                           -        0 at the inner ring
+r_lo, r_hi, r_mid             m        bin edges and middle radius
+x_over_d                      -        (r_mid - R) / d, distance from the inner ring
+area                          m^2      bin area A_b
+solid_fraction                -        sum_p w A^p / A_b (eq 2.14 per bin)
+sigma_rr, sigma_tt            Pa       polar normal stresses, compression positive
+sigma_rt                      Pa       polar shear stress (symmetric part)
+sigma_T                       Pa       trace sigma_rr + sigma_tt
+sigma_D                       Pa       in-plane deviatoric stress (max shear stress)
+deviatoric_fraction           -        sigma_D / sigma_T
+sigma_D_3d                    Pa       thesis eq 2.10 with the out-of-plane stress zero
+deviatoric_fraction_3d        -        sigma_D_3d / sigma_T (thesis-comparable)
+u_theta                       m/s      weighted mean azimuthal velocity
+u_theta_norm                  -        u_theta / (Omega R)
+<quantity>_err                as is    standard error of the time mean (block averaging)
+n_eff                         -        effectively independent samples (of sigma_T)
+sigma_k_rr, _tt, _rt, _T      Pa       kinetic (streaming) stress sum w m v'v' / (A_b h),
+                                       v' relative to the mean u_theta(r)
+kinetic_fraction              -        sigma_k_T / (sigma_T + sigma_k_T)
+torque_profile(_err)          N m      2 pi r_mid^2 h (sigma_rt + sigma_k_rt): the torque
+                                       carried across radius r_mid by contacts and
+                                       streaming; in a steady state without base friction
+                                       it is the same at every radius and equals the
+                                       inner-ring torque
+shear_rate_local              1/s      |du/dr - u/r| / 2 (eq 2.15), from u_theta(r)
+sigma_T_no_spikes, ...        Pa, -    sigma_T, sigma_D, deviatoric_fraction without the
+                                       snapshots flagged as spikes
+n_snapshots                   -        snapshots averaged
+t_from                        s        first snapshot time used
+============================  =======  ================================================
 
 Bin stress (eq 3.5 with V^p sigma^p = M^p): ``sigma_b = -(1 / (A_b h)) sum_p w_p M^p``
 in each particle's polar frame, h the cell thickness (default d), time-averaged
-component by component; the invariants are those of the time-averaged tensor.
+component by component; the invariants are those of the time-averaged tensor,
+their errors by the delta method on the per-snapshot series.
 
 ``timeseries.csv`` (one row per snapshot): ``time [s]``, ``sigma_D, sigma_T [Pa]``
 (area-weighted means of the bin values), ``deviatoric_fraction``, their trailing
 0.4 s moving averages ``sigma_D_ma, sigma_T_ma`` (thesis fig 4.1),
 ``kinetic_energy [J]`` (translation + rotation), ``n_contacts``,
 ``n_wall_contacts``, ``torque_inner, torque_outer [N m]`` (z torque of each ring
-on the particles about the axis).
+on the particles about the axis), ``steady`` (1 for the snapshots averaged),
+``spike`` (1 for flagged spikes).
+
+``summary.json``: the analysis parameters, the detected steady-state start and
+the cut used, the torque balance (ring torques with errors, their ratio, the
+spread and chi^2/dof of the torque profile, a verdict with reasons), the spikes
+(time, sigma_D, robust z, location), the shear-band width and the shear rates.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
-from . import binning, stress
+from . import atomic, binning, stats, stress
 from .runs import Run, snapshot_table
 from .scene import Scene
 
 #: Window of the moving average in the time-development plot (thesis fig 4.1) [s].
 MOVING_AVERAGE_WINDOW = 0.4
+#: MSER batch size (MSER-5).
+MSER_BATCH = 5
+#: Sign that makes the torque profile positive when it carries the inner ring's drive.
+TORQUE_SIGN = 1.0
 #: Inertia factor I / (m r^2).
 INERTIA_FACTOR = {"sphere": 0.4, "disc": 0.5}
 
@@ -56,7 +82,7 @@ def bin_sums(df: pd.DataFrame, scene: Scene, edges: np.ndarray) -> dict[str, np.
     Parameters
     ----------
     df : DataFrame
-        A snapshot from :meth:`Run.snapshots` (needs ``radius, x, y, vx, vy, mxx..myy``).
+        A snapshot from :meth:`Run.snapshots` (needs ``radius, mass, x, y, vx, vy, mxx..myy``).
     scene : Scene
         For the weight method.
     edges : numpy.ndarray
@@ -66,7 +92,8 @@ def bin_sums(df: pd.DataFrame, scene: Scene, edges: np.ndarray) -> dict[str, np.
     -------
     dict
         ``m`` (n_bins, 2, 2) sum of w M^p in polar components [N m]; ``area``
-        sum of w A^p [m^2]; ``w`` sum of weights; ``wu`` sum of w u_theta [m/s].
+        sum of w A^p [m^2]; ``w`` sum of weights; ``wu`` sum of w u_theta [m/s];
+        ``kin`` (n_bins, 6) sums of w m times (1, v_r, v_t, v_r^2, v_r v_t, v_t^2).
     """
     x, y = df["x"].to_numpy(), df["y"].to_numpy()
     a = df["radius"].to_numpy()
@@ -74,9 +101,13 @@ def bin_sums(df: pd.DataFrame, scene: Scene, edges: np.ndarray) -> dict[str, np.
     w = binning.weights(r, a, edges, scene.weights)
     m = df[["mxx", "mxy", "myx", "myy"]].to_numpy().reshape(-1, 2, 2)
     mp = stress.to_polar(m, x, y).reshape(-1, 4)
-    u_theta = (x * df["vy"].to_numpy() - y * df["vx"].to_numpy()) / r
+    vx, vy = df["vx"].to_numpy(), df["vy"].to_numpy()
+    v_r = (x * vx + y * vy) / r
+    v_t = (x * vy - y * vx) / r
+    mass = df["mass"].to_numpy()
+    kin = np.stack([mass, mass * v_r, mass * v_t, mass * v_r**2, mass * v_r * v_t, mass * v_t**2], 1)
     return {"m": (w.T @ mp).reshape(-1, 2, 2), "area": w.T @ (np.pi * a**2),
-            "w": w.sum(axis=0), "wu": w.T @ u_theta}
+            "w": w.sum(axis=0), "wu": w.T @ v_t, "kin": w.T @ kin}
 
 
 def bin_stress(m_sum: np.ndarray, areas: np.ndarray, thickness: float) -> dict[str, np.ndarray]:
@@ -111,75 +142,245 @@ def moving_average(t: np.ndarray, v: np.ndarray, window: float) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)
 
 
-def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Bin table and time series of a run (see the module docstring for the columns)."""
+def kinetic_stress(kin: np.ndarray, areas: np.ndarray, thickness: float) -> dict[str, np.ndarray]:
+    """Kinetic (streaming) stress per snapshot and bin, compression positive [Pa].
+
+    ``sigma^k = sum_p w m v' (x) v' / (A_b h)`` in polar components, with
+    ``v' = v - u(r) e_theta`` and u(r) the mass-weighted mean azimuthal
+    velocity of the bin over all the given snapshots.
+
+    Parameters
+    ----------
+    kin : numpy.ndarray
+        ``(n_snapshots, n_bins, 6)`` weighted sums of m (1, v_r, v_t, v_r^2,
+        v_r v_t, v_t^2) from :func:`bin_sums`.
+    areas : numpy.ndarray
+        Bin areas [m^2].
+    thickness : float
+        Cell thickness [m].
+
+    Returns
+    -------
+    dict
+        ``rr, tt, rt``: arrays ``(n_snapshots, n_bins)``.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.nan_to_num(kin[..., 2].sum(axis=0) / kin[..., 0].sum(axis=0))
+    v = areas * thickness
+    return {"rr": kin[..., 3] / v,
+            "rt": (kin[..., 4] - u * kin[..., 1]) / v,
+            "tt": (kin[..., 5] - 2 * u * kin[..., 2] + u**2 * kin[..., 0]) / v}
+
+
+def local_shear_rate(r: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Eq 2.15 in the plane: ``|du/dr - u/r| / 2`` from a velocity profile u(r) [1/s].
+
+    Zero for a rigid rotation u = omega r.
+    """
+    if r.size < 2:
+        return np.full(r.shape, np.nan)
+    return 0.5 * np.abs(np.gradient(u, r) - u / r)
+
+
+def shear_band_width(x: np.ndarray, u_norm: np.ndarray, floor: float = 0.01) -> float:
+    """e-folding length of u_theta / (Omega R) away from the inner ring, in diameters.
+
+    Fits ``ln u = ln A - x / w`` over the bins from the ring outwards while
+    ``u > floor``; NaN when fewer than two bins qualify or u does not decay.
+    """
+    ok = np.isfinite(u_norm) & (u_norm > floor)
+    n = len(ok) if ok.all() else int(np.argmin(ok))
+    if n < 2:
+        return float("nan")
+    slope = np.polyfit(x[:n], np.log(u_norm[:n]), 1)[0]
+    return float(-1.0 / slope) if slope < 0 else float("nan")
+
+
+#: chi^2/dof above 1 + BALANCE_SIGMAS * sqrt(2/dof) fails the torque balance.
+BALANCE_SIGMAS = 3.0
+#: Fewer effectively independent samples than this cannot test the balance.
+MIN_EFFECTIVE_SAMPLES = 10
+
+
+def _linearised_errors(snap: dict[str, np.ndarray], inv: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Standard errors of sigma_D and sigma_D/sigma_T of the mean tensor (delta method)."""
+    a_t = 0.5 * (snap["sigma_rr"] - snap["sigma_tt"])
+    a_m = 0.5 * (inv["sigma_rr"] - inv["sigma_tt"])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d_lin = (a_m * a_t + inv["sigma_rt"] * snap["sigma_rt"]) / inv["sigma_D"]
+        f_lin = d_lin / inv["sigma_T"] - inv["sigma_D"] * snap["sigma_T"] / inv["sigma_T"] ** 2
+    return {"sigma_D": stats.block_mean(d_lin).error,
+            "deviatoric_fraction": stats.block_mean(f_lin).error}
+
+
+def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stats.MeanError,
+                   late_start: bool) -> dict[str, Any]:
+    """Torque-balance figures of a run (see the module docstring)."""
+    p, e = profile.mean, profile.error
+    good = np.isfinite(p) & np.isfinite(e) & (e > 0)
+    out: dict[str, Any] = {
+        "torque_inner": float(inner.mean), "torque_inner_err": float(inner.error),
+        "torque_outer": float(outer.mean), "torque_outer_err": float(outer.error),
+        "inner_over_outer": float(-inner.mean / outer.mean) if outer.mean else float("nan"),
+    }
+    reasons = []
+    if good.sum() >= 2:
+        wt = 1.0 / e[good] ** 2
+        mu = float(np.sum(wt * p[good]) / wt.sum())
+        dof = int(good.sum() - 1)
+        chi2 = float(np.sum(wt * (p[good] - mu) ** 2)) / dof
+        out.update(profile_mean=mu, profile_mean_err=float(wt.sum() ** -0.5),
+                   profile_spread=float(np.std(p[good]) / abs(mu)) if mu else float("nan"),
+                   chi2_dof=chi2, dof=dof)
+        if chi2 > 1 + BALANCE_SIGMAS * np.sqrt(2.0 / dof):
+            reasons.append(f"torque profile not constant across the gap (chi2/dof = {chi2:.2f})")
+    else:
+        reasons.append("too few bins with an error bar")
+    ring_err = float(np.hypot(inner.error, outer.error))
+    if np.isfinite(ring_err) and abs(inner.mean + outer.mean) > BALANCE_SIGMAS * ring_err:
+        reasons.append(f"inner and outer ring torques differ beyond {BALANCE_SIGMAS:g} standard errors")
+    n_eff = float(np.nanmedian(profile.n_eff)) if profile.n_eff.size else 0.0
+    if n_eff < MIN_EFFECTIVE_SAMPLES:
+        reasons.append(f"too few independent samples (n_eff = {n_eff:.1f})")
+    if late_start:
+        reasons.append("not yet steady (the detected steady state starts in the second half)")
+    out["balance"] = "ok" if not reasons else "fails"
+    out["reasons"] = reasons
+    return out
+
+
+def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
+    """Bin table, time series and summary of a run (see the module docstring)."""
     scene = run.scene
     edges = binning.bin_edges(scene.inner_radius, scene.outer_radius, scene.n_bins)
     areas = binning.bin_areas(edges)
+    r_mid = 0.5 * (edges[:-1] + edges[1:])
     h = scene.cell_thickness
     rows, sums = [], []
     for frame in run.frames():
         df = snapshot_table(frame)
-        s = bin_sums(df, scene, edges)
-        snap = bin_stress(s["m"], areas, h)
+        sums.append(bin_sums(df, scene, edges))
         at = frame.atoms
         inertia = INERTIA_FACTOR[scene.inertia] * at["mass"] * at["radius"] ** 2
         ke = 0.5 * (at["mass"] * (at["vx"] ** 2 + at["vy"] ** 2) + inertia * at["omega"] ** 2).sum()
         wl = frame.walls
         tz = (wl["cx"] * wl["fy"] - wl["cy"] * wl["fx"]).to_numpy()
         code = wl["wall"].to_numpy()
-        rows.append({
-            "time": frame.time,
-            "sigma_D": float(np.sum(areas * snap["sigma_D"]) / areas.sum()),
-            "sigma_T": float(np.sum(areas * snap["sigma_T"]) / areas.sum()),
-            "kinetic_energy": float(ke),
-            "n_contacts": len(frame.contacts),
-            "n_wall_contacts": len(wl),
-            "torque_inner": float(tz[code == 0].sum()),
-            "torque_outer": float(tz[code == 1].sum()),
-        })
-        sums.append(s)
-    if not rows:
-        raise ValueError(f"{run.path}: no snapshots to analyse")
+        rows.append({"time": frame.time, "kinetic_energy": float(ke), "n_contacts": len(frame.contacts),
+                     "n_wall_contacts": len(wl), "torque_inner": float(tz[code == 0].sum()),
+                     "torque_outer": float(tz[code == 1].sum())})
+    if len(rows) < 2:
+        raise ValueError(f"{run.path}: {len(rows)} snapshot(s); at least 2 are needed")
+    m_all = np.stack([s["m"] for s in sums])
+    snap = bin_stress(m_all, areas, h)
     ts = pd.DataFrame(rows)
+    t = ts["time"].to_numpy()
+    ts.insert(1, "sigma_D", snap["sigma_D"] @ areas / areas.sum())
+    ts.insert(2, "sigma_T", snap["sigma_T"] @ areas / areas.sum())
     with np.errstate(divide="ignore", invalid="ignore"):
         ts.insert(3, "deviatoric_fraction", ts["sigma_D"] / ts["sigma_T"])
-    t = ts["time"].to_numpy()
     ts.insert(4, "sigma_D_ma", moving_average(t, ts["sigma_D"].to_numpy(), MOVING_AVERAGE_WINDOW))
     ts.insert(5, "sigma_T_ma", moving_average(t, ts["sigma_T"].to_numpy(), MOVING_AVERAGE_WINDOW))
 
-    use = t >= scene.transient - 1e-9 * scene.timestep
-    if not use.any():
-        raise ValueError(f"{run.path}: no snapshot after the transient ({scene.transient} s)")
+    # ---- steady state ------------------------------------------------------
+    i_steady = stats.mser_start(ts["sigma_D"].to_numpy(), batch=MSER_BATCH)
+    t_steady = float(t[i_steady])
+    t_cut = t_steady if scene.transient_method == "mser" else scene.transient
+    use = t >= t_cut - 1e-9 * scene.timestep
+    if use.sum() < 2:
+        raise ValueError(f"{run.path}: fewer than 2 snapshots after the cut at {t_cut:g} s")
     idx = np.flatnonzero(use)
-    inv = bin_stress(np.stack([sums[i]["m"] for i in idx]).mean(axis=0), areas, h)
-    area_sum = np.mean([sums[i]["area"] for i in idx], axis=0)
-    w_sum = np.sum([sums[i]["w"] for i in idx], axis=0)
-    wu_sum = np.sum([sums[i]["wu"] for i in idx], axis=0)
+    ts["steady"] = use.astype(int)
+
+    # ---- spikes --------------------------------------------------------------
+    spike = np.zeros(t.size, dtype=bool)
+    spike[idx] = stats.spikes(ts["sigma_D"].to_numpy()[idx])
+    ts["spike"] = spike.astype(int)
+    sd = ts["sigma_D"].to_numpy()[idx]
+    med = float(np.median(sd))
+    mad = float(np.median(np.abs(sd - med)) * stats.MAD_TO_SIGMA)
+    spike_list = [{"time": float(t[i]), "sigma_D": float(ts["sigma_D"].iloc[i]),
+                   "robust_z": float((ts["sigma_D"].iloc[i] - med) / mad) if mad else float("inf"),
+                   "x_over_d": float((r_mid[np.nanargmax(snap["sigma_D"][i])] - scene.inner_radius)
+                                     / scene.diameter)}
+                  for i in np.flatnonzero(spike)]
+
+    # ---- means and errors ------------------------------------------------------
+    inv = bin_stress(m_all[idx].mean(axis=0), areas, h)
+    steady = {k: v[idx] for k, v in snap.items()}
+    errors = {k: stats.block_mean(steady[k]).error for k in ("sigma_rr", "sigma_tt", "sigma_rt")}
+    trace_stats = stats.block_mean(steady["sigma_T"])
+    errors["sigma_T"] = trace_stats.error
+    errors.update(_linearised_errors(steady, inv))
+    phi = stats.block_mean(np.stack([sums[i]["area"] for i in idx]) / areas)
     with np.errstate(divide="ignore", invalid="ignore"):
-        u_theta = np.where(w_sum > 0, wu_sum / w_sum, np.nan)
-    r_mid = 0.5 * (edges[:-1] + edges[1:])
+        u_snap = np.stack([sums[i]["wu"] / sums[i]["w"] for i in idx])
+    u = stats.block_mean(u_snap)
+    quiet = np.setdiff1d(idx, np.flatnonzero(spike))
+    no_spike = bin_stress(m_all[quiet].mean(axis=0), areas, h) if quiet.size else inv
+
+    # ---- kinetic stress ----------------------------------------------------------
+    kinetic = kinetic_stress(np.stack([sums[i]["kin"] for i in idx]), areas, h)
+    k_rr, k_tt, k_rt = (kinetic[k].mean(axis=0) for k in ("rr", "tt", "rt"))
+    k_rt_snap = kinetic["rt"]
+
+    # ---- torque balance ------------------------------------------------------------
+    # angular momentum crosses a circle by contacts and by streaming particles
+    profile = stats.block_mean(TORQUE_SIGN * 2 * np.pi * r_mid**2 * h * (steady["sigma_rt"] + k_rt_snap))
+    inner = stats.block_mean(ts["torque_inner"].to_numpy()[idx])
+    outer = stats.block_mean(ts["torque_outer"].to_numpy()[idx])
+    late = i_steady >= 0.45 * t.size
+
+    u_norm = u.mean / scene.ring_speed
+    x_over_d = (r_mid - scene.inner_radius) / scene.diameter
+    gamma_local = local_shear_rate(r_mid, u.mean)
     bins = pd.DataFrame({
         "bin": np.arange(scene.n_bins), "r_lo": edges[:-1], "r_hi": edges[1:], "r_mid": r_mid,
-        "x_over_d": (r_mid - scene.inner_radius) / scene.diameter, "area": areas,
-        "solid_fraction": area_sum / areas,
-        **{k: inv[k] for k in ("sigma_rr", "sigma_tt", "sigma_rt", "sigma_T", "sigma_D", "deviatoric_fraction", "sigma_D_3d",
-                               "deviatoric_fraction_3d")},
-        "u_theta": u_theta, "u_theta_norm": u_theta / scene.ring_speed,
+        "x_over_d": x_over_d, "area": areas,
+        "solid_fraction": phi.mean, "solid_fraction_err": phi.error,
+        **{k: inv[k] for k in ("sigma_rr", "sigma_tt", "sigma_rt", "sigma_T", "sigma_D",
+                               "deviatoric_fraction", "sigma_D_3d", "deviatoric_fraction_3d")},
+        **{f"{k}_err": v for k, v in errors.items()},
+        "u_theta": u.mean, "u_theta_err": u.error,
+        "u_theta_norm": u_norm, "u_theta_norm_err": u.error / scene.ring_speed,
+        "n_eff": trace_stats.n_eff,
+        "sigma_k_rr": k_rr, "sigma_k_tt": k_tt, "sigma_k_rt": k_rt, "sigma_k_T": k_rr + k_tt,
+        "torque_profile": profile.mean, "torque_profile_err": profile.error,
+        "shear_rate_local": gamma_local,
+        "sigma_T_no_spikes": no_spike["sigma_T"], "sigma_D_no_spikes": no_spike["sigma_D"],
+        "deviatoric_fraction_no_spikes": no_spike["deviatoric_fraction"],
         "n_snapshots": idx.size, "t_from": float(t[idx[0]]),
     })
-    return bins, ts
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bins.insert(bins.columns.get_loc("torque_profile"), "kinetic_fraction",
+                    bins["sigma_k_T"] / (bins["sigma_T"] + bins["sigma_k_T"]))
+    summary = {
+        "study": scene.study, "run": scene.name, "hash": scene.hash,
+        "analysis": scene.analysis_parameters(),
+        "n_snapshots": int(t.size), "n_steady": int(idx.size),
+        "steady_state_start": t_steady, "cut": float(t_cut),
+        "cut_method": scene.transient_method,
+        "n_eff_median": float(np.nanmedian(trace_stats.n_eff)),
+        "torque_balance": torque_balance(profile, inner, outer, late),
+        "spikes": spike_list,
+        "shear_band_width_d": shear_band_width(x_over_d, u_norm),
+        "shear_rate_tardos": scene.tardos_shear_rate,
+        "shear_rate_local_mean": float(np.nansum(gamma_local * areas) / areas.sum()),
+        "sigma_T_mean": float(np.sum(inv["sigma_T"] * areas) / areas.sum()),
+        "sigma_D_mean": float(np.sum(inv["sigma_D"] * areas) / areas.sum()),
+        "kinetic_fraction_max": float(np.nanmax(bins["kinetic_fraction"])),
+    }
+    return bins, ts, summary
 
 
 def write_csv_atomic(df: pd.DataFrame, path) -> None:
     """Write a CSV through a temporary file so that no partial table is left behind."""
-    import os
-    from pathlib import Path
+    atomic.write_text(path, df.to_csv(index=False, float_format="%.10g"))
 
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    df.to_csv(tmp, index=False, float_format="%.10g")
-    os.replace(tmp, path)
+
+def write_json_atomic(record: dict[str, Any], path) -> None:
+    """Write a JSON record (e.g. the run summary) atomically."""
+    atomic.write_json(path, record)
 
 
 def study_table(run_dirs: list[str]) -> pd.DataFrame:
@@ -197,3 +398,35 @@ def study_table(run_dirs: list[str]) -> pd.DataFrame:
             b.insert(i, k, v)
         parts.append(b)
     return pd.concat(parts, ignore_index=True)
+
+
+def study_summary(run_dirs: list[str]) -> pd.DataFrame:
+    """One row per run: parameters, steady state, headline numbers, balance, cost.
+
+    Columns: ``study, run, hash, solid_fraction`` (target), ``packing_solid_fraction``,
+    ``omega [rad/s], friction, packing, steady_state_start [s], cut [s], n_steady,
+    n_eff_median, sigma_T_mean, sigma_D_mean [Pa]`` (area-weighted over the gap),
+    ``torque_inner, torque_outer, torque_profile [N m], torque_balance, reasons,
+    n_spikes, shear_band_width_d, shear_rate_tardos, shear_rate_local_mean [1/s],
+    kinetic_fraction_max, wall_time_s, atom_steps_per_s``.
+    """
+    rows = []
+    for d in run_dirs:
+        run = Run(d)
+        s, p, tb = run.summary, run.scene.parameters(), run.summary["torque_balance"]
+        rows.append({
+            "study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
+            "solid_fraction": p["solid_fraction"],
+            "packing_solid_fraction": run.record.get("packing", {}).get("solid_fraction"),
+            "omega": p["omega"], "friction": p["friction"], "packing": p["packing"],
+            "steady_state_start": s["steady_state_start"], "cut": s["cut"], "n_steady": s["n_steady"],
+            "n_eff_median": s["n_eff_median"], "sigma_T_mean": s["sigma_T_mean"],
+            "sigma_D_mean": s["sigma_D_mean"], "torque_inner": tb["torque_inner"],
+            "torque_outer": tb["torque_outer"], "torque_profile": tb.get("profile_mean"),
+            "torque_balance": tb["balance"], "reasons": "; ".join(tb["reasons"]),
+            "n_spikes": len(s["spikes"]), "shear_band_width_d": s["shear_band_width_d"],
+            "shear_rate_tardos": s["shear_rate_tardos"], "shear_rate_local_mean": s["shear_rate_local_mean"],
+            "kinetic_fraction_max": s["kinetic_fraction_max"],
+            "wall_time_s": run.meta["wall_time_s"], "atom_steps_per_s": run.meta["atom_steps_per_s"],
+        })
+    return pd.DataFrame(rows)

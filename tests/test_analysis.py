@@ -1,0 +1,72 @@
+"""Analysis pieces on constructed cases: kinetic stress, shear rates, shear band, torque balance."""
+
+import numpy as np
+import pandas as pd
+from numpy.testing import assert_allclose
+
+from shearcell import binning, stats
+from shearcell.tables import (bin_sums, kinetic_stress, local_shear_rate, shear_band_width,
+                              torque_balance)
+
+from conftest import make_scene
+
+
+def test_rigid_rotation_has_zero_local_shear_rate():
+    r = np.linspace(0.1, 0.25, 13)
+    assert_allclose(local_shear_rate(r, 3.0 * r), 0.0, atol=1e-12)
+
+
+def test_local_shear_rate_of_couette_profile():
+    """u = C/r (Newtonian Couette, no rigid part): |du/dr - u/r| / 2 = C / r^2."""
+    r = np.linspace(0.1, 0.25, 2001)
+    gamma = local_shear_rate(r, 0.02 / r)
+    assert_allclose(gamma[5:-5], 0.02 / r[5:-5] ** 2, rtol=1e-5)
+
+
+def test_shear_band_width_of_exponential_profile():
+    x = np.arange(13) + 0.5
+    assert_allclose(shear_band_width(x, 0.3 * np.exp(-x / 2.5)), 2.5, rtol=1e-9)
+    assert np.isnan(shear_band_width(x, np.full(13, 1e-4)))
+
+
+def test_kinetic_stress_of_velocity_fluctuations():
+    """Particles on one circle, u_theta = 0.5 m/s +- 0.1 m/s: sigma^k_tt = sum m dv^2 / (A h)."""
+    scene = make_scene(inner_radius=0.1, gap=0.15, n_bins=3)
+    edges = binning.bin_edges(0.1, 0.25, 3)
+    n = 40
+    phi = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    rho = 0.175  # middle of the middle bin: each disc lies wholly in it
+    dv = np.where(np.arange(n) % 2 == 0, 0.1, -0.1)
+    vt = 0.5 + dv
+    df = pd.DataFrame({"id": np.arange(1, n + 1), "radius": 0.005, "mass": 2e-3,
+                       "x": rho * np.cos(phi), "y": rho * np.sin(phi),
+                       "vx": -vt * np.sin(phi), "vy": vt * np.cos(phi),
+                       "mxx": 0.0, "mxy": 0.0, "myx": 0.0, "myy": 0.0})
+    kin = bin_sums(df, scene, edges)["kin"][None]
+    k = kinetic_stress(kin, binning.bin_areas(edges), 0.01)
+    expected = n * 2e-3 * 0.1**2 / (binning.bin_areas(edges)[1] * 0.01)
+    assert_allclose(k["tt"][0], [0.0, expected, 0.0], atol=1e-12)
+    assert_allclose(k["rr"][0], 0.0, atol=1e-12)
+    assert_allclose(k["rt"][0], 0.0, atol=1e-12)
+
+
+def _me(values, errors):
+    values = np.asarray(values, float)
+    return stats.MeanError(values, np.asarray(errors, float), np.full(values.shape, 100.0),
+                           np.ones(values.shape, int))
+
+
+def test_torque_balance_passes_a_flat_profile_and_fails_a_step():
+    rng = np.random.default_rng(1)
+    flat = 1.0 + 0.05 * rng.normal(size=13)
+    ok = torque_balance(_me(flat, np.full(13, 0.05)), _me(1.0, 0.05), _me(-1.0, 0.05), False)
+    assert ok["balance"] == "ok" and not ok["reasons"]
+    assert_allclose(ok["inner_over_outer"], 1.0)
+    step = np.where(np.arange(13) < 6, 1.0, 2.0)
+    bad = torque_balance(_me(step, np.full(13, 0.05)), _me(1.0, 0.05), _me(-2.0, 0.05), True)
+    assert bad["balance"] == "fails"
+    text = " ".join(bad["reasons"])
+    assert "not constant" in text and "ring torques differ" in text and "not yet steady" in text
+    few = torque_balance(stats.MeanError(flat, np.full(13, 0.05), np.full(13, 3.0), np.ones(13, int)),
+                         _me(1.0, 0.05), _me(-1.0, 0.05), False)
+    assert "too few independent samples" in " ".join(few["reasons"])
