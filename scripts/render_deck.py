@@ -7,7 +7,8 @@ from shearcell.smk import logged
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "render_deck") as log:
     scene = scene_from(smk.wildcards.study, smk.wildcards.run, dict(smk.params.scene))
-    packing = write_run_inputs(scene, smk.output.deck, smk.output.data, smk.output.scene)
+    packing = write_run_inputs(scene, smk.output.deck, smk.output.data, smk.output.scene,
+                               resume_path=smk.output.resume)
     log.info("%s/%s: %d particles, %s spacing %.4g m, solid fraction %.4f (target %.4f)",
              scene.study, scene.name, packing.n, scene.packing, packing.spacing,
              packing.solid_fraction, scene.solid_fraction)

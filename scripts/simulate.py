@@ -14,6 +14,7 @@ with logged(smk.log[0], "simulate") as log:
         smk.params.engine, run_dir, Path(smk.input.deck).name, smk.log[0],
         n_steps=record["derived"]["n_steps"], n_atoms=record["packing"]["n_particles"],
         label=f"{record['study']}/{record['name']}", mpi=smk.resources.get("mpi", ""),
-        tasks=int(smk.resources.get("tasks", 1)), meta_path=smk.output.meta)
+        tasks=int(smk.resources.get("tasks", 1)), meta_path=smk.output.meta,
+        resume_deck=Path(smk.input.resume).name)
     log.info("%s %s: %.1f s wall, %.3g atom-steps/s", meta["engine"], meta["engine_version"],
              meta["wall_time_s"], meta["atom_steps_per_s"])

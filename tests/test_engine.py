@@ -108,3 +108,27 @@ def test_tiny_run_summary_reports_what_the_issue_asks(tiny_run):
         assert col in bins.columns, col
     assert set(ts["steady"]) <= {0, 1} and ts["steady"].sum() == bins["n_snapshots"].iloc[0]
     assert (bins["sigma_k_T"] >= 0).all()
+
+
+def test_two_mpi_ranks_give_the_same_bins(tiny_run, tmp_path):
+    """The tiny run on 2 ranks (mpiexec from lammps[mpi]): same snapshots, same bins within error."""
+    from conftest import TINY, make_scene
+    from shearcell.decks import write_run_inputs
+
+    scene = make_scene(**TINY)
+    run_dir = tmp_path / "mpi"
+    run_dir.mkdir()
+    packing = write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json")
+    meta = engines.run("lammps", run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
+                       n_atoms=packing.n, mpi="mpiexec", tasks=2, meta_path=run_dir / "run.json")
+    assert meta["ranks"] == 2 and "mpiexec" in meta["command"][0]
+    assert "2 by 1 by 1 MPI processor grid" in (run_dir / "log.lammps").read_text() or \
+        "1 by 2 by 1 MPI processor grid" in (run_dir / "log.lammps").read_text()
+    one, two = load_run(tiny_run, TINY_ANALYSIS), load_run(run_dir, TINY_ANALYSIS)
+    f1, f2 = next(one.frames()), next(two.frames())
+    assert_allclose(f1.atoms[["x", "y", "vx", "vy"]], f2.atoms[["x", "y", "vx", "vy"]])  # step 0: identical
+    b1, _, _ = analyse(one)
+    b2, _, _ = analyse(two)
+    err = np.hypot(b1["sigma_T_err"], b2["sigma_T_err"]).fillna(0) + 1e-6 * b1["sigma_T"].abs().max()
+    assert (np.abs(b1["sigma_T"] - b2["sigma_T"]) <= 3 * err).all()
+    assert len(next(two.frames()).contacts) == len(next(one.frames()).contacts)

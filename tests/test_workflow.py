@@ -111,3 +111,21 @@ def test_bad_config_fails_at_start_with_one_line(tmp_path):
     lines = [l for l in (out.stdout + out.stderr).splitlines() if "invalid config" in l]
     assert lines and "scene.friction" in lines[0] and "allowed" in lines[0]
     assert not (tmp_path / "results").exists()
+
+
+def test_unstable_run_is_flagged_and_the_study_goes_on(tmp_path):
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["scene"]["time"] = 0.02
+    cfg["studies"] = {"mixed": {"runs": [{"name": "sound"}, {"name": "blowup", "n_res": 0.3}]}}
+    path = tmp_path / "mixed.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = _smk(tmp_path, path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    summary = pd.read_csv(tmp_path / "results" / "mixed" / "summary.csv").set_index("run")
+    assert summary.loc["sound", "status"] == "ok"
+    assert summary.loc["blowup", "status"] == "unstable"
+    assert "Lost atoms" in summary.loc["blowup", "reason"]
+    bins = pd.read_csv(tmp_path / "results" / "mixed" / "bins.csv")
+    assert bins[bins["run"] == "blowup"]["sigma_T"].isna().all()
+    assert bins[bins["run"] == "sound"]["sigma_T"].notna().all()
+    assert (tmp_path / "results" / "mixed" / "blowup" / "timeseries.png").exists()

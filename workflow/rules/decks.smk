@@ -7,6 +7,7 @@ rule render_deck:
         template=workflow.source_path("../../decks/lammps.in.j2"),
     output:
         deck=f"{RESULTS}/{{study}}/{{run}}/deck.lmp",
+        resume=f"{RESULTS}/{{study}}/{{run}}/resume.lmp",
         data=f"{RESULTS}/{{study}}/{{run}}/atoms.data",
         scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
     params:

@@ -1,9 +1,12 @@
-# Deck -> engine run: dumps, engine log and run metadata.
+# Deck -> engine run: dumps, engine log and run metadata. A killed run resumes
+# from its latest restart file when the rule runs again (shearcell.resume).
+# MPI: --set-resources simulate:mpi=mpiexec simulate:tasks=2
 
 
 rule simulate:
     input:
         deck=f"{RESULTS}/{{study}}/{{run}}/deck.lmp",
+        resume=f"{RESULTS}/{{study}}/{{run}}/resume.lmp",
         data=f"{RESULTS}/{{study}}/{{run}}/atoms.data",
         scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
     output:

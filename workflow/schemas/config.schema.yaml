@@ -107,7 +107,7 @@ properties:
         description: Random seed of the initial velocities; the same scene, engine build and rank count reproduce the same run.
       n_res:
         type: number
-        minimum: 1
+        exclusiveMinimum: 0
         default: 12
         description: Collision resolution - time steps per Hertz collision time at the ring speed (eq 3.1).
       time:

@@ -29,6 +29,8 @@ _IDENT = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 SKIN_FRACTION = 0.2
 #: Progress lines per run.
 THERMO_LINES = 100
+#: Restart files per run.
+RESTARTS = 10
 
 
 class DeckError(ValueError):
@@ -65,7 +67,7 @@ def choice(value: Any, key: str, allowed: tuple[str, ...]) -> str:
 OUTPUTS = ("stress", "motion", "none")
 
 
-def deck_values(scene: Scene, outputs: str = "stress") -> dict[str, Any]:
+def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> dict[str, Any]:
     """Every template variable of a scene, checked and formatted.
 
     Parameters
@@ -97,6 +99,7 @@ def deck_values(scene: Scene, outputs: str = "stress") -> dict[str, Any]:
         "sample_interval": scene.sample_interval,
         "thermo_every": max(1, scene.n_steps // THERMO_LINES),
         "skin": SKIN_FRACTION * scene.diameter,
+        "restart_every": scene.sample_every * max(1, -(-scene.n_steps // (RESTARTS * scene.sample_every))),
     }
     values: dict[str, Any] = {k: number(v, k) for k, v in n.items()}
     values["study"] = identifier(scene.study, "study")
@@ -105,10 +108,11 @@ def deck_values(scene: Scene, outputs: str = "stress") -> dict[str, Any]:
     values["version"] = identifier(__version__, "version")
     values["inertia"] = choice(scene.inertia, "inertia", ("sphere", "disc"))
     values["outputs"] = choice(outputs, "outputs", OUTPUTS)
+    values["resume"] = bool(resume)
     return values
 
 
-def render_deck(scene: Scene, outputs: str = "stress") -> str:
+def render_deck(scene: Scene, outputs: str = "stress", resume: bool = False) -> str:
     """The deck text for ``scene`` on its engine."""
     engine = choice(scene.engine, "engine", tuple(TEMPLATES))
     env = jinja2.Environment(
@@ -117,7 +121,7 @@ def render_deck(scene: Scene, outputs: str = "stress") -> str:
         keep_trailing_newline=True,
         autoescape=False,
     )
-    return env.get_template(TEMPLATES[engine]).render(**deck_values(scene, outputs))
+    return env.get_template(TEMPLATES[engine]).render(**deck_values(scene, outputs, resume))
 
 
 def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
@@ -148,10 +152,11 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
 
 
 def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path: Path,
-                     outputs: str = "stress") -> Packing:
+                     outputs: str = "stress", resume_path: Path | None = None) -> Packing:
     """Pack the scene and write its deck, data file and ``scene.json`` (each atomically).
 
-    ``outputs`` is passed to :func:`render_deck`.
+    ``outputs`` is passed to :func:`render_deck`; with ``resume_path`` the
+    deck that resumes the run from a restart file is written there too.
 
     Returns
     -------
@@ -167,5 +172,7 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
                          "solid_fraction": packing.solid_fraction}
     atomic.write_text(data_path, render_data(scene, packing, velocities))
     atomic.write_text(deck_path, render_deck(scene, outputs))
+    if resume_path is not None:
+        atomic.write_text(resume_path, render_deck(scene, outputs, resume=True))
     atomic.write_json(scene_path, record)
     return packing

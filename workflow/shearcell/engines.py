@@ -22,7 +22,7 @@ from typing import Any, TextIO
 import numpy as np
 import pandas as pd
 
-from . import __version__, atomic
+from . import __version__, atomic, resume, stability
 from .dumps import DumpError, read_frames
 
 INSTALL_HINT = {"lammps": "pip install 'lammps[mpi]'"}
@@ -72,11 +72,22 @@ def executable(engine: str) -> str:
     return found
 
 
-def command(engine: str, deck: str, mpi: str = "", tasks: int = 1) -> list[str]:
-    """The command line that runs ``deck`` (serial, or ``mpi -n tasks`` when mpi is set)."""
-    cmd = [executable(engine), "-in", deck, "-log", "log.lammps"]
+def command(engine: str, deck: str, mpi: str = "", tasks: int = 1, log: str = "log.lammps",
+            variables: dict[str, str] | None = None) -> list[str]:
+    """The command line that runs ``deck`` (serial, or ``mpi -n tasks`` when mpi is set).
+
+    ``variables`` become ``-var NAME VALUE`` (names and values chosen by the
+    runner, never taken from a config).
+    """
+    cmd = [executable(engine), "-in", deck, "-log", log]
+    for name, value in (variables or {}).items():
+        cmd += ["-var", name, value]
     if mpi and tasks > 1:
-        cmd = shlex.split(mpi) + ["-n", str(int(tasks))] + cmd
+        launcher = shlex.split(mpi)
+        # mpiexec from the MPICH that lammps[mpi] brings lives beside the venv's python
+        launcher[0] = shutil.which(launcher[0]) or shutil.which(
+            launcher[0], path=str(Path(sys.executable).parent)) or launcher[0]
+        cmd = launcher + ["-n", str(int(tasks))] + cmd
     return cmd
 
 
@@ -106,32 +117,23 @@ def _progress(line: str, n_steps: int, label: str, shown: list[int], err: TextIO
         err.flush()
 
 
-def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_steps: int,
-        n_atoms: int, label: str = "", mpi: str = "", tasks: int = 1,
-        meta_path: str | Path | None = None) -> dict[str, Any]:
-    """Run a rendered deck in ``run_dir``; stream the engine's output to ``log_path``.
+@dataclass
+class _Segment:
+    rc: int
+    errors: list[str]
+    version: str | None
+    started: bool  # the engine reached its time loop
 
-    Progress (percentage, simulated time, kinetic energy, time left) is written
-    to stderr every 10 %. On success the run's metadata (engine version,
-    command, wall time, atom-steps/s, package version, git commit) is written
-    to ``meta_path`` and returned.
 
-    Raises
-    ------
-    EngineError
-        If the engine is missing, exits non-zero or prints an ERROR line; the
-        message carries the engine's error line.
-    """
-    run_dir = Path(run_dir)
-    cmd = command(engine, deck, mpi=mpi, tasks=tasks)
+def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, label: str) -> _Segment:
     env = dict(os.environ)
     # the venv's lib/ holds the MPI and LAMMPS shared libraries
     lib = Path(sys.executable).parent.parent / "lib"
     env["LD_LIBRARY_PATH"] = f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
-    version, errors, shown = None, [], [-10]
-    t0 = _time.time()
+    version, errors, shown, started = None, [], [-10], False
     with open(log_path, "a") as log:
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
+        log.flush()
         proc = subprocess.Popen(cmd, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True, env=env, stdin=subprocess.DEVNULL)
         assert proc.stdout is not None
@@ -139,23 +141,91 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
             log.write(line)
             if version is None and (m := _VERSION.match(line)):
                 version = m.group(1)
+            if line.startswith("Setting up Verlet run"):
+                started = True
             if _ERROR_LINE.match(line):
                 errors.append(line.strip())
             _progress(line, n_steps, label, shown, sys.stderr)
         rc = proc.wait()
-    wall = _time.time() - t0
-    if rc != 0 or any(e.startswith("ERROR") for e in errors):
-        detail = "; ".join(errors) if errors else f"exit status {rc}, no ERROR line (see {log_path})"
+    return _Segment(rc, errors, version, started)
+
+
+def _failed(seg: _Segment) -> bool:
+    return seg.rc != 0 or any(e.startswith("ERROR") for e in seg.errors)
+
+
+def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_steps: int,
+        n_atoms: int, label: str = "", mpi: str = "", tasks: int = 1,
+        meta_path: str | Path | None = None, resume_deck: str | None = None) -> dict[str, Any]:
+    """Run a rendered deck in ``run_dir``; stream the engine's output to ``log_path``.
+
+    Progress (percentage, simulated time, kinetic energy, time left) is written
+    to stderr every 10 %. With ``resume_deck``, a run that was killed resumes
+    from its newest restart file (see :mod:`shearcell.resume`); a restart file
+    the engine cannot read is skipped for the one before it. On success the
+    run's metadata (engine version, command, wall time, atom-steps/s, resumed
+    segments, package version, git commit) is written to ``meta_path`` and returned.
+
+    A run that stops on numerical trouble (lost atoms, non-finite output; see
+    :mod:`shearcell.stability`) is not an error: its metadata says
+    ``status: unstable`` with the engine's line as ``reason``.
+
+    Raises
+    ------
+    EngineError
+        If the engine is missing, or exits non-zero or prints an ERROR line for
+        any other reason; the message carries the engine's error line.
+    """
+    run_dir = Path(run_dir)
+    attempts: list[tuple[int, Path] | None] = list(resume.candidates(run_dir, deck)) if resume_deck else []
+    if not resume_deck:
+        resume.clear(run_dir)
+    attempts.append(None)  # finally: from the start
+    t0 = _time.time()
+    for attempt in attempts:
+        if attempt is None:
+            start = 0
+            resume.prepare_resume(run_dir, 0)
+            cmd = command(engine, deck, mpi=mpi, tasks=tasks, log="log.lammps.part0")
+        else:
+            start, restart_file = attempt
+            resume.prepare_resume(run_dir, start)
+            cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"log.lammps.part{start}",
+                          variables={"restart_file": restart_file.name})
+        seg = _stream(cmd, run_dir, log_path, n_steps, label)
+        if not _failed(seg) or stability.engine_reason(seg.errors):
+            break
+        if attempt is not None and not seg.started:
+            with open(log_path, "a") as log:
+                log.write(f"shearcell: cannot resume from {attempt[1].name}; trying an older restart\n")
+            attempt[1].unlink()
+            continue
+        detail = "; ".join(seg.errors) if seg.errors else f"exit status {seg.rc}, no ERROR line (see {log_path})"
         raise EngineError(f"{engine} run in {run_dir} failed: {detail}")
+    wall = _time.time() - t0
+    resume.finish(run_dir)
+    reason = stability.engine_reason(seg.errors) if _failed(seg) else None
+    log_file = run_dir / "log.lammps"
+    if reason is None and log_file.exists():
+        reason = stability.thermo_reason(log_file.read_text())
+    if reason is not None:
+        # numerical trouble is a result, not a failure: the run is marked and
+        # left out of averages, and the rest of the study goes on
+        for name in resume.DUMPS + ("log.lammps",):
+            (run_dir / name).touch()
+        sys.stderr.write(f"[{label}] unstable: {reason}\n")
     meta = {
         "engine": engine,
-        "engine_version": version,
+        "status": "unstable" if reason else "ok",
+        "reason": reason,
+        "engine_version": seg.version,
         "command": cmd,
         "ranks": tasks if mpi and tasks > 1 else 1,
         "n_atoms": n_atoms,
         "n_steps": n_steps,
+        "resumed_from_step": start,
         "wall_time_s": wall,
-        "atom_steps_per_s": n_atoms * n_steps / wall if wall > 0 else None,
+        "atom_steps_per_s": n_atoms * (n_steps - start) / wall if wall > 0 else None,
         "shearcell_version": __version__,
         "git_commit": _git_commit(),
         "host": platform.node(),

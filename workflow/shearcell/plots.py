@@ -49,16 +49,21 @@ def time_development(ts: pd.DataFrame, summary: dict[str, Any], title: str, path
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(ts["time"], ts["sigma_D"], color="0.7", lw=0.8, label=r"$\sigma_D$ snapshot")
     ax.plot(ts["time"], ts["sigma_D_ma"], color="C0", lw=1.8, label=r"$\sigma_D$, 0.4 s moving average")
-    ax.axvline(summary["steady_state_start"], color="C2", ls="-", lw=1,
-               label=f"steady from {summary['steady_state_start']:.2g} s (MSER-5)")
-    ax.axvline(summary["cut"], color="C3", ls="--", lw=1, label=f"averages from {summary['cut']:.2g} s")
+    if summary.get("status", "ok") != "ok":
+        ax.text(0.5, 0.5, f"unstable run:\n{summary['reason']}", transform=ax.transAxes, ha="center",
+                va="center", wrap=True, color="C3")
+    else:
+        ax.axvline(summary["steady_state_start"], color="C2", ls="-", lw=1,
+                   label=f"steady from {summary['steady_state_start']:.2g} s (MSER-5)")
+        ax.axvline(summary["cut"], color="C3", ls="--", lw=1, label=f"averages from {summary['cut']:.2g} s")
     if "spike" in ts and ts["spike"].any():
         sp = ts[ts["spike"] == 1]
         ax.plot(sp["time"], sp["sigma_D"], "v", color="C1", ms=5, label=f"spikes ({len(sp)})")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(r"domain mean $\sigma_D$ [Pa]")
     ax.set_title(title)
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     _save(fig, path)
 

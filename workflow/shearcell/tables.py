@@ -62,7 +62,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import atomic, binning, stats, stress
+from . import atomic, binning, stability, stats, stress
 from .runs import Run, snapshot_table
 from .scene import Scene
 
@@ -249,15 +249,54 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     return out
 
 
-def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
-    """Bin table, time series and summary of a run (see the module docstring)."""
+#: Columns of timeseries.csv, in order.
+TIMESERIES_COLUMNS = ("time", "sigma_D", "sigma_T", "deviatoric_fraction", "sigma_D_ma", "sigma_T_ma",
+                      "kinetic_energy", "n_contacts", "n_wall_contacts", "torque_inner", "torque_outer",
+                      "steady", "spike")
+
+
+def _unstable(run: Run, reason: str) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
+    """Tables of a run that went bad: geometry only, every average NaN, and the reason."""
     scene = run.scene
+    edges = binning.bin_edges(scene.inner_radius, scene.outer_radius, scene.n_bins)
+    r_mid = 0.5 * (edges[:-1] + edges[1:])
+    bins = pd.DataFrame({"bin": np.arange(scene.n_bins), "r_lo": edges[:-1], "r_hi": edges[1:],
+                         "r_mid": r_mid, "x_over_d": (r_mid - scene.inner_radius) / scene.diameter,
+                         "area": binning.bin_areas(edges)})
+    for col in BIN_VALUE_COLUMNS + ("t_from",):
+        bins[col] = np.nan
+    bins["n_snapshots"] = 0
+    bins = bins[list(BIN_COLUMNS)]
+    summary = {"study": scene.study, "run": scene.name, "hash": scene.hash, "status": "unstable",
+               "reason": reason, "analysis": scene.analysis_parameters(), "n_snapshots": 0, "n_steady": 0,
+               "steady_state_start": None, "cut": None, "cut_method": scene.transient_method,
+               "n_eff_median": None, "spikes": [],
+               "torque_balance": {"balance": "not computed", "reasons": [f"unstable run: {reason}"]},
+               "shear_band_width_d": None, "shear_rate_tardos": scene.tardos_shear_rate,
+               "shear_rate_local_mean": None, "sigma_T_mean": None, "sigma_D_mean": None,
+               "kinetic_fraction_max": None}
+    return bins, pd.DataFrame({c: [] for c in TIMESERIES_COLUMNS}), summary
+
+
+def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
+    """Bin table, time series and summary of a run (see the module docstring).
+
+    A run marked unstable by the engine runner, or whose snapshots show
+    numerical trouble (:class:`shearcell.stability.Monitor`), is not averaged:
+    its tables hold NaN and its summary ``status: unstable`` with the reason.
+    """
+    scene = run.scene
+    meta = run.meta if (run.path / "run.json").exists() else {}
+    if meta.get("status") == "unstable":
+        return _unstable(run, meta.get("reason") or "marked unstable by the engine run")
+    monitor = stability.Monitor(scene)
     edges = binning.bin_edges(scene.inner_radius, scene.outer_radius, scene.n_bins)
     areas = binning.bin_areas(edges)
     r_mid = 0.5 * (edges[:-1] + edges[1:])
     h = scene.cell_thickness
     rows, sums = [], []
     for frame in run.frames():
+        monitor.update(frame)
         df = snapshot_table(frame)
         sums.append(bin_sums(df, scene, edges))
         at = frame.atoms
@@ -269,6 +308,8 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         rows.append({"time": frame.time, "kinetic_energy": float(ke), "n_contacts": len(frame.contacts),
                      "n_wall_contacts": len(wl), "torque_inner": float(tz[code == 0].sum()),
                      "torque_outer": float(tz[code == 1].sum())})
+    if monitor.reasons():
+        return _unstable(run, "; ".join(monitor.reasons()))
     if len(rows) < 2:
         raise ValueError(f"{run.path}: {len(rows)} snapshot(s); at least 2 are needed")
     m_all = np.stack([s["m"] for s in sums])
@@ -355,7 +396,7 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         bins.insert(bins.columns.get_loc("torque_profile"), "kinetic_fraction",
                     bins["sigma_k_T"] / (bins["sigma_T"] + bins["sigma_k_T"]))
     summary = {
-        "study": scene.study, "run": scene.name, "hash": scene.hash,
+        "study": scene.study, "run": scene.name, "hash": scene.hash, "status": "ok", "reason": None,
         "analysis": scene.analysis_parameters(),
         "n_snapshots": int(t.size), "n_steady": int(idx.size),
         "steady_state_start": t_steady, "cut": float(t_cut),
@@ -370,7 +411,19 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         "sigma_D_mean": float(np.sum(inv["sigma_D"] * areas) / areas.sum()),
         "kinetic_fraction_max": float(np.nanmax(bins["kinetic_fraction"])),
     }
-    return bins, ts, summary
+    return bins[list(BIN_COLUMNS)], ts[list(TIMESERIES_COLUMNS)], summary
+
+
+#: Columns of bins.csv after the geometry (bin, r_lo, r_hi, r_mid, x_over_d, area), in order.
+BIN_VALUE_COLUMNS = (
+    "solid_fraction", "solid_fraction_err", "sigma_rr", "sigma_tt", "sigma_rt", "sigma_T", "sigma_D",
+    "deviatoric_fraction", "sigma_D_3d", "deviatoric_fraction_3d", "sigma_rr_err", "sigma_tt_err",
+    "sigma_rt_err", "sigma_T_err", "sigma_D_err", "deviatoric_fraction_err", "u_theta", "u_theta_err",
+    "u_theta_norm", "u_theta_norm_err", "n_eff", "sigma_k_rr", "sigma_k_tt", "sigma_k_rt", "sigma_k_T",
+    "kinetic_fraction", "torque_profile", "torque_profile_err", "shear_rate_local", "sigma_T_no_spikes",
+    "sigma_D_no_spikes", "deviatoric_fraction_no_spikes")
+#: All columns of bins.csv, in order.
+BIN_COLUMNS = ("bin", "r_lo", "r_hi", "r_mid", "x_over_d", "area") + BIN_VALUE_COLUMNS + ("n_snapshots", "t_from")
 
 
 def write_csv_atomic(df: pd.DataFrame, path) -> None:
@@ -403,7 +456,8 @@ def study_table(run_dirs: list[str]) -> pd.DataFrame:
 def study_summary(run_dirs: list[str]) -> pd.DataFrame:
     """One row per run: parameters, steady state, headline numbers, balance, cost.
 
-    Columns: ``study, run, hash, solid_fraction`` (target), ``packing_solid_fraction``,
+    Columns: ``study, run, hash, status`` (ok or unstable), ``reason``,
+    ``solid_fraction`` (target), ``packing_solid_fraction``,
     ``omega [rad/s], friction, packing, steady_state_start [s], cut [s], n_steady,
     n_eff_median, sigma_T_mean, sigma_D_mean [Pa]`` (area-weighted over the gap),
     ``torque_inner, torque_outer, torque_profile [N m], torque_balance, reasons,
@@ -416,13 +470,14 @@ def study_summary(run_dirs: list[str]) -> pd.DataFrame:
         s, p, tb = run.summary, run.scene.parameters(), run.summary["torque_balance"]
         rows.append({
             "study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
+            "status": s["status"], "reason": s["reason"],
             "solid_fraction": p["solid_fraction"],
             "packing_solid_fraction": run.record.get("packing", {}).get("solid_fraction"),
             "omega": p["omega"], "friction": p["friction"], "packing": p["packing"],
             "steady_state_start": s["steady_state_start"], "cut": s["cut"], "n_steady": s["n_steady"],
             "n_eff_median": s["n_eff_median"], "sigma_T_mean": s["sigma_T_mean"],
-            "sigma_D_mean": s["sigma_D_mean"], "torque_inner": tb["torque_inner"],
-            "torque_outer": tb["torque_outer"], "torque_profile": tb.get("profile_mean"),
+            "sigma_D_mean": s["sigma_D_mean"], "torque_inner": tb.get("torque_inner"),
+            "torque_outer": tb.get("torque_outer"), "torque_profile": tb.get("profile_mean"),
             "torque_balance": tb["balance"], "reasons": "; ".join(tb["reasons"]),
             "n_spikes": len(s["spikes"]), "shear_band_width_d": s["shear_band_width_d"],
             "shear_rate_tardos": s["shear_rate_tardos"], "shear_rate_local_mean": s["shear_rate_local_mean"],

@@ -1,0 +1,104 @@
+"""A run killed with SIGKILL resumes from its latest restart file and ends as an uninterrupted one."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from shearcell import engines, load_run, resume
+from shearcell.decks import write_run_inputs
+from shearcell.dumps import read_frames
+from shearcell.tables import analyse
+
+from conftest import TINY, analysis_of, make_scene
+
+SCENE = make_scene(**{**TINY, "time": 0.2, "transient": 0.02, "sample_interval": 0.01})
+
+
+def _inputs(run_dir):
+    run_dir.mkdir(parents=True)
+    packing = write_run_inputs(SCENE, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json",
+                               resume_path=run_dir / "resume.lmp")
+    return dict(n_steps=SCENE.n_steps, n_atoms=packing.n, resume_deck="resume.lmp")
+
+
+def _run(run_dir, kw):
+    return engines.run("lammps", run_dir, "deck.lmp", run_dir / "simulate.log",
+                       meta_path=run_dir / "run.json", **kw)
+
+
+@pytest.fixture(scope="module")
+def killed_and_resumed(tmp_path_factory):
+    base = tmp_path_factory.mktemp("resume")
+    whole, killed = base / "whole", base / "killed"
+    kw = _inputs(whole)
+    _run(whole, kw)
+    kw = _inputs(killed)
+    code = ("import sys; from pathlib import Path; from shearcell import engines; "
+            f"engines.run('lammps', Path(sys.argv[1]), 'deck.lmp', Path(sys.argv[1]) / 'simulate.log', "
+            f"n_steps={kw['n_steps']}, n_atoms={kw['n_atoms']}, resume_deck='resume.lmp')")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(killed)], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(resume.restart_files(killed)) < 3:
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGKILL)  # the job and the engine, as a scheduler would
+    proc.wait()
+    assert len(resume.restart_files(killed)) >= 3, "the run ended before it could be killed"
+    assert not (killed / "atoms.dump").exists() and (killed / "atoms.dump.part").exists()
+    killed_at = resume.restart_files(killed)[0][0]
+    meta = _run(killed, kw)
+    return whole, killed, killed_at, meta
+
+
+def test_resumed_run_continues_from_its_restart(killed_and_resumed):
+    whole, killed, killed_at, meta = killed_and_resumed
+    assert 0 < meta["resumed_from_step"] <= killed_at
+    steps = [s for s, _, _ in read_frames(killed / "atoms.dump")]
+    assert steps == [s for s, _, _ in read_frames(whole / "atoms.dump")]  # no frame lost or repeated
+    assert [s for s, _, _ in read_frames(killed / "contacts.dump")] == steps
+    assert not resume.restart_files(killed) and not (killed / "atoms.dump.part").exists()
+    assert (killed / "log.lammps").read_text().count("LAMMPS (") >= 2
+
+
+def test_frames_before_the_restart_are_identical(killed_and_resumed):
+    whole, killed, _, meta = killed_and_resumed
+    start = meta["resumed_from_step"]
+    for (s1, _, a), (s2, _, b) in zip(read_frames(whole / "atoms.dump"), read_frames(killed / "atoms.dump")):
+        if s1 < start:
+            assert np.array_equal(a, b)
+
+
+def test_resumed_results_agree_with_the_uninterrupted_run(killed_and_resumed):
+    whole, killed, _, _ = killed_and_resumed
+    b1, _, _ = analyse(load_run(whole, analysis_of(SCENE)))
+    b2, _, _ = analyse(load_run(killed, analysis_of(SCENE)))
+    # (u_theta decorrelates too slowly for a 0.2 s run to have error bars)
+    for col in ("sigma_T", "sigma_rr", "solid_fraction"):
+        err = np.hypot(b1[f"{col}_err"], b2[f"{col}_err"])
+        known = np.isfinite(err)  # bins where the run is long enough to have an error bar
+        assert known.sum() >= len(err) // 2, col
+        assert (np.abs(b1[col] - b2[col])[known] <= 3 * err[known]).all(), col
+
+
+def test_a_changed_deck_starts_over(tmp_path):
+    kw = _inputs(tmp_path / "r")
+    run_dir = tmp_path / "r"
+    (run_dir / "restart.100.bin").write_text("stale")
+    (run_dir / resume.DIGEST_FILE).write_text("another deck\n")
+    meta = _run(run_dir, kw)
+    assert meta["resumed_from_step"] == 0
+
+
+def test_unreadable_restart_falls_back(tmp_path):
+    run_dir = tmp_path / "r"
+    kw = _inputs(run_dir)
+    (run_dir / resume.DIGEST_FILE).write_text(resume.deck_digest(run_dir, "deck.lmp") + "\n")
+    (run_dir / "restart.100.bin").write_text("not a restart file")
+    meta = _run(run_dir, kw)
+    assert meta["resumed_from_step"] == 0
+    assert "cannot resume from restart.100.bin" in (run_dir / "simulate.log").read_text()
