@@ -129,3 +129,39 @@ def test_unstable_run_is_flagged_and_the_study_goes_on(tmp_path):
     assert bins[bins["run"] == "blowup"]["sigma_T"].isna().all()
     assert bins[bins["run"] == "sound"]["sigma_T"].notna().all()
     assert (tmp_path / "results" / "mixed" / "blowup" / "timeseries.png").exists()
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None and not os.environ.get("CI"),
+                    reason="LIGGGHTS not installed (apt-get install liggghts); CI installs it")
+def test_smoke_study_on_liggghts_gives_the_same_files(smoke, tmp_path):
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["engine"] = "liggghts"
+    cfg["scene"]["inertia"] = "disc"
+    path = tmp_path / "smoke_liggghts.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = _smk(tmp_path, path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    work, _ = smoke
+    ref = sorted(p.relative_to(work / "results").as_posix() for p in (work / "results").rglob("*")
+                 if p.is_file() and "logs" not in p.parts)
+    got = sorted(p.relative_to(tmp_path / "results").as_posix() for p in (tmp_path / "results").rglob("*")
+                 if p.is_file() and "logs" not in p.parts)
+    assert got == ref
+    a = pd.read_csv(work / "results" / "smoke" / "bins.csv")
+    b = pd.read_csv(tmp_path / "results" / "smoke" / "bins.csv")
+    assert list(a.columns) == list(b.columns)
+    assert b["sigma_T"].notna().all()
+    assert load_run(tmp_path / "results" / "smoke" / "alpha0.7").meta["engine_version"].startswith("LIGGGHTS")
+
+
+def test_missing_engine_fails_at_start_with_the_install_command(tmp_path):
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["engine"] = "liggghts"
+    cfg["scene"]["inertia"] = "disc"
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    env = {**os.environ, "PATH": str(Path(sys.executable).parent)}  # the venv only: no /usr/bin/liggghts
+    out = subprocess.run(SNAKEMAKE + ["-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "--configfile",
+                                      str(path), "--cores", "1", "-n"], capture_output=True, text=True, env=env)
+    assert out.returncode != 0
+    assert "apt-get install liggghts" in out.stdout + out.stderr

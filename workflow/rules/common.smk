@@ -11,6 +11,8 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow"))
 
 from shearcell import config as sc_config  # noqa: E402
 
+from shearcell import engines  # noqa: E402
+
 try:
     # one line naming the key and the allowed values, before anything runs
     sc_config.check(config)
@@ -18,6 +20,11 @@ try:
     STUDIES = sc_config.expand(config)
 except sc_config.ConfigError as err:
     raise WorkflowError(f"invalid config: {err}") from None
+try:
+    # a missing engine is a start-up error with the install command, not a failed job
+    engines.executable(config["engine"])
+except engines.EngineError as err:
+    raise WorkflowError(str(err)) from None
 
 RESULTS = config["results"]
 SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}

@@ -7,9 +7,9 @@ additionalProperties: false
 properties:
   engine:
     type: string
-    enum: [lammps]
+    enum: [lammps, liggghts]
     default: lammps
-    description: DEM engine that runs the decks (LAMMPS from PyPI).
+    description: DEM engine that runs the decks - LAMMPS from PyPI, or LIGGGHTS 3.8 from Debian (apt-get install liggghts; needs inertia disc).
   results:
     type: string
     pattern: "^[A-Za-z0-9_/][A-Za-z0-9_./-]{0,127}$"

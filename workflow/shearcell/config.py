@@ -177,6 +177,10 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.sample_interval = {scene.sample_interval:g} s leaves no snapshot after the "
             f"transient; allowed: sample_interval <= time - transient = {scene.time - scene.transient:g} s")
+    if scene.engine == "liggghts" and scene.inertia != "disc":
+        raise ConfigError(
+            f"{where}scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
+            "nve/sphere integrates discs); allowed: disc")
     best = max_solid_fraction(scene)
     from .packing import ALPHA_TOLERANCE
 

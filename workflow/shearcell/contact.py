@@ -17,6 +17,11 @@ used (see ``docs/physics.md``):
   ``k_n = 4/3 E* sqrt(R_eff)``; LAMMPS ``damping tsuji`` takes the restitution
   coefficient e and computes alpha(e) with Tsuji's polynomial fit, so the
   thesis's alpha is mapped to e by inverting that polynomial.
+* LIGGGHTS's ``model hertz`` dashpot is
+  ``eta_n = 2 sqrt(5/6) |beta| sqrt(S_n m_eff)``, ``S_n = 2 E* sqrt(R_eff xi)``,
+  ``beta = ln e / sqrt(ln^2 e + pi^2)``: the same xi^(1/4) law with
+  ``alpha = sqrt(5) |beta|``. :func:`restitution_for_beta_dashpot` gives the e
+  that makes it the thesis's dashpot (alpha = 0.12 -> e = 0.845, not 0.788).
 """
 
 from __future__ import annotations
@@ -105,3 +110,16 @@ def restitution_from_tsuji_alpha(alpha: float) -> float:
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+def restitution_for_beta_dashpot(alpha: float) -> float:
+    """Restitution e for which the Hertz dashpot of LIGGGHTS equals Tsuji's with scale alpha.
+
+    LIGGGHTS: ``eta_n = sqrt(5) |beta(e)| sqrt(m_eff k_n) xi^(1/4)`` with
+    ``beta = ln e / sqrt(ln^2 e + pi^2)``, so ``|beta| = alpha / sqrt(5)`` and
+    ``e = exp(-pi b / sqrt(1 - b^2))``.
+    """
+    b = alpha / math.sqrt(5.0)
+    if not 0 < b < 1:
+        raise ValueError(f"damping alpha must lie in (0, {math.sqrt(5.0):.4g}), got {alpha}")
+    return math.exp(-math.pi * b / math.sqrt(1.0 - b * b))

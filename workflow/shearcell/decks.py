@@ -18,12 +18,14 @@ from typing import Any
 import jinja2
 import numpy as np
 
-from . import __version__, atomic
+from . import __version__, atomic, contact
 from .packing import Packing, initial_velocities, pack
 from .scene import Scene
 
 DECKS_DIR = Path(__file__).resolve().parents[2] / "decks"
-TEMPLATES = {"lammps": "lammps.in.j2"}
+TEMPLATES = {"lammps": "lammps.in.j2", "liggghts": "liggghts.in.j2"}
+#: Atom types in the data file: LIGGGHTS gives the rings material types 2 and 3.
+ATOM_TYPES = {"lammps": 1, "liggghts": 3}
 _IDENT = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 #: Neighbour skin as a fraction of the particle diameter.
 SKIN_FRACTION = 0.2
@@ -124,8 +126,19 @@ def render_deck(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     return env.get_template(TEMPLATES[engine]).render(**deck_values(scene, outputs, resume))
 
 
+def data_density(scene: Scene, radius: float) -> float:
+    """Density to list in the data file so that the engine gives a particle the sphere's mass.
+
+    LAMMPS (atom_style sphere) computes 4/3 pi r^3 rho even in 2D; LIGGGHTS in 2D
+    computes pi r^2 rho, so it gets rho 4 r / 3.
+    """
+    if scene.engine == "liggghts":
+        return float(contact.sphere_mass(radius, scene.density)) / (np.pi * radius**2)
+    return scene.density
+
+
 def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
-    """The LAMMPS data file (atom_style sphere) with positions and initial velocities."""
+    """The data file (atom_style sphere / granular) with positions and initial velocities."""
     margin = 2.0 * scene.diameter
     half = scene.outer_radius + margin
     lines = [
@@ -134,7 +147,7 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
         f"solid fraction {number(packing.solid_fraction, 'solid_fraction')}",
         "",
         f"{packing.n} atoms",
-        "1 atom types",
+        f"{ATOM_TYPES[choice(scene.engine, 'engine', tuple(TEMPLATES))]} atom types",
         f"{number(-half, 'xlo')} {number(half, 'xhi')} xlo xhi",
         f"{number(-half, 'ylo')} {number(half, 'yhi')} ylo yhi",
         f"{number(-scene.radius, 'zlo')} {number(scene.radius, 'zhi')} zlo zhi",
@@ -142,8 +155,8 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
         "Atoms # sphere",
         "",
     ]
-    rho = number(scene.density, "density")
     for i, (x, y, r) in enumerate(zip(packing.x, packing.y, packing.radius), start=1):
+        rho = number(data_density(scene, float(r)), "density")
         lines.append(f"{i} 1 {number(2.0 * r, 'diameter')} {rho} {number(x, 'x')} {number(y, 'y')} 0")
     lines += ["", "Velocities", ""]
     for i, (vx, vy) in enumerate(velocities, start=1):

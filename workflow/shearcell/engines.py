@@ -25,10 +25,10 @@ import pandas as pd
 from . import __version__, atomic, resume, stability
 from .dumps import DumpError, read_frames
 
-INSTALL_HINT = {"lammps": "pip install 'lammps[mpi]'"}
-EXECUTABLE = {"lammps": "lmp"}
+INSTALL_HINT = {"lammps": "pip install 'lammps[mpi]'", "liggghts": "apt-get install liggghts"}
+EXECUTABLE = {"lammps": "lmp", "liggghts": "liggghts"}
 _ERROR_LINE = re.compile(r"^(ERROR|Last command).*")
-_VERSION = re.compile(r"^LAMMPS \((.+)\)")
+_VERSION = re.compile(r"^(?:LAMMPS|LIGGGHTS) \((?:Version )?(.+?)(?:,.*)?\)")
 
 
 class EngineError(RuntimeError):
@@ -298,4 +298,68 @@ def read_lammps(run_dir: str | Path, timestep: float) -> Iterator[Frame]:
         yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
 
 
-READERS = {"lammps": read_lammps}
+_LIGGGHTS_WALLS = (("f_force_wall_in", 0), ("f_force_wall_out", 1))
+
+
+def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float, float]) -> Iterator[Frame]:
+    """Frames of a LIGGGHTS run written by the shearcell deck.
+
+    LIGGGHTS's primitive walls report each particle's ring force (``store_force``)
+    but no contact point; on a cylinder of radius R it is ``R x / |x|``.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        Folder holding ``atoms.dump`` and ``contacts.dump``.
+    timestep : float
+        The run's time step [s].
+    ring_radii : tuple of float
+        Inner and outer ring radius [m].
+    """
+    run_dir = Path(run_dir)
+    atoms_path, contacts_path = run_dir / "atoms.dump", run_dir / "contacts.dump"
+    contact_frames = read_frames(contacts_path) if contacts_path.exists() else None
+    for step, columns, values in read_frames(atoms_path):
+        keep = [c for c in columns if c in _ATOM_COLUMNS]
+        atoms = pd.DataFrame(values[:, [columns.index(c) for c in keep]],
+                             columns=[_ATOM_COLUMNS[c] for c in keep])
+        atoms[["id", "type"]] = atoms[["id", "type"]].astype(np.int64)
+        rho = np.hypot(atoms["x"].to_numpy(), atoms["y"].to_numpy())
+        walls = []
+        for (prefix, code), ring in zip(_LIGGGHTS_WALLS, ring_radii):
+            if f"{prefix}[1]" not in columns:
+                continue
+            f = values[:, [_col(columns, f"{prefix}[{k}]", atoms_path) for k in (1, 2)]]
+            touch = (f[:, 0] != 0) | (f[:, 1] != 0)
+            scale = ring / rho[touch]
+            walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
+                                       "fx": f[touch, 0], "fy": f[touch, 1],
+                                       "cx": atoms["x"].to_numpy()[touch] * scale,
+                                       "cy": atoms["y"].to_numpy()[touch] * scale}))
+        walls_df = (pd.concat(walls, ignore_index=True) if walls else
+                    pd.DataFrame({k: pd.Series(dtype=float) for k in ("id", "wall", "fx", "fy", "cx", "cy")}))
+        contacts = pd.DataFrame({k: pd.Series(dtype=float) for k in ("i", "j", "fx", "fy", "bx", "by")})
+        if contact_frames is not None:
+            try:
+                cstep, _, cv = next(contact_frames)
+            except StopIteration:
+                raise DumpError(f"{contacts_path}: ends before step {step} of {atoms_path}") from None
+            if cstep != step:
+                raise DumpError(f"{contacts_path}: step {cstep} where {atoms_path} has step {step}")
+            if cv.shape[1] != 26:
+                raise DumpError(f"{contacts_path}: expected 26 columns (pair/gran/local), found {cv.shape[1]}")
+            # pos (x_i y_i z_i x_j y_j z_j), id (i j periodic), force on i (3), ...
+            contacts = pd.DataFrame({"i": cv[:, 6].astype(np.int64), "j": cv[:, 7].astype(np.int64),
+                                     "fx": cv[:, 9], "fy": cv[:, 10],
+                                     "bx": cv[:, 0] - cv[:, 3], "by": cv[:, 1] - cv[:, 4]})
+        yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
+
+
+READERS = {"lammps": read_lammps, "liggghts": read_liggghts}
+
+
+def frames(scene, run_dir: str | Path) -> Iterator[Frame]:
+    """Frames of a run of ``scene`` in ``run_dir``, read with its engine's reader."""
+    if scene.engine == "liggghts":
+        return read_liggghts(run_dir, scene.timestep, (scene.inner_radius, scene.outer_radius))
+    return READERS[scene.engine](run_dir, scene.timestep)

@@ -20,7 +20,8 @@ from typing import Any
 
 import pandas as pd
 
-from .engines import READERS, Frame
+from .engines import Frame
+from .engines import frames as read_frames
 from .config import scene_defaults
 from .scene import ANALYSIS_KEYS, Scene
 from .stress import engine_moments, force_moments
@@ -92,7 +93,7 @@ class Run:
 
     def frames(self) -> Iterator[Frame]:
         """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format."""
-        return READERS[self.scene.engine](self.path, self.scene.timestep)
+        return read_frames(self.scene, self.path)
 
     def snapshots(self, route: str = "auto") -> Iterator[tuple[float, pd.DataFrame]]:
         """Yield ``(time [s], DataFrame)`` per snapshot.

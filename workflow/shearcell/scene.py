@@ -99,7 +99,13 @@ class Scene:
 
     @property
     def restitution(self) -> float:
-        """Normal restitution coefficient equivalent to the Tsuji damping scale."""
+        """The restitution coefficient the engine takes for the Tsuji damping scale.
+
+        LAMMPS (``damping tsuji``) maps it back with Tsuji's fit; LIGGGHTS's Hertz
+        dashpot needs another e for the same damping (see :mod:`shearcell.contact`).
+        """
+        if self.engine == "liggghts":
+            return contact.restitution_for_beta_dashpot(self.damping)
         return contact.restitution_from_tsuji_alpha(self.damping)
 
     @property
