@@ -2,7 +2,7 @@
 
 Usage::
 
-    python bench/throughput.py [--time 0.3] [--repeats 3] [--solid-fraction 0.81]
+    python bench/throughput.py [--time 0.3] [--repeats 3] [--solid-fraction 0.81] [--engine lammps]
 
 Renders the standard-case scene (thesis table 4.1) for a short simulated time
 with each output level of ``shearcell.decks.OUTPUTS`` — ``stress`` (what the
@@ -31,9 +31,10 @@ from shearcell.scene import Scene
 from shearcell.tables import analyse
 
 
-def scene_for(time_s: float, alpha: float) -> Scene:
-    return sc_config.scene_from("bench", "standard", {"time": time_s, "transient": 0.0,
-                                                      "transient_method": "fixed", "solid_fraction": alpha})
+def scene_for(time_s: float, alpha: float, engine: str) -> Scene:
+    return sc_config.scene_from("bench", "standard", {
+        "time": time_s, "transient": 0.0, "transient_method": "fixed", "solid_fraction": alpha,
+        "engine": engine, "inertia": "disc" if engine == "liggghts" else "sphere"})
 
 
 def one_run(scene: Scene, outputs: str, work: Path) -> tuple[float, int, int]:
@@ -49,8 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time", type=float, default=0.3, help="simulated time per run [s]")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--solid-fraction", type=float, default=0.81)
+    ap.add_argument("--engine", choices=("lammps", "liggghts"), default="lammps")
     args = ap.parse_args(argv)
-    scene = scene_for(args.time, args.solid_fraction)
+    scene = scene_for(args.time, args.solid_fraction, args.engine)
     results: dict[str, list[float]] = {k: [] for k in OUTPUTS}
     analysis: list[float] = []
     n_snap = 0
@@ -66,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
                     analysis.append(time.perf_counter() - t0)
                     n_snap = len(ts)
     bare = statistics.median(results["none"])
-    print(f"scene: {n_atoms} particles, {n_steps} steps of {scene.timestep:.4g} s, "
+    print(f"{scene.engine}: {n_atoms} particles, {n_steps} steps of {scene.timestep:.4g} s, "
           f"{n_snap} snapshots, {args.repeats} repeats (median)")
     print(f"{'outputs':<8} {'atom-steps/s':>14} {'vs bare':>8}")
     for outputs in OUTPUTS:

@@ -22,7 +22,8 @@ except sc_config.ConfigError as err:
     raise WorkflowError(f"invalid config: {err}") from None
 try:
     # a missing engine is a start-up error with the install command, not a failed job
-    engines.executable(config["engine"])
+    for engine in sorted({s.engine for scenes in STUDIES.values() for s in scenes}):
+        engines.executable(engine)
 except engines.EngineError as err:
     raise WorkflowError(str(err)) from None
 

@@ -15,7 +15,7 @@ rule simulate:
         engine_log=f"{RESULTS}/{{study}}/{{run}}/log.lammps",
         meta=f"{RESULTS}/{{study}}/{{run}}/run.json",
     params:
-        engine=config["engine"],
+        engine=lambda wildcards: scene_of(wildcards).engine,
     resources:
         mpi="",
         tasks=1,

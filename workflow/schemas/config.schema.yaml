@@ -124,7 +124,7 @@ properties:
         type: string
         enum: [mser, fixed]
         default: mser
-        description: How the start of the steady state is chosen - mser (detected from the domain sigma_D series, MSER-5) or fixed (the transient key).
+        description: How the start of the steady state is chosen - mser (detected by MSER-5 on the domain sigma_D series after the first snapshot) or fixed (the transient key).
       sample_interval:
         type: number
         exclusiveMinimum: 0
@@ -164,6 +164,10 @@ properties:
         description:
           type: string
           description: Free text for humans; never rendered into a deck.
+        engine:
+          type: string
+          enum: [lammps, liggghts]
+          description: Engine of this study's runs (default - the top-level engine).
         scene:
           type: object
           description: Overrides of the base scene that hold for every run of this study (same keys as scene).

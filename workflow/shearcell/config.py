@@ -220,7 +220,7 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
                                   "allowed: unique names (set 'name' in runs)")
             seen.add(name)
             params = {**config["scene"], **spec.get("scene", {}), **over}
-            scene = Scene(study=study, name=name, engine=config["engine"], **params)
+            scene = Scene(study=study, name=name, engine=spec.get("engine", config["engine"]), **params)
             _physics_checks(scene, f"config key studies.{study} run {name}: ")
             scenes.append(scene)
         studies[study] = scenes

@@ -84,9 +84,12 @@ def command(engine: str, deck: str, mpi: str = "", tasks: int = 1, log: str = "l
         cmd += ["-var", name, value]
     if mpi and tasks > 1:
         launcher = shlex.split(mpi)
-        # mpiexec from the MPICH that lammps[mpi] brings lives beside the venv's python
-        launcher[0] = shutil.which(launcher[0]) or shutil.which(
-            launcher[0], path=str(Path(sys.executable).parent)) or launcher[0]
+        # LAMMPS from PyPI is linked against the MPICH that lammps[mpi] brings:
+        # its mpiexec, beside the venv's python, comes before any other on PATH
+        # (Debian's OpenMPI, pulled in by LIGGGHTS, cannot launch it)
+        if engine == "lammps":
+            launcher[0] = shutil.which(launcher[0], path=str(Path(sys.executable).parent)) or launcher[0]
+        launcher[0] = shutil.which(launcher[0]) or launcher[0]
         cmd = launcher + ["-n", str(int(tasks))] + cmd
     return cmd
 

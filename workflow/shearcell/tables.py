@@ -269,7 +269,7 @@ def _unstable(run: Run, reason: str) -> tuple[pd.DataFrame, pd.DataFrame, dict[s
     bins = bins[list(BIN_COLUMNS)]
     summary = {"study": scene.study, "run": scene.name, "hash": scene.hash, "status": "unstable",
                "reason": reason, "analysis": scene.analysis_parameters(), "n_snapshots": 0, "n_steady": 0,
-               "steady_state_start": None, "cut": None, "cut_method": scene.transient_method,
+               "steady_state_start": None, "steady_state_start_ke": None, "cut": None, "cut_method": scene.transient_method,
                "n_eff_median": None, "spikes": [],
                "torque_balance": {"balance": "not computed", "reasons": [f"unstable run: {reason}"]},
                "shear_band_width_d": None, "shear_rate_tardos": scene.tardos_shear_rate,
@@ -324,7 +324,10 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     ts.insert(5, "sigma_T_ma", moving_average(t, ts["sigma_T"].to_numpy(), MOVING_AVERAGE_WINDOW))
 
     # ---- steady state ------------------------------------------------------
-    i_steady = stats.mser_start(ts["sigma_D"].to_numpy(), batch=MSER_BATCH)
+    # MSER-5 on sigma_D after the first snapshot (the contact-free packing, never
+    # part of a steady state); the same rule on the kinetic energy is reported beside it
+    i_steady = 1 + stats.mser_start(ts["sigma_D"].to_numpy()[1:], batch=MSER_BATCH)
+    i_steady_ke = 1 + stats.mser_start(ts["kinetic_energy"].to_numpy()[1:], batch=MSER_BATCH)
     t_steady = float(t[i_steady])
     t_cut = t_steady if scene.transient_method == "mser" else scene.transient
     use = t >= t_cut - 1e-9 * scene.timestep
@@ -399,7 +402,7 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         "study": scene.study, "run": scene.name, "hash": scene.hash, "status": "ok", "reason": None,
         "analysis": scene.analysis_parameters(),
         "n_snapshots": int(t.size), "n_steady": int(idx.size),
-        "steady_state_start": t_steady, "cut": float(t_cut),
+        "steady_state_start": t_steady, "steady_state_start_ke": float(t[i_steady_ke]), "cut": float(t_cut),
         "cut_method": scene.transient_method,
         "n_eff_median": float(np.nanmedian(trace_stats.n_eff)),
         "torque_balance": torque_balance(profile, inner, outer, late),

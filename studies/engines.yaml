@@ -1,0 +1,18 @@
+# Cross-engine comparison at benchmark size: the standard cell (thesis table 4.1)
+# at alpha = 0.81 on LAMMPS and on LIGGGHTS, 4 s each, disc inertia on both
+# (LIGGGHTS's 2D integrator uses it). Compare with:
+#   snakemake --cores 2 --configfile studies/engines.yaml
+#   python bench/compare_engines.py results/engines_lammps results/engines_liggghts
+engine: lammps
+results: results
+scene:
+  solid_fraction: 0.81
+  inertia: disc
+  time: 4
+studies:
+  engines_lammps:
+    description: Standard case on LAMMPS.
+    engine: lammps
+  engines_liggghts:
+    description: Standard case on LIGGGHTS.
+    engine: liggghts
