@@ -255,6 +255,45 @@ def _col(columns: list[str], name: str, path: Path) -> int:
         raise DumpError(f"{path}: column {name!r} missing (found {', '.join(columns)})") from None
 
 
+_WALL_COLUMNS = ("id", "wall", "fx", "fy", "cx", "cy")
+_CONTACT_COLUMNS = ("i", "j", "fx", "fy", "bx", "by")
+
+
+def _empty(columns: tuple[str, ...]) -> pd.DataFrame:
+    return pd.DataFrame({k: pd.Series(dtype=float) for k in columns})
+
+
+def _read(run_dir: str | Path, timestep: float, walls_of, contacts_of, contact_columns: int) -> Iterator[Frame]:
+    """The frame loop both engines share: atoms, then the engine's ring and pair contacts.
+
+    ``walls_of(columns, values, atoms, path)`` returns the ring contacts of an
+    atom frame; ``contacts_of(values)`` turns a contact frame into the pair
+    contacts; ``contact_columns`` is the width a contact frame must have.
+    """
+    run_dir = Path(run_dir)
+    atoms_path, contacts_path = run_dir / "atoms.dump", run_dir / "contacts.dump"
+    contact_frames = read_frames(contacts_path) if contacts_path.exists() and contacts_path.stat().st_size else None
+    for step, columns, values in read_frames(atoms_path):
+        keep = [c for c in columns if c in _ATOM_COLUMNS]
+        atoms = pd.DataFrame(values[:, [columns.index(c) for c in keep]],
+                             columns=[_ATOM_COLUMNS[c] for c in keep])
+        atoms[["id", "type"]] = atoms[["id", "type"]].astype(np.int64)
+        walls = walls_of(columns, values, atoms, atoms_path)
+        walls_df = pd.concat(walls, ignore_index=True) if walls else _empty(_WALL_COLUMNS)
+        contacts = _empty(_CONTACT_COLUMNS)
+        if contact_frames is not None:
+            try:
+                cstep, _, cv = next(contact_frames)
+            except StopIteration:
+                raise DumpError(f"{contacts_path}: ends before step {step} of {atoms_path}") from None
+            if cstep != step:
+                raise DumpError(f"{contacts_path}: step {cstep} where {atoms_path} has step {step}")
+            if cv.shape[1] != contact_columns:
+                raise DumpError(f"{contacts_path}: expected {contact_columns} columns, found {cv.shape[1]}")
+            contacts = contacts_of(cv)
+        yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
+
+
 def read_lammps(run_dir: str | Path, timestep: float) -> Iterator[Frame]:
     """Frames of a LAMMPS run written by the shearcell deck.
 
@@ -265,40 +304,24 @@ def read_lammps(run_dir: str | Path, timestep: float) -> Iterator[Frame]:
     timestep : float
         The run's time step [s], to turn steps into simulated time.
     """
-    run_dir = Path(run_dir)
-    atoms_path, contacts_path = run_dir / "atoms.dump", run_dir / "contacts.dump"
-    contact_frames = read_frames(contacts_path) if contacts_path.exists() else None
-    for step, columns, values in read_frames(atoms_path):
-        keep = [c for c in columns if c in _ATOM_COLUMNS]
-        atoms = pd.DataFrame(values[:, [columns.index(c) for c in keep]],
-                             columns=[_ATOM_COLUMNS[c] for c in keep])
-        atoms[["id", "type"]] = atoms[["id", "type"]].astype(np.int64)
+    def walls_of(columns, values, atoms, path):
         walls = []
         for prefix, code in _WALLS:
             if f"{prefix}[1]" not in columns:
                 continue
-            touch = values[:, _col(columns, f"{prefix}[1]", atoms_path)] > 0
-            idx = [_col(columns, f"{prefix}[{k}]", atoms_path) for k in (2, 3, 5, 6)]
-            w = values[touch][:, idx]
+            touch = values[:, _col(columns, f"{prefix}[1]", path)] > 0
+            w = values[touch][:, [_col(columns, f"{prefix}[{k}]", path) for k in (2, 3, 5, 6)]]
             walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
                                        "fx": w[:, 0], "fy": w[:, 1], "cx": w[:, 2], "cy": w[:, 3]}))
-        walls_df = (pd.concat(walls, ignore_index=True) if walls else
-                    pd.DataFrame({k: pd.Series(dtype=float) for k in ("id", "wall", "fx", "fy", "cx", "cy")}))
-        if contact_frames is not None:
-            try:
-                cstep, _, cv = next(contact_frames)
-            except StopIteration:
-                raise DumpError(f"{contacts_path}: ends before step {step} of {atoms_path}") from None
-            if cstep != step:
-                raise DumpError(f"{contacts_path}: step {cstep} where {atoms_path} has step {step}")
-            if cv.shape[1] != 8:
-                raise DumpError(f"{contacts_path}: expected 8 columns, found {cv.shape[1]}")
-            contacts = pd.DataFrame({"i": cv[:, 0].astype(np.int64), "j": cv[:, 1].astype(np.int64),
-                                     "fx": cv[:, 2] + cv[:, 4], "fy": cv[:, 3] + cv[:, 5],
-                                     "bx": cv[:, 6], "by": cv[:, 7]})
-        else:
-            contacts = pd.DataFrame({k: pd.Series(dtype=float) for k in ("i", "j", "fx", "fy", "bx", "by")})
-        yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
+        return walls
+
+    def contacts_of(cv):
+        # ids, normal force on i (x, y), tangential force on i (x, y), x_i - x_j (x, y)
+        return pd.DataFrame({"i": cv[:, 0].astype(np.int64), "j": cv[:, 1].astype(np.int64),
+                             "fx": cv[:, 2] + cv[:, 4], "fy": cv[:, 3] + cv[:, 5],
+                             "bx": cv[:, 6], "by": cv[:, 7]})
+
+    return _read(run_dir, timestep, walls_of, contacts_of, 8)
 
 
 _LIGGGHTS_WALLS = (("f_force_wall_in", 0), ("f_force_wall_out", 1))
@@ -319,50 +342,32 @@ def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float,
     ring_radii : tuple of float
         Inner and outer ring radius [m].
     """
-    run_dir = Path(run_dir)
-    atoms_path, contacts_path = run_dir / "atoms.dump", run_dir / "contacts.dump"
-    contact_frames = read_frames(contacts_path) if contacts_path.exists() else None
-    for step, columns, values in read_frames(atoms_path):
-        keep = [c for c in columns if c in _ATOM_COLUMNS]
-        atoms = pd.DataFrame(values[:, [columns.index(c) for c in keep]],
-                             columns=[_ATOM_COLUMNS[c] for c in keep])
-        atoms[["id", "type"]] = atoms[["id", "type"]].astype(np.int64)
-        rho = np.hypot(atoms["x"].to_numpy(), atoms["y"].to_numpy())
+    def walls_of(columns, values, atoms, path):
+        x, y = atoms["x"].to_numpy(), atoms["y"].to_numpy()
+        rho = np.hypot(x, y)
         walls = []
         for (prefix, code), ring in zip(_LIGGGHTS_WALLS, ring_radii):
             if f"{prefix}[1]" not in columns:
                 continue
-            f = values[:, [_col(columns, f"{prefix}[{k}]", atoms_path) for k in (1, 2)]]
+            f = values[:, [_col(columns, f"{prefix}[{k}]", path) for k in (1, 2)]]
             touch = (f[:, 0] != 0) | (f[:, 1] != 0)
             scale = ring / rho[touch]
             walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
                                        "fx": f[touch, 0], "fy": f[touch, 1],
-                                       "cx": atoms["x"].to_numpy()[touch] * scale,
-                                       "cy": atoms["y"].to_numpy()[touch] * scale}))
-        walls_df = (pd.concat(walls, ignore_index=True) if walls else
-                    pd.DataFrame({k: pd.Series(dtype=float) for k in ("id", "wall", "fx", "fy", "cx", "cy")}))
-        contacts = pd.DataFrame({k: pd.Series(dtype=float) for k in ("i", "j", "fx", "fy", "bx", "by")})
-        if contact_frames is not None:
-            try:
-                cstep, _, cv = next(contact_frames)
-            except StopIteration:
-                raise DumpError(f"{contacts_path}: ends before step {step} of {atoms_path}") from None
-            if cstep != step:
-                raise DumpError(f"{contacts_path}: step {cstep} where {atoms_path} has step {step}")
-            if cv.shape[1] != 26:
-                raise DumpError(f"{contacts_path}: expected 26 columns (pair/gran/local), found {cv.shape[1]}")
-            # pos (x_i y_i z_i x_j y_j z_j), id (i j periodic), force on i (3), ...
-            contacts = pd.DataFrame({"i": cv[:, 6].astype(np.int64), "j": cv[:, 7].astype(np.int64),
-                                     "fx": cv[:, 9], "fy": cv[:, 10],
-                                     "bx": cv[:, 0] - cv[:, 3], "by": cv[:, 1] - cv[:, 4]})
-        yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
+                                       "cx": x[touch] * scale, "cy": y[touch] * scale}))
+        return walls
 
+    def contacts_of(cv):
+        # pos (x_i y_i z_i x_j y_j z_j), id (i j periodic), force on i (3), ...
+        return pd.DataFrame({"i": cv[:, 6].astype(np.int64), "j": cv[:, 7].astype(np.int64),
+                             "fx": cv[:, 9], "fy": cv[:, 10],
+                             "bx": cv[:, 0] - cv[:, 3], "by": cv[:, 1] - cv[:, 4]})
 
-READERS = {"lammps": read_lammps, "liggghts": read_liggghts}
+    return _read(run_dir, timestep, walls_of, contacts_of, 26)
 
 
 def frames(scene, run_dir: str | Path) -> Iterator[Frame]:
     """Frames of a run of ``scene`` in ``run_dir``, read with its engine's reader."""
     if scene.engine == "liggghts":
         return read_liggghts(run_dir, scene.timestep, (scene.inner_radius, scene.outer_radius))
-    return READERS[scene.engine](run_dir, scene.timestep)
+    return read_lammps(run_dir, scene.timestep)

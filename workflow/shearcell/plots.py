@@ -70,29 +70,10 @@ def time_development(ts: pd.DataFrame, summary: dict[str, Any], title: str, path
 
 def velocity(table: pd.DataFrame, title: str, path: str | Path) -> None:
     """u_theta / (Omega R) against x/d on a log scale, one curve per run, with error bars."""
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for run, part in table.groupby("run", sort=False):
-        ax.errorbar(part["x_over_d"], part["u_theta_norm"], yerr=part.get("u_theta_norm_err"),
-                    marker="o", ms=4, capsize=2, label=str(run))
-    ax.set_yscale("log")
-    ax.set_xlabel("distance from inner ring x / d [-]")
-    ax.set_ylabel(r"$u_\theta / (\Omega R)$ [-]")
-    ax.set_title(title)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3, which="both")
-    _save(fig, path)
+    profile(table, "u_theta_norm", r"$u_\theta / (\Omega R)$ [-]", title, path, log=True)
 
 
 def torque(table: pd.DataFrame, title: str, path: str | Path) -> None:
     """Torque carried across each radius (contacts + streaming) per run: flat when balanced."""
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for run, part in table.groupby("run", sort=False):
-        ax.errorbar(part["x_over_d"], part["torque_profile"], yerr=part.get("torque_profile_err"),
-                    marker="o", ms=4, capsize=2, label=str(run))
-    ax.set_yscale("log")
-    ax.set_xlabel("distance from inner ring x / d [-]")
-    ax.set_ylabel(r"$2\pi r^2 h\,(\sigma_{r\theta}+\sigma^k_{r\theta})$ [N m]")
-    ax.set_title(title)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3, which="both")
-    _save(fig, path)
+    profile(table, "torque_profile", r"$2\pi r^2 h\,(\sigma_{r\theta}+\sigma^k_{r\theta})$ [N m]",
+            title, path, log=True)
