@@ -91,3 +91,9 @@ def test_every_scene_key_is_documented():
     readme = (ROOT / "README.md").read_text()
     for key in list(schema["properties"]["scene"]["properties"]) + ["engine", "results", "studies"]:
         assert f"`{key}`" in readme, f"README does not document {key}"
+
+
+def test_generated_run_names_are_checked_at_start():
+    cfg = _with(("studies",), {"g": {"vary": {"youngs_modulus": [6.0e8]}}})  # youngs_modulus6e+08
+    with pytest.raises(ConfigError, match="run name"):
+        sc_config.expand(cfg)

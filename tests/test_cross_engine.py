@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shearcell import engines, load_run
+from shearcell import contact, engines, load_run
 from shearcell.decks import render_data, write_run_inputs
 from shearcell.packing import Packing
 from shearcell.runs import snapshot_table
@@ -57,6 +57,8 @@ def test_static_compressed_hexagonal_packing_gives_the_same_moments(tmp_path):
         run = load_run(_run(scene, tmp_path / engine, _compressed_hex_patch(scene)), scene.analysis_parameters())
         frame = next(run.frames())
         assert frame.time == 0.0 and len(frame.contacts) >= 30
+        # both engines carry the sphere's mass (LIGGGHTS through the converted density)
+        np.testing.assert_allclose(frame.atoms["mass"], contact.sphere_mass(scene.radius, scene.density), rtol=1e-6)
         moments[engine] = snapshot_table(frame)[["mxx", "mxy", "myx", "myy"]].to_numpy()
     scale = np.abs(moments["lammps"]).max()
     assert scale > 0

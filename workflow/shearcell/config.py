@@ -123,10 +123,8 @@ def check(config: dict[str, Any], schema: dict[str, Any] | None = None) -> None:
         base = ("studies", study)
         _validate(spec.get("scene", {}), scene_schema, base + ("scene",))
         for key, values in spec.get("vary", {}).items():
-            for i, value in enumerate(values):
+            for value in values:
                 _validate({key: value}, scene_schema, base + ("vary",))
-                if key in ("study", "name"):
-                    raise ConfigError(f"config key {_key(base + ('vary', key))}: not a scene key")
         for i, run in enumerate(spec.get("runs", [])):
             run = dict(run)
             name = run.pop("name", None)
@@ -219,6 +217,9 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
                 raise ConfigError(f"config key studies.{study}: run name {name!r} appears twice; "
                                   "allowed: unique names (set 'name' in runs)")
             seen.add(name)
+            if not RUN_NAME.match(name):
+                raise ConfigError(f"config key studies.{study}: run name {name!r} is not allowed; "
+                                  f"allowed: names matching {RUN_NAME.pattern} (set 'name' in runs)")
             params = {**config["scene"], **spec.get("scene", {}), **over}
             scene = Scene(study=study, name=name, engine=spec.get("engine", config["engine"]), **params)
             _physics_checks(scene, f"config key studies.{study} run {name}: ")
