@@ -68,4 +68,6 @@ def all_targets():
                 ("bins.csv", "summary.csv", "deviatoric_fraction.png", "sigma_T.png",
                  "velocity.png", "torque.png")]
         out += [f"{RESULTS}/{study}/{s.name}/timeseries.png" for s in scenes]
+        if config["studies"][study].get("stability_map"):
+            out.append(f"{RESULTS}/{study}/stability.png")
     return out

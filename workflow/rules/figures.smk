@@ -46,3 +46,21 @@ rule plot_timeseries:
         f"{RESULTS}/{{study}}/{{run}}/logs/plot_timeseries.log",
     script:
         "../../scripts/plot_timeseries.py"
+
+
+rule plot_stability:
+    input:
+        f"{RESULTS}/{{study}}/summary.csv",
+    output:
+        report(
+            f"{RESULTS}/{{study}}/stability.png",
+            caption="../report/stability.rst",
+            category="{study}",
+        ),
+    params:
+        overrides=lambda wildcards: sc_config.overrides(config, wildcards.study),
+        run_parameters=lambda wildcards: {s.name: s.parameters() for s in STUDIES[wildcards.study]},
+    log:
+        f"{RESULTS}/{{study}}/logs/plot_stability.log",
+    script:
+        "../../scripts/plot_stability.py"

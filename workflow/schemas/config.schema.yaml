@@ -168,6 +168,9 @@ properties:
           type: string
           enum: [lammps, liggghts]
           description: Engine of this study's runs (default - the top-level engine).
+        stability_map:
+          type: boolean
+          description: Also draw stability.png - each run's changed parameter, coloured ok / unstable.
         scene:
           type: object
           description: Overrides of the base scene that hold for every run of this study (same keys as scene).

@@ -188,6 +188,11 @@ def _physics_checks(scene: Scene, where: str) -> None:
             f"packing reaches in this cell; allowed: solid_fraction <= {best:.3f}")
 
 
+def overrides(config: dict[str, Any], study: str) -> dict[str, dict[str, Any]]:
+    """Run name -> the parameters a run sets on top of its study's base scene."""
+    return dict(_runs_of(config["studies"][study]))
+
+
 def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
     """Validate ``config`` and expand every study into its scenes.
 

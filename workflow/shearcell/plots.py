@@ -77,3 +77,36 @@ def torque(table: pd.DataFrame, title: str, path: str | Path) -> None:
     """Torque carried across each radius (contacts + streaming) per run: flat when balanced."""
     profile(table, "torque_profile", r"$2\pi r^2 h\,(\sigma_{r\theta}+\sigma^k_{r\theta})$ [N m]",
             title, path, log=True)
+
+
+def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]],
+                  values: dict[str, dict[str, Any]], title: str, path: str | Path) -> None:
+    """Each run placed at the value of the parameter it changes, green if ok, red if unstable.
+
+    Parameters
+    ----------
+    summary : DataFrame
+        The study's summary table (columns ``run, status, reason``).
+    overrides : dict
+        Run name -> the parameters it sets on top of the study's base scene; a
+        run setting none is the reference and appears on every panel.
+    values : dict
+        Run name -> all its parameters (to place the reference runs).
+    """
+    keys = sorted({k for over in overrides.values() for k in over})
+    status = dict(zip(summary["run"], summary["status"]))
+    fig, axes = plt.subplots(len(keys) or 1, 1, figsize=(6, 1.1 + 0.9 * max(len(keys), 1)), squeeze=False)
+    for ax, key in zip(axes[:, 0], keys or ["(none)"]):
+        points = [(over[key], run) for run, over in overrides.items() if key in over]
+        points += [(values[run][key], run) for run, over in overrides.items() if not over]
+        numbers = [v for v, _ in points if isinstance(v, (int, float))]
+        for value, run in points:
+            ok = status.get(run) == "ok"
+            ax.plot(value, 0, "o" if ok else "X", ms=9, color="C2" if ok else "C3")
+            ax.annotate(run, (value, 0), textcoords="offset points", xytext=(0, 8), ha="center", fontsize=7)
+        if numbers and min(numbers) > 0 and max(numbers) / min(numbers) > 20:
+            ax.set_xscale("log")
+        ax.set_yticks([])
+        ax.set_xlabel(key, fontsize=8)
+    fig.suptitle(title + "  (green: ok, red X: unstable)", fontsize=9)
+    _save(fig, path)
