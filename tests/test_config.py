@@ -34,7 +34,9 @@ CASES = [
     (("scene", "packing"), "hexagonal", "scene.packing"),
     (("scene", "colour"), "red", "scene.colour"),             # unknown key
     (("scene", "time"), True, "scene.time"),
-    (("scene", "transient"), 20, "transient"),
+    (("scene", "transient_method"), "eyeball", "scene.transient_method"),
+    (("studies", "sf", "scene"), {"transient": 20, "transient_method": "fixed"}, "transient"),
+    (("scene", "sample_interval"), 9.0, "sample_interval"),
     (("scene", "seed"), "1\nshell rm -rf /", "scene.seed"),
     (("engine",), "gromacs", "engine"),
     (("engine",), "lammps; shell ls", "engine"),

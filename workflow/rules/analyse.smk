@@ -31,3 +31,18 @@ rule study_table:
         f"{RESULTS}/{{study}}/logs/study_table.log",
     script:
         "../../scripts/study_table.py"
+
+
+rule shear_rate_curves:
+    input:
+        f"{RESULTS}/{{study}}/summary.csv",
+    output:
+        curves=f"{RESULTS}/{{study}}/curves.csv",
+        fits=f"{RESULTS}/{{study}}/fits.json",
+    params:
+        diameter=lambda wildcards: STUDIES[wildcards.study][0].diameter,
+        density=lambda wildcards: STUDIES[wildcards.study][0].density,
+    log:
+        f"{RESULTS}/{{study}}/logs/shear_rate_curves.log",
+    script:
+        "../../scripts/shear_rate_curves.py"

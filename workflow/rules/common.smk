@@ -70,4 +70,7 @@ def all_targets():
         out += [f"{RESULTS}/{study}/{s.name}/timeseries.png" for s in scenes]
         if config["studies"][study].get("stability_map"):
             out.append(f"{RESULTS}/{study}/stability.png")
+        if config["studies"][study].get("shear_rate_curve"):
+            out += [f"{RESULTS}/{study}/{name}" for name in
+                    ("curves.csv", "fits.json", "shear_rate.png", "mu_I.png")]
     return out

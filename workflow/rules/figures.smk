@@ -64,3 +64,24 @@ rule plot_stability:
         f"{RESULTS}/{{study}}/logs/plot_stability.log",
     script:
         "../../scripts/plot_stability.py"
+
+
+rule plot_curves:
+    input:
+        curves=f"{RESULTS}/{{study}}/curves.csv",
+        fits=f"{RESULTS}/{{study}}/fits.json",
+    output:
+        shear_rate=report(
+            f"{RESULTS}/{{study}}/shear_rate.png",
+            caption="../report/shear_rate.rst",
+            category="{study}",
+        ),
+        mu=report(
+            f"{RESULTS}/{{study}}/mu_I.png",
+            caption="../report/mu_I.rst",
+            category="{study}",
+        ),
+    log:
+        f"{RESULTS}/{{study}}/logs/plot_curves.log",
+    script:
+        "../../scripts/plot_curves.py"

@@ -171,6 +171,9 @@ properties:
         stability_map:
           type: boolean
           description: Also draw stability.png - each run's changed parameter, coloured ok / unstable.
+        shear_rate_curve:
+          type: boolean
+          description: Also build curves.csv, fits.json, shear_rate.png and mu_I.png (stress vs shear rate, slope fits per solid fraction, mu(I)); the runs must share d and density.
         scene:
           type: object
           description: Overrides of the base scene that hold for every run of this study (same keys as scene).

@@ -168,13 +168,16 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.gap = {scene.gap:g} m holds {scene.gap / scene.diameter:.2g} diameters; "
             f"allowed: gap >= {MIN_GAP_DIAMETERS:g} d = {MIN_GAP_DIAMETERS * scene.diameter:g} m")
-    if scene.transient >= scene.time:
+    fixed = scene.transient_method == "fixed"
+    if fixed and scene.transient >= scene.time:
         raise ConfigError(
-            f"{where}scene.transient = {scene.transient:g} s; allowed: 0 <= transient < time = {scene.time:g} s")
-    if scene.sample_interval > scene.time - scene.transient:
+            f"{where}scene.transient = {scene.transient:g} s with transient_method fixed; "
+            f"allowed: 0 <= transient < time = {scene.time:g} s")
+    kept = scene.time - (scene.transient if fixed else 0.0)
+    if scene.sample_interval > kept / 2:
         raise ConfigError(
-            f"{where}scene.sample_interval = {scene.sample_interval:g} s leaves no snapshot after the "
-            f"transient; allowed: sample_interval <= time - transient = {scene.time - scene.transient:g} s")
+            f"{where}scene.sample_interval = {scene.sample_interval:g} s leaves fewer than 2 snapshots to "
+            f"average; allowed: sample_interval <= {kept / 2:g} s")
     if scene.engine == "liggghts" and scene.inertia != "disc":
         raise ConfigError(
             f"{where}scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "

@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 
@@ -109,4 +110,50 @@ def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]],
         ax.set_yticks([])
         ax.set_xlabel(key, fontsize=8)
     fig.suptitle(title + "  (green: ok, red X: unstable)", fontsize=9)
+    _save(fig, path)
+
+
+def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | Path) -> None:
+    """System shear stress against shear rate, both definitions, slope fits per solid fraction (fig 4.14)."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
+    slopes = {(f["solid_fraction"], f["shear_rate"]): f for f in fits["slopes"]}
+    for ax, rate, label in ((axes[0], "tardos", r"$\Omega R/H$ (eq 2.16)"),
+                            (axes[1], "local", "local, eq 2.15 (area mean)")):
+        for k, (alpha, part) in enumerate(curves.groupby("solid_fraction")):
+            x, y = part[f"shear_rate_{rate}"], part["tau"]
+            f = slopes.get((alpha, rate), {})
+            lab = f"alpha={alpha:g}"
+            if np.isfinite(f.get("n", np.nan)):
+                lab += f": n = {f['n']:.2f}" + (f" [{f['n_lo']:.2f}, {f['n_hi']:.2f}]"
+                                                  if np.isfinite(f["n_lo"]) else "")
+                xs = np.logspace(np.log10(x.min()), np.log10(x.max()), 20)
+                ax.plot(xs, f["A"] * xs ** f["n"], color=f"C{k}", lw=1, alpha=0.7)
+            ax.plot(x, y, "o", color=f"C{k}", label=lab)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(f"shear rate {label} [1/s]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel(r"system mean shear stress $\sigma_D$ [Pa]")
+    fig.suptitle(title + " (n = log-log slope, 95 % interval)", fontsize=9)
+    _save(fig, path)
+
+
+def mu_of_i(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | Path) -> None:
+    """Effective friction tau/P against the inertial number, with the mu(I) fit where there is one."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for k, (alpha, part) in enumerate(curves.groupby("solid_fraction")):
+        ax.plot(part["inertial_number_tardos"], part["mu_eff"], "o", color=f"C{k}", label=f"alpha={alpha:g}")
+    fit = fits.get("mu_of_I")
+    if fit:
+        i_num = np.logspace(np.log10(curves["inertial_number_tardos"].min()),
+                            np.log10(curves["inertial_number_tardos"].max()), 100)
+        ax.plot(i_num, fit["mu_s"] + (fit["mu_2"] - fit["mu_s"]) / (fit["I_0"] / i_num + 1), "k-", lw=1,
+                label=f"mu_s={fit['mu_s']:.3f}, mu_2={fit['mu_2']:.3f}, I_0={fit['I_0']:.3g}")
+    ax.set_xscale("log")
+    ax.set_xlabel(r"inertial number $I = \dot\gamma d \sqrt{\rho/P}$ ($\dot\gamma = \Omega R/H$)")
+    ax.set_ylabel(r"$\mu_{eff} = \sigma_D / P$ [-]")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
     _save(fig, path)

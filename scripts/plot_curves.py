@@ -1,0 +1,16 @@
+"""Snakemake entry point: curve table and fits -> shear-rate and mu(I) figures."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from shearcell import plots
+from shearcell.smk import logged
+
+smk = snakemake  # noqa: F821 (provided by Snakemake)
+with logged(smk.log[0], "plot_curves"):
+    table = pd.read_csv(smk.input.curves)
+    fits = json.loads(Path(smk.input.fits).read_text())
+    plots.shear_rate(table, fits, f"{smk.wildcards.study}: shear stress vs shear rate", smk.output.shear_rate)
+    plots.mu_of_i(table, fits, f"{smk.wildcards.study}: effective friction", smk.output.mu)

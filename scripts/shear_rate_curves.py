@@ -1,0 +1,16 @@
+"""Snakemake entry point: study summary -> shear-rate curve table and fits."""
+
+import pandas as pd
+
+from shearcell import curves
+from shearcell.smk import logged
+from shearcell.tables import write_csv_atomic, write_json_atomic
+
+smk = snakemake  # noqa: F821 (provided by Snakemake)
+with logged(smk.log[0], "shear_rate_curves") as log:
+    table = curves.curve_table(pd.read_csv(smk.input[0]), smk.params.diameter, smk.params.density)
+    result = curves.fits(table)
+    write_csv_atomic(table, smk.output.curves)
+    write_json_atomic(result, smk.output.fits)
+    log.info("%d runs; slopes %s", len(table), [(f["solid_fraction"], f["shear_rate"], round(f["n"], 3))
+                                                for f in result["slopes"]])

@@ -1,0 +1,48 @@
+"""Shear-rate curve fits on constructed data."""
+
+import math
+
+import numpy as np
+import pandas as pd
+from numpy.testing import assert_allclose
+
+from shearcell import curves
+
+
+def test_t_quantiles_match_tables():
+    # two-sided 95 %: t(0.975, dof)
+    for dof, table in ((3, 3.182), (5, 2.571), (10, 2.228), (30, 2.042)):
+        assert_allclose(curves.t_quantile(0.975, dof), table, rtol=0.01)
+    assert_allclose(curves._z(0.975), 1.959964, rtol=1e-6)
+
+
+def test_power_law_slope_and_interval():
+    rng = np.random.default_rng(2)
+    x = np.logspace(-1, 2, 12)
+    hits = 0
+    for _ in range(200):
+        y = 3.0 * x**1.7 * np.exp(0.1 * rng.normal(size=x.size))
+        fit = curves.power_law_fit(x, y)
+        hits += fit["n_lo"] <= 1.7 <= fit["n_hi"]
+    assert 0.90 <= hits / 200 <= 0.99  # a 95 % interval covers the true slope ~95 % of the time
+    exact = curves.power_law_fit(x, 2 * x**2)
+    assert_allclose([exact["n"], exact["A"]], [2.0, 2.0], rtol=1e-9)
+    assert math.isnan(curves.power_law_fit(x[:2], x[:2])["n_lo"])
+
+
+def test_mu_of_i_recovers_its_parameters():
+    i_num = np.logspace(-3, 0, 15)
+    mu = 0.3 + (0.7 - 0.3) / (0.05 / i_num + 1)
+    fit = curves.mu_of_i_fit(i_num, mu)
+    assert_allclose([fit["mu_s"], fit["mu_2"], fit["I_0"]], [0.3, 0.7, 0.05], rtol=0.02)
+    assert curves.mu_of_i_fit(i_num[:3], mu[:3]) is None  # too few points
+
+
+def test_curve_table_scaling_and_unstable_runs_left_out():
+    summary = pd.DataFrame({"run": ["a", "b"], "status": ["ok", "unstable"], "solid_fraction": [0.8, 0.8],
+                            "omega": [10, 20], "shear_rate_tardos": [6.0, 12.0], "shear_rate_local_mean": [1.0, 2.0],
+                            "sigma_D_mean": [20.0, None], "sigma_T_mean": [200.0, None]})
+    t = curves.curve_table(summary, diameter=0.01, density=964.0)
+    assert list(t["run"]) == ["a"]
+    assert_allclose(t["inertial_number_tardos"], 6.0 * 0.01 * math.sqrt(964.0 / 100.0))
+    assert_allclose(t["mu_eff"], 0.2)
