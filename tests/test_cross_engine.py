@@ -81,3 +81,5 @@ def test_short_sheared_run_profiles_agree_within_error(tmp_path):
         assert (np.abs(b1[col] - b2[col])[known] <= 3 * err[known]).all(), (col, b1[col].tolist(), b2[col].tolist())
     t1, t2 = s1["torque_balance"], s2["torque_balance"]
     assert abs(t1["profile_mean"] - t2["profile_mean"]) <= 3 * np.hypot(t1["profile_mean_err"], t2["profile_mean_err"])
+    # the torque of the inner ring itself, from the ring contacts
+    assert abs(t1["torque_inner"] - t2["torque_inner"]) <= 3 * np.hypot(t1["torque_inner_err"], t2["torque_inner_err"])
