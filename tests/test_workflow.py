@@ -116,7 +116,7 @@ def test_bad_config_fails_at_start_with_one_line(tmp_path):
 def test_unstable_run_is_flagged_and_the_study_goes_on(tmp_path):
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
     cfg["scene"]["time"] = 0.02
-    cfg["studies"] = {"mixed": {"stability_map": True,
+    cfg["studies"] = {"mixed": {"stability_map": True, "shear_rate_curve": True,
                                 "runs": [{"name": "sound"}, {"name": "blowup", "n_res": 0.3}]}}
     path = tmp_path / "mixed.yaml"
     path.write_text(yaml.safe_dump(cfg))
@@ -131,6 +131,9 @@ def test_unstable_run_is_flagged_and_the_study_goes_on(tmp_path):
     assert bins[bins["run"] == "sound"]["sigma_T"].notna().all()
     assert (tmp_path / "results" / "mixed" / "blowup" / "timeseries.png").exists()
     assert (tmp_path / "results" / "mixed" / "stability.png").stat().st_size > 0
+    curves = pd.read_csv(tmp_path / "results" / "mixed" / "curves.csv")
+    assert list(curves["run"]) == ["sound"]  # the unstable run is left out of the curves
+    assert (tmp_path / "results" / "mixed" / "shear_rate.png").stat().st_size > 0
 
 
 @pytest.mark.skipif(shutil.which("liggghts") is None and not os.environ.get("CI"),

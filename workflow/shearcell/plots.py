@@ -13,6 +13,11 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 
+def _finite(value: Any) -> bool:
+    """True for a finite number (fits written to JSON store NaN as null)."""
+    return isinstance(value, (int, float)) and np.isfinite(value)
+
+
 def _save(fig, path: str | Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=150)
@@ -123,9 +128,9 @@ def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str
             x, y = part[f"shear_rate_{rate}"], part["tau"]
             f = slopes.get((alpha, rate), {})
             lab = f"alpha={alpha:g}"
-            if np.isfinite(f.get("n", np.nan)):
+            if _finite(f.get("n")):
                 lab += f": n = {f['n']:.2f}" + (f" [{f['n_lo']:.2f}, {f['n_hi']:.2f}]"
-                                                  if np.isfinite(f["n_lo"]) else "")
+                                                  if _finite(f.get("n_lo")) else "")
                 xs = np.logspace(np.log10(x.min()), np.log10(x.max()), 20)
                 ax.plot(xs, f["A"] * xs ** f["n"], color=f"C{k}", lw=1, alpha=0.7)
             ax.plot(x, y, "o", color=f"C{k}", label=lab)
