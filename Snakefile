@@ -27,3 +27,14 @@ rule all:
     input:
         all_targets(),
     default_target: True
+
+
+# After every invocation, also a failed one (--keep-going), each study gets a
+# status.csv saying which runs are ok, unstable, failed (with the engine's
+# error line) or not run yet.
+onsuccess:
+    write_status()
+
+
+onerror:
+    write_status()

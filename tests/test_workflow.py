@@ -48,6 +48,8 @@ def test_smoke_outputs(smoke):
             assert (study / run / name).exists(), name
     table = pd.read_csv(study / "bins.csv")
     assert set(table["run"]) == set(runs)
+    status = pd.read_csv(study / "status.csv")
+    assert list(status["status"]) == ["ok"] * len(runs)
     for col in ("r_lo", "r_hi", "x_over_d", "solid_fraction", "sigma_rr", "sigma_tt", "sigma_rt", "sigma_T",
                 "sigma_D", "deviatoric_fraction", "u_theta", "n_snapshots"):
         assert col in table.columns, col
@@ -170,3 +172,17 @@ def test_missing_engine_fails_at_start_with_the_install_command(tmp_path):
                                       str(path), "--cores", "1", "-n"], capture_output=True, text=True, env=env)
     assert out.returncode != 0
     assert "apt-get install liggghts" in out.stdout + out.stderr
+
+
+def test_failed_runs_are_listed_in_status(tmp_path):
+    """An engine that cannot start fails its runs; --keep-going ends, status.csv names them and why."""
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["scene"]["time"] = 0.02
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = _smk(tmp_path, path, "--keep-going", "--set-resources", "simulate:mpi=false", "simulate:tasks=2")
+    assert out.returncode != 0
+    status = pd.read_csv(tmp_path / "results" / "smoke" / "status.csv")
+    assert set(status["status"]) == {"failed"}
+    assert status["reason"].str.contains("exit status 1").all()
+    assert not (tmp_path / "results" / "smoke" / "bins.csv").exists()  # no partial table

@@ -74,3 +74,14 @@ def all_targets():
             out += [f"{RESULTS}/{study}/{name}" for name in
                     ("curves.csv", "fits.json", "shear_rate.png", "mu_I.png")]
     return out
+
+
+def write_status():
+    """Write results/<study>/status.csv for every study (see shearcell.tables.run_status)."""
+    from shearcell.tables import run_status, write_csv_atomic
+
+    for study, scenes in STUDIES.items():
+        folder = Path(RESULTS) / study
+        if folder.exists():
+            dirs = [str(folder / s.name) for s in scenes]
+            write_csv_atomic(run_status(dirs), folder / "status.csv")

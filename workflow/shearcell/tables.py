@@ -57,6 +57,8 @@ spread and chi^2/dof of the torque profile, a verdict with reasons), the spikes
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -488,3 +490,30 @@ def study_summary(run_dirs: list[str]) -> pd.DataFrame:
             "wall_time_s": run.meta["wall_time_s"], "atom_steps_per_s": run.meta["atom_steps_per_s"],
         })
     return pd.DataFrame(rows)
+
+
+def run_status(run_dirs: list[str]) -> pd.DataFrame:
+    """Where every run of a study stands, readable even when some runs failed.
+
+    Columns: ``run``, ``status`` (``ok`` or ``unstable`` once analysed,
+    ``simulated`` before the analysis, ``failed`` when the engine stopped with
+    an error, ``pending`` when not run yet) and ``reason`` (the engine's error
+    line, or the instability).
+    """
+    rows = []
+    for d in map(Path, run_dirs):
+        status, reason = "pending", None
+        if (d / "summary.json").exists():
+            summary = json.loads((d / "summary.json").read_text())
+            status, reason = summary["status"], summary["reason"]
+        elif (d / "run.json").exists():
+            status = "simulated"
+        elif (d / "logs" / "simulate.log").exists():
+            # the engine's own ERROR lines, or the runner's EngineError (which quotes them)
+            errors = [line.split("EngineError: ", 1)[-1].strip()
+                      for line in (d / "logs" / "simulate.log").read_text().splitlines()
+                      if line.startswith("ERROR") or "EngineError: " in line]
+            if errors:
+                status, reason = "failed", errors[-1]
+        rows.append({"run": d.name, "status": status, "reason": reason})
+    return pd.DataFrame(rows, columns=["run", "status", "reason"])
