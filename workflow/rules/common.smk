@@ -40,6 +40,14 @@ def scene_of(wildcards):
     return SCENES[(wildcards.study, wildcards.run)]
 
 
+def estimated_minutes(scene):
+    """Wall-time request of a run [min]: its atom-steps at 1e6 atom-steps/s, doubled, plus 5."""
+    from shearcell.packing import pack
+
+    atom_steps = pack(scene).n * scene.n_steps
+    return int(2 * atom_steps / 1e6 / 60) + 5
+
+
 def simulation_params(wildcards):
     """The parameters of the engine run: a change reruns the run and everything after it."""
     return scene_of(wildcards).simulation_parameters()

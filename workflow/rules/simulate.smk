@@ -19,6 +19,9 @@ rule simulate:
     resources:
         mpi="",
         tasks=1,
+        # minutes: the run's atom-steps at a pessimistic 1e6 atom-steps/s, twice, + 5
+        runtime=lambda wildcards: estimated_minutes(scene_of(wildcards)),
+        mem_mb=lambda wildcards: 500 + scene_of(wildcards).n_steps // 10**6,
     log:
         f"{RESULTS}/{{study}}/{{run}}/logs/simulate.log",
     script:
