@@ -37,6 +37,7 @@ CASES = [
     (("scene", "transient_method"), "eyeball", "scene.transient_method"),
     (("studies", "sf", "scene"), {"transient": 20, "transient_method": "fixed"}, "transient"),
     (("scene", "sample_interval"), 9.0, "sample_interval"),
+    (("scene", "time"), 1.0e5, "scene.time"),                   # > 2^31 steps
     (("scene", "seed"), "1\nshell rm -rf /", "scene.seed"),
     (("engine",), "gromacs", "engine"),
     (("engine",), "lammps; shell ls", "engine"),

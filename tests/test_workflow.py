@@ -186,3 +186,23 @@ def test_failed_runs_are_listed_in_status(tmp_path):
     assert set(status["status"]) == {"failed"}
     assert status["reason"].str.contains("exit status 1").all()
     assert not (tmp_path / "results" / "smoke" / "bins.csv").exists()  # no partial table
+
+
+def test_engine_error_in_one_run_fails_only_that_run(tmp_path):
+    """A corrupt data file in one run: LAMMPS stops with an ERROR there; the other run completes."""
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["scene"]["time"] = 0.02
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    assert _smk(tmp_path, path, "--until", "render_deck").returncode == 0
+    data = tmp_path / "results" / "smoke" / "alpha0.75" / "atoms.data"
+    data.write_text(data.read_text()[:600])  # cut inside the Atoms section
+    out = _smk(tmp_path, path, "--keep-going")
+    assert out.returncode != 0
+    status = pd.read_csv(tmp_path / "results" / "smoke" / "status.csv").set_index("run")
+    assert status.loc["alpha0.7", "status"] == "ok"
+    assert status.loc["alpha0.75", "status"] == "failed"
+    assert "ERROR" in status.loc["alpha0.75", "reason"]
+    assert (tmp_path / "results" / "smoke" / "alpha0.7" / "bins.csv").exists()
+    assert not (tmp_path / "results" / "smoke" / "alpha0.75" / "atoms.dump").exists()
+    assert not (tmp_path / "results" / "smoke" / "bins.csv").exists()  # no study table missing a run

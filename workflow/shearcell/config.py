@@ -28,6 +28,8 @@ NAME_PREFIX = {"solid_fraction": "alpha", "friction": "mu", "omega": "omega", "p
 RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 #: The narrowest gap, in particle diameters, that still makes a shear cell.
 MIN_GAP_DIAMETERS = 3.0
+#: Steps one engine run can take (a 32-bit step count in the run command).
+MAX_STEPS = 2**31 - 1
 
 
 class ConfigError(ValueError):
@@ -178,6 +180,10 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.sample_interval = {scene.sample_interval:g} s leaves fewer than 2 snapshots to "
             f"average; allowed: sample_interval <= {kept / 2:g} s")
+    if scene.n_steps > MAX_STEPS:
+        raise ConfigError(
+            f"{where}scene.time = {scene.time:g} s needs {scene.n_steps} steps of {scene.timestep:.3g} s; "
+            f"allowed: at most {MAX_STEPS} steps per run (shorten time or lower n_res)")
     if scene.engine == "liggghts" and scene.inertia != "disc":
         raise ConfigError(
             f"{where}scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
