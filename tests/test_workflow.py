@@ -103,6 +103,38 @@ def test_rerun_does_nothing_and_a_change_reruns_only_its_runs(smoke):
     assert "alpha0.7/deck.lmp" not in log
 
 
+def _planned(work, cfg_path):
+    """(rule, run directory) pairs a dry run would execute."""
+    out = _smk(work, cfg_path, "-n")
+    assert out.returncode == 0, out.stderr[-2000:]
+    jobs, rule = set(), None
+    for line in (out.stdout + out.stderr).splitlines():
+        if line.startswith(("rule ", "localrule ")):
+            rule = line.split()[1].rstrip(":")
+        elif line.strip().startswith("output:") and rule:
+            jobs.add((rule, line.split("output:")[1].split(",")[0].strip().rsplit("/", 1)[0]))
+    return jobs
+
+
+def test_changing_one_run_reruns_only_that_run(smoke):
+    work, cfg = smoke
+    spec = yaml.safe_load(cfg.read_text())
+    spec["studies"]["smoke"]["vary"]["solid_fraction"] = [0.70, 0.74]  # alpha0.75 -> alpha0.74
+    one = work / "one.yaml"
+    one.write_text(yaml.safe_dump(spec))
+    jobs = _planned(work, one)
+    assert ("simulate", "results/smoke/alpha0.74") in jobs
+    assert not any(d == "results/smoke/alpha0.7" for _, d in jobs)
+    # an analysis-only key re-bins every run but reruns no engine
+    spec = yaml.safe_load(cfg.read_text())
+    spec["scene"]["n_bins"] = 4
+    bins = work / "bins.yaml"
+    bins.write_text(yaml.safe_dump(spec))
+    jobs = _planned(work, bins)
+    assert ("bin_run", "results/smoke/alpha0.7") in jobs
+    assert not any(rule in ("simulate", "render_deck") for rule, _ in jobs)
+
+
 def test_bad_config_fails_at_start_with_one_line(tmp_path):
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
     cfg["scene"]["friction"] = -1
