@@ -16,7 +16,6 @@ ratios are what to quote.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import sys
 import tempfile

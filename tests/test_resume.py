@@ -83,7 +83,7 @@ def test_resumed_run_continues_from_its_restart(killed_and_resumed):
 def test_frames_before_the_restart_are_identical(killed_and_resumed):
     whole, killed, _, meta, _ = killed_and_resumed
     start = meta["resumed_from_step"]
-    for (s1, _, a), (s2, _, b) in zip(read_frames(whole / "atoms.dump"), read_frames(killed / "atoms.dump")):
+    for (s1, _, a), (_, _, b) in zip(read_frames(whole / "atoms.dump"), read_frames(killed / "atoms.dump")):
         if s1 < start:
             assert np.array_equal(a, b)
 

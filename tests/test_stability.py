@@ -1,6 +1,5 @@
 """Numerical trouble is detected and flagged; a sound run is left alone."""
 
-import numpy as np
 import pandas as pd
 import pytest
 

@@ -1,6 +1,5 @@
 """The smoke study end to end through Snakemake, and what the workflow promises around it."""
 
-import json
 import os
 import shutil
 import subprocess

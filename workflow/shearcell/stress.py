@@ -83,8 +83,8 @@ def wall_moments(atoms: pd.DataFrame, walls: pd.DataFrame) -> np.ndarray:
     if len(walls):
         w, lx, ly = _wall_levers(atoms, walls)
         f = walls[["fx", "fy"]].to_numpy()
-        for k, (a, l) in enumerate(((0, lx), (0, ly), (1, lx), (1, ly))):
-            out[k] = np.bincount(w, f[:, a] * l, minlength=n)
+        for k, (a, lever) in enumerate(((0, lx), (0, ly), (1, lx), (1, ly))):
+            out[k] = np.bincount(w, f[:, a] * lever, minlength=n)
     return out.T.reshape(n, 2, 2)
 
 
