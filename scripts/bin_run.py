@@ -2,9 +2,10 @@
 
 from pathlib import Path
 
+from shearcell import atomic
 from shearcell.runs import Run
 from shearcell.smk import logged
-from shearcell.tables import analyse, write_csv_atomic, write_json_atomic
+from shearcell.tables import analyse, write_csv_atomic
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "bin_run") as log:
@@ -12,7 +13,7 @@ with logged(smk.log[0], "bin_run") as log:
     bins, ts, summary = analyse(run)
     write_csv_atomic(ts, smk.output.timeseries)
     write_csv_atomic(bins, smk.output.bins)
-    write_json_atomic(summary, smk.output.summary)
+    atomic.write_json(smk.output.summary, summary)
     tb = summary["torque_balance"]
     log.info("%d snapshots, steady from %.3g s (%s), %d averaged, %d spikes; torque balance %s %s",
              summary["n_snapshots"], summary["steady_state_start"], summary["cut_method"],

@@ -42,9 +42,7 @@ def scene_of(wildcards):
 
 def estimated_minutes(scene):
     """Wall-time request of a run [min]: its atom-steps at 1e6 atom-steps/s, doubled, plus 5."""
-    from shearcell.packing import pack
-
-    atom_steps = pack(scene).n * scene.n_steps
+    atom_steps = scene.expected_particles * scene.n_steps
     return int(2 * atom_steps / 1e6 / 60) + 5
 
 

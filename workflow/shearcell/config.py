@@ -164,7 +164,7 @@ def _runs_of(spec: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
 
 
 def _physics_checks(scene: Scene, where: str) -> None:
-    from .packing import max_solid_fraction  # local: packing imports scene
+    from .packing import check_reachable  # local: packing imports scene
 
     if scene.gap < MIN_GAP_DIAMETERS * scene.diameter:
         raise ConfigError(
@@ -188,13 +188,10 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
             "nve/sphere integrates discs); allowed: disc")
-    best = max_solid_fraction(scene)
-    from .packing import ALPHA_TOLERANCE
-
-    if scene.solid_fraction > best + ALPHA_TOLERANCE:
-        raise ConfigError(
-            f"{where}scene.solid_fraction = {scene.solid_fraction:g} is above what a {scene.packing} "
-            f"packing reaches in this cell; allowed: solid_fraction <= {best:.3f}")
+    try:
+        check_reachable(scene)
+    except ValueError as err:
+        raise ConfigError(f"{where}{err}") from None
 
 
 def overrides(config: dict[str, Any], study: str) -> dict[str, dict[str, Any]]:

@@ -88,6 +88,15 @@ def max_solid_fraction(scene: Scene) -> float:
     return max(_scan(scene)[1])
 
 
+def check_reachable(scene: Scene) -> None:
+    """Raise ValueError, naming ``scene.solid_fraction``, if the pattern cannot reach the target."""
+    best = max_solid_fraction(scene)
+    if scene.solid_fraction > best + ALPHA_TOLERANCE:
+        raise ValueError(
+            f"scene.solid_fraction = {scene.solid_fraction:g} is above what a {scene.packing} "
+            f"packing reaches in this cell; allowed: solid_fraction <= {best:.3f}")
+
+
 def _scan(scene: Scene) -> tuple[np.ndarray, tuple[float, ...]]:
     spacings = _SPACING_SCAN * scene.diameter
     return spacings, _scan_counts(scene.packing, scene.diameter, scene.inner_radius, scene.gap)
@@ -121,13 +130,8 @@ def pack(scene: Scene) -> Packing:
     ValueError
         If the target exceeds what the pattern can reach in this annulus.
     """
+    check_reachable(scene)
     spacings, alphas = _scan(scene)
-    best = max(alphas)
-    if scene.solid_fraction > best + ALPHA_TOLERANCE:
-        raise ValueError(
-            f"scene.solid_fraction = {scene.solid_fraction:g} is above what a {scene.packing} "
-            f"packing reaches in this cell (max {best:.3f}); allowed: 0 < solid_fraction <= {best:.3f}"
-        )
     k = int(np.argmin(np.abs(np.asarray(alphas) - scene.solid_fraction)))
     r = scene.radius
     x, y = _PATTERNS[scene.packing](spacings[k], scene.inner_radius + r, scene.outer_radius - r,

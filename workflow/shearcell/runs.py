@@ -86,7 +86,7 @@ class Run:
                 analysis = {k: defaults[k] for k in ANALYSIS_KEYS}
         self.scene = Scene.from_json(self.record, analysis)
 
-    @property
+    @cached_property
     def meta(self) -> dict[str, Any]:
         """Engine metadata from ``run.json`` (version, wall time, atom-steps/s, ...)."""
         return json.loads((self.path / "run.json").read_text())

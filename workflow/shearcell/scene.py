@@ -125,6 +125,11 @@ class Scene:
         return max(1, int(round(self.sample_interval / self.timestep)))
 
     @property
+    def expected_particles(self) -> int:
+        """Particles the target solid fraction puts in the annulus (before packing)."""
+        return int(round(self.solid_fraction * self.annulus_area / (math.pi * self.radius**2)))
+
+    @property
     def tardos_shear_rate(self) -> float:
         """Application shear rate Omega R / H (eq 2.16) [1/s]."""
         return self.ring_speed / self.gap

@@ -24,7 +24,7 @@ import re
 
 import numpy as np
 
-from . import contact
+from . import contact, stress
 
 MAX_OVERLAP = 0.05
 KE_LIMIT = 10.0
@@ -86,15 +86,14 @@ class Monitor:
         ids = at["id"].to_numpy()
         radius = at["radius"].to_numpy()
         if len(frame.contacts):
-            i = np.searchsorted(ids, frame.contacts["i"].to_numpy())
-            j = np.searchsorted(ids, frame.contacts["j"].to_numpy())
+            i = stress.rows_of(ids, frame.contacts["i"].to_numpy().astype(np.int64))
+            j = stress.rows_of(ids, frame.contacts["j"].to_numpy().astype(np.int64))
             dist = np.hypot(frame.contacts["bx"].to_numpy(), frame.contacts["by"].to_numpy())
             ov = (radius[i] + radius[j] - dist) / (radius[i] + radius[j])
             self.worst_overlap = max(self.worst_overlap, float(ov.max()))
         if len(frame.walls):
-            w = np.searchsorted(ids, frame.walls["id"].to_numpy())
-            lever = np.hypot(frame.walls["cx"].to_numpy() - at["x"].to_numpy()[w],
-                             frame.walls["cy"].to_numpy() - at["y"].to_numpy()[w])
+            w, lx, ly = stress.wall_levers(at, frame.walls)
+            lever = np.hypot(lx, ly)
             self.worst_overlap = max(self.worst_overlap, float(((radius[w] - lever) / (2 * radius[w])).max()))
         speed = np.hypot(values[:, 2], values[:, 3])
         self.v_max = max(self.v_max, float(speed.max(initial=0.0)))

@@ -21,7 +21,8 @@ import numpy as np
 import pandas as pd
 
 
-def _rows(ids: np.ndarray, query: np.ndarray) -> np.ndarray:
+def rows_of(ids: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """Row of each queried atom id in ``ids``; ValueError for an id not in the snapshot."""
     lookup = np.full(int(max(ids.max(initial=0), query.max(initial=0))) + 1, -1, dtype=np.int64)
     lookup[ids] = np.arange(ids.size)
     rows = lookup[query]
@@ -53,8 +54,8 @@ def force_moments(atoms: pd.DataFrame, contacts: pd.DataFrame, walls: pd.DataFra
     out = np.zeros((4, n))
     radius = atoms["radius"].to_numpy()
     if len(contacts):
-        i = _rows(ids, contacts["i"].to_numpy().astype(np.int64))
-        j = _rows(ids, contacts["j"].to_numpy().astype(np.int64))
+        i = rows_of(ids, contacts["i"].to_numpy().astype(np.int64))
+        j = rows_of(ids, contacts["j"].to_numpy().astype(np.int64))
         f = contacts[["fx", "fy"]].to_numpy()
         b = contacts[["bx", "by"]].to_numpy()
         dist = np.hypot(b[:, 0], b[:, 1])
@@ -68,9 +69,10 @@ def force_moments(atoms: pd.DataFrame, contacts: pd.DataFrame, walls: pd.DataFra
     return out.T.reshape(n, 2, 2) + wall_moments(atoms, walls)
 
 
-def _wall_levers(atoms: pd.DataFrame, walls: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def wall_levers(atoms: pd.DataFrame, walls: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Atom rows of the ring contacts and their levers ``l = c - x`` (x and y components) [m]."""
     ids = atoms["id"].to_numpy()
-    w = _rows(ids, walls["id"].to_numpy().astype(np.int64))
+    w = rows_of(ids, walls["id"].to_numpy().astype(np.int64))
     lx = walls["cx"].to_numpy() - atoms["x"].to_numpy()[w]
     ly = walls["cy"].to_numpy() - atoms["y"].to_numpy()[w]
     return w, lx, ly
@@ -81,7 +83,7 @@ def wall_moments(atoms: pd.DataFrame, walls: pd.DataFrame) -> np.ndarray:
     n = len(atoms)
     out = np.zeros((4, n))
     if len(walls):
-        w, lx, ly = _wall_levers(atoms, walls)
+        w, lx, ly = wall_levers(atoms, walls)
         f = walls[["fx", "fy"]].to_numpy()
         for k, (a, lever) in enumerate(((0, lx), (0, ly), (1, lx), (1, ly))):
             out[k] = np.bincount(w, f[:, a] * lever, minlength=n)

@@ -436,11 +436,6 @@ def write_csv_atomic(df: pd.DataFrame, path) -> None:
     atomic.write_text(path, df.to_csv(index=False, float_format="%.10g"))
 
 
-def write_json_atomic(record: dict[str, Any], path) -> None:
-    """Write a JSON record (e.g. the run summary) atomically."""
-    atomic.write_json(path, record)
-
-
 def study_table(run_dirs: list[str]) -> pd.DataFrame:
     """All runs' bin tables in one long table, with the study, run, hash and key parameters."""
     parts = []
