@@ -66,7 +66,13 @@ def test_torque_balance_passes_a_flat_profile_and_fails_a_step():
     bad = torque_balance(_me(step, np.full(13, 0.05)), _me(1.0, 0.05), _me(-2.0, 0.05), True)
     assert bad["balance"] == "fails"
     text = " ".join(bad["reasons"])
-    assert "not constant" in text and "ring torques differ" in text and "not yet steady" in text
+    assert "not constant" in text and "ring torques do not cancel" in text and "not yet steady" in text
+    # with floor friction the base torque closes the ring balance
+    based = torque_balance(_me(flat, np.full(13, 0.05)), _me(1.0, 0.05), _me(-0.7, 0.05), False,
+                           _me(-0.3, 0.02))
+    assert based["balance"] == "ok" and based["torque_base"] == -0.3
+    unbased = torque_balance(_me(flat, np.full(13, 0.05)), _me(1.0, 0.05), _me(-0.7, 0.05), False)
+    assert "ring torques do not cancel" in " ".join(unbased["reasons"])
     few = torque_balance(stats.MeanError(flat, np.full(13, 0.05), np.full(13, 3.0), np.ones(13, int)),
                          _me(1.0, 0.05), _me(-1.0, 0.05), False)
     assert "too few independent samples" in " ".join(few["reasons"])

@@ -51,6 +51,16 @@ CASES = [
     (("studies", "sf", "vary"), {"friction": ["high"]}, "studies.sf.vary.friction"),
     (("studies", "sf", "vary"), {"speed": [1]}, "studies.sf.vary.speed"),
     (("studies", "sf", "scene"), {"inertia": "cube"}, "studies.sf.scene.inertia"),
+    (("scene", "size_distribution"), "bimodal", "scene.packing"),             # needs random packing
+    (("scene", "size_ratio"), 1.2, "scene.size_ratio"),
+    (("scene", "small_fraction"), 0, "scene.small_fraction"),
+    (("scene", "mode"), "3d", "scene.mode"),
+    (("scene", "confine"), True, "scene.confine"),                            # planar mode
+    (("scene", "confine"), "yes", "scene.confine"),
+    (("studies", "sf", "scene"), {"mode": "monolayer", "lid_height": 0.005}, "scene.lid_height"),
+    (("studies", "sf", "scene"), {"mode": "monolayer", "inertia": "disc"}, "scene.inertia"),
+    (("studies", "sf", "engine"), "liggghts", "scene.inertia"),
+    (("studies", "sf", "scene"), {"packing": "random", "solid_fraction": 0.84}, "scene.solid_fraction"),
 ]
 
 

@@ -3,6 +3,7 @@
 import math
 import re
 
+import numpy as np
 import pytest
 
 from shearcell import decks
@@ -50,6 +51,36 @@ def test_unused_pieces_absent():
     bare = render_deck(make_scene(), outputs="none")
     assert "dump" not in bare and "compute" not in bare and " contacts" not in bare
     assert "nve/sphere disc" in render_deck(make_scene(inertia="disc"))
+
+
+def test_monolayer_renders_floor_lid_gravity_and_confinement_only_when_needed():
+    planar = render_deck(make_scene())
+    for absent in ("wall_base", "gravity", "setforce", "dimension       3", "omegax", "p12"):
+        assert absent not in planar, absent
+    mono = render_deck(make_scene(mode="monolayer", floor_friction=0.3, lid_height=0.025))
+    for pattern in (r"^dimension\s+3$", r"^boundary\s+f f f$", r"^variable mu_base\s+equal 0.3\b",
+                    r"^variable lid\s+equal 0.025\b", r"^variable g\s+equal 9.81\b",
+                    r"^fix\s+wall_base all wall/gran granular .* \$\{mu_base\} damping tsuji zplane 0.0 \$\{lid\} contacts",
+                    r"^fix\s+gravity all gravity \$\{g\} vector 0 0 -1$",
+                    r"pair/local fx fy fz p1 p2 p3 p10 p11 p12", r"f_wall_base\[4\]"):
+        assert re.search(pattern, mono, re.M), pattern
+    assert "enforce2d" not in mono and "setforce" not in mono
+    confined = render_deck(make_scene(mode="monolayer", confine=True))
+    assert confined.index("fix             confine all setforce NULL NULL 0.0") > confined.index("fix             gravity")
+    lean = render_deck(make_scene(mode="monolayer"), outputs="motion")
+    assert "gravity" in lean and " contacts" not in lean and "vz omegax" in lean
+
+
+def test_monolayer_data_file_rests_particles_on_the_floor():
+    from shearcell import contact
+    from shearcell.packing import pack
+    scene = make_scene(mode="monolayer", solid_fraction=0.5)
+    p = pack(scene)
+    text = decks.render_data(scene, p, np.zeros((p.n, 2)))
+    z = np.array([float(line.split()[6]) for line in text.split("Atoms # sphere")[1].split("Velocities")[0].split("\n") if line.strip()])
+    depth = contact.resting_overlap(scene.radius, scene.density, scene.youngs_modulus, scene.poisson_ratio, 9.81)
+    assert np.allclose(z, scene.radius - depth, rtol=1e-10) and 1e-8 < depth < 1e-5 * 100
+    assert "-0.005 0.025 zlo zhi" in text
 
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), "1; shell rm -rf /", True, None, "1e3"])

@@ -40,3 +40,33 @@ def test_velocities_reproducible_and_momentum_free():
     assert np.abs(v1.mean(axis=0)).max() < 1e-15
     assert 0.09 < v1.std() < 0.11
     assert not np.array_equal(v1, initial_velocities(500, 0.1, 8))
+
+
+@pytest.mark.parametrize("dist,alpha,seed", [("bimodal", 0.81, 1), ("bimodal", 0.73, 2), ("monodisperse", 0.77, 1)])
+def test_random_packing_hits_target_without_overlap(dist, alpha, seed):
+    scene = make_scene(packing="random", size_distribution=dist, solid_fraction=alpha, seed=seed)
+    p = pack(scene)
+    assert abs(p.solid_fraction - alpha) < 0.002
+    assert abs(np.sum(np.pi * p.radius**2) / scene.annulus_area - p.solid_fraction) < 1e-12
+    small = np.isclose(p.radius, 0.5 * scene.small_diameter)
+    if dist == "bimodal":
+        assert abs(small.mean() - scene.small_fraction) < 0.01
+        assert np.allclose(p.radius[~small], scene.radius)
+    # no overlap beyond the tolerance, all inside the gap
+    d = np.hypot(p.x[:, None] - p.x[None], p.y[:, None] - p.y[None]) - (p.radius[:, None] + p.radius[None])
+    np.fill_diagonal(d, np.inf)
+    assert d.min() > -2e-4 * scene.diameter
+    rho = np.hypot(p.x, p.y)
+    assert (rho - p.radius).min() > scene.inner_radius - 2e-4 * scene.diameter
+    assert (rho + p.radius).max() < scene.outer_radius + 2e-4 * scene.diameter
+    # isotropic: no preferred direction (a lattice would have six)
+    angle = np.arctan2(p.y, p.x)
+    assert abs(np.mean(np.cos(angle))) < 0.1 and abs(np.mean(np.sin(angle))) < 0.1
+
+
+def test_random_packing_reproducible_per_seed():
+    scene = make_scene(packing="random", size_distribution="bimodal", solid_fraction=0.6)
+    a, b = pack(scene), pack(scene)
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.radius, b.radius)
+    c = pack(make_scene(packing="random", size_distribution="bimodal", solid_fraction=0.6, seed=9))
+    assert not np.array_equal(a.x, c.x)

@@ -91,9 +91,66 @@ properties:
         description: Target global solid fraction alpha (eq 2.14); the packing reports the value it reaches.
       packing:
         type: string
-        enum: [triangular, circular]
+        enum: [triangular, circular, random]
         default: triangular
-        description: Initial placement (thesis 3.4) - triangular lattice (alpha up to ~0.85) or concentric rings (up to ~0.78).
+        description: >
+          Initial placement (thesis 3.4) - triangular lattice (alpha up to ~0.85), concentric rings
+          (up to ~0.78) or random (uniform positions relaxed until no two particles overlap; up to
+          0.81; the only placement for a bimodal size distribution).
+      size_distribution:
+        type: string
+        enum: [monodisperse, bimodal]
+        default: monodisperse
+        description: >
+          Particle sizes (thesis 4.2.3) - all of diameter d, or a bimodal mix of large (diameter d)
+          and small (size_ratio d) particles in the number fraction small_fraction; bimodal needs
+          packing random.
+      size_ratio:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.8
+        description: Diameter of the small particles / d, for size_distribution bimodal [-].
+      small_fraction:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.5
+        description: Number fraction of small particles, for size_distribution bimodal [-].
+      mode:
+        type: string
+        enum: [planar, monolayer]
+        default: planar
+        description: >
+          planar - true 2D (dimension 2, enforce2d; discs moving in the plane, spheres' mass);
+          monolayer - the thesis's quasi-2D cell, a 3D monolayer of spheres on a floor under gravity
+          below a lid, both with friction floor_friction; only this mode renders gravity, floor,
+          lid and the optional confining force.
+      gravity:
+        type: number
+        exclusiveMinimum: 0
+        default: 9.81
+        description: Gravitational acceleration pulling particles onto the floor [m/s^2], mode monolayer only.
+      floor_friction:
+        type: number
+        minimum: 0
+        maximum: 10
+        default: 0.1
+        description: Particle-floor and particle-lid friction coefficient [-] (thesis table 4.1, bottom/top 0.1), mode monolayer only.
+      lid_height:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: >
+          Height of the lid above the floor [m], mode monolayer only; null means 2 d, room for
+          particles to climb over each other (thesis fig 4.11a); must exceed d.
+      confine:
+        type: boolean
+        default: false
+        description: >
+          Mode monolayer only - the thesis's artificial force in the third direction (fig 4.11b):
+          every particle centre is held at its resting height on the floor (the z force is
+          cancelled, so no particle climbs), the floor load stays that of gravity.
       agitation:
         type: number
         minimum: 0

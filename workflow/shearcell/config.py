@@ -24,7 +24,8 @@ from .scene import Scene
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "schemas" / "config.schema.yaml"
 
 #: Short prefixes for run names built from varied keys (``alpha0.81``).
-NAME_PREFIX = {"solid_fraction": "alpha", "friction": "mu", "omega": "omega", "packing": ""}
+NAME_PREFIX = {"solid_fraction": "alpha", "friction": "mu", "omega": "omega", "packing": "",
+               "size_distribution": "", "mode": ""}
 RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 #: The narrowest gap, in particle diameters, that still makes a shear cell.
 MIN_GAP_DIAMETERS = 3.0
@@ -188,6 +189,26 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
             "nve/sphere integrates discs); allowed: disc")
+    if scene.size_distribution == "bimodal" and scene.packing != "random":
+        raise ConfigError(
+            f"{where}scene.packing = {scene.packing} cannot place a bimodal size distribution; allowed: random")
+    if scene.confine and not scene.monolayer:
+        raise ConfigError(
+            f"{where}scene.confine = true applies to the quasi-2D cell only; allowed: confine false, "
+            "or mode monolayer")
+    if scene.monolayer:
+        if scene.lid <= scene.diameter:
+            raise ConfigError(
+                f"{where}scene.lid_height = {scene.lid:g} m leaves no room for a particle of d = "
+                f"{scene.diameter:g} m; allowed: lid_height > {scene.diameter:g} m")
+        if scene.engine != "lammps":
+            raise ConfigError(
+                f"{where}scene.mode = monolayer is available with engine lammps only (not yet in the "
+                "LIGGGHTS deck); allowed: mode planar, or engine lammps")
+        if scene.inertia != "sphere":
+            raise ConfigError(
+                f"{where}scene.inertia = {scene.inertia} is for the 2D mode; spheres in the monolayer "
+                "mode have sphere inertia; allowed: sphere")
     try:
         check_reachable(scene)
     except ValueError as err:

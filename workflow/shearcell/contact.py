@@ -123,3 +123,18 @@ def restitution_for_beta_dashpot(alpha: float) -> float:
     if not 0 < b < 1:
         raise ValueError(f"damping alpha must lie in (0, {math.sqrt(5.0):.4g}), got {alpha}")
     return math.exp(-math.pi * b / math.sqrt(1.0 - b * b))
+
+
+def resting_overlap(radius: np.ndarray | float, density: float, youngs_modulus: float,
+                    poisson_ratio: float, gravity: float) -> np.ndarray | float:
+    """Static Hertz overlap of a sphere resting on a flat wall of its own material [m].
+
+    The weight ``m g`` balances the Hertz force ``4/3 E* sqrt(r) xi^(3/2)`` of a
+    sphere (radius r) on a half-space (R_eff = r), so
+    ``xi = (3 m g / (4 E* sqrt(r)))^(2/3)``. The monolayer mode starts particles
+    at this depth so that they rest on the floor from the first step.
+    """
+    r = np.asarray(radius, dtype=float)
+    weight = sphere_mass(r, density) * gravity
+    e_star = effective_modulus(youngs_modulus, poisson_ratio)
+    return (3.0 * weight / (4.0 * e_star * np.sqrt(r))) ** (2.0 / 3.0)

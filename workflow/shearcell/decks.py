@@ -111,6 +111,13 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     values["inertia"] = choice(scene.inertia, "inertia", ("sphere", "disc"))
     values["outputs"] = choice(outputs, "outputs", OUTPUTS)
     values["resume"] = bool(resume)
+    values["monolayer"] = choice(scene.mode, "mode", ("planar", "monolayer")) == "monolayer"
+    values["confine"] = values["monolayer"] and bool(scene.confine)
+    if values["monolayer"]:
+        values.update({k: number(v, k) for k, v in (("floor_friction", scene.floor_friction),
+                                                      ("lid", scene.lid), ("gravity", scene.gravity))})
+    # per-atom wall-contact arrays the atom dump lists (fix ids of the template)
+    values["walls"] = ["wall_in", "wall_out"] + (["wall_base"] if values["monolayer"] else [])
     return values
 
 
@@ -137,27 +144,39 @@ def data_density(scene: Scene, radius: float) -> float:
     return scene.density
 
 
+def resting_heights(scene: Scene, radius: np.ndarray) -> np.ndarray:
+    """Initial z of each centre [m]: 0 in 2D; resting on the floor under gravity in the monolayer mode."""
+    if not scene.monolayer:
+        return np.zeros(np.shape(radius))
+    return radius - contact.resting_overlap(radius, scene.density, scene.youngs_modulus,
+                                            scene.poisson_ratio, scene.gravity)
+
+
 def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
     """The data file (atom_style sphere / granular) with positions and initial velocities."""
     margin = 2.0 * scene.diameter
     half = scene.outer_radius + margin
     lines = [
         f"shearcell packing for {identifier(scene.study, 'study')}/{identifier(scene.name, 'name')}: "
-        f"{packing.n} particles, {scene.packing} spacing {number(packing.spacing, 'spacing')} m, "
+        f"{packing.n} particles, {scene.packing}"
+        + (f" spacing {number(packing.spacing, 'spacing')} m, " if math.isfinite(packing.spacing) else ", ")
+        + f"{scene.size_distribution}, "
         f"solid fraction {number(packing.solid_fraction, 'solid_fraction')}",
         "",
         f"{packing.n} atoms",
         f"{ATOM_TYPES[choice(scene.engine, 'engine', tuple(TEMPLATES))]} atom types",
         f"{number(-half, 'xlo')} {number(half, 'xhi')} xlo xhi",
         f"{number(-half, 'ylo')} {number(half, 'yhi')} ylo yhi",
-        f"{number(-scene.radius, 'zlo')} {number(scene.radius, 'zhi')} zlo zhi",
+        (f"{number(-0.5 * scene.diameter, 'zlo')} {number(scene.lid + 0.5 * scene.diameter, 'zhi')} zlo zhi"
+         if scene.monolayer else f"{number(-scene.radius, 'zlo')} {number(scene.radius, 'zhi')} zlo zhi"),
         "",
         "Atoms # sphere",
         "",
     ]
-    for i, (x, y, r) in enumerate(zip(packing.x, packing.y, packing.radius), start=1):
+    z = resting_heights(scene, packing.radius)
+    for i, (x, y, r, zi) in enumerate(zip(packing.x, packing.y, packing.radius, z), start=1):
         rho = number(data_density(scene, float(r)), "density")
-        lines.append(f"{i} 1 {number(2.0 * r, 'diameter')} {rho} {number(x, 'x')} {number(y, 'y')} 0")
+        lines.append(f"{i} 1 {number(2.0 * r, 'diameter')} {rho} {number(x, 'x')} {number(y, 'y')} {number(zi, 'z')}")
     lines += ["", "Velocities", ""]
     for i, (vx, vy) in enumerate(velocities, start=1):
         lines.append(f"{i} {number(vx, 'vx')} {number(vy, 'vy')} 0 0 0 0")
@@ -181,7 +200,8 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
     for p in (deck_path, data_path, scene_path):
         Path(p).parent.mkdir(parents=True, exist_ok=True)
     record = scene.to_json()
-    record["packing"] = {"n_particles": packing.n, "spacing": packing.spacing,
+    record["packing"] = {"n_particles": packing.n,
+                         "spacing": packing.spacing if math.isfinite(packing.spacing) else None,
                          "solid_fraction": packing.solid_fraction}
     atomic.write_text(data_path, render_data(scene, packing, velocities))
     atomic.write_text(deck_path, render_deck(scene, outputs))

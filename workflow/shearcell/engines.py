@@ -47,14 +47,15 @@ class Frame:
         One row per particle: ``id, type, radius [m], mass [kg], x, y [m],
         vx, vy [m/s], omega [rad/s]`` and, where the engine dumps them, its
         pair-force stress x area ``sxx, syy, sxy [N m]`` (``sxy`` = sum of l_x f_y)
-        and the total z torque ``tqz [N m]``.
+        and the total z torque ``tqz [N m]``; in the monolayer mode also
+        ``z [m], vz [m/s], omega_x, omega_y [rad/s]``.
     contacts : pandas.DataFrame
         One row per touching pair: ``i, j`` (ids), ``fx, fy`` total contact
-        force on i [N], ``bx, by`` = x_i - x_j [m].
+        force on i [N], ``bx, by`` = x_i - x_j [m] (and ``bz`` in the monolayer mode).
     walls : pandas.DataFrame
-        One row per particle-ring contact: ``id``, ``wall`` (0 inner, 1 outer),
-        ``fx, fy`` force of the ring on the particle [N], ``cx, cy`` contact
-        point on the ring surface [m].
+        One row per particle-wall contact: ``id``, ``wall`` (0 inner ring,
+        1 outer ring, 2 floor or lid), ``fx, fy, fz`` force of the wall on the
+        particle [N] (fz 0 where not dumped), ``cx, cy`` contact point [m].
     """
 
     time: float
@@ -244,8 +245,11 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
 
 _ATOM_COLUMNS = {"id": "id", "type": "type", "radius": "radius", "mass": "mass", "x": "x", "y": "y",
                  "vx": "vx", "vy": "vy", "omegaz": "omega",
-                 "c_stress[1]": "sxx", "c_stress[2]": "syy", "c_stress[4]": "sxy", "tqz": "tqz"}
-_WALLS = (("f_wall_in", 0), ("f_wall_out", 1))
+                 "c_stress[1]": "sxx", "c_stress[2]": "syy", "c_stress[4]": "sxy", "tqz": "tqz",
+                 # monolayer mode only
+                 "z": "z", "vz": "vz", "omegax": "omega_x", "omegay": "omega_y"}
+#: Wall fixes of the LAMMPS deck and their codes in Frame.walls (2: floor and lid).
+_WALLS = (("f_wall_in", 0), ("f_wall_out", 1), ("f_wall_base", 2))
 
 
 def _col(columns: list[str], name: str, path: Path) -> int:
@@ -255,7 +259,7 @@ def _col(columns: list[str], name: str, path: Path) -> int:
         raise DumpError(f"{path}: column {name!r} missing (found {', '.join(columns)})") from None
 
 
-_WALL_COLUMNS = ("id", "wall", "fx", "fy", "cx", "cy")
+_WALL_COLUMNS = ("id", "wall", "fx", "fy", "fz", "cx", "cy")
 _CONTACT_COLUMNS = ("i", "j", "fx", "fy", "bx", "by")
 
 
@@ -288,8 +292,9 @@ def _read(run_dir: str | Path, timestep: float, walls_of, contacts_of, contact_c
                 raise DumpError(f"{contacts_path}: ends before step {step} of {atoms_path}") from None
             if cstep != step:
                 raise DumpError(f"{contacts_path}: step {cstep} where {atoms_path} has step {step}")
-            if cv.shape[1] != contact_columns:
-                raise DumpError(f"{contacts_path}: expected {contact_columns} columns, found {cv.shape[1]}")
+            if cv.shape[1] not in contact_columns:
+                raise DumpError(f"{contacts_path}: expected {' or '.join(map(str, contact_columns))} "
+                                f"columns, found {cv.shape[1]}")
             contacts = contacts_of(cv)
         yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
 
@@ -311,17 +316,23 @@ def read_lammps(run_dir: str | Path, timestep: float) -> Iterator[Frame]:
                 continue
             touch = values[:, _col(columns, f"{prefix}[1]", path)] > 0
             w = values[touch][:, [_col(columns, f"{prefix}[{k}]", path) for k in (2, 3, 5, 6)]]
+            fz = values[touch, columns.index(f"{prefix}[4]")] if f"{prefix}[4]" in columns else 0.0
             walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
-                                       "fx": w[:, 0], "fy": w[:, 1], "cx": w[:, 2], "cy": w[:, 3]}))
+                                       "fx": w[:, 0], "fy": w[:, 1], "fz": fz, "cx": w[:, 2], "cy": w[:, 3]}))
         return walls
 
     def contacts_of(cv):
-        # ids, normal force on i (x, y), tangential force on i (x, y), x_i - x_j (x, y)
+        # ids, normal force on i, tangential force on i, x_i - x_j: (x, y) in
+        # 2D (8 columns), (x, y, z) in the monolayer mode (11 columns)
+        if cv.shape[1] == 11:
+            return pd.DataFrame({"i": cv[:, 0].astype(np.int64), "j": cv[:, 1].astype(np.int64),
+                                 "fx": cv[:, 2] + cv[:, 5], "fy": cv[:, 3] + cv[:, 6],
+                                 "bx": cv[:, 8], "by": cv[:, 9], "bz": cv[:, 10]})
         return pd.DataFrame({"i": cv[:, 0].astype(np.int64), "j": cv[:, 1].astype(np.int64),
                              "fx": cv[:, 2] + cv[:, 4], "fy": cv[:, 3] + cv[:, 5],
                              "bx": cv[:, 6], "by": cv[:, 7]})
 
-    return _read(run_dir, timestep, walls_of, contacts_of, 8)
+    return _read(run_dir, timestep, walls_of, contacts_of, (8, 11))
 
 
 _LIGGGHTS_WALLS = (("f_force_wall_in", 0), ("f_force_wall_out", 1))
@@ -353,7 +364,7 @@ def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float,
             touch = (f[:, 0] != 0) | (f[:, 1] != 0)
             scale = ring / rho[touch]
             walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
-                                       "fx": f[touch, 0], "fy": f[touch, 1],
+                                       "fx": f[touch, 0], "fy": f[touch, 1], "fz": 0.0,
                                        "cx": x[touch] * scale, "cy": y[touch] * scale}))
         return walls
 
@@ -363,7 +374,7 @@ def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float,
                              "fx": cv[:, 9], "fy": cv[:, 10],
                              "bx": cv[:, 0] - cv[:, 3], "by": cv[:, 1] - cv[:, 4]})
 
-    return _read(run_dir, timestep, walls_of, contacts_of, 26)
+    return _read(run_dir, timestep, walls_of, contacts_of, (26,))
 
 
 def frames(scene, run_dir: str | Path) -> Iterator[Frame]:

@@ -1,13 +1,21 @@
 """Initial particle placements in the annulus at a target global solid fraction.
 
-Two patterns of thesis section 3.4:
+Two patterns of thesis section 3.4, and a random one:
 
 * ``triangular`` — a hexagonal lattice centred on the cell axis; the lattice
   spacing ``s >= d`` is scanned for the value whose particles (those wholly
   inside the gap) reach the target solid fraction most closely;
 * ``circular`` — as many concentric rings as fit at radial distance ``>= d``,
   spread evenly over the gap, each holding as many particles as fit with
-  centre distance ``>= s``.
+  centre distance ``>= s``;
+* ``random`` — the particle count that gives the target solid fraction (for a
+  bimodal mix: large and small particles in the configured number fraction),
+  uniform random centres in the gap, then overlaps removed by repeatedly moving
+  every overlapping pair apart along its line of centres (a Jacobi relaxation of
+  the harmonic overlap energy, vectorised over a Verlet list) until the largest
+  overlap is below :data:`RANDOM_OVERLAP_TOLERANCE`. Below random close packing
+  (about 0.84 for 2D bidisperse discs) this converges; :data:`RANDOM_MAX`
+  keeps a margin.
 
 The achieved solid fraction is reported; a target above what the pattern can
 reach is an error naming ``scene.solid_fraction`` and the reachable maximum.
@@ -27,6 +35,12 @@ from .scene import Scene
 _SPACING_SCAN = np.linspace(1.0, 2.0, 1001)
 #: A target may exceed the best reachable value by this much (lattice granularity).
 ALPHA_TOLERANCE = 0.005
+#: Highest solid fraction the random placement is asked to reach.
+RANDOM_MAX = 0.81
+#: Largest overlap a random placement may keep, in units of d.
+RANDOM_OVERLAP_TOLERANCE = 1e-4
+#: Relaxation steps before the random placement gives up.
+RANDOM_MAX_SWEEPS = 40000
 
 
 @dataclass(frozen=True)
@@ -40,7 +54,7 @@ class Packing:
     radius : numpy.ndarray
         Radii [m].
     spacing : float
-        Lattice spacing used [m].
+        Lattice spacing used [m] (NaN for a random placement).
     solid_fraction : float
         Achieved global solid fraction, particle area / annulus area.
     """
@@ -84,7 +98,9 @@ _PATTERNS = {"triangular": _triangular, "circular": _circular}
 
 
 def max_solid_fraction(scene: Scene) -> float:
-    """Highest global solid fraction the scene's pattern reaches (spacing scan)."""
+    """Highest global solid fraction the scene's pattern reaches (spacing scan; RANDOM_MAX for random)."""
+    if scene.packing == "random":
+        return RANDOM_MAX
     return max(_scan(scene)[1])
 
 
@@ -131,6 +147,8 @@ def pack(scene: Scene) -> Packing:
         If the target exceeds what the pattern can reach in this annulus.
     """
     check_reachable(scene)
+    if scene.packing == "random":
+        return random_packing(scene)
     spacings, alphas = _scan(scene)
     k = int(np.argmin(np.abs(np.asarray(alphas) - scene.solid_fraction)))
     r = scene.radius
@@ -138,6 +156,92 @@ def pack(scene: Scene) -> Packing:
                                     scene.diameter)
     return Packing(x=x, y=y, radius=np.full(x.size, r), spacing=float(spacings[k]),
                    solid_fraction=float(alphas[k]))
+
+
+def _pairs(x: np.ndarray, y: np.ndarray, reach: np.ndarray, chunk: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs i < j whose centre distance is below ``reach[i] + reach[j]`` (chunked brute force)."""
+    ii, jj = [], []
+    for lo in range(0, x.size, chunk):
+        hi = min(lo + chunk, x.size)
+        dx = x[lo:hi, None] - x[None, :]
+        dy = y[lo:hi, None] - y[None, :]
+        near = dx * dx + dy * dy < (reach[lo:hi, None] + reach[None, :]) ** 2
+        near &= np.arange(lo, hi)[:, None] < np.arange(x.size)[None, :]
+        i, j = np.nonzero(near)
+        ii.append(i + lo)
+        jj.append(j)
+    return np.concatenate(ii), np.concatenate(jj)
+
+
+def _overlap_forces(x: np.ndarray, y: np.ndarray, radius: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Forces of the harmonic overlap energy (pairs i, j and both rings) and the largest overlap."""
+    dx, dy = x[i] - x[j], y[i] - y[j]
+    dist = np.maximum(np.hypot(dx, dy), 1e-300)
+    overlap = np.maximum(radius[i] + radius[j] - dist, 0.0)
+    f = overlap / dist
+    n = x.size
+    fx = np.bincount(i, f * dx, minlength=n) - np.bincount(j, f * dx, minlength=n)
+    fy = np.bincount(i, f * dy, minlength=n) - np.bincount(j, f * dy, minlength=n)
+    rho = np.hypot(x, y)
+    wall = np.maximum(lo - rho, 0.0) - np.maximum(rho - hi, 0.0)  # > 0 pushes outwards
+    fx += wall * x / rho
+    fy += wall * y / rho
+    return fx, fy, float(max(overlap.max(initial=0.0), np.abs(wall).max()))
+
+
+def random_packing(scene: Scene) -> Packing:
+    """Random placement at the scene's solid fraction, mono- or bimodal, without overlaps.
+
+    The overlaps of uniform random centres are removed by minimising the
+    harmonic overlap energy with FIRE (Bitzek et al. 2006, standard parameters),
+    in units where the step is dimensionless.
+
+    Raises
+    ------
+    ValueError
+        If the overlaps are not removed within :data:`RANDOM_MAX_SWEEPS` steps
+        (a target too close to jamming).
+    """
+    rng = np.random.default_rng([scene.seed, 1])  # a stream apart from the velocities'
+    n = int(round(scene.solid_fraction * scene.annulus_area / scene.mean_particle_area))
+    n_small = int(round(scene.number_fraction_small * n))
+    radius = rng.permutation(np.r_[np.full(n_small, 0.5 * scene.small_diameter),
+                                   np.full(n - n_small, scene.radius)])
+    lo, hi = scene.inner_radius + radius, scene.outer_radius - radius
+    rho = np.sqrt(lo**2 + rng.random(n) * (hi**2 - lo**2))
+    phi = rng.random(n) * 2.0 * np.pi
+    x, y = rho * np.cos(phi), rho * np.sin(phi)
+    vx, vy = np.zeros(n), np.zeros(n)
+    skin = 0.3 * scene.diameter
+    tol = RANDOM_OVERLAP_TOLERANCE * scene.diameter
+    dt, mix, n_pos = 0.1, 0.1, 0
+    x0, y0 = x.copy(), y.copy()
+    i, j = _pairs(x, y, radius + 0.5 * skin)
+    for _ in range(RANDOM_MAX_SWEEPS):
+        if np.max(np.hypot(x - x0, y - y0)) > 0.25 * skin:  # Verlet list out of date
+            x0, y0 = x.copy(), y.copy()
+            i, j = _pairs(x, y, radius + 0.5 * skin)
+        fx, fy, worst = _overlap_forces(x, y, radius, lo, hi, i, j)
+        if worst < tol:
+            break
+        if np.sum(fx * vx + fy * vy) > 0:  # downhill: steer the velocity along the force
+            scale = np.sqrt(np.sum(vx**2 + vy**2) / max(np.sum(fx**2 + fy**2), 1e-300))
+            vx, vy = (1 - mix) * vx + mix * scale * fx, (1 - mix) * vy + mix * scale * fy
+            n_pos += 1
+            if n_pos > 5:
+                dt, mix = min(1.1 * dt, 1.0), 0.99 * mix
+        else:  # uphill: stop, shorten the step
+            n_pos, dt, mix = 0, 0.5 * dt, 0.1
+            vx, vy = np.zeros(n), np.zeros(n)
+        vx, vy = vx + dt * fx, vy + dt * fy
+        x, y = x + dt * vx, y + dt * vy
+    else:
+        raise ValueError(
+            f"scene.solid_fraction = {scene.solid_fraction:g}: the random placement kept overlaps after "
+            f"{RANDOM_MAX_SWEEPS} relaxation steps; allowed: a lower solid_fraction")
+    alpha = float(np.sum(np.pi * radius**2) / scene.annulus_area)
+    return Packing(x=x, y=y, radius=radius, spacing=float("nan"), solid_fraction=alpha)
 
 
 def initial_velocities(n: int, agitation: float, seed: int) -> np.ndarray:

@@ -18,6 +18,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from .engines import Frame
@@ -44,10 +45,15 @@ def snapshot_table(frame: Frame, route: str = "auto") -> pd.DataFrame:
         contacts (:func:`~shearcell.stress.engine_moments`; the forces that
         moved the particles in that step); ``contacts``: sums over the dumped
         pair contacts (:func:`~shearcell.stress.force_moments`); ``auto``:
-        engine where the dump has its columns, else contacts.
+        engine where the dump has its columns and all radii are equal, else
+        contacts. The engine's virial splits each pair's lever half-way
+        between the centres while its torque uses the contact point; the two
+        agree only for equal radii, so a bimodal mix takes the contact sums
+        (eq 2.9 with contact-point levers).
     """
     if route == "auto":
-        route = "engine" if ENGINE_ROUTE_COLUMNS <= set(frame.atoms.columns) else "contacts"
+        equal = np.ptp(frame.atoms["radius"].to_numpy()) <= 1e-12 * frame.atoms["radius"].max()
+        route = "engine" if equal and ENGINE_ROUTE_COLUMNS <= set(frame.atoms.columns) else "contacts"
     if route == "engine":
         m = engine_moments(frame.atoms, frame.walls)
     elif route == "contacts":

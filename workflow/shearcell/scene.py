@@ -51,6 +51,14 @@ class Scene:
     weights: str
     thickness: float | None
     inertia: str
+    size_distribution: str
+    size_ratio: float
+    small_fraction: float
+    mode: str
+    gravity: float
+    floor_friction: float
+    lid_height: float | None
+    confine: bool
     engine: str = "lammps"
 
     # ---- geometry -------------------------------------------------------
@@ -70,6 +78,32 @@ class Scene:
         return math.pi * (self.outer_radius**2 - self.inner_radius**2)
 
     @property
+    def small_diameter(self) -> float:
+        """Diameter of the small particles [m] (= d when monodisperse)."""
+        return self.diameter * (self.size_ratio if self.size_distribution == "bimodal" else 1.0)
+
+    @property
+    def number_fraction_small(self) -> float:
+        """Number fraction of small particles (0 when monodisperse)."""
+        return self.small_fraction if self.size_distribution == "bimodal" else 0.0
+
+    @property
+    def mean_particle_area(self) -> float:
+        """Mean projected particle area [m^2] over the size distribution."""
+        f = self.number_fraction_small
+        return math.pi / 4.0 * (f * self.small_diameter**2 + (1.0 - f) * self.diameter**2)
+
+    @property
+    def monolayer(self) -> bool:
+        """True for the quasi-2D cell (3D spheres on a floor under gravity)."""
+        return self.mode == "monolayer"
+
+    @property
+    def lid(self) -> float:
+        """Height of the lid above the floor [m] (mode monolayer; default 2 d)."""
+        return 2.0 * self.diameter if self.lid_height is None else self.lid_height
+
+    @property
     def cell_thickness(self) -> float:
         """Thickness h [m] that turns 2D stresses [N/m] into Pa (default: d)."""
         return self.diameter if self.thickness is None else self.thickness
@@ -87,9 +121,13 @@ class Scene:
 
     @property
     def collision_time(self) -> float:
-        """Hertz collision time of two particles at :attr:`impact_speed` [s]."""
+        """Hertz collision time of two of the smallest particles at :attr:`impact_speed` [s].
+
+        t_c grows linearly with the radius, so the small particles of a bimodal
+        mix set the time step.
+        """
         return contact.hertz_collision_time(
-            self.radius, self.density, self.youngs_modulus, self.poisson_ratio, self.impact_speed
+            0.5 * self.small_diameter, self.density, self.youngs_modulus, self.poisson_ratio, self.impact_speed
         )
 
     @property
@@ -127,7 +165,7 @@ class Scene:
     @property
     def expected_particles(self) -> int:
         """Particles the target solid fraction puts in the annulus (before packing)."""
-        return int(round(self.solid_fraction * self.annulus_area / (math.pi * self.radius**2)))
+        return int(round(self.solid_fraction * self.annulus_area / self.mean_particle_area))
 
     @property
     def tardos_shear_rate(self) -> float:
@@ -172,6 +210,8 @@ class Scene:
             "n_steps": self.n_steps,
             "sample_every": self.sample_every,
             "tardos_shear_rate": self.tardos_shear_rate,
+            "small_diameter": self.small_diameter,
+            "lid": self.lid,
         }
 
     def to_json(self) -> dict[str, Any]:

@@ -88,13 +88,20 @@ class Monitor:
         if len(frame.contacts):
             i = stress.rows_of(ids, frame.contacts["i"].to_numpy().astype(np.int64))
             j = stress.rows_of(ids, frame.contacts["j"].to_numpy().astype(np.int64))
-            dist = np.hypot(frame.contacts["bx"].to_numpy(), frame.contacts["by"].to_numpy())
+            c = frame.contacts
+            bz = c["bz"].to_numpy() if "bz" in c else 0.0
+            dist = np.sqrt(c["bx"].to_numpy() ** 2 + c["by"].to_numpy() ** 2 + bz**2)
             ov = (radius[i] + radius[j] - dist) / (radius[i] + radius[j])
             self.worst_overlap = max(self.worst_overlap, float(ov.max()))
-        if len(frame.walls):
-            w, lx, ly = stress.wall_levers(at, frame.walls)
+        rings = frame.walls[frame.walls["wall"] < 2]  # floor/lid contacts have no in-plane lever
+        if len(rings):
+            w, lx, ly = stress.wall_levers(at, rings)
             lever = np.hypot(lx, ly)
             self.worst_overlap = max(self.worst_overlap, float(((radius[w] - lever) / (2 * radius[w])).max()))
+        if "z" in at:  # monolayer: depth into the floor or the lid
+            z = at["z"].to_numpy()
+            depth = np.maximum(radius - z, z + radius - self.scene.lid)
+            self.worst_overlap = max(self.worst_overlap, float((depth / (2 * radius)).max()))
         speed = np.hypot(values[:, 2], values[:, 3])
         self.v_max = max(self.v_max, float(speed.max(initial=0.0)))
         self.ke_max = max(self.ke_max, float(0.5 * np.sum(at["mass"].to_numpy() * speed**2)))
@@ -109,7 +116,7 @@ class Monitor:
             if self.ke_max > KE_LIMIT * ke_ref:
                 out.append(f"kinetic energy blow-up: {self.ke_max:.3g} J > {KE_LIMIT:g} x {ke_ref:.3g} J")
         if self.v_max > 0:
-            tc = contact.hertz_collision_time(scene.radius, scene.density, scene.youngs_modulus,
+            tc = contact.hertz_collision_time(0.5 * scene.small_diameter, scene.density, scene.youngs_modulus,
                                               scene.poisson_ratio, self.v_max)
             if scene.timestep > tc / MIN_STEPS_PER_COLLISION:
                 out.append(f"time step {scene.timestep:.3g} s exceeds 1/{MIN_STEPS_PER_COLLISION:g} of the "

@@ -40,9 +40,11 @@ def force_moments(atoms: pd.DataFrame, contacts: pd.DataFrame, walls: pd.DataFra
     atoms : DataFrame
         Columns ``id, radius, x, y``.
     contacts : DataFrame
-        Columns ``i, j, fx, fy`` (force on i), ``bx, by`` (x_i - x_j); each pair once.
+        Columns ``i, j, fx, fy`` (force on i), ``bx, by`` (x_i - x_j; and ``bz``
+        in the monolayer mode); each pair once.
     walls : DataFrame
-        Columns ``id, fx, fy`` (force on the particle), ``cx, cy`` (contact point).
+        Columns ``id, fx, fy`` (force on the particle), ``cx, cy`` (contact
+        point). Floor and lid contacts lie on the particle's axis: no in-plane lever.
 
     Returns
     -------
@@ -58,7 +60,9 @@ def force_moments(atoms: pd.DataFrame, contacts: pd.DataFrame, walls: pd.DataFra
         j = rows_of(ids, contacts["j"].to_numpy().astype(np.int64))
         f = contacts[["fx", "fy"]].to_numpy()
         b = contacts[["bx", "by"]].to_numpy()
-        dist = np.hypot(b[:, 0], b[:, 1])
+        # the line of centres is 3D in the monolayer mode: its in-plane part sets the lever
+        bz = contacts["bz"].to_numpy() if "bz" in contacts else 0.0
+        dist = np.sqrt(b[:, 0] ** 2 + b[:, 1] ** 2 + bz**2)
         nhat = b / dist[:, None]
         overlap = radius[i] + radius[j] - dist
         l_i = -nhat * (radius[i] - 0.5 * overlap)[:, None]

@@ -24,11 +24,14 @@ n_eff                         -        effectively independent samples (of sigma
 sigma_k_rr, _tt, _rt, _T      Pa       kinetic (streaming) stress sum w m v'v' / (A_b h),
                                        v' relative to the mean u_theta(r)
 kinetic_fraction              -        sigma_k_T / (sigma_T + sigma_k_T)
-torque_profile(_err)          N m      2 pi r_mid^2 h (sigma_rt + sigma_k_rt): the torque
-                                       carried across radius r_mid by contacts and
-                                       streaming; in a steady state without base friction
-                                       it is the same at every radius and equals the
-                                       inner-ring torque
+torque_base_inside            N m      torque the floor and lid take from the particles
+                                       inside r_mid (monolayer mode; 0 in 2D)
+torque_profile(_err)          N m      2 pi r_mid^2 h (sigma_rt + sigma_k_rt) +
+                                       torque_base_inside: the torque carried across
+                                       radius r_mid by contacts and streaming, plus what
+                                       the floor and lid took on the way; in a steady
+                                       state it is the same at every radius and equals
+                                       the inner-ring torque
 shear_rate_local              1/s      |du/dr - u/r| / 2 (eq 2.15), from u_theta(r)
 sigma_T_no_spikes, ...        Pa, -    sigma_T, sigma_D, deviatoric_fraction without the
                                        snapshots flagged as spikes
@@ -45,8 +48,8 @@ their errors by the delta method on the per-snapshot series.
 (area-weighted means of the bin values), ``deviatoric_fraction``, their trailing
 0.4 s moving averages ``sigma_D_ma, sigma_T_ma`` (thesis fig 4.1),
 ``kinetic_energy [J]`` (translation + rotation), ``n_contacts``,
-``n_wall_contacts``, ``torque_inner, torque_outer [N m]`` (z torque of each ring
-on the particles about the axis), ``steady`` (1 for the snapshots averaged),
+``n_wall_contacts``, ``torque_inner, torque_outer, torque_base [N m]`` (z torque of
+each ring, and of floor and lid, on the particles about the axis), ``steady`` (1 for the snapshots averaged),
 ``spike`` (1 for flagged spikes).
 
 ``summary.json``: the analysis parameters, the detected steady-state start and
@@ -95,7 +98,9 @@ def bin_sums(df: pd.DataFrame, scene: Scene, edges: np.ndarray) -> dict[str, np.
     dict
         ``m`` (n_bins, 2, 2) sum of w M^p in polar components [N m]; ``area``
         sum of w A^p [m^2]; ``w`` sum of weights; ``wu`` sum of w u_theta [m/s];
-        ``kin`` (n_bins, 6) sums of w m times (1, v_r, v_t, v_r^2, v_r v_t, v_t^2).
+        ``kin`` (n_bins, 6) sums of w m times (1, v_r, v_t, v_r^2, v_r v_t, v_t^2);
+        ``base`` sum of w times the z torque of floor and lid on the particle
+        (column ``tz_base`` of the snapshot, if any) [N m].
     """
     x, y = df["x"].to_numpy(), df["y"].to_numpy()
     a = df["radius"].to_numpy()
@@ -108,8 +113,9 @@ def bin_sums(df: pd.DataFrame, scene: Scene, edges: np.ndarray) -> dict[str, np.
     v_t = (x * vy - y * vx) / r
     mass = df["mass"].to_numpy()
     kin = np.stack([mass, mass * v_r, mass * v_t, mass * v_r**2, mass * v_r * v_t, mass * v_t**2], 1)
+    base = df["tz_base"].to_numpy() if "tz_base" in df else np.zeros(r.size)
     return {"m": (w.T @ mp).reshape(-1, 2, 2), "area": w.T @ (np.pi * a**2),
-            "w": w.sum(axis=0), "wu": w.T @ v_t, "kin": w.T @ kin}
+            "w": w.sum(axis=0), "wu": w.T @ v_t, "kin": w.T @ kin, "base": w.T @ base}
 
 
 def bin_stress(m_sum: np.ndarray, areas: np.ndarray, thickness: float) -> dict[str, np.ndarray]:
@@ -134,6 +140,17 @@ def bin_stress(m_sum: np.ndarray, areas: np.ndarray, thickness: float) -> dict[s
     with np.errstate(divide="ignore", invalid="ignore"):
         return {"sigma_rr": s_rr, "sigma_tt": s_tt, "sigma_rt": s_rt, "sigma_T": s_t, "sigma_D": s_d,
                 "deviatoric_fraction": s_d / s_t, "sigma_D_3d": s_d3, "deviatoric_fraction_3d": s_d3 / s_t}
+
+
+def kinetic_energy(atoms: pd.DataFrame, inertia: str) -> float:
+    """Translational plus rotational kinetic energy of a snapshot [J] (z parts where dumped)."""
+    v2 = atoms["vx"] ** 2 + atoms["vy"] ** 2
+    w2 = atoms["omega"] ** 2
+    if "vz" in atoms:
+        v2 = v2 + atoms["vz"] ** 2
+        w2 = w2 + atoms["omega_x"] ** 2 + atoms["omega_y"] ** 2
+    moment = INERTIA_FACTOR[inertia] * atoms["mass"] * atoms["radius"] ** 2
+    return float(0.5 * (atoms["mass"] * v2 + moment * w2).sum())
 
 
 def moving_average(t: np.ndarray, v: np.ndarray, window: float) -> np.ndarray:
@@ -216,8 +233,12 @@ def _linearised_errors(snap: dict[str, np.ndarray], inv: dict[str, np.ndarray]) 
 
 
 def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stats.MeanError,
-                   late_start: bool) -> dict[str, Any]:
-    """Torque-balance figures of a run (see the module docstring)."""
+                   late_start: bool, base: stats.MeanError | None = None) -> dict[str, Any]:
+    """Torque-balance figures of a run (see the module docstring).
+
+    ``base`` is the torque of floor and lid on the particles (monolayer mode):
+    in a steady state inner + outer + base = 0.
+    """
     p, e = profile.mean, profile.error
     good = np.isfinite(p) & np.isfinite(e) & (e > 0)
     out: dict[str, Any] = {
@@ -238,9 +259,13 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
             reasons.append(f"torque profile not constant across the gap (chi2/dof = {chi2:.2f})")
     else:
         reasons.append("too few bins with an error bar")
-    ring_err = float(np.hypot(inner.error, outer.error))
-    if np.isfinite(ring_err) and abs(inner.mean + outer.mean) > BALANCE_SIGMAS * ring_err:
-        reasons.append(f"inner and outer ring torques differ beyond {BALANCE_SIGMAS:g} standard errors")
+    ring_sum, ring_err = inner.mean + outer.mean, float(np.hypot(inner.error, outer.error))
+    if base is not None:
+        out.update(torque_base=float(base.mean), torque_base_err=float(base.error))
+        ring_sum, ring_err = ring_sum + base.mean, float(np.hypot(ring_err, base.error))
+    if np.isfinite(ring_err) and abs(ring_sum) > BALANCE_SIGMAS * ring_err:
+        reasons.append(f"ring{' and base' if base is not None else ''} torques do not cancel within "
+                       f"{BALANCE_SIGMAS:g} standard errors")
     n_eff = float(np.nanmedian(profile.n_eff)) if profile.n_eff.size else 0.0
     if n_eff < MIN_EFFECTIVE_SAMPLES:
         reasons.append(f"too few independent samples (n_eff = {n_eff:.1f})")
@@ -254,7 +279,7 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
 #: Columns of timeseries.csv, in order.
 TIMESERIES_COLUMNS = ("time", "sigma_D", "sigma_T", "deviatoric_fraction", "sigma_D_ma", "sigma_T_ma",
                       "kinetic_energy", "n_contacts", "n_wall_contacts", "torque_inner", "torque_outer",
-                      "steady", "spike")
+                      "torque_base", "steady", "spike")
 
 
 def _unstable(run: Run, reason: str) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
@@ -300,16 +325,17 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     for frame in run.frames():
         monitor.update(frame)
         df = snapshot_table(frame)
-        sums.append(bin_sums(df, scene, edges))
-        at = frame.atoms
-        inertia = INERTIA_FACTOR[scene.inertia] * at["mass"] * at["radius"] ** 2
-        ke = 0.5 * (at["mass"] * (at["vx"] ** 2 + at["vy"] ** 2) + inertia * at["omega"] ** 2).sum()
         wl = frame.walls
         tz = (wl["cx"] * wl["fy"] - wl["cy"] * wl["fx"]).to_numpy()
         code = wl["wall"].to_numpy()
+        if (code == 2).any():  # floor and lid torques per particle, for the balance
+            rows_base = stress.rows_of(df["id"].to_numpy(), wl["id"].to_numpy()[code == 2].astype(np.int64))
+            df["tz_base"] = np.bincount(rows_base, tz[code == 2], minlength=len(df))
+        sums.append(bin_sums(df, scene, edges))
+        ke = float(kinetic_energy(frame.atoms, scene.inertia))
         rows.append({"time": frame.time, "kinetic_energy": float(ke), "n_contacts": len(frame.contacts),
                      "n_wall_contacts": len(wl), "torque_inner": float(tz[code == 0].sum()),
-                     "torque_outer": float(tz[code == 1].sum())})
+                     "torque_outer": float(tz[code == 1].sum()), "torque_base": float(tz[code == 2].sum())})
     if monitor.reasons():
         return _unstable(run, "; ".join(monitor.reasons()))
     if len(rows) < 2:
@@ -372,9 +398,14 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
 
     # ---- torque balance ------------------------------------------------------------
     # angular momentum crosses a circle by contacts and by streaming particles
-    profile = stats.block_mean(TORQUE_SIGN * 2 * np.pi * r_mid**2 * h * (steady["sigma_rt"] + k_rt_snap))
+    # and the floor and lid take their share on the way out (monolayer mode)
+    base_b = np.stack([sums[i]["base"] for i in idx])
+    base_inside = -(np.cumsum(base_b, axis=1) - 0.5 * base_b)
+    profile = stats.block_mean(TORQUE_SIGN * 2 * np.pi * r_mid**2 * h * (steady["sigma_rt"] + k_rt_snap)
+                               + base_inside)
     inner = stats.block_mean(ts["torque_inner"].to_numpy()[idx])
     outer = stats.block_mean(ts["torque_outer"].to_numpy()[idx])
+    base = stats.block_mean(ts["torque_base"].to_numpy()[idx]) if scene.monolayer else None
     late = i_steady >= 0.45 * t.size
 
     u_norm = u.mean / scene.ring_speed
@@ -391,6 +422,7 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         "u_theta_norm": u_norm, "u_theta_norm_err": u.error / scene.ring_speed,
         "n_eff": trace_stats.n_eff,
         "sigma_k_rr": k_rr, "sigma_k_tt": k_tt, "sigma_k_rt": k_rt, "sigma_k_T": k_rr + k_tt,
+        "torque_base_inside": base_inside.mean(axis=0),
         "torque_profile": profile.mean, "torque_profile_err": profile.error,
         "shear_rate_local": gamma_local,
         "sigma_T_no_spikes": no_spike["sigma_T"], "sigma_D_no_spikes": no_spike["sigma_D"],
@@ -407,7 +439,7 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         "steady_state_start": t_steady, "steady_state_start_ke": float(t[i_steady_ke]), "cut": float(t_cut),
         "cut_method": scene.transient_method,
         "n_eff_median": float(np.nanmedian(trace_stats.n_eff)),
-        "torque_balance": torque_balance(profile, inner, outer, late),
+        "torque_balance": torque_balance(profile, inner, outer, late, base),
         "spikes": spike_list,
         "shear_band_width_d": shear_band_width(x_over_d, u_norm),
         "shear_rate_tardos": scene.tardos_shear_rate,
@@ -425,7 +457,7 @@ BIN_VALUE_COLUMNS = (
     "deviatoric_fraction", "sigma_D_3d", "deviatoric_fraction_3d", "sigma_rr_err", "sigma_tt_err",
     "sigma_rt_err", "sigma_T_err", "sigma_D_err", "deviatoric_fraction_err", "u_theta", "u_theta_err",
     "u_theta_norm", "u_theta_norm_err", "n_eff", "sigma_k_rr", "sigma_k_tt", "sigma_k_rt", "sigma_k_T",
-    "kinetic_fraction", "torque_profile", "torque_profile_err", "shear_rate_local", "sigma_T_no_spikes",
+    "kinetic_fraction", "torque_base_inside", "torque_profile", "torque_profile_err", "shear_rate_local", "sigma_T_no_spikes",
     "sigma_D_no_spikes", "deviatoric_fraction_no_spikes")
 #: All columns of bins.csv, in order.
 BIN_COLUMNS = ("bin", "r_lo", "r_hi", "r_mid", "x_over_d", "area") + BIN_VALUE_COLUMNS + ("n_snapshots", "t_from")
