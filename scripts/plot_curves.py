@@ -12,5 +12,7 @@ smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_curves"):
     table = pd.read_csv(smk.input.curves)
     fits = json.loads(Path(smk.input.fits).read_text())
-    plots.shear_rate(table, fits, f"{smk.wildcards.study}: shear stress vs shear rate", smk.output.shear_rate)
-    plots.mu_of_i(table, fits, f"{smk.wildcards.study}: effective friction", smk.output.mu)
+    study, sub, fig = smk.wildcards.study, smk.params.subtitle, dict(smk.params.figures)
+    plots.shear_rate(table, fits, plots.title(study, "shear stress vs shear rate", fig.get("shear_rate"), sub),
+                     smk.output.shear_rate)
+    plots.mu_of_i(table, fits, plots.title(study, "effective friction", fig.get("mu_I"), sub), smk.output.mu)

@@ -8,10 +8,14 @@ from shearcell.smk import logged
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_study"):
     table = pd.read_csv(smk.input[0])
-    study = smk.wildcards.study
+    study, sub, fig = smk.wildcards.study, smk.params.subtitle, dict(smk.params.figures)
+
+    def title(what, kind):
+        return plots.title(study, what, fig.get(kind), sub)
+
     plots.profile(table, "deviatoric_fraction", r"deviatoric fraction $\sigma_D/\sigma_T$ [-]",
-                  f"{study}: deviatoric fraction", smk.output.deviatoric)
-    plots.profile(table, "sigma_T", r"trace $\sigma_T$ [Pa]", f"{study}: trace of the stress",
+                  title("deviatoric fraction", "deviatoric_fraction"), smk.output.deviatoric)
+    plots.profile(table, "sigma_T", r"trace $\sigma_T$ [Pa]", title("trace of the stress", "sigma_T"),
                   smk.output.trace, log=True)
-    plots.velocity(table, f"{study}: velocity profile", smk.output.velocity)
-    plots.torque(table, f"{study}: torque balance", smk.output.torque)
+    plots.velocity(table, title("velocity profile", "velocity"), smk.output.velocity)
+    plots.torque(table, title("torque balance", "torque"), smk.output.torque)

@@ -14,6 +14,8 @@ with logged(smk.log[0], "plot_timeseries"):
     summary = json.loads(Path(smk.input.summary).read_text())
     ts = pd.read_csv(smk.input.timeseries)
     p = record["parameters"]
-    title = (f"{record['study']}/{record['name']}: alpha={p['solid_fraction']:g}, "
-             f"mu={p['friction']:g}, Omega={p['omega']:g} rad/s")
+    sub = (f"alpha = {p['solid_fraction']:g}, mu = {p['friction']:g}, Omega = {p['omega']:g} rad/s, "
+           f"{p['packing']}, {p['size_distribution']}, {p['mode']}")
+    title = plots.title(f"{record['study']}/{record['name']}", "time development",
+                        dict(smk.params.figures).get("timeseries"), sub)
     plots.time_development(ts, summary, title, smk.output[0])

@@ -8,7 +8,8 @@ from shearcell.tables import write_csv_atomic
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "shear_rate_curves") as log:
-    table = curves.curve_table(pd.read_csv(smk.input[0]), smk.params.diameter, smk.params.density)
+    table = curves.curve_table(pd.read_csv(smk.input[0]), smk.params.diameter, smk.params.density,
+                               smk.params.gravity)
     result = curves.fits(table)
     write_csv_atomic(table, smk.output.curves)
     atomic.write_json(smk.output.fits, result)

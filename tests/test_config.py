@@ -110,3 +110,23 @@ def test_generated_run_names_are_checked_at_start():
     cfg = _with(("studies",), {"g": {"vary": {"youngs_modulus": [6.0e8]}}})  # youngs_modulus6e+08
     with pytest.raises(ConfigError, match="run name"):
         sc_config.expand(cfg)
+
+
+def test_study_files_expand_and_the_quick_thesis_matches_the_full_one():
+    for path in sorted((ROOT / "studies").glob("*.yaml")):
+        assert sc_config.load(path), path
+    full = yaml.safe_load((ROOT / "studies" / "thesis.yaml").read_text())
+    quick = yaml.safe_load((ROOT / "studies" / "thesis_quick.yaml").read_text())
+    assert quick["studies"] == full["studies"]
+    assert {k: v for k, v in quick["scene"].items() if k != "time"} == \
+        {k: v for k, v in full["scene"].items() if k != "time"}
+    assert full["scene"]["time"] == 10 and quick["scene"]["time"] < 10
+    scenes = sc_config.expand(full)
+    assert set(scenes) == {"initial_packing", "solid_fraction", "friction", "size_distribution", "quasi_2d",
+                           "shear_rate"}
+    omegas = {s.omega for s in scenes["shear_rate"]}
+    assert max(omegas) / min(omegas) >= 100  # two decades
+    canonical = sc_config.canonical_runs(scenes)
+    assert canonical[("friction", "mu0.8")] == ("solid_fraction", "alpha0.81")
+    assert canonical[("quasi_2d", "planar")] == ("size_distribution", "bimodal")
+    assert len(set(canonical.values())) == 22

@@ -237,3 +237,43 @@ def test_engine_error_in_one_run_fails_only_that_run(tmp_path):
     assert (tmp_path / "results" / "smoke" / "alpha0.7" / "bins.csv").exists()
     assert not (tmp_path / "results" / "smoke" / "alpha0.75" / "atoms.dump").exists()
     assert not (tmp_path / "results" / "smoke" / "bins.csv").exists()  # no study table missing a run
+
+
+def test_shared_runs_monolayer_and_packing_figures(tmp_path):
+    """An identical run in a second study is simulated once; the quasi-2D mode and the
+    packing figures go through the same rules; a finished workflow reruns nothing."""
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["scene"]["time"] = 0.02
+    cfg["studies"] = {
+        "first": {"runs": [{"name": "base"}]},
+        "modes": {"snapshots": True,
+                  "thesis_figures": {"deviatoric_fraction": "4.12", "packing": "4.11"},
+                  "runs": [{"name": "same"},
+                           {"name": "free", "mode": "monolayer", "size_distribution": "bimodal",
+                            "packing": "random"},
+                           {"name": "confined", "mode": "monolayer", "size_distribution": "bimodal",
+                            "packing": "random", "confine": True}]},
+    }
+    path = tmp_path / "modes.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = _smk(tmp_path, path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    res = tmp_path / "results"
+    # one simulation for the two identical runs
+    assert (res / "first" / "base" / "log.lammps").exists()
+    assert not (res / "modes" / "same" / "log.lammps").exists()
+    assert not (res / "modes" / "same" / "logs" / "simulate.log").exists()
+    assert yaml.safe_load((res / "modes" / "same" / "shared.json").read_text())["source"] == "first/base"
+    a = pd.read_csv(res / "first" / "base" / "bins.csv")
+    b = pd.read_csv(res / "modes" / "same" / "bins.csv")
+    pd.testing.assert_frame_equal(a, b)
+    summary = pd.read_csv(res / "modes" / "summary.csv").set_index("run")
+    assert summary.loc["same", "shared_with"] == "first/base"
+    assert summary.loc["free", "mode"] == "monolayer" and bool(summary.loc["confined", "confine"])
+    assert list(pd.read_csv(res / "modes" / "status.csv")["status"]) == ["ok"] * 3
+    for run in ("same", "free", "confined"):
+        assert (res / "modes" / run / "packing.png").stat().st_size > 0
+    assert "fix             gravity" in (res / "modes" / "free" / "deck.lmp").read_text()
+    assert "gravity" not in (res / "modes" / "same" / "deck.lmp").read_text()
+    again = _smk(tmp_path, path, "-n")
+    assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr

@@ -3,10 +3,9 @@
 
 rule bin_run:
     input:
+        # dumps from the run's own simulation, or from the run it shares
+        unpack(simulation_files),
         scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
-        atoms=f"{RESULTS}/{{study}}/{{run}}/atoms.dump",
-        contacts=f"{RESULTS}/{{study}}/{{run}}/contacts.dump",
-        meta=f"{RESULTS}/{{study}}/{{run}}/run.json",
     output:
         bins=f"{RESULTS}/{{study}}/{{run}}/bins.csv",
         timeseries=f"{RESULTS}/{{study}}/{{run}}/timeseries.csv",
@@ -42,6 +41,7 @@ rule shear_rate_curves:
     params:
         diameter=lambda wildcards: STUDIES[wildcards.study][0].diameter,
         density=lambda wildcards: STUDIES[wildcards.study][0].density,
+        gravity=lambda wildcards: STUDIES[wildcards.study][0].gravity,
     log:
         f"{RESULTS}/{{study}}/logs/shear_rate_curves.log",
     script:

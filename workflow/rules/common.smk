@@ -29,6 +29,12 @@ except engines.EngineError as err:
 
 RESULTS = config["results"]
 SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}
+# A run whose engine and simulation parameters equal an earlier run's (the
+# thesis standard case appears in several studies) is simulated once: the
+# later one links to the first one's dumps (rule share_run) and is binned with
+# its own analysis parameters.
+CANONICAL = sc_config.canonical_runs(STUDIES)
+SHARED = {k: v for k, v in CANONICAL.items() if k != v}
 
 wildcard_constraints:
     study=r"[A-Za-z][A-Za-z0-9_-]*",
@@ -46,6 +52,21 @@ def estimated_minutes(scene):
     return int(2 * atom_steps / 1e6 / 60) + 5
 
 
+def simulation_dir(wildcards):
+    """The run directory that holds a run's simulation: its own, or the one it shares."""
+    study, run = CANONICAL[(wildcards.study, wildcards.run)]
+    return f"{RESULTS}/{study}/{run}"
+
+
+def simulation_files(wildcards):
+    """The dumps and metadata a run is binned from (plus shared.json for a shared run)."""
+    d = simulation_dir(wildcards)
+    files = {"atoms": f"{d}/atoms.dump", "contacts": f"{d}/contacts.dump", "meta": f"{d}/run.json"}
+    if (wildcards.study, wildcards.run) in SHARED:
+        files["shared"] = f"{RESULTS}/{wildcards.study}/{wildcards.run}/shared.json"
+    return files
+
+
 def simulation_params(wildcards):
     """The parameters of the engine run: a change reruns the run and everything after it."""
     return scene_of(wildcards).simulation_parameters()
@@ -54,6 +75,11 @@ def simulation_params(wildcards):
 def analysis_params(wildcards):
     """The parameters of the analysis (bins, weights, cut): a change only re-bins."""
     return scene_of(wildcards).analysis_parameters()
+
+
+def thesis_figures(wildcards):
+    """Thesis figure numbers of a study's figures, by kind (labels for the titles)."""
+    return config["studies"][wildcards.study].get("thesis_figures", {})
 
 
 def run_dirs(wildcards):
@@ -74,6 +100,8 @@ def all_targets():
                 ("bins.csv", "summary.csv", "deviatoric_fraction.png", "sigma_T.png",
                  "velocity.png", "torque.png")]
         out += [f"{RESULTS}/{study}/{s.name}/timeseries.png" for s in scenes]
+        if config["studies"][study].get("snapshots"):
+            out += [f"{RESULTS}/{study}/{s.name}/packing.png" for s in scenes]
         if config["studies"][study].get("stability_map"):
             out.append(f"{RESULTS}/{study}/stability.png")
         if config["studies"][study].get("shear_rate_curve"):

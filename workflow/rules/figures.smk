@@ -25,6 +25,9 @@ rule plot_study:
             caption="../report/torque.rst",
             category="{study}",
         ),
+    params:
+        subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
+        figures=thesis_figures,
     log:
         f"{RESULTS}/{{study}}/logs/plot_study.log",
     script:
@@ -42,6 +45,8 @@ rule plot_timeseries:
             caption="../report/timeseries.rst",
             category="{study}",
         ),
+    params:
+        figures=thesis_figures,
     log:
         f"{RESULTS}/{{study}}/{{run}}/logs/plot_timeseries.log",
     script:
@@ -81,7 +86,29 @@ rule plot_curves:
             caption="../report/mu_I.rst",
             category="{study}",
         ),
+    params:
+        subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
+        figures=thesis_figures,
     log:
         f"{RESULTS}/{{study}}/logs/plot_curves.log",
     script:
         "../../scripts/plot_curves.py"
+
+
+rule plot_packing:
+    input:
+        unpack(simulation_files),
+        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+    output:
+        report(
+            f"{RESULTS}/{{study}}/{{run}}/packing.png",
+            caption="../report/packing.rst",
+            category="{study}",
+        ),
+    params:
+        analysis=analysis_params,
+        figures=thesis_figures,
+    log:
+        f"{RESULTS}/{{study}}/{{run}}/logs/plot_packing.log",
+    script:
+        "../../scripts/plot_packing.py"

@@ -26,3 +26,21 @@ rule simulate:
         f"{RESULTS}/{{study}}/{{run}}/logs/simulate.log",
     script:
         "../../scripts/simulate.py"
+
+
+
+# A run identical to an earlier one in another study reuses that run's
+# simulation: shared.json names it, and the analysis reads its dumps.
+rule share_run:
+    input:
+        meta=lambda wildcards: f"{simulation_dir(wildcards)}/run.json",
+        scene=lambda wildcards: f"{simulation_dir(wildcards)}/scene.json",
+    output:
+        f"{RESULTS}/{{study}}/{{run}}/shared.json",
+    params:
+        hash=lambda wildcards: scene_of(wildcards).hash,
+        source=lambda wildcards: "/".join(CANONICAL[(wildcards.study, wildcards.run)]),
+    log:
+        f"{RESULTS}/{{study}}/{{run}}/logs/share_run.log",
+    script:
+        "../../scripts/share_run.py"

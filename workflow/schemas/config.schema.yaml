@@ -228,6 +228,22 @@ properties:
         stability_map:
           type: boolean
           description: Also draw stability.png - each run's changed parameter, coloured ok / unstable.
+        snapshots:
+          type: boolean
+          description: Also draw packing.png per run - the first and the last snapshot, particles coloured by their stress (thesis figs 4.8, 4.11, cover).
+        thesis_figures:
+          type: object
+          description: Thesis figure numbers to put in the figure titles, per figure kind (e.g. deviatoric_fraction - "4.4"); labels only.
+          additionalProperties: false
+          properties:
+            deviatoric_fraction: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
+            sigma_T: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
+            velocity: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
+            torque: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
+            timeseries: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
+            packing: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
+            shear_rate: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
+            mu_I: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
         shear_rate_curve:
           type: boolean
           description: Also build curves.csv, fits.json, shear_rate.png and mu_I.png (stress vs shear rate, slope fits per solid fraction, mu(I)); the runs must share d and density.

@@ -260,6 +260,41 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
     return studies
 
 
+def canonical_runs(studies: dict[str, list[Scene]]) -> dict[tuple[str, str], tuple[str, str]]:
+    """(study, run) -> the first (study, run) with the same engine and simulation parameters.
+
+    Runs that only differ in analysis keys (bins, cut, weights) share one
+    simulation; the first in config order is simulated.
+    """
+    first: dict[tuple[str, str], tuple[str, str]] = {}
+    out = {}
+    for scenes in studies.values():
+        for s in scenes:
+            out[(s.study, s.name)] = first.setdefault((s.engine, s.hash), (s.study, s.name))
+    return out
+
+
+#: Parameters named in figure subtitles, with their labels and units.
+_DESCRIBED = (("solid_fraction", "alpha = {:g}"), ("friction", "mu = {:g}"), ("omega", "Omega = {:g} rad/s"),
+              ("packing", "{}"), ("size_distribution", "{}"), ("mode", "{}"), ("time", "{:g} s"),
+              ("engine", "{}"))
+
+
+def describe(scenes: list[Scene]) -> str:
+    """The parameters every run of a study shares, for figure subtitles.
+
+    Example: ``alpha = 0.81, mu = 0.8, Omega = 10 rad/s, triangular,
+    monodisperse, planar, 10 s, lammps`` (keys that vary between the runs are
+    left out: the legend names them).
+    """
+    parts = []
+    for key, fmt in _DESCRIBED:
+        values = {getattr(s, key) for s in scenes}
+        if len(values) == 1:
+            parts.append(fmt.format(values.pop()))
+    return ", ".join(parts)
+
+
 def load(path: str | Path) -> dict[str, list[Scene]]:
     """Read a YAML config file and expand it (see :func:`expand`)."""
     with open(path) as fh:

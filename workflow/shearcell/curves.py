@@ -7,7 +7,11 @@ Per run (one row of a study's summary table):
 * stresses: the area-mean deviatoric (shear) stress ``tau = sigma_D`` and the
   2D mean normal stress ``P = sigma_T / 2`` [Pa];
 * dimensionless: the inertial number ``I = gamma_dot d sqrt(rho / P)`` (rho the
-  particle density) for both rates, and the effective friction ``mu = tau / P``.
+  particle density) for both rates, the effective friction ``mu = tau / P``,
+  and ``gamma_dot sqrt(d / g)`` — the shear rate in units of the free-fall
+  time over a diameter, the scaling of the quasi-2D monolayer where gravity
+  presses the particles onto the floor (reported for every run; in the planar
+  mode g plays no part).
 
 Fits: the log-log slope n of tau against gamma_dot per solid fraction, by least
 squares, with a 95 % confidence interval from Student's t (quantile by the
@@ -102,10 +106,14 @@ def mu_of_i_fit(i_num: np.ndarray, mu: np.ndarray) -> dict[str, float] | None:
     return {"mu_s": mu_s, "mu_2": mu_2, "I_0": i0, "rms": math.sqrt(sse / i_num.size), "points": int(i_num.size)}
 
 
-def curve_table(summary: pd.DataFrame, diameter: float, density: float) -> pd.DataFrame:
+def curve_table(summary: pd.DataFrame, diameter: float, density: float, gravity: float = 9.81) -> pd.DataFrame:
     """One row per run: shear rates, stresses, inertial numbers and mu (see the module docstring).
 
-    Unstable runs (``status != ok``) are left out.
+    Columns: ``run, solid_fraction, omega [rad/s], shear_rate_tardos,
+    shear_rate_local [1/s], tau, pressure [Pa], inertial_number_tardos,
+    inertial_number_local, mu_eff, gravity_rate_tardos, gravity_rate_local``
+    (the last two ``gamma_dot sqrt(d / g)``, dimensionless). Unstable runs
+    (``status != ok``) are left out.
     """
     s = summary[summary["status"] == "ok"]
     pressure = s["sigma_T_mean"] / 2.0
@@ -119,6 +127,9 @@ def curve_table(summary: pd.DataFrame, diameter: float, density: float) -> pd.Da
         out["inertial_number_tardos"] = out["shear_rate_tardos"] * diameter * root
         out["inertial_number_local"] = out["shear_rate_local"] * diameter * root
         out["mu_eff"] = out["tau"] / pressure
+    scale = math.sqrt(diameter / gravity)
+    out["gravity_rate_tardos"] = out["shear_rate_tardos"] * scale
+    out["gravity_rate_local"] = out["shear_rate_local"] * scale
     return out.reset_index(drop=True)
 
 

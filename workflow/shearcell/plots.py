@@ -18,6 +18,12 @@ def _finite(value: Any) -> bool:
     return isinstance(value, (int, float)) and np.isfinite(value)
 
 
+def title(study: str, what: str, figure: str | None = None, subtitle: str = "") -> str:
+    """A figure title: study, quantity, the thesis figure it regenerates, and the shared parameters."""
+    head = f"{study}: {what}" + (f" (thesis fig {figure})" if figure else "")
+    return head + (f"\n{subtitle}" if subtitle else "")
+
+
 def _save(fig, path: str | Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=150)
@@ -44,7 +50,7 @@ def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, path: str
     ax.set_ylabel(ylabel)
     if log:
         ax.set_yscale("log")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
     _save(fig, path)
@@ -67,7 +73,7 @@ def time_development(ts: pd.DataFrame, summary: dict[str, Any], title: str, path
         ax.plot(sp["time"], sp["sigma_D"], "v", color="C1", ms=5, label=f"spikes ({len(sp)})")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(r"domain mean $\sigma_D$ [Pa]")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=9)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
@@ -118,6 +124,71 @@ def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]],
     _save(fig, path)
 
 
+def _regime_guides(ax, x: pd.Series, y: pd.Series) -> None:
+    """Dotted guide lines of slope n = 0 (quasi-static), 1 (viscous) and 2 (Bagnold, inertial)."""
+    ok = (x > 0) & (y > 0) & np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 2:
+        return
+    lx, ly = np.log10(x[ok]), np.log10(y[ok])
+    xs = np.logspace(lx.min(), lx.max(), 2)
+    x0, y0 = 10 ** lx.mean(), 10 ** ly.mean()
+    for n, style in ((0, ":"), (1, "-."), (2, "--")):
+        ax.plot(xs, y0 * (xs / x0) ** n, style, color="0.5", lw=0.8)
+        ax.annotate(f"n={n}", (xs[-1], y0 * (xs[-1] / x0) ** n), fontsize=7, color="0.4",
+                    textcoords="offset points", xytext=(2, 0))
+
+
+def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame], inner: float, outer: float,
+            thickness: float, title: str, path: str | Path, lid: float | None = None) -> None:
+    """Particles of the first and last snapshot, coloured by their stress trace (thesis figs 4.8, 4.11, cover).
+
+    The particle stress trace is ``-(M_xx + M_yy) / (pi r^2 h)`` [Pa] (compression
+    positive), on a log colour scale; particles without compression are grey.
+    In the monolayer mode, particles lifted off the floor by more than 5 % of
+    their diameter (climbing a neighbour, thesis fig 4.11a) are outlined in red
+    and counted.
+    """
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.colors import LogNorm
+
+    frames = [first, last]
+    traces = [-(df["mxx"] + df["myy"]).to_numpy() / (np.pi * df["radius"].to_numpy() ** 2 * thickness)
+              for _, df in frames]
+    positive = np.concatenate([t[t > 0] for t in traces])
+    hi = np.percentile(positive, 99.5) if positive.size else 1.0
+    norm = LogNorm(vmin=hi / 1e3, vmax=hi)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 5.2))
+    for ax, (t, df), trace in zip(axes, frames, traces):
+        xy = df[["x", "y"]].to_numpy()
+        d = 2 * df["radius"].to_numpy()
+        grey = trace <= 0
+        for mask, kw in ((grey, {"facecolors": "0.85"}), (~grey, {"array": np.clip(trace[~grey], norm.vmin, None),
+                                                                  "cmap": "inferno", "norm": norm})):
+            ax.add_collection(EllipseCollection(d[mask], d[mask], 0, units="xy", offsets=xy[mask],
+                                                offset_transform=ax.transData, edgecolors="0.3",
+                                                linewidths=0.2, **kw))
+        label = f"t = {t:.3g} s"
+        if "z" in df:
+            up = (df["z"] - df["radius"]).to_numpy() > 0.05 * d
+            ax.add_collection(EllipseCollection(d[up], d[up], 0, units="xy", offsets=xy[up],
+                                                offset_transform=ax.transData, facecolors="none",
+                                                edgecolors="red", linewidths=0.8))
+            label += f", {int(up.sum())} off the floor (red)"
+        for radius in (inner, outer):
+            ax.add_patch(plt.Circle((0, 0), radius, fill=False, color="k", lw=1))
+        ax.set_xlim(-outer * 1.02, outer * 1.02)
+        ax.set_ylim(-outer * 1.02, outer * 1.02)
+        ax.set_aspect("equal")
+        ax.set_title(label, fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    sm = plt.cm.ScalarMappable(norm=norm, cmap="inferno")
+    fig.colorbar(sm, ax=axes, shrink=0.8, label=r"particle stress trace $\sigma^p_T$ [Pa]")
+    fig.suptitle(title, fontsize=9)
+    fig.savefig(path, dpi=150, bbox_inches="tight")
+    plt.close(fig)
+
+
 def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | Path) -> None:
     """System shear stress against shear rate, both definitions, slope fits per solid fraction (fig 4.14)."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
@@ -134,6 +205,7 @@ def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str
                 xs = np.logspace(np.log10(x.min()), np.log10(x.max()), 20)
                 ax.plot(xs, f["A"] * xs ** f["n"], color=f"C{k}", lw=1, alpha=0.7)
             ax.plot(x, y, "o", color=f"C{k}", label=lab)
+        _regime_guides(ax, curves[f"shear_rate_{rate}"], curves["tau"])
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(f"shear rate {label} [1/s]")

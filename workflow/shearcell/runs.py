@@ -8,6 +8,8 @@ Layout of a run directory (written by the workflow)::
     atoms.dump      per-atom snapshots;  contacts.dump  pair contacts
     bins.csv        radial bin table;  timeseries.csv  domain averages per snapshot
     summary.json    analysis parameters, steady-state start, torque balance, spikes
+    shared.json     only in a run that reuses an identical run's simulation:
+                    {"source": "<study>/<run>"}; dumps, log and run.json are read there
 """
 
 from __future__ import annotations
@@ -66,6 +68,15 @@ def snapshot_table(frame: Frame, route: str = "auto") -> pd.DataFrame:
     return df[SNAPSHOT_COLUMNS + extra]
 
 
+def simulation_path(run_dir: str | Path) -> Path:
+    """Where a run directory's simulation lives: itself, or the source named in its shared.json."""
+    run_dir = Path(run_dir)
+    shared = run_dir / "shared.json"
+    if shared.exists():
+        return run_dir.parent.parent / json.loads(shared.read_text())["source"]
+    return run_dir
+
+
 class Run:
     """One run directory.
 
@@ -91,15 +102,18 @@ class Run:
                 defaults = scene_defaults()
                 analysis = {k: defaults[k] for k in ANALYSIS_KEYS}
         self.scene = Scene.from_json(self.record, analysis)
+        #: Folder holding the simulation (dumps, engine log, run.json): the run's
+        #: own, or that of the identical run it shares (shared.json).
+        self.data_path = simulation_path(self.path)
 
     @cached_property
     def meta(self) -> dict[str, Any]:
         """Engine metadata from ``run.json`` (version, wall time, atom-steps/s, ...)."""
-        return json.loads((self.path / "run.json").read_text())
+        return json.loads((self.data_path / "run.json").read_text())
 
     def frames(self) -> Iterator[Frame]:
         """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format."""
-        return read_frames(self.scene, self.path)
+        return read_frames(self.scene, self.data_path)
 
     def snapshots(self, route: str = "auto") -> Iterator[tuple[float, pd.DataFrame]]:
         """Yield ``(time [s], DataFrame)`` per snapshot.

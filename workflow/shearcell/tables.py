@@ -68,7 +68,7 @@ import numpy as np
 import pandas as pd
 
 from . import atomic, binning, stability, stats, stress
-from .runs import Run, snapshot_table
+from .runs import Run, simulation_path, snapshot_table
 from .scene import Scene
 
 #: Window of the moving average in the time-development plot (thesis fig 4.1) [s].
@@ -313,7 +313,7 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     its tables hold NaN and its summary ``status: unstable`` with the reason.
     """
     scene = run.scene
-    meta = run.meta if (run.path / "run.json").exists() else {}
+    meta = run.meta if (run.data_path / "run.json").exists() else {}
     if meta.get("status") == "unstable":
         return _unstable(run, meta.get("reason") or "marked unstable by the engine run")
     monitor = stability.Monitor(scene)
@@ -490,11 +490,14 @@ def study_summary(run_dirs: list[str]) -> pd.DataFrame:
 
     Columns: ``study, run, hash, status`` (ok or unstable), ``reason``,
     ``solid_fraction`` (target), ``packing_solid_fraction``,
-    ``omega [rad/s], friction, packing, steady_state_start [s], cut [s], n_steady,
+    ``omega [rad/s], friction, packing, size_distribution, mode, confine, n_particles,
+    steady_state_start [s], cut [s], n_steady,
     n_eff_median, sigma_T_mean, sigma_D_mean [Pa]`` (area-weighted over the gap),
     ``torque_inner, torque_outer, torque_profile [N m], torque_balance, reasons,
     n_spikes, shear_band_width_d, shear_rate_tardos, shear_rate_local_mean [1/s],
-    kinetic_fraction_max, wall_time_s, atom_steps_per_s``.
+    kinetic_fraction_max, wall_time_s, atom_steps_per_s`` (of the engine run) and
+    ``shared_with`` (``study/run`` whose simulation a shared run reuses; its
+    wall time is not spent again).
     """
     rows = []
     for d in run_dirs:
@@ -506,6 +509,8 @@ def study_summary(run_dirs: list[str]) -> pd.DataFrame:
             "solid_fraction": p["solid_fraction"],
             "packing_solid_fraction": run.record.get("packing", {}).get("solid_fraction"),
             "omega": p["omega"], "friction": p["friction"], "packing": p["packing"],
+            "size_distribution": p["size_distribution"], "mode": p["mode"], "confine": p["confine"],
+            "n_particles": run.record.get("packing", {}).get("n_particles"),
             "steady_state_start": s["steady_state_start"], "cut": s["cut"], "n_steady": s["n_steady"],
             "n_eff_median": s["n_eff_median"], "sigma_T_mean": s["sigma_T_mean"],
             "sigma_D_mean": s["sigma_D_mean"], "torque_inner": tb.get("torque_inner"),
@@ -515,6 +520,8 @@ def study_summary(run_dirs: list[str]) -> pd.DataFrame:
             "shear_rate_tardos": s["shear_rate_tardos"], "shear_rate_local_mean": s["shear_rate_local_mean"],
             "kinetic_fraction_max": s["kinetic_fraction_max"],
             "wall_time_s": run.meta["wall_time_s"], "atom_steps_per_s": run.meta["atom_steps_per_s"],
+            "shared_with": (None if run.data_path == run.path
+                            else f"{run.data_path.parent.name}/{run.data_path.name}"),
         })
     return pd.DataFrame(rows)
 
@@ -525,13 +532,15 @@ def run_status(run_dirs: list[str]) -> pd.DataFrame:
     Columns: ``run``, ``status`` (``ok`` or ``unstable`` once analysed,
     ``simulated`` before the analysis, ``failed`` when the engine stopped with
     an error, ``pending`` when not run yet) and ``reason`` (the engine's error
-    line, or the instability).
+    line, or the instability). A run that shares another's simulation
+    (shared.json) reports that simulation's engine state until it is analysed.
     """
     rows = []
-    for d in map(Path, run_dirs):
+    for run_dir in map(Path, run_dirs):
         status, reason = "pending", None
-        if (d / "summary.json").exists():
-            summary = json.loads((d / "summary.json").read_text())
+        d = simulation_path(run_dir)
+        if (run_dir / "summary.json").exists():
+            summary = json.loads((run_dir / "summary.json").read_text())
             status, reason = summary["status"], summary["reason"]
         elif (d / "run.json").exists():
             status = "simulated"
@@ -542,5 +551,5 @@ def run_status(run_dirs: list[str]) -> pd.DataFrame:
                       if line.startswith("ERROR") or "EngineError: " in line]
             if errors:
                 status, reason = "failed", errors[-1]
-        rows.append({"run": d.name, "status": status, "reason": reason})
+        rows.append({"run": run_dir.name, "status": status, "reason": reason})
     return pd.DataFrame(rows, columns=["run", "status", "reason"])

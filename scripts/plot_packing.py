@@ -1,0 +1,21 @@
+"""Snakemake entry point: first and last snapshot of a run -> packing.png coloured by particle stress."""
+
+from pathlib import Path
+
+from shearcell import plots
+from shearcell.runs import Run
+from shearcell.smk import logged
+
+smk = snakemake  # noqa: F821 (provided by Snakemake)
+with logged(smk.log[0], "plot_packing"):
+    run = Run(Path(smk.input.scene).parent, analysis=dict(smk.params.analysis))
+    first = last = None
+    for snap in run.snapshots():
+        first = first or snap
+        last = snap
+    s = run.scene
+    sub = (f"alpha = {s.solid_fraction:g}, mu = {s.friction:g}, Omega = {s.omega:g} rad/s, "
+           f"{s.packing}, {s.size_distribution}, {s.mode}" + (", confined" if s.confine else ""))
+    title = plots.title(f"{s.study}/{s.name}", "initial and final packing",
+                        dict(smk.params.figures).get("packing"), sub)
+    plots.packing(first, last, s.inner_radius, s.outer_radius, s.cell_thickness, title, smk.output[0])
