@@ -46,3 +46,19 @@ rule shear_rate_curves:
         f"{RESULTS}/{{study}}/logs/shear_rate_curves.log",
     script:
         "../../scripts/shear_rate_curves.py"
+
+
+rule tradeoff_table:
+    input:
+        study_bins,
+        summary=f"{RESULTS}/{{study}}/summary.csv",
+    output:
+        f"{RESULTS}/{{study}}/tradeoff.csv",
+    params:
+        run_dirs=run_dirs,
+        reference=lambda wildcards: config["studies"][wildcards.study]["tradeoff_reference"],
+        overrides=lambda wildcards: sc_config.overrides(config, wildcards.study),
+    log:
+        f"{RESULTS}/{{study}}/logs/tradeoff_table.log",
+    script:
+        "../../scripts/tradeoff_table.py"

@@ -112,3 +112,20 @@ rule plot_packing:
         f"{RESULTS}/{{study}}/{{run}}/logs/plot_packing.log",
     script:
         "../../scripts/plot_packing.py"
+
+
+rule plot_tradeoff:
+    input:
+        f"{RESULTS}/{{study}}/tradeoff.csv",
+    output:
+        report(
+            f"{RESULTS}/{{study}}/pareto.png",
+            caption="../report/pareto.rst",
+            category="{study}",
+        ),
+    params:
+        subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
+    log:
+        f"{RESULTS}/{{study}}/logs/plot_tradeoff.log",
+    script:
+        "../../scripts/plot_tradeoff.py"

@@ -203,6 +203,20 @@ properties:
         exclusiveMinimum: 0
         default: null
         description: Cell thickness h [m] that turns 2D stresses [N/m] into Pa; null means one particle diameter (a monolayer).
+      snapshot_stride:
+        type: integer
+        minimum: 1
+        default: 1
+        description: >
+          Analyse every k-th snapshot only - the accuracy of a k times longer sample_interval,
+          measured without rerunning the engine (analysis only).
+      average_until:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: >
+          Analyse the snapshots up to this simulated time only [s] - the accuracy of a shorter run,
+          measured without rerunning the engine (analysis only); null means the whole run.
       inertia:
         type: string
         enum: [sphere, disc]
@@ -244,6 +258,10 @@ properties:
             packing: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
             shear_rate: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
             mu_I: {type: string, pattern: "^[0-9]+[.][0-9]+[a-z]?$"}
+        tradeoff_reference:
+          type: string
+          pattern: "^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
+          description: Name of this study's reference run (the finest setting); also build tradeoff.csv and pareto.png - every run's cost and errors against it.
         shear_rate_curve:
           type: boolean
           description: Also build curves.csv, fits.json, shear_rate.png and mu_I.png (stress vs shear rate, slope fits per solid fraction, mu(I)); the runs must share d and density.

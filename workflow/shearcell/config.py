@@ -176,11 +176,17 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.transient = {scene.transient:g} s with transient_method fixed; "
             f"allowed: 0 <= transient < time = {scene.time:g} s")
-    kept = scene.time - (scene.transient if fixed else 0.0)
-    if scene.sample_interval > kept / 2:
+    end = scene.time if scene.average_until is None else min(scene.time, scene.average_until)
+    if fixed and scene.transient >= end:
         raise ConfigError(
-            f"{where}scene.sample_interval = {scene.sample_interval:g} s leaves fewer than 2 snapshots to "
-            f"average; allowed: sample_interval <= {kept / 2:g} s")
+            f"{where}scene.average_until = {end:g} s is not after the fixed transient {scene.transient:g} s; "
+            f"allowed: average_until > {scene.transient:g} s")
+    kept = end - (scene.transient if fixed else 0.0)
+    if scene.sample_interval * scene.snapshot_stride > kept / 2:
+        raise ConfigError(
+            f"{where}scene.sample_interval = {scene.sample_interval:g} s (x snapshot_stride "
+            f"{scene.snapshot_stride}) leaves fewer than 2 snapshots to average; allowed: "
+            f"sample_interval x snapshot_stride <= {kept / 2:g} s")
     if scene.n_steps > MAX_STEPS:
         raise ConfigError(
             f"{where}scene.time = {scene.time:g} s needs {scene.n_steps} steps of {scene.timestep:.3g} s; "

@@ -94,13 +94,12 @@ class Run:
         if not scene_file.exists():
             raise FileNotFoundError(f"{self.path} is not a shearcell run directory (no scene.json)")
         self.record: dict[str, Any] = json.loads(scene_file.read_text())
+        defaults = scene_defaults()
         if analysis is None:
             summary = self.path / "summary.json"
-            if summary.exists():
-                analysis = json.loads(summary.read_text())["analysis"]
-            else:
-                defaults = scene_defaults()
-                analysis = {k: defaults[k] for k in ANALYSIS_KEYS}
+            analysis = json.loads(summary.read_text())["analysis"] if summary.exists() else {}
+        # analysis keys added after a run was analysed take their defaults
+        analysis = {**{k: defaults[k] for k in ANALYSIS_KEYS}, **analysis}
         self.scene = Scene.from_json(self.record, analysis)
         #: Folder holding the simulation (dumps, engine log, run.json): the run's
         #: own, or that of the identical run it shares (shared.json).
@@ -112,8 +111,16 @@ class Run:
         return json.loads((self.data_path / "run.json").read_text())
 
     def frames(self) -> Iterator[Frame]:
-        """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format."""
-        return read_frames(self.scene, self.data_path)
+        """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format.
+
+        Only every ``snapshot_stride``-th snapshot up to ``average_until`` (analysis keys).
+        """
+        stride, until = self.scene.snapshot_stride, self.scene.average_until
+        for k, frame in enumerate(read_frames(self.scene, self.data_path)):
+            if until is not None and frame.time > until * (1 + 1e-9):
+                return
+            if k % stride == 0:
+                yield frame
 
     def snapshots(self, route: str = "auto") -> Iterator[tuple[float, pd.DataFrame]]:
         """Yield ``(time [s], DataFrame)`` per snapshot.

@@ -18,7 +18,8 @@ from . import contact
 
 #: Keys that only change the analysis of a run, not the simulation: changing
 #: them re-bins the snapshots but never reruns the engine.
-ANALYSIS_KEYS = ("transient", "transient_method", "n_bins", "weights", "thickness")
+ANALYSIS_KEYS = ("transient", "transient_method", "n_bins", "weights", "thickness", "snapshot_stride",
+                 "average_until")
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,8 @@ class Scene:
     n_bins: int
     weights: str
     thickness: float | None
+    snapshot_stride: int
+    average_until: float | None
     inertia: str
     size_distribution: str
     size_ratio: float

@@ -1,0 +1,36 @@
+# Speed against accuracy (issue 6): the costly knobs varied one at a time and in
+# the combinations users pick, each run against the finest setting (ref).
+#   snakemake --cores 2 --configfile studies/tradeoff.yaml
+# -> results/tradeoff/{tradeoff.csv, pareto.png}; numbers and advice in docs/tradeoff.md.
+# The standard cell at alpha = 0.77 (steady after ~1.3 s, the shortest transient
+# of the thesis's solid fractions), 10 s per run.
+engine: lammps
+results: results
+scene:
+  solid_fraction: 0.77
+  time: 10
+studies:
+  tradeoff:
+    description: Collision resolution, stiffness, sampling, averaging time and bins against the finest setting.
+    tradeoff_reference: ref
+    runs:
+      # the reference: 50 steps per collision, the thesis's stiffness, every snapshot, 10 s, 13 bins
+      - {name: ref, n_res: 50}
+      # collision resolution, one at a time from the reference
+      - {name: nres25, n_res: 25}
+      - {name: nres12, n_res: 12}
+      - {name: nres6, n_res: 6}
+      # stiffness softening at the default n_res 12 (the time step grows as E^-2/5)
+      - {name: E10_nres12, n_res: 12, youngs_modulus: 6.0e+7}
+      - {name: E100_nres12, n_res: 12, youngs_modulus: 6.0e+6}
+      - {name: E1000_nres12, n_res: 12, youngs_modulus: 6.0e+5}
+      # the cheapest combinations
+      - {name: E100_nres6, n_res: 6, youngs_modulus: 6.0e+6}
+      - {name: E1000_nres6, n_res: 6, youngs_modulus: 6.0e+5}
+      # analysis only, from the reference's own simulation: sampling, averaging time, bins
+      - {name: ref_every2, n_res: 50, snapshot_stride: 2}
+      - {name: ref_every4, n_res: 50, snapshot_stride: 4}
+      - {name: ref_until6, n_res: 50, average_until: 6}
+      - {name: ref_until4, n_res: 50, average_until: 4}
+      - {name: ref_bins6, n_res: 50, n_bins: 6}
+      - {name: ref_bins26, n_res: 50, n_bins: 26}

@@ -1,0 +1,76 @@
+"""The trade-off table: error measures on constructed profiles, and a tiny study end to end."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from numpy.testing import assert_allclose
+
+from shearcell.tradeoff import pareto_front, profile_l2, ratio_error
+
+from conftest import ROOT
+from test_workflow import _smk
+
+
+def test_profile_l2_of_a_uniform_offset_and_of_pure_noise():
+    x = np.linspace(0, 14, 13)
+    ref = 0.3 + 0.1 * np.exp(-x / 3)
+    l2, noise = profile_l2(x, 1.05 * ref, np.zeros(13), x, ref, np.zeros(13))
+    assert_allclose(l2, 0.05, rtol=1e-12)  # a 5 % scale error is a 5 % L2 error
+    assert noise == 0
+    # the reference interpolated onto other bins: a linear profile is recovered exactly
+    xs = np.linspace(0, 14, 6)
+    l2, _ = profile_l2(xs, 1 + 0.1 * xs, np.zeros(6), x, 1 + 0.1 * x, np.zeros(13))
+    assert l2 < 1e-12
+    # pure noise: the L2 distance of two noisy copies matches the noise norm on average
+    rng = np.random.default_rng(3)
+    err = np.full(13, 0.01)
+    got = [profile_l2(x, ref + rng.normal(0, 0.01, 13), err, x, ref + rng.normal(0, 0.01, 13), err)
+           for _ in range(400)]
+    l2s, noises = np.array(got).T
+    assert_allclose(np.sqrt(np.mean(l2s**2)), noises[0], rtol=0.05)
+
+
+def test_ratio_error_and_pareto_front():
+    rel, err = ratio_error(1.1, 0.011, 1.0, 0.0)
+    assert_allclose([rel, err], [0.1, 0.011])
+    cost = np.array([1.0, 2.0, 3.0, 4.0])
+    error = np.array([0.5, 0.2, 0.3, 0.1])
+    assert list(pareto_front(cost, error)) == [True, True, False, True]
+
+
+@pytest.fixture(scope="module")
+def tiny_tradeoff(tmp_path_factory):
+    work = tmp_path_factory.mktemp("tradeoff")
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["scene"]["time"] = 0.03
+    cfg["studies"] = {"trade": {"tradeoff_reference": "ref", "runs": [
+        {"name": "ref", "n_res": 24}, {"name": "coarse", "n_res": 12},
+        {"name": "soft", "youngs_modulus": 6.0e+6}, {"name": "every2", "n_res": 24, "snapshot_stride": 2},
+        {"name": "half", "n_res": 24, "average_until": 0.02}, {"name": "bins3", "n_res": 24, "n_bins": 3}]}}
+    path = work / "trade.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = _smk(work, path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return work / "results" / "trade"
+
+
+def test_tradeoff_table_against_the_reference(tiny_tradeoff):
+    table = pd.read_csv(tiny_tradeoff / "tradeoff.csv").set_index("run")
+    assert (tiny_tradeoff / "pareto.png").stat().st_size > 0
+    ref = table.loc["ref"]
+    assert ref["l2_profile"] == 0 and ref["sigma_T_rel"] == 0 and ref["speedup"] == 1
+    assert ref["cost_basis"] == "measured" and ref["l2_profile_noise"] > 0
+    assert table.loc["coarse", "cost_basis"] == "measured" and table.loc["coarse", "cost_s"] > 0
+    # softer particles (E/100): the trace drops, but by less than the stiffness
+    # (between the quasi-static limit, sigma ~ E, and the collisional one, independent of E)
+    soft = table.loc["soft"]
+    assert -0.99 < soft["sigma_T_rel"] < 0
+    assert_allclose(1 + soft["sigma_T_scaled_rel"], 100 * (1 + soft["sigma_T_rel"]), rtol=1e-9)
+    # re-analysed from the reference's simulation: same engine run, its cost scaled for a shorter time
+    assert table.loc["every2", "cost_basis"] == "shared" and table.loc["every2", "speedup"] == 1
+    assert table.loc["half", "cost_basis"] == "until"
+    assert_allclose(table.loc["half", "speedup"], 0.03 / 0.02, rtol=1e-9)
+    assert table.loc["bins3", "n_steady"] == ref["n_steady"]
+    assert table.loc["every2", "n_steady"] < ref["n_steady"]
+    assert "changed" in table and table.loc["coarse", "changed"] == "n_res=12"
