@@ -3,6 +3,7 @@
 Usage::
 
     python bench/throughput.py [--time 0.3] [--repeats 3] [--solid-fraction 0.81] [--engine lammps]
+    python bench/throughput.py --scales 0.5 1 2 [--time 0.2] [--repeats 2]
 
 Renders the standard-case scene (thesis table 4.1) for a short simulated time
 with each output level of ``shearcell.decks.OUTPUTS`` — ``stress`` (what the
@@ -11,6 +12,11 @@ runs each ``--repeats`` times serially with LAMMPS, and prints the median
 atom-steps/s, its ratio to the bare deck, and the analysis time per snapshot
 next to the simulation time per snapshot. The machine is shared: medians and
 ratios are what to quote.
+
+With ``--scales`` it instead runs the pipeline deck on cells whose inner radius
+and gap are scaled by each factor (particle count ~ factor^2) and prints, per
+cell, the simulation and analysis time per snapshot: how both grow with the
+particle count.
 """
 
 from __future__ import annotations
@@ -30,10 +36,31 @@ from shearcell.scene import Scene
 from shearcell.tables import analyse
 
 
-def scene_for(time_s: float, alpha: float, engine: str) -> Scene:
+def scene_for(time_s: float, alpha: float, engine: str, scale: float = 1.0) -> Scene:
+    base = sc_config.scene_defaults()
     return sc_config.scene_from("bench", "standard", {
         "time": time_s, "transient": 0.0, "transient_method": "fixed", "solid_fraction": alpha,
-        "engine": engine, "inertia": "disc" if engine == "liggghts" else "sphere"})
+        "engine": engine, "inertia": "disc" if engine == "liggghts" else "sphere",
+        "inner_radius": scale * base["inner_radius"], "gap": scale * base["gap"]})
+
+
+def scaling(args) -> int:
+    """Simulation and analysis time per snapshot against the particle count."""
+    print(f"{'scale':>5} {'particles':>9} {'sim/snapshot ms':>16} {'analysis/snapshot ms':>21} {'ratio %':>8}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for scale in args.scales:
+            scene = scene_for(args.time, args.solid_fraction, args.engine, scale)
+            sims, anas = [], []
+            for rep in range(args.repeats):
+                work = Path(tmp) / f"s{scale}_{rep}"
+                wall, n_atoms, _ = one_run(scene, "stress", work)
+                t0 = time.perf_counter()
+                _, ts, _ = analyse(Run(work))
+                anas.append((time.perf_counter() - t0) / len(ts))
+                sims.append(wall / len(ts))
+            sim, ana = statistics.median(sims), statistics.median(anas)
+            print(f"{scale:5g} {n_atoms:9d} {sim * 1e3:16.1f} {ana * 1e3:21.1f} {100 * ana / sim:8.1f}")
+    return 0
 
 
 def one_run(scene: Scene, outputs: str, work: Path) -> tuple[float, int, int]:
@@ -50,7 +77,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--solid-fraction", type=float, default=0.81)
     ap.add_argument("--engine", choices=("lammps", "liggghts"), default="lammps")
+    ap.add_argument("--scales", type=float, nargs="+", help="cell scale factors (particle-count scaling)")
     args = ap.parse_args(argv)
+    if args.scales:
+        return scaling(args)
     scene = scene_for(args.time, args.solid_fraction, args.engine)
     results: dict[str, list[float]] = {k: [] for k in OUTPUTS}
     analysis: list[float] = []

@@ -374,7 +374,9 @@ def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float,
                              "fx": cv[:, 9], "fy": cv[:, 10],
                              "bx": cv[:, 0] - cv[:, 3], "by": cv[:, 1] - cv[:, 4]})
 
-    return _read(run_dir, timestep, walls_of, contacts_of, (26,))
+    # 12 columns (pos id force, the deck's), or 26 from decks before shearcell 0.2.0
+    # (also force_normal force_tangential torque history contactArea delta)
+    return _read(run_dir, timestep, walls_of, contacts_of, (12, 26))
 
 
 def frames(scene, run_dir: str | Path) -> Iterator[Frame]:
