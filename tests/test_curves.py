@@ -11,7 +11,7 @@ from shearcell import curves
 
 def test_t_quantiles_match_tables():
     # two-sided 95 %: t(0.975, dof)
-    for dof, table in ((3, 3.182), (5, 2.571), (10, 2.228), (30, 2.042)):
+    for dof, table in ((1, 12.706), (2, 4.303), (3, 3.182), (5, 2.571), (10, 2.228), (30, 2.042)):
         assert_allclose(curves.t_quantile(0.975, dof), table, rtol=0.01)
     assert_allclose(curves._z(0.975), 1.959964, rtol=1e-6)
 
@@ -46,3 +46,18 @@ def test_curve_table_scaling_and_unstable_runs_left_out():
     assert list(t["run"]) == ["a"]
     assert_allclose(t["inertial_number_tardos"], 6.0 * 0.01 * math.sqrt(964.0 / 100.0))
     assert_allclose(t["mu_eff"], 0.2)
+    assert_allclose(t["gravity_rate_tardos"], 6.0 * math.sqrt(0.01 / 9.81))
+
+
+def test_slopes_per_range_find_a_change_of_regime():
+    """tau ~ gamma^0.5 below Omega = 10 and ~ gamma^2 above: the low and high fits see each."""
+    omega = np.array([1.0, 3.0, 10.0, 30.0, 100.0])
+    rate = omega * 0.1 / 0.15
+    tau = np.where(omega <= 10, rate**0.5, rate**2 / rate[2] ** 1.5)
+    table = pd.DataFrame({"solid_fraction": 0.77, "omega": omega, "shear_rate_tardos": rate,
+                          "shear_rate_local": rate, "tau": tau, "inertial_number_tardos": rate, "mu_eff": 0.3})
+    fits = {(f["range"], f["shear_rate"]): f for f in curves.fits(table)["slopes"]}
+    assert_allclose(fits[("low", "tardos")]["n"], 0.5, rtol=1e-9)
+    assert_allclose(fits[("high", "tardos")]["n"], 2.0, rtol=1e-9)
+    assert fits[("low", "tardos")]["omega_max"] == 10 and fits[("high", "tardos")]["omega_min"] == 10
+    assert 0.5 < fits[("all", "tardos")]["n"] < 2.0

@@ -14,8 +14,10 @@ Per run (one row of a study's summary table):
   mode g plays no part).
 
 Fits: the log-log slope n of tau against gamma_dot per solid fraction, by least
-squares, with a 95 % confidence interval from Student's t (quantile by the
-Cornish-Fisher expansion, within 1 % for 3 or more degrees of freedom); and
+squares, with a 95 % confidence interval from Student's t (quantile exact for
+1 and 2 degrees of freedom, else by the Cornish-Fisher expansion, within 1 %
+for 3 or more), over all of the study's Omega values and over its low and high
+halves; and
 ``mu(I) = mu_s + (mu_2 - mu_s) / (I_0 / I + 1)`` (Jop, Forterre & Pouliquen
 2006) where at least 4 points span a decade of I: linear least squares in
 (mu_s, mu_2) for each I_0 on a log grid, the best I_0 kept.
@@ -55,7 +57,12 @@ def _z(p: float) -> float:
 
 
 def t_quantile(p: float, dof: int) -> float:
-    """Student t quantile by the Cornish-Fisher expansion about the normal one."""
+    """Student t quantile: exact for 1 and 2 degrees of freedom, else the Cornish-Fisher expansion."""
+    if dof == 1:
+        return math.tan(math.pi * (p - 0.5))
+    if dof == 2:
+        a = 2.0 * p - 1.0
+        return a * math.sqrt(2.0 / (1.0 - a * a))
     z = _z(p)
     v = float(dof)
     return (z + (z**3 + z) / (4 * v) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * v**2)
@@ -134,11 +141,25 @@ def curve_table(summary: pd.DataFrame, diameter: float, density: float, gravity:
 
 
 def fits(curves: pd.DataFrame) -> dict[str, Any]:
-    """Slope fits per solid fraction for both shear-rate definitions, and mu(I) over all runs."""
+    """Slope fits per solid fraction for both shear-rate definitions, and mu(I) over all runs.
+
+    Each slope is fitted over three ranges of Omega (``range``): ``all``, and
+    the ``low`` and ``high`` halves, split at the geometric middle of the
+    study's Omega values (the middle point belongs to both), so that a change
+    of regime (n from ~0-1 at low rates to ~2 at high rates, thesis 4.3) shows.
+    """
     out: dict[str, Any] = {"slopes": [], "mu_of_I": None}
+    omega = curves["omega"].to_numpy(float)
+    mid = math.sqrt(omega.min() * omega.max()) if omega.size else float("nan")
+    ranges = {"all": np.ones(omega.size, bool), "low": omega <= mid * (1 + 1e-9),
+              "high": omega >= mid * (1 - 1e-9)}
     for alpha, part in curves.groupby("solid_fraction"):
-        for rate in ("tardos", "local"):
-            fit = power_law_fit(part[f"shear_rate_{rate}"], part["tau"])
-            out["slopes"].append({"solid_fraction": float(alpha), "shear_rate": rate, **fit})
+        for name, mask in ranges.items():
+            sel = part[mask[part.index]]
+            for rate in ("tardos", "local"):
+                fit = power_law_fit(sel[f"shear_rate_{rate}"], sel["tau"])
+                out["slopes"].append({"solid_fraction": float(alpha), "shear_rate": rate, "range": name,
+                                      "omega_min": float(sel["omega"].min()) if len(sel) else None,
+                                      "omega_max": float(sel["omega"].max()) if len(sel) else None, **fit})
     out["mu_of_I"] = mu_of_i_fit(curves["inertial_number_tardos"], curves["mu_eff"])
     return out

@@ -192,7 +192,7 @@ def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame],
 def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | Path) -> None:
     """System shear stress against shear rate, both definitions, slope fits per solid fraction (fig 4.14)."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
-    slopes = {(f["solid_fraction"], f["shear_rate"]): f for f in fits["slopes"]}
+    slopes = {(f["solid_fraction"], f["shear_rate"]): f for f in fits["slopes"] if f.get("range", "all") == "all"}
     for ax, rate, label in ((axes[0], "tardos", r"$\Omega R/H$ (eq 2.16)"),
                             (axes[1], "local", "local, eq 2.15 (area mean)")):
         for k, (alpha, part) in enumerate(curves.groupby("solid_fraction")):
