@@ -61,6 +61,11 @@ CASES = [
     (("studies", "sf", "scene"), {"mode": "monolayer", "inertia": "disc"}, "scene.inertia"),
     (("studies", "sf", "engine"), "liggghts", "scene.inertia"),
     (("studies", "sf", "scene"), {"packing": "random", "solid_fraction": 0.84}, "scene.solid_fraction"),
+    (("scene", "snapshot_stride"), 0, "scene.snapshot_stride"),
+    (("studies", "sf", "scene"), {"transient_method": "fixed", "average_until": 1.5}, "scene.average_until"),
+    (("studies", "sf", "scene"), {"snapshot_stride": 150}, "snapshot_stride"),
+    (("studies", "sf", "tradeoff_reference"), "a b", "studies.sf.tradeoff_reference"),
+    (("studies", "sf", "thesis_figures"), {"sigma_T": "4.5; shell"}, "studies.sf.thesis_figures.sigma_T"),
 ]
 
 

@@ -31,8 +31,8 @@ RESULTS = config["results"]
 SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}
 # A run whose engine and simulation parameters equal an earlier run's (the
 # thesis standard case appears in several studies) is simulated once: the
-# later one links to the first one's dumps (rule share_run) and is binned with
-# its own analysis parameters.
+# later one names the first in its shared.json (rule share_run), is binned from
+# that run's dumps with its own analysis parameters, and keeps its own deck.
 CANONICAL = sc_config.canonical_runs(STUDIES)
 SHARED = {k: v for k, v in CANONICAL.items() if k != v}
 

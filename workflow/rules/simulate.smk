@@ -28,7 +28,6 @@ rule simulate:
         "../../scripts/simulate.py"
 
 
-
 # A run identical to an earlier one in another study reuses that run's
 # simulation: shared.json names it, and the analysis reads its dumps.
 rule share_run:
