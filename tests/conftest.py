@@ -32,10 +32,10 @@ TINY_ANALYSIS = analysis_of(make_scene(**TINY))
 
 
 def run_scene(scene: Scene, run_dir: Path) -> Path:
-    """Render and run a scene with the real engine in run_dir."""
+    """Render and run a scene with its real engine in run_dir."""
     run_dir.mkdir(parents=True, exist_ok=True)
     packing = write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json")
-    run_engine("lammps", run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
+    run_engine(scene.engine, run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
                n_atoms=packing.n, meta_path=run_dir / "run.json")
     return run_dir
 

@@ -71,6 +71,23 @@ def test_monolayer_renders_floor_lid_gravity_and_confinement_only_when_needed():
     assert "gravity" in lean and " contacts" not in lean and "vz omegax" in lean
 
 
+def test_liggghts_monolayer_adds_a_floor_material_and_only_then():
+    planar = render_deck(make_scene(engine="liggghts", inertia="disc"))
+    assert "peratomtypepair 3 " in planar and "wall_floor" not in planar and "gravity" not in planar
+    mono = render_deck(make_scene(engine="liggghts", mode="monolayer", confine=True))
+    for pattern in (r"^dimension\s+3$", r"peratomtypepair 4 \$\{mu\} \$\{mu_in\} \$\{mu_out\} \$\{mu_base\} ",
+                    r"^fix\s+wall_floor all wall/gran .* primitive type 4 zplane 0.0 store_force yes$",
+                    r"^fix\s+wall_lid all wall/gran .* primitive type 4 zplane \$\{lid\} store_force yes$",
+                    r"^fix\s+gravity all gravity \$\{g\} vector 0.0 0.0 -1.0$", r"f_force_wall_lid\[3\]",
+                    r"^fix\s+confine all setforce NULL NULL 0.0$"):
+        assert re.search(pattern, mono, re.M), pattern
+    assert "enforce2d" not in mono
+    for deck in (planar, mono):  # one format per dumped column
+        fmt = re.search(r'^dump_modify\s+atoms format "([^"]+)"', deck, re.M).group(1).split()
+        columns = re.search(r"^dump\s+atoms all custom \S+ atoms.dump.part (.+)$", deck, re.M).group(1).split()
+        assert len(fmt) == len(columns)
+
+
 def test_monolayer_data_file_rests_particles_on_the_floor():
     from shearcell import contact
     from shearcell.packing import pack

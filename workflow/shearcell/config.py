@@ -191,7 +191,7 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.time = {scene.time:g} s needs {scene.n_steps} steps of {scene.timestep:.3g} s; "
             f"allowed: at most {MAX_STEPS} steps per run (shorten time or lower n_res)")
-    if scene.engine == "liggghts" and scene.inertia != "disc":
+    if scene.engine == "liggghts" and scene.inertia != "disc" and not scene.monolayer:
         raise ConfigError(
             f"{where}scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
             "nve/sphere integrates discs); allowed: disc")
@@ -207,10 +207,6 @@ def _physics_checks(scene: Scene, where: str) -> None:
             raise ConfigError(
                 f"{where}scene.lid_height = {scene.lid:g} m leaves no room for a particle of d = "
                 f"{scene.diameter:g} m; allowed: lid_height > {scene.diameter:g} m")
-        if scene.engine != "lammps":
-            raise ConfigError(
-                f"{where}scene.mode = monolayer is available with engine lammps only (not yet in the "
-                "LIGGGHTS deck); allowed: mode planar, or engine lammps")
         if scene.inertia != "sphere":
             raise ConfigError(
                 f"{where}scene.inertia = {scene.inertia} is for the 2D mode; spheres in the monolayer "

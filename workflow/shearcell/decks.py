@@ -26,6 +26,8 @@ DECKS_DIR = Path(__file__).resolve().parents[2] / "decks"
 TEMPLATES = {"lammps": "lammps.in.j2", "liggghts": "liggghts.in.j2"}
 #: Atom types in the data file: LIGGGHTS gives the rings material types 2 and 3.
 ATOM_TYPES = {"lammps": 1, "liggghts": 3}
+#: LIGGGHTS's floor and lid are material type 4 (monolayer mode).
+MONOLAYER_ATOM_TYPES = {"lammps": 1, "liggghts": 4}
 _IDENT = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 #: Neighbour skin as a fraction of the particle diameter.
 SKIN_FRACTION = 0.2
@@ -116,8 +118,14 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     if values["monolayer"]:
         values.update({k: number(v, k) for k, v in (("floor_friction", scene.floor_friction),
                                                       ("lid", scene.lid), ("gravity", scene.gravity))})
-    # per-atom wall-contact arrays the atom dump lists (fix ids of the template)
-    values["walls"] = ["wall_in", "wall_out"] + (["wall_base"] if values["monolayer"] else [])
+    # per-atom wall-contact arrays the atom dump lists (fix ids of the templates)
+    base = {"lammps": ["wall_base"], "liggghts": ["wall_floor", "wall_lid"]}[choice(scene.engine, "engine",
+                                                                               tuple(TEMPLATES))]
+    values["walls"] = ["wall_in", "wall_out"] + (base if values["monolayer"] else [])
+    # LIGGGHTS's friction per pair of material types (deck variables, fixed names):
+    # particles 1, inner ring 2, outer ring 3, floor and lid 4 (monolayer only)
+    partners = ["${mu}", "${mu_in}", "${mu_out}"] + (["${mu_base}"] if values["monolayer"] else [])
+    values["friction_matrix"] = [partners] + [[p] + ["0"] * (len(partners) - 1) for p in partners[1:]]
     return values
 
 
@@ -137,9 +145,9 @@ def data_density(scene: Scene, radius: float) -> float:
     """Density to list in the data file so that the engine gives a particle the sphere's mass.
 
     LAMMPS (atom_style sphere) computes 4/3 pi r^3 rho even in 2D; LIGGGHTS in 2D
-    computes pi r^2 rho, so it gets rho 4 r / 3.
+    computes pi r^2 rho, so it gets rho 4 r / 3 (in 3D, the monolayer mode, the sphere's).
     """
-    if scene.engine == "liggghts":
+    if scene.engine == "liggghts" and not scene.monolayer:
         return float(contact.sphere_mass(radius, scene.density)) / (np.pi * radius**2)
     return scene.density
 
@@ -164,7 +172,7 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
         f"solid fraction {number(packing.solid_fraction, 'solid_fraction')}",
         "",
         f"{packing.n} atoms",
-        f"{ATOM_TYPES[choice(scene.engine, 'engine', tuple(TEMPLATES))]} atom types",
+        f"{(MONOLAYER_ATOM_TYPES if scene.monolayer else ATOM_TYPES)[choice(scene.engine, 'engine', tuple(TEMPLATES))]} atom types",
         f"{number(-half, 'xlo')} {number(half, 'xhi')} xlo xhi",
         f"{number(-half, 'ylo')} {number(half, 'yhi')} ylo yhi",
         (f"{number(-0.5 * scene.diameter, 'zlo')} {number(scene.lid + 0.5 * scene.diameter, 'zhi')} zlo zhi"

@@ -139,7 +139,7 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
         log.flush()
         proc = subprocess.Popen(cmd, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True, env=env, stdin=subprocess.DEVNULL)
+                                text=True, errors="replace", env=env, stdin=subprocess.DEVNULL)
         assert proc.stdout is not None
         for line in proc.stdout:
             log.write(line)
@@ -336,6 +336,8 @@ def read_lammps(run_dir: str | Path, timestep: float) -> Iterator[Frame]:
 
 
 _LIGGGHTS_WALLS = (("f_force_wall_in", 0), ("f_force_wall_out", 1))
+#: Floor and lid of the LIGGGHTS monolayer deck (code 2 in Frame.walls).
+_LIGGGHTS_BASE = ("f_force_wall_floor", "f_force_wall_lid")
 
 
 def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float, float]) -> Iterator[Frame]:
@@ -363,16 +365,25 @@ def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float,
             f = values[:, [_col(columns, f"{prefix}[{k}]", path) for k in (1, 2)]]
             touch = (f[:, 0] != 0) | (f[:, 1] != 0)
             scale = ring / rho[touch]
+            fz = values[touch, columns.index(f"{prefix}[3]")] if f"{prefix}[3]" in columns else 0.0
             walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
-                                       "fx": f[touch, 0], "fy": f[touch, 1], "fz": 0.0,
+                                       "fx": f[touch, 0], "fy": f[touch, 1], "fz": fz,
                                        "cx": x[touch] * scale, "cy": y[touch] * scale}))
+        for prefix in _LIGGGHTS_BASE:  # floor and lid: the contact lies on the particle's axis
+            if f"{prefix}[1]" not in columns:
+                continue
+            f = values[:, [_col(columns, f"{prefix}[{k}]", path) for k in (1, 2, 3)]]
+            touch = (f != 0).any(axis=1)
+            walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": 2,
+                                       "fx": f[touch, 0], "fy": f[touch, 1], "fz": f[touch, 2],
+                                       "cx": x[touch], "cy": y[touch]}))
         return walls
 
     def contacts_of(cv):
         # pos (x_i y_i z_i x_j y_j z_j), id (i j periodic), force on i (3), ...
         return pd.DataFrame({"i": cv[:, 6].astype(np.int64), "j": cv[:, 7].astype(np.int64),
                              "fx": cv[:, 9], "fy": cv[:, 10],
-                             "bx": cv[:, 0] - cv[:, 3], "by": cv[:, 1] - cv[:, 4]})
+                             "bx": cv[:, 0] - cv[:, 3], "by": cv[:, 1] - cv[:, 4], "bz": cv[:, 2] - cv[:, 5]})
 
     # 12 columns (pos id force, the deck's), or 26 from decks before shearcell 0.2.0
     # (also force_normal force_tangential torque history contactArea delta)
