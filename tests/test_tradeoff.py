@@ -71,6 +71,10 @@ def test_tradeoff_table_against_the_reference(tiny_tradeoff):
     assert table.loc["every2", "cost_basis"] == "shared" and table.loc["every2", "speedup"] == 1
     assert table.loc["half", "cost_basis"] == "until"
     assert_allclose(table.loc["half", "speedup"], 0.03 / 0.02, rtol=1e-9)
+    assert_allclose(table.loc["half", "speedup_steps"], 0.03 / 0.02, rtol=1e-9)
+    # twice the collision resolution, twice the steps
+    assert_allclose(table.loc["coarse", "speedup_steps"], 2.0, rtol=0.02)
+    assert table.loc["soft", "speedup_steps"] > 5  # dt ~ E^(-2/5): E/100 gives 6.3x fewer steps
     assert table.loc["bins3", "n_steady"] == ref["n_steady"]
     assert table.loc["every2", "n_steady"] < ref["n_steady"]
     assert "changed" in table and table.loc["coarse", "changed"] == "n_res=12"

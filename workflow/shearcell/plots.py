@@ -240,18 +240,19 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
     """Error against speed-up per run (Pareto plot), error bars = the noise of each error.
 
     Three panels: the L2 error of the sigma_D/sigma_T profile, the relative error
-    of sigma_T in stiffness-scaled units and that of the inner-ring torque. The
+    of sigma_T (raw; the stiffness-scaled one is in the table) and that of the
+    inner-ring torque, against the speed-up in atom-steps. The
     runs on the Pareto front (none faster and more accurate) are joined.
     """
     from .tradeoff import pareto_front
 
     ok = table[table["status"] == "ok"]
     panels = (("l2_profile", "l2_profile_noise", r"L2 error of $\sigma_D/\sigma_T$ profile"),
-              ("sigma_T_scaled_rel", "sigma_T_scaled_rel_err", r"|error| of $\sigma_T / E$"),
+              ("sigma_T_rel", "sigma_T_rel_err", r"|error| of $\sigma_T$ (raw; table: also $\sigma_T/E$)"),
               ("torque_rel", "torque_rel_err", "|error| of inner-ring torque"))
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
     for ax, (col, noise, label) in zip(axes, panels):
-        x, y, e = ok["speedup"].to_numpy(), np.abs(ok[col].to_numpy()), ok[noise].to_numpy()
+        x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[col].to_numpy()), ok[noise].to_numpy()
         for basis, marker in (("measured", "o"), ("until", "s"), ("shared", "^")):
             m = (ok["cost_basis"] == basis).to_numpy()
             if m.any():
@@ -263,7 +264,7 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
             ax.annotate(run, (xi, yi), fontsize=6, textcoords="offset points", xytext=(3, 3))
         ax.axhline(0.05, color="0.5", ls=":", lw=1)
         ax.set_xscale("log")
-        ax.set_xlabel("speed-up over the reference [-]")
+        ax.set_xlabel("speed-up over the reference (atom-steps) [-]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=7)

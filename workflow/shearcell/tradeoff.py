@@ -11,7 +11,11 @@ cost_basis                      -      ``measured`` (its own engine run), ``unti
                                        reference run's wall time scaled to the shorter
                                        time analysed), ``shared`` (the reference's
                                        simulation, re-analysed: bins, snapshot stride)
-speedup                         -      reference cost_s / cost_s
+speedup                         -      reference cost_s / cost_s (measured wall times: noisy
+                                       on a shared machine)
+atom_steps, speedup_steps       -      particles x time steps of the simulation this run
+                                       stands for (scaled like cost_s), and the reference's
+                                       over it: the machine-independent cost
 atom_steps_per_s                1/s    engine throughput of the simulation used
 l2_profile, l2_profile_noise    -      relative L2 distance of the sigma_D/sigma_T profile
                                        from the reference's, sqrt(mean (f - f_ref)^2) /
@@ -111,6 +115,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
         raise ValueError(f"reference run {reference!r} is not in the study; allowed: one of {', '.join(runs)}")
     ref = runs[reference]
     ref_wall = float(ref.meta["wall_time_s"])
+    ref_steps = float(ref.record["packing"]["n_particles"]) * ref.record["derived"]["n_steps"]
     ref_trace = _mean_trace(ref)
     ref_torque = ref.summary["torque_balance"]
     rb = ref.bins
@@ -121,10 +126,12 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
             rows.append({"run": name, "changed": _changed(overrides.get(name, {})), "status": run.summary["status"]})
             continue
         own = run.data_path == run.path
+        steps = float(run.record["packing"]["n_particles"]) * run.record["derived"]["n_steps"]
         if own:
             cost, basis = float(run.meta["wall_time_s"]), "measured"
         elif s.average_until is not None and s.average_until < s.time:
             cost, basis = float(run.meta["wall_time_s"]) * s.average_until / s.time, "until"
+            steps *= s.average_until / s.time
         else:
             cost, basis = float(run.meta["wall_time_s"]), "shared"
         b = run.bins
@@ -144,6 +151,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
         rows.append({
             "run": name, "changed": _changed(overrides.get(name, {})), "status": "ok",
             "cost_s": cost, "cost_basis": basis, "speedup": ref_wall / cost,
+            "atom_steps": steps, "speedup_steps": ref_steps / steps,
             "atom_steps_per_s": run.meta["atom_steps_per_s"], "n_particles": run.record["packing"]["n_particles"],
             "n_steady": run.summary["n_steady"],
             "l2_profile": l2, "l2_profile_noise": l2_noise,
@@ -155,7 +163,8 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
     out = pd.DataFrame(rows)
     ok = out["status"] == "ok"
     for col, noise in (("l2_profile", "l2_profile_noise"), ("l2_velocity", "l2_velocity_noise"),
-                       ("sigma_T_scaled_rel", "sigma_T_scaled_rel_err"), ("torque_rel", "torque_rel_err")):
+                       ("sigma_T_rel", "sigma_T_rel_err"), ("sigma_T_scaled_rel", "sigma_T_scaled_rel_err"),
+                       ("torque_rel", "torque_rel_err")):
         key = "resolved_" + col.replace("_rel", "").replace("l2_", "")
         out[key] = np.where(ok, np.abs(out[col]) > RESOLVED_SIGMAS * out[noise], False)
     out.loc[out["run"] == reference, [c for c in out.columns if c.startswith("resolved_")]] = False
