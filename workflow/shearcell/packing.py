@@ -129,7 +129,7 @@ def _scan_counts(packing: str, diameter: float, inner_radius: float, gap: float)
 
 
 def pack(scene: Scene) -> Packing:
-    """Place monodisperse particles of the scene's pattern at its target solid fraction.
+    """Place the scene's particles (its pattern, its size distribution) at its target solid fraction.
 
     Parameters
     ----------
