@@ -122,16 +122,20 @@ class Scene:
         """Speed used for the collision time: the larger of ring speed and agitation [m/s]."""
         return max(self.ring_speed, self.agitation)
 
-    @property
-    def collision_time(self) -> float:
-        """Hertz collision time of two of the smallest particles at :attr:`impact_speed` [s].
+    def collision_time_at(self, speed: float) -> float:
+        """Hertz collision time of two of the smallest particles at normal speed ``speed`` [s].
 
         t_c grows linearly with the radius, so the small particles of a bimodal
         mix set the time step.
         """
         return contact.hertz_collision_time(
-            0.5 * self.small_diameter, self.density, self.youngs_modulus, self.poisson_ratio, self.impact_speed
+            0.5 * self.small_diameter, self.density, self.youngs_modulus, self.poisson_ratio, speed
         )
+
+    @property
+    def collision_time(self) -> float:
+        """Hertz collision time of two of the smallest particles at :attr:`impact_speed` [s]."""
+        return self.collision_time_at(self.impact_speed)
 
     @property
     def timestep(self) -> float:

@@ -24,7 +24,7 @@ import re
 
 import numpy as np
 
-from . import contact, stress
+from . import stress
 
 MAX_OVERLAP = 0.05
 KE_LIMIT = 10.0
@@ -116,8 +116,7 @@ class Monitor:
             if self.ke_max > KE_LIMIT * ke_ref:
                 out.append(f"kinetic energy blow-up: {self.ke_max:.3g} J > {KE_LIMIT:g} x {ke_ref:.3g} J")
         if self.v_max > 0:
-            tc = contact.hertz_collision_time(0.5 * scene.small_diameter, scene.density, scene.youngs_modulus,
-                                              scene.poisson_ratio, self.v_max)
+            tc = scene.collision_time_at(self.v_max)
             if scene.timestep > tc / MIN_STEPS_PER_COLLISION:
                 out.append(f"time step {scene.timestep:.3g} s exceeds 1/{MIN_STEPS_PER_COLLISION:g} of the "
                            f"collision time {tc:.3g} s at the fastest speed {self.v_max:.3g} m/s")
