@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from shearcell.plots import lifted
 from shearcell.runs import Run
 
 ZONES = {"inner": (0.0, 3.0), "middle": (3.0, 9.0), "outer": (9.0, 1e9)}
@@ -41,14 +42,14 @@ def zone_means(part: pd.DataFrame, column: str) -> dict[str, str]:
 
 
 def climbers(run_dir: Path) -> str:
-    """Particles more than 5 % of d off the floor in the last snapshot (monolayer runs)."""
+    """Particles off the floor (:func:`shearcell.plots.lifted`) in the last snapshot (monolayer runs)."""
     last = None
     for frame in Run(run_dir).frames():
         last = frame
     at = last.atoms
     if "z" not in at:
         return "-"
-    return str(int(((at["z"] - at["radius"]) > 0.1 * at["radius"]).sum()))
+    return str(int(lifted(at).sum()))
 
 
 def main(argv: list[str]) -> int:

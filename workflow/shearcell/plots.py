@@ -12,6 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from . import stress  # noqa: E402
+
 
 def _finite(value: Any) -> bool:
     """True for a finite number (fits written to JSON store NaN as null)."""
@@ -138,21 +140,32 @@ def _regime_guides(ax, x: pd.Series, y: pd.Series) -> None:
                     textcoords="offset points", xytext=(2, 0))
 
 
+#: A monolayer particle whose centre is this fraction of its diameter above its
+#: resting height on the floor is climbing a neighbour (thesis fig 4.11a).
+LIFT_FRACTION = 0.05
+
+
+def lifted(atoms: pd.DataFrame) -> np.ndarray:
+    """Which particles of a monolayer snapshot (columns ``z, radius``) are off the floor."""
+    return (atoms["z"] - atoms["radius"]).to_numpy() > LIFT_FRACTION * 2 * atoms["radius"].to_numpy()
+
+
 def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame], inner: float, outer: float,
             thickness: float, title: str, path: str | Path, lid: float | None = None) -> None:
     """Particles of the first and last snapshot, coloured by their stress trace (thesis figs 4.8, 4.11, cover).
 
     The particle stress trace is ``-(M_xx + M_yy) / (pi r^2 h)`` [Pa] (compression
     positive), on a log colour scale; particles without compression are grey.
-    In the monolayer mode, particles lifted off the floor by more than 5 % of
-    their diameter (climbing a neighbour, thesis fig 4.11a) are outlined in red
+    In the monolayer mode, particles lifted off the floor by more than
+    :data:`LIFT_FRACTION` of their diameter (climbing a neighbour, thesis fig 4.11a) are outlined in red
     and counted.
     """
     from matplotlib.collections import EllipseCollection
     from matplotlib.colors import LogNorm
 
     frames = [first, last]
-    traces = [-(df["mxx"] + df["myy"]).to_numpy() / (np.pi * df["radius"].to_numpy() ** 2 * thickness)
+    traces = [stress.trace(*(stress.from_moments(df[c].to_numpy(), np.pi * df["radius"].to_numpy() ** 2,
+                                                 thickness) for c in ("mxx", "myy")))
               for _, df in frames]
     positive = np.concatenate([t[t > 0] for t in traces])
     hi = np.percentile(positive, 99.5) if positive.size else 1.0
@@ -169,7 +182,7 @@ def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame],
                                                 linewidths=0.2, **kw))
         label = f"t = {t:.3g} s"
         if "z" in df:
-            up = (df["z"] - df["radius"]).to_numpy() > 0.05 * d
+            up = lifted(df)
             ax.add_collection(EllipseCollection(d[up], d[up], 0, units="xy", offsets=xy[up],
                                                 offset_transform=ax.transData, facecolors="none",
                                                 edgecolors="red", linewidths=0.8))

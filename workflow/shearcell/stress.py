@@ -145,6 +145,15 @@ def to_polar(m: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return q @ m @ np.swapaxes(q, -1, -2)
 
 
+def from_moments(m: np.ndarray, area: np.ndarray | float, thickness: float) -> np.ndarray:
+    """Stress (compression positive) of a summed force moment over the volume ``area x thickness``.
+
+    ``sigma = -M / (A h)`` (eq 2.9 / 3.5): for a bin, M the weighted moment sum
+    and A its area; for one particle, M^p and its projected area pi r^2.
+    """
+    return -np.asarray(m) / (np.asarray(area) * thickness)
+
+
 def trace(s_rr: np.ndarray, s_tt: np.ndarray) -> np.ndarray:
     """Trace sigma_T of a 2D stress tensor (eq 2.12 in the plane)."""
     return s_rr + s_tt

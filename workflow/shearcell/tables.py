@@ -130,10 +130,9 @@ def bin_stress(m_sum: np.ndarray, areas: np.ndarray, thickness: float) -> dict[s
     thickness : float
         Cell thickness [m].
     """
-    scale = -1.0 / (areas * thickness)
-    s_rr = m_sum[..., 0, 0] * scale
-    s_tt = m_sum[..., 1, 1] * scale
-    s_rt = 0.5 * (m_sum[..., 0, 1] + m_sum[..., 1, 0]) * scale
+    s_rr = stress.from_moments(m_sum[..., 0, 0], areas, thickness)
+    s_tt = stress.from_moments(m_sum[..., 1, 1], areas, thickness)
+    s_rt = stress.from_moments(0.5 * (m_sum[..., 0, 1] + m_sum[..., 1, 0]), areas, thickness)
     s_t = stress.trace(s_rr, s_tt)
     s_d = stress.deviatoric(s_rr, s_tt, s_rt)
     s_d3 = stress.deviatoric_3d(s_rr, s_tt, s_rt)
