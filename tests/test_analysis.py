@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from shearcell import binning, stats
 from shearcell.tables import (bin_sums, kinetic_stress, local_shear_rate, shear_band_width,
-                              torque_balance)
+                              torque_balance, gap_torque)
 
 from conftest import make_scene
 
@@ -76,3 +76,22 @@ def test_torque_balance_passes_a_flat_profile_and_fails_a_step():
     few = torque_balance(stats.MeanError(flat, np.full(13, 0.05), np.full(13, 3.0), np.ones(13, int)),
                          _me(1.0, 0.05), _me(-1.0, 0.05), False)
     assert "too few independent samples" in " ".join(few["reasons"])
+
+
+def test_gap_torque_keeps_the_correlation_between_bins():
+    rng = np.random.default_rng(2)
+    n, nb = 4000, 13
+    common = 1.0 + 0.2 * rng.normal(size=(n, 1))
+    # every bin sees the same fluctuation (one force chain spanning the gap): no gain from 13 bins
+    same = np.repeat(common, nb, axis=1)
+    gap = gap_torque(same, stats.block_mean(same))
+    assert_allclose(gap.mean, common.mean(), rtol=1e-12)
+    assert_allclose(gap.error, 0.2 / np.sqrt(n), rtol=0.1)
+    # independent bins: the error of the mean over bins is sqrt(13) times smaller
+    indep = 1.0 + 0.2 * rng.normal(size=(n, nb))
+    gap = gap_torque(indep, stats.block_mean(indep))
+    assert_allclose(gap.error, 0.2 / np.sqrt(n * nb), rtol=0.1)
+    # and the balance reports that error, not the independent-bin one
+    tb = torque_balance(stats.block_mean(same), _me(1.0, 0.05), _me(-1.0, 0.05), False,
+                        gap=gap_torque(same, stats.block_mean(same)))
+    assert_allclose(tb["profile_mean_err"], 0.2 / np.sqrt(n), rtol=0.1)

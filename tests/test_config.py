@@ -65,14 +65,24 @@ CASES = [
     (("studies", "sf", "scene"), {"transient_method": "fixed", "average_until": 1.5}, "scene.average_until"),
     (("studies", "sf", "scene"), {"snapshot_stride": 150}, "snapshot_stride"),
     (("studies", "sf", "tradeoff_reference"), "a b", "studies.sf.tradeoff_reference"),
+    (("studies", "sf", "replicas"), 0, "studies.sf.replicas"),
+    (("studies", "sf", "replicas"), 2.5, "studies.sf.replicas"),
+    (("studies", "sf", "scene"), {"seed": 2147483647}, "studies.sf.replicas"),   # with replicas below
     (("studies", "sf", "thesis_figures"), {"sigma_T": "4.5; shell"}, "studies.sf.thesis_figures.sigma_T"),
 ]
+
+
+def _case_config(path, value):
+    cfg = _with(path, value)
+    if path[-1] == "scene" and value.get("seed") == 2147483647:
+        cfg["studies"]["sf"]["replicas"] = 2  # the second replica's seed would overflow
+    return cfg
 
 
 @pytest.mark.parametrize("path,value,key", CASES, ids=[".".join(map(str, c[0])) + "=" + repr(c[1])[:20] for c in CASES])
 def test_malformed_config_gives_one_line_naming_the_key(path, value, key):
     with pytest.raises(ConfigError) as info:
-        sc_config.expand(_with(path, value))
+        sc_config.expand(_case_config(path, value))
     msg = str(info.value)
     assert "\n" not in msg
     assert key in msg
@@ -93,6 +103,21 @@ def test_grid_and_runs():
                                      "runs": [{"name": "slow", "omega": 0.5}]}})
     names = [s.name for s in sc_config.expand(cfg)["g"]]
     assert names == ["mu0.2_omega1", "mu0.2_omega10", "mu0.4_omega1", "mu0.4_omega10", "slow"]
+
+
+def test_replicas_are_runs_with_the_next_seeds():
+    cfg = _with(("studies",), {"g": {"replicas": 3, "scene": {"seed": 7},
+                                     "runs": [{"name": "a", "omega": 1}, {"name": "b", "omega": 2, "seed": 40}]}})
+    scenes = sc_config.expand(cfg)["g"]
+    assert [(s.name, s.seed, s.omega) for s in scenes] == [
+        ("a", 7, 1), ("a_r2", 8, 1), ("a_r3", 9, 1), ("b", 40, 2), ("b_r2", 41, 2), ("b_r3", 42, 2)]
+    assert len({s.hash for s in scenes}) == 6  # six simulations
+    assert sc_config.replica_groups(cfg, "g") == {"a": ["a", "a_r2", "a_r3"], "b": ["b", "b_r2", "b_r3"]}
+    assert sc_config.overrides(cfg, "g")["a_r2"] == {"omega": 1, "seed": 8}
+    # one replica (the default) leaves the study as written
+    single = _with(("studies",), {"g": {"runs": [{"name": "a"}]}})
+    assert sc_config.replica_groups(single, "g") == {"a": ["a"]}
+    assert [s.seed for s in sc_config.expand(single)["g"]] == [BASE["scene"].get("seed", 1)]
 
 
 def test_duplicate_run_names_rejected():

@@ -55,3 +55,20 @@ def test_planted_spike_is_found_and_only_it():
     mask = stats.spikes(x)
     assert mask[123] and mask.sum() == 1
     assert not stats.spikes(np.ones(10)).any()
+
+
+def test_replica_mean_propagates_errors_and_measures_the_scatter():
+    from shearcell.stats import replica_mean
+
+    m, e, sc = replica_mean(np.array([1.0, 3.0]), np.array([0.3, 0.4]))
+    assert_allclose([m, e, sc], [2.0, 0.25, 1.0])  # sqrt(0.09 + 0.16) / 2; std 1.414 / sqrt 2
+    # per bin: replicas along axis 0
+    m, e, sc = replica_mean(np.array([[1.0, 2.0], [1.0, 4.0]]), np.full((2, 2), 0.2))
+    assert_allclose(m, [1.0, 3.0]) and assert_allclose(sc, [0.0, 1.0])
+    assert_allclose(e, [0.2 / np.sqrt(2)] * 2)
+    _, _, one = replica_mean(np.array([5.0]), np.array([0.1]))
+    assert np.isnan(one)
+    # many honest replicas: the propagated error and the scatter agree
+    rng = np.random.default_rng(4)
+    m, e, sc = replica_mean(rng.normal(10.0, 0.5, 400), np.full(400, 0.5))
+    assert_allclose(sc, e, rtol=0.1)

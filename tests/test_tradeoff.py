@@ -1,5 +1,7 @@
 """The trade-off table: error measures on constructed profiles, and a tiny study end to end."""
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -44,7 +46,7 @@ def tiny_tradeoff(tmp_path_factory):
     work = tmp_path_factory.mktemp("tradeoff")
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
     cfg["scene"]["time"] = 0.03
-    cfg["studies"] = {"trade": {"tradeoff_reference": "ref", "runs": [
+    cfg["studies"] = {"trade": {"tradeoff_reference": "ref", "replicas": 2, "runs": [
         {"name": "ref", "n_res": 24}, {"name": "coarse", "n_res": 12},
         {"name": "soft", "youngs_modulus": 6.0e+6}, {"name": "every2", "n_res": 24, "snapshot_stride": 2},
         {"name": "half", "n_res": 24, "average_until": 0.02}, {"name": "bins3", "n_res": 24, "n_bins": 3}]}}
@@ -78,3 +80,23 @@ def test_tradeoff_table_against_the_reference(tiny_tradeoff):
     assert table.loc["bins3", "n_steady"] == ref["n_steady"]
     assert table.loc["every2", "n_steady"] < ref["n_steady"]
     assert "changed" in table and table.loc["coarse", "changed"] == "n_res=12"
+
+
+def test_tradeoff_table_averages_independent_replicas(tiny_tradeoff):
+    table = pd.read_csv(tiny_tradeoff / "tradeoff.csv").set_index("run")
+    # one row per setting, each the average of its two seeds
+    assert list(table.index) == ["ref", "coarse", "soft", "every2", "half", "bins3"]
+    assert (table["n_replicas"] == 2).all()
+    one = json.loads((tiny_tradeoff / "ref" / "summary.json").read_text())
+    two = json.loads((tiny_tradeoff / "ref_r2" / "summary.json").read_text())
+    assert one["hash"] != two["hash"]  # another seed, another simulation
+    assert one["sigma_T_mean"] != two["sigma_T_mean"]
+    # the setting counts both replicas' snapshots; its own error comes from both
+    assert table.loc["ref", "n_steady"] == one["n_steady"] + two["n_steady"]
+    assert table.loc["ref", "sigma_T_scatter"] > 0  # two seeds, two values
+    # analysis-only settings re-analyse the replica with the same seed, not the first one
+    shared = json.loads((tiny_tradeoff / "every2_r2" / "shared.json").read_text())
+    assert shared["source"].endswith("/ref_r2")
+    # the gap torque: the reference against itself is exact, the others carry a noise
+    assert table.loc["ref", "torque_gap_rel"] == 0
+    assert (table.loc[["coarse", "soft", "bins3"], "torque_gap_rel_err"] > 0).all()

@@ -58,6 +58,7 @@ rule tradeoff_table:
         run_dirs=run_dirs,
         reference=lambda wildcards: config["studies"][wildcards.study]["tradeoff_reference"],
         overrides=lambda wildcards: sc_config.overrides(config, wildcards.study),
+        groups=lambda wildcards: sc_config.replica_groups(config, wildcards.study),
     log:
         f"{RESULTS}/{{study}}/logs/tradeoff_table.log",
     script:

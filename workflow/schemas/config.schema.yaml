@@ -262,6 +262,12 @@ properties:
           type: string
           pattern: "^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
           description: Name of this study's reference run (the finest setting); also build tradeoff.csv and pareto.png - every run's cost and errors against it.
+        replicas:
+          type: integer
+          minimum: 1
+          maximum: 100
+          default: 1
+          description: Runs per setting - replica k >= 2 of run <name> is <name>_r<k> with seed + k - 1 (independent initial velocities); the trade-off table averages a setting's replicas, every other table and figure lists them as runs.
         shear_rate_curve:
           type: boolean
           description: Also build curves.csv, fits.json, shear_rate.png and mu_I.png (stress vs shear rate, slope fits per solid fraction, mu(I)); the runs must share d and density.

@@ -149,7 +149,14 @@ def run_name(overrides: dict[str, Any]) -> str:
     return "_".join(NAME_PREFIX.get(k, k) + _fmt(v) for k, v in overrides.items())
 
 
-def _runs_of(spec: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+#: Name suffix of replica k >= 2 of a run (``ref_r2``); replica 1 keeps the run's name.
+REPLICA_SUFFIX = "_r{}"
+#: Largest seed the engines accept (the schema's limit of scene.seed).
+MAX_SEED = 2147483647
+
+
+def _settings_of(spec: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """A study's runs before replication: (name, overrides) in config order."""
     runs: list[tuple[str, dict[str, Any]]] = []
     vary = spec.get("vary", {})
     if vary:
@@ -162,6 +169,44 @@ def _runs_of(spec: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
         name = over.pop("name", None) or run_name(over)
         runs.append((name, over))
     return runs or [("base", {})]
+
+
+def _base_seed(config: dict[str, Any], spec: dict[str, Any]) -> int:
+    top = config.get("scene", {}).get("seed")
+    top = scene_defaults()["seed"] if top is None else top
+    return int(spec.get("scene", {}).get("seed", top))
+
+
+def _replicas(config: dict[str, Any], study: str) -> list[tuple[str, str, dict[str, Any]]]:
+    """(setting, run name, overrides) of every run of a study, replicas included.
+
+    A study with ``replicas: n`` runs each setting n times: replica 1 is the
+    run as written, replica k >= 2 is named ``<name>_r<k>`` and takes the seed
+    ``seed + k - 1`` (independent initial velocities, so independent samples
+    of the same steady state once the transient is over).
+    """
+    spec = config["studies"][study]
+    n = int(spec.get("replicas", 1))
+    base = _base_seed(config, spec)
+    out = []
+    for name, over in _settings_of(spec):
+        out.append((name, name, over))
+        seed = int(over.get("seed", base))
+        for k in range(2, n + 1):
+            out.append((name, name + REPLICA_SUFFIX.format(k), {**over, "seed": seed + k - 1}))
+    return out
+
+
+def _runs_of(config: dict[str, Any], study: str) -> list[tuple[str, dict[str, Any]]]:
+    return [(name, over) for _, name, over in _replicas(config, study)]
+
+
+def replica_groups(config: dict[str, Any], study: str) -> dict[str, list[str]]:
+    """Setting name -> the run names of its replicas (one name when ``replicas`` is 1)."""
+    groups: dict[str, list[str]] = {}
+    for setting, name, _ in _replicas(config, study):
+        groups.setdefault(setting, []).append(name)
+    return groups
 
 
 def _physics_checks(scene: Scene, where: str) -> None:
@@ -219,7 +264,7 @@ def _physics_checks(scene: Scene, where: str) -> None:
 
 def overrides(config: dict[str, Any], study: str) -> dict[str, dict[str, Any]]:
     """Run name -> the parameters a run sets on top of its study's base scene."""
-    return dict(_runs_of(config["studies"][study]))
+    return dict(_runs_of(config, study))
 
 
 def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
@@ -246,7 +291,7 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
     for study, spec in config["studies"].items():
         scenes = []
         seen: set[str] = set()
-        for name, over in _runs_of(spec):
+        for name, over in _runs_of(config, study):
             if name in seen:
                 raise ConfigError(f"config key studies.{study}: run name {name!r} appears twice; "
                                   "allowed: unique names (set 'name' in runs)")
@@ -255,6 +300,10 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
                 raise ConfigError(f"config key studies.{study}: run name {name!r} is not allowed; "
                                   f"allowed: names matching {RUN_NAME.pattern} (set 'name' in runs)")
             params = {**config["scene"], **spec.get("scene", {}), **over}
+            if params["seed"] > MAX_SEED:
+                raise ConfigError(
+                    f"config key studies.{study}.replicas = {spec['replicas']}: run {name} would need seed "
+                    f"{params['seed']}; allowed: seed + replicas - 1 <= {MAX_SEED}")
             scene = Scene(study=study, name=name, engine=spec.get("engine", config["engine"]), **params)
             _physics_checks(scene, f"config key studies.{study} run {name}: ")
             scenes.append(scene)

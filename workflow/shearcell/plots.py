@@ -250,21 +250,23 @@ def mu_of_i(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | 
 
 
 def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
-    """Error against speed-up per run (Pareto plot), error bars = the noise of each error.
+    """Error against speed-up per setting (Pareto plot), error bars = the noise of each error.
 
-    Three panels: the L2 error of the sigma_D/sigma_T profile, the relative error
-    of sigma_T (raw; the stiffness-scaled one is in the table) and that of the
-    inner-ring torque, against the speed-up in atom-steps. The
-    runs on the Pareto front (none faster and more accurate) are joined.
+    Four panels: the L2 errors of the sigma_D/sigma_T and u_theta/(Omega R)
+    profiles, the relative error of sigma_T (raw; the stiffness-scaled one is in
+    the table) and that of the torque carried across the gap (the ring's own
+    torque, much noisier, is in the table), against the speed-up in atom-steps.
+    The settings on the Pareto front (none faster and more accurate) are joined.
     """
     from .tradeoff import pareto_front
 
     ok = table[table["status"] == "ok"]
     panels = (("l2_profile", "l2_profile_noise", r"L2 error of $\sigma_D/\sigma_T$ profile"),
+              ("l2_velocity", "l2_velocity_noise", r"L2 error of $u_\theta/\Omega R$ profile"),
               ("sigma_T_rel", "sigma_T_rel_err", r"|error| of $\sigma_T$ (raw; table: also $\sigma_T/E$)"),
-              ("torque_rel", "torque_rel_err", "|error| of inner-ring torque"))
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
-    for ax, (col, noise, label) in zip(axes, panels):
+              ("torque_gap_rel", "torque_gap_rel_err", "|error| of the torque across the gap"))
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+    for ax, (col, noise, label) in zip(axes.flat, panels):
         x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[col].to_numpy()), ok[noise].to_numpy()
         for basis, marker in (("measured", "o"), ("until", "s"), ("shared", "^")):
             m = (ok["cost_basis"] == basis).to_numpy()
@@ -280,6 +282,8 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
         ax.set_xlabel("speed-up over the reference (atom-steps) [-]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, which="both")
-    axes[0].legend(fontsize=7)
-    fig.suptitle(title + "  (error bars: noise of each error; dotted: 5 %)", fontsize=9)
+    axes.flat[0].legend(fontsize=7)
+    n = sorted(set(ok["n_replicas"])) if "n_replicas" in ok else [1]
+    reps = f"{n[0]} replica(s) per setting" if len(n) == 1 else f"{n[0]}-{n[-1]} replicas per setting"
+    fig.suptitle(title + f"\n({reps}; error bars: noise of each error; dotted: 5 %)", fontsize=9)
     _save(fig, path)

@@ -150,3 +150,25 @@ def spikes(x: np.ndarray, k: float = SPIKE_SIGMAS) -> np.ndarray:
     if not np.isfinite(mad) or mad == 0:
         return np.zeros(x.shape, dtype=bool)
     return (x - med) > k * mad
+
+
+def replica_mean(means: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Average of independent replicas (axis 0), its propagated error and the replicas' own scatter.
+
+    Parameters
+    ----------
+    means, errors : numpy.ndarray
+        Each replica's time mean and standard error, replicas along axis 0.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(mean, sqrt(sum err^2) / n, std(means, ddof=1) / sqrt(n))``; the last
+        is NaN for one replica. The first error comes from each run's block
+        averages, the second from the spread between the runs: they agree when
+        the block averages are honest.
+    """
+    m, e = np.asarray(means, float), np.asarray(errors, float)
+    n = m.shape[0]
+    scatter = m.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.full(m.shape[1:], np.nan)
+    return m.mean(axis=0), np.sqrt(np.sum(e**2, axis=0)) / n, scatter

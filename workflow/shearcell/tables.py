@@ -54,7 +54,9 @@ each ring, and of floor and lid, on the particles about the axis), ``steady`` (1
 
 ``summary.json``: the analysis parameters, the detected steady-state start and
 the cut used, the torque balance (ring torques with errors, their ratio, the
-spread and chi^2/dof of the torque profile, a verdict with reasons), the spikes
+torque carried across the gap ``profile_mean`` with the error of its own block
+averages, the spread and chi^2/dof of the torque profile, a verdict with
+reasons), the spikes
 (time, sigma_D, robust z, location), the shear-band width and the shear rates.
 """
 
@@ -231,12 +233,39 @@ def _linearised_errors(snap: dict[str, np.ndarray], inv: dict[str, np.ndarray]) 
             "deviatoric_fraction": stats.block_mean(f_lin).error}
 
 
+def gap_torque(samples: np.ndarray, profile: stats.MeanError) -> stats.MeanError | None:
+    """The torque carried across the gap: the weighted mean of the torque profile over the bins.
+
+    Each snapshot's profile (rows of ``samples``, shape ``(n_steady, n_bins)``)
+    is averaged over the bins with the fixed weights ``1 / err^2`` of the time
+    means, and that one series is block-averaged: its error keeps the
+    correlation between neighbouring bins (they see the same force chains),
+    which an inverse-variance sum over the bins would ignore. In a steady state
+    it estimates the inner-ring torque with far less noise than the ring's own
+    contacts (every contact in the gap takes part).
+
+    Returns
+    -------
+    MeanError or None
+        None when fewer than two bins have an error bar.
+    """
+    e = profile.error
+    good = np.isfinite(profile.mean) & np.isfinite(e) & (e > 0)
+    if good.sum() < 2:
+        return None
+    wt = 1.0 / e[good] ** 2
+    return stats.block_mean(samples[:, good] @ wt / wt.sum())
+
+
 def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stats.MeanError,
-                   late_start: bool, base: stats.MeanError | None = None) -> dict[str, Any]:
+                   late_start: bool, base: stats.MeanError | None = None,
+                   gap: stats.MeanError | None = None) -> dict[str, Any]:
     """Torque-balance figures of a run (see the module docstring).
 
     ``base`` is the torque of floor and lid on the particles (monolayer mode):
-    in a steady state inner + outer + base = 0.
+    in a steady state inner + outer + base = 0. ``gap`` is :func:`gap_torque`;
+    it sets ``profile_mean_err`` (without it the bins are taken as independent,
+    which understates the error).
     """
     p, e = profile.mean, profile.error
     good = np.isfinite(p) & np.isfinite(e) & (e > 0)
@@ -251,7 +280,8 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
         mu = float(np.sum(wt * p[good]) / wt.sum())
         dof = int(good.sum() - 1)
         chi2 = float(np.sum(wt * (p[good] - mu) ** 2)) / dof
-        out.update(profile_mean=mu, profile_mean_err=float(wt.sum() ** -0.5),
+        mu_err = float(gap.error) if gap is not None else float(wt.sum() ** -0.5)
+        out.update(profile_mean=mu, profile_mean_err=mu_err,
                    profile_spread=float(np.std(p[good]) / abs(mu)) if mu else float("nan"),
                    chi2_dof=chi2, dof=dof)
         if chi2 > 1 + BALANCE_SIGMAS * np.sqrt(2.0 / dof):
@@ -400,8 +430,8 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     # and the floor and lid take their share on the way out (monolayer mode)
     base_b = np.stack([sums[i]["base"] for i in idx])
     base_inside = -(np.cumsum(base_b, axis=1) - 0.5 * base_b)
-    profile = stats.block_mean(TORQUE_SIGN * 2 * np.pi * r_mid**2 * h * (steady["sigma_rt"] + k_rt_snap)
-                               + base_inside)
+    profile_snap = TORQUE_SIGN * 2 * np.pi * r_mid**2 * h * (steady["sigma_rt"] + k_rt_snap) + base_inside
+    profile = stats.block_mean(profile_snap)
     inner = stats.block_mean(ts["torque_inner"].to_numpy()[idx])
     outer = stats.block_mean(ts["torque_outer"].to_numpy()[idx])
     base = stats.block_mean(ts["torque_base"].to_numpy()[idx]) if scene.monolayer else None
@@ -438,7 +468,7 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         "steady_state_start": t_steady, "steady_state_start_ke": float(t[i_steady_ke]), "cut": float(t_cut),
         "cut_method": scene.transient_method,
         "n_eff_median": float(np.nanmedian(trace_stats.n_eff)),
-        "torque_balance": torque_balance(profile, inner, outer, late, base),
+        "torque_balance": torque_balance(profile, inner, outer, late, base, gap_torque(profile_snap, profile)),
         "spikes": spike_list,
         "shear_band_width_d": shear_band_width(x_over_d, u_norm),
         "shear_rate_tardos": scene.tardos_shear_rate,

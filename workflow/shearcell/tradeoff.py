@@ -1,12 +1,20 @@
-"""Speed against accuracy: every run of a trade-off study against its reference run.
+"""Speed against accuracy: every setting of a trade-off study against its reference.
 
-For each run the table ``tradeoff.csv`` holds (one row per run, the reference included):
+A setting is a run as written in the study; with ``replicas: n`` it is run n
+times with independent seeds and every value below is the replica average
+(errors propagated from each run's block averages). ``tradeoff.csv`` holds one
+row per setting, the reference included:
 
 ==============================  =====  =====================================================
 column                          unit   meaning
 ==============================  =====  =====================================================
-run, changed                    -      run name; the parameters it sets on top of the study
-cost_s                          s      wall time of the simulation this run stands for
+run, changed                    -      setting (run) name; the parameters it sets on top
+                                       of the study
+n_replicas                      -      runs averaged (independent seeds)
+status                          -      ok, or the status of its first failed replica
+                                       ("unstable (k of n)"): no errors then
+cost_s                          s      wall time of the simulation one run stands for
+                                       (median over the replicas)
 cost_basis                      -      ``measured`` (its own engine run), ``until`` (the
                                        reference run's wall time scaled to the shorter
                                        time analysed), ``shared`` (the reference's
@@ -24,16 +32,25 @@ l2_profile, l2_profile_noise    -      relative L2 distance of the sigma_D/sigma
                                        two standard errors, the value pure noise gives
 l2_velocity, l2_velocity_noise  -      the same for u_theta / (Omega R)
 sigma_T_rel, sigma_T_rel_err    -      relative error of the area-mean sigma_T, and its
-                                       standard error (block averages of both runs)
+                                       standard error (block averages of both settings)
+sigma_T_err_own, sigma_T_scatter -     the setting's own relative standard error of
+                                       sigma_T: from the block averages, and from the
+                                       spread of its replicas (NaN for one); they agree
+                                       when the block errors are honest
 sigma_T_scaled_rel(_err)        -      the same for sigma_T / E (stiffness-scaled: under
                                        volume control stresses scale with the stiffness)
-torque_rel, torque_rel_err      -      relative error of the inner-ring torque
+torque_rel, torque_rel_err      -      relative error of the inner-ring torque (the
+                                       ring's own contacts: noisy, few contacts carry it)
+torque_gap_rel(_err)            -      relative error of the torque carried across the
+                                       gap (summary's profile_mean: the weighted mean of
+                                       the torque profile, equal to the ring torque in a
+                                       steady state, from every contact in the gap)
 resolved_profile, ...           -      whether |error| exceeds 2 x its noise (a
                                        difference inside the noise is not a result)
 ==============================  =====  =====================================================
 
-Runs re-analysed from the reference's own simulation (``shared``, ``until``)
-share its noise, so their noise columns overstate the noise of the
+Settings re-analysed from the reference's own simulations (``shared``, ``until``)
+share their noise, so their noise columns overstate the noise of the
 difference; the docs say so.
 """
 
@@ -98,77 +115,134 @@ def _changed(over: dict[str, Any]) -> str:
                      for k, v in over.items()) or "(reference)"
 
 
-def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dict[str, Any]]) -> pd.DataFrame:
-    """The trade-off table of a study (see the module docstring).
+def _cost(run: Run) -> tuple[float, float, str]:
+    """Wall time [s] and atom-steps of the simulation a run stands for, and how they were found."""
+    s = run.scene
+    steps = float(run.record["packing"]["n_particles"]) * run.record["derived"]["n_steps"]
+    wall = float(run.meta["wall_time_s"])
+    if run.data_path == run.path:
+        return wall, steps, "measured"
+    if s.average_until is not None and s.average_until < s.time:
+        return wall * s.average_until / s.time, steps * s.average_until / s.time, "until"
+    return wall, steps, "shared"
+
+
+class Setting:
+    """One setting of a trade-off study: the average over its replicas.
+
+    Attributes
+    ----------
+    runs : list of Run
+        The replicas (independent seeds), all analysed.
+    x : numpy.ndarray
+        Bin positions (r - R) / d.
+    profile, velocity : tuple of numpy.ndarray
+        ``(mean, propagated error)`` per bin of sigma_D/sigma_T and u_theta/(Omega R).
+    trace, torque, gap : tuple of float
+        ``(mean, propagated error, replica scatter)`` of the area-mean sigma_T, the
+        inner-ring torque and the torque carried across the gap.
+    """
+
+    def __init__(self, runs: list[Run]):
+        self.runs = runs
+        bins = [r.bins for r in runs]
+        self.x = bins[0]["x_over_d"].to_numpy()
+
+        def per_bin(col: str) -> tuple[np.ndarray, np.ndarray]:
+            m, e, _ = stats.replica_mean(np.stack([b[col].to_numpy() for b in bins]),
+                                         np.stack([b[col + "_err"].to_numpy() for b in bins]))
+            return m, e
+
+        def scalar(pairs: list[tuple[float, float]]) -> tuple[float, float, float]:
+            m, e, sc = stats.replica_mean(np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs]))
+            return float(m), float(e), float(sc)
+
+        self.profile = per_bin("deviatoric_fraction")
+        self.velocity = per_bin("u_theta_norm")
+        self.trace = scalar([_mean_trace(r) for r in runs])
+        balance = [r.summary["torque_balance"] for r in runs]
+        self.torque = scalar([(b["torque_inner"], b["torque_inner_err"]) for b in balance])
+        self.gap = scalar([(b.get("profile_mean", np.nan), b.get("profile_mean_err", np.nan)) for b in balance])
+        costs = [_cost(r) for r in runs]
+        self.cost = float(np.median([c[0] for c in costs]))
+        self.steps = float(np.median([c[1] for c in costs]))
+        self.basis = costs[0][2]
+
+
+def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dict[str, Any]],
+                   groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
+    """The trade-off table of a study (see the module docstring): one row per setting.
 
     Parameters
     ----------
     run_dirs : list of str
         The study's analysed run directories.
     reference : str
-        Name of the reference run (the finest setting).
+        Name of the reference setting (the finest).
     overrides : dict
         Run name -> the parameters it sets on top of the study's base scene.
+    groups : dict, optional
+        Setting name -> the names of its replica runs
+        (:func:`shearcell.config.replica_groups`); default: every run is its own setting.
     """
     runs = {Path(d).name: Run(d) for d in run_dirs}
-    if reference not in runs:
-        raise ValueError(f"reference run {reference!r} is not in the study; allowed: one of {', '.join(runs)}")
-    ref = runs[reference]
-    ref_wall = float(ref.meta["wall_time_s"])
-    ref_steps = float(ref.record["packing"]["n_particles"]) * ref.record["derived"]["n_steps"]
-    ref_trace = _mean_trace(ref)
-    ref_torque = ref.summary["torque_balance"]
-    rb = ref.bins
+    groups = groups or {name: [name] for name in runs}
+    if reference not in groups:
+        raise ValueError(f"reference run {reference!r} is not in the study; allowed: one of {', '.join(groups)}")
+    settings: dict[str, Setting] = {}
     rows = []
-    for name, run in runs.items():
-        s = run.scene
-        if run.summary["status"] != "ok":
-            rows.append({"run": name, "changed": _changed(overrides.get(name, {})), "status": run.summary["status"]})
+    for name, members in groups.items():
+        bad = [m for m in members if runs[m].summary["status"] != "ok"]
+        row: dict[str, Any] = {"run": name, "changed": _changed(overrides.get(name, {})),
+                               "n_replicas": len(members)}
+        if bad:
+            if name == reference:
+                raise ValueError(f"reference run(s) {', '.join(bad)} not ok; the trade-off table needs a reference")
+            status = runs[bad[0]].summary["status"]
+            rows.append({**row, "status": status if len(members) == 1 else f"{status} ({len(bad)} of {len(members)})"})
             continue
-        own = run.data_path == run.path
-        steps = float(run.record["packing"]["n_particles"]) * run.record["derived"]["n_steps"]
-        if own:
-            cost, basis = float(run.meta["wall_time_s"]), "measured"
-        elif s.average_until is not None and s.average_until < s.time:
-            cost, basis = float(run.meta["wall_time_s"]) * s.average_until / s.time, "until"
-            steps *= s.average_until / s.time
-        else:
-            cost, basis = float(run.meta["wall_time_s"]), "shared"
-        b = run.bins
-        l2, l2_noise = profile_l2(b["x_over_d"].to_numpy(), b["deviatoric_fraction"].to_numpy(),
-                                  b["deviatoric_fraction_err"].to_numpy(), rb["x_over_d"].to_numpy(),
-                                  rb["deviatoric_fraction"].to_numpy(), rb["deviatoric_fraction_err"].to_numpy())
-        lu, lu_noise = profile_l2(b["x_over_d"].to_numpy(), b["u_theta_norm"].to_numpy(),
-                                  b["u_theta_norm_err"].to_numpy(), rb["x_over_d"].to_numpy(),
-                                  rb["u_theta_norm"].to_numpy(), rb["u_theta_norm_err"].to_numpy())
-        trace = _mean_trace(run)
-        t_rel, t_err = ratio_error(*trace, *ref_trace)
-        stiff = ref.scene.youngs_modulus / s.youngs_modulus
-        ts_rel, ts_err = ratio_error(trace[0] * stiff, trace[1] * stiff, *ref_trace)
-        tb = run.summary["torque_balance"]
-        q_rel, q_err = ratio_error(tb["torque_inner"], tb["torque_inner_err"],
-                                   ref_torque["torque_inner"], ref_torque["torque_inner_err"])
-        rows.append({
-            "run": name, "changed": _changed(overrides.get(name, {})), "status": "ok",
-            "cost_s": cost, "cost_basis": basis, "speedup": ref_wall / cost,
-            "atom_steps": steps, "speedup_steps": ref_steps / steps,
-            "atom_steps_per_s": run.meta["atom_steps_per_s"], "n_particles": run.record["packing"]["n_particles"],
-            "n_steady": run.summary["n_steady"],
+        settings[name] = Setting([runs[m] for m in members])
+        rows.append(row)
+    ref = settings[reference]
+    for row in rows:
+        if row["run"] not in settings:
+            continue
+        st = settings[row["run"]]
+        first = st.runs[0]
+        l2, l2_noise = profile_l2(st.x, *st.profile, ref.x, *ref.profile)
+        lu, lu_noise = profile_l2(st.x, *st.velocity, ref.x, *ref.velocity)
+        t_rel, t_err = ratio_error(st.trace[0], st.trace[1], ref.trace[0], ref.trace[1])
+        stiff = ref.runs[0].scene.youngs_modulus / first.scene.youngs_modulus
+        ts_rel, ts_err = ratio_error(st.trace[0] * stiff, st.trace[1] * stiff, ref.trace[0], ref.trace[1])
+        q_rel, q_err = ratio_error(st.torque[0], st.torque[1], ref.torque[0], ref.torque[1])
+        g_rel, g_err = ratio_error(st.gap[0], st.gap[1], ref.gap[0], ref.gap[1])
+        row.update({
+            "status": "ok", "cost_s": st.cost, "cost_basis": st.basis, "speedup": ref.cost / st.cost,
+            "atom_steps": st.steps, "speedup_steps": ref.steps / st.steps,
+            "atom_steps_per_s": float(np.median([r.meta["atom_steps_per_s"] for r in st.runs])),
+            "n_particles": first.record["packing"]["n_particles"],
+            "n_steady": int(sum(r.summary["n_steady"] for r in st.runs)),
             "l2_profile": l2, "l2_profile_noise": l2_noise,
             "l2_velocity": lu, "l2_velocity_noise": lu_noise,
             "sigma_T_rel": t_rel, "sigma_T_rel_err": t_err,
+            "sigma_T_scatter": st.trace[2] / st.trace[0], "sigma_T_err_own": st.trace[1] / st.trace[0],
             "sigma_T_scaled_rel": ts_rel, "sigma_T_scaled_rel_err": ts_err,
             "torque_rel": q_rel, "torque_rel_err": q_err,
+            "torque_gap_rel": g_rel, "torque_gap_rel_err": g_err,
         })
     out = pd.DataFrame(rows)
     ok = out["status"] == "ok"
-    for col, noise in (("l2_profile", "l2_profile_noise"), ("l2_velocity", "l2_velocity_noise"),
-                       ("sigma_T_rel", "sigma_T_rel_err"), ("sigma_T_scaled_rel", "sigma_T_scaled_rel_err"),
-                       ("torque_rel", "torque_rel_err")):
+    for col, noise in NOISE_OF.items():
         key = "resolved_" + col.replace("_rel", "").replace("l2_", "")
         out[key] = np.where(ok, np.abs(out[col]) > RESOLVED_SIGMAS * out[noise], False)
     out.loc[out["run"] == reference, [c for c in out.columns if c.startswith("resolved_")]] = False
     return out
+
+
+#: Each error column of the table and the column of its noise.
+NOISE_OF = {"l2_profile": "l2_profile_noise", "l2_velocity": "l2_velocity_noise",
+            "sigma_T_rel": "sigma_T_rel_err", "sigma_T_scaled_rel": "sigma_T_scaled_rel_err",
+            "torque_rel": "torque_rel_err", "torque_gap_rel": "torque_gap_rel_err"}
 
 
 def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
