@@ -14,8 +14,6 @@ with logged(smk.log[0], "plot_packing"):
         first = first or snap
         last = snap
     s = run.scene
-    sub = (f"alpha = {s.solid_fraction:g}, mu = {s.friction:g}, Omega = {s.omega:g} rad/s, "
-           f"{s.packing}, {s.size_distribution}, {s.mode}" + (", confined" if s.confine else ""))
     title = plots.title(f"{s.study}/{s.name}", "initial and final packing",
-                        dict(smk.params.figures).get("packing"), sub)
+                        dict(smk.params.figures).get("packing"), smk.params.subtitle)
     plots.packing(first, last, s.inner_radius, s.outer_radius, s.cell_thickness, title, smk.output[0])

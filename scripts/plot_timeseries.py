@@ -13,9 +13,6 @@ with logged(smk.log[0], "plot_timeseries"):
     record = json.loads(Path(smk.input.scene).read_text())
     summary = json.loads(Path(smk.input.summary).read_text())
     ts = pd.read_csv(smk.input.timeseries)
-    p = record["parameters"]
-    sub = (f"alpha = {p['solid_fraction']:g}, mu = {p['friction']:g}, Omega = {p['omega']:g} rad/s, "
-           f"{p['packing']}, {p['size_distribution']}, {p['mode']}")
     title = plots.title(f"{record['study']}/{record['name']}", "time development",
-                        dict(smk.params.figures).get("timeseries"), sub)
+                        dict(smk.params.figures).get("timeseries"), smk.params.subtitle)
     plots.time_development(ts, summary, title, smk.output[0])

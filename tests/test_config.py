@@ -134,6 +134,10 @@ def test_every_scene_key_is_documented():
     readme = (ROOT / "README.md").read_text()
     for key in list(schema["properties"]["scene"]["properties"]) + ["engine", "results", "studies"]:
         assert f"`{key}`" in readme, f"README does not document {key}"
+    study = schema["properties"]["studies"]["additionalProperties"]["properties"]
+    for key, sub in study.items():
+        assert sub.get("description"), key
+        assert f"| `{key}` |" in readme, f"README does not document the study key {key}"
 
 
 def test_generated_run_names_are_checked_at_start():
@@ -160,3 +164,14 @@ def test_study_files_expand_and_the_quick_thesis_matches_the_full_one():
     assert canonical[("friction", "mu0.8")] == ("solid_fraction", "alpha0.81")
     assert canonical[("quasi_2d", "planar")] == ("size_distribution", "bimodal")
     assert len(set(canonical.values())) == 22
+
+
+def test_describe_names_what_the_runs_share():
+    a = sc_config.scene_from("s", "a", {"solid_fraction": 0.77, "omega": 10})
+    b = sc_config.scene_from("s", "b", {"solid_fraction": 0.81, "omega": 10})
+    both = sc_config.describe([a, b])
+    assert "alpha" not in both and "Omega = 10 rad/s" in both  # the varied key is the legend's
+    assert sc_config.describe([a]).startswith("alpha = 0.77, mu = ")
+    assert "confined" not in sc_config.describe([a]) and "False" not in sc_config.describe([a])
+    c = sc_config.scene_from("s", "c", {"mode": "monolayer", "confine": True, "inertia": "sphere"})
+    assert "monolayer, confined" in sc_config.describe([c])

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from shearcell.tradeoff import pareto_front, profile_l2, ratio_error
+from shearcell.tradeoff import paired_l2, paired_ratio, pareto_front, profile_l2, ratio_error
 
 from conftest import ROOT
 from test_workflow import _smk
@@ -31,6 +31,24 @@ def test_profile_l2_of_a_uniform_offset_and_of_pure_noise():
            for _ in range(400)]
     l2s, noises = np.array(got).T
     assert_allclose(np.sqrt(np.mean(l2s**2)), noises[0], rtol=0.05)
+
+
+def test_paired_differences_cancel_the_noise_two_analyses_share():
+    rng = np.random.default_rng(5)
+    x = np.linspace(0, 14, 13)
+    ref = 0.3 + 0.1 * np.exp(-x / 3) + rng.normal(0, 0.05, (5, 13))  # five seeds, large run-to-run noise
+    # the same runs analysed another way: 5 % higher everywhere, plus a small analysis noise
+    other = 1.05 * ref + rng.normal(0, 0.001, (5, 13))
+    l2, noise = paired_l2(x, other, x, ref)
+    assert_allclose(l2, 0.05, rtol=0.05)
+    assert noise < 0.005  # the seeds' own noise (~0.05 / 0.31 / sqrt 5 ~ 7 %) cancels
+    indep_noise = profile_l2(x, other.mean(0), np.full(13, 0.05 / np.sqrt(5)), x, ref.mean(0),
+                             np.full(13, 0.05 / np.sqrt(5)))[1]
+    assert indep_noise > 10 * noise
+    rel, err = paired_ratio(1.05 * ref.mean(axis=1), ref.mean(axis=1))
+    assert_allclose(rel, 0.05, rtol=1e-12) and assert_allclose(err, 0.0, atol=1e-12)
+    rel, err = paired_ratio(np.array([2.0, 2.2, 1.8]), np.array([1.0, 1.0, 1.0]))
+    assert_allclose([rel, err], [1.0, 0.2 / np.sqrt(3)])
 
 
 def test_ratio_error_and_pareto_front():

@@ -47,6 +47,7 @@ rule plot_timeseries:
         ),
     params:
         figures=thesis_figures,
+        subtitle=lambda wildcards: sc_config.describe([scene_of(wildcards)]),
     log:
         f"{RESULTS}/{{study}}/{{run}}/logs/plot_timeseries.log",
     script:
@@ -108,6 +109,7 @@ rule plot_packing:
     params:
         analysis=analysis_params,
         figures=thesis_figures,
+        subtitle=lambda wildcards: sc_config.describe([scene_of(wildcards)]),
     log:
         f"{RESULTS}/{{study}}/{{run}}/logs/plot_packing.log",
     script:

@@ -325,10 +325,11 @@ def canonical_runs(studies: dict[str, list[Scene]]) -> dict[tuple[str, str], tup
     return out
 
 
-#: Parameters named in figure subtitles, with their labels and units.
-_DESCRIBED = (("solid_fraction", "alpha = {:g}"), ("friction", "mu = {:g}"), ("omega", "Omega = {:g} rad/s"),
-              ("packing", "{}"), ("size_distribution", "{}"), ("mode", "{}"), ("time", "{:g} s"),
-              ("engine", "{}"))
+#: Parameters named in figure subtitles: a format, or a function giving the text (None: say nothing).
+_DESCRIBED: tuple[tuple[str, Any], ...] = (
+    ("solid_fraction", "alpha = {:g}"), ("friction", "mu = {:g}"), ("omega", "Omega = {:g} rad/s"),
+    ("packing", "{}"), ("size_distribution", "{}"), ("mode", "{}"),
+    ("confine", lambda v: "confined" if v else None), ("time", "{:g} s"), ("engine", "{}"))
 
 
 def describe(scenes: list[Scene]) -> str:
@@ -336,13 +337,16 @@ def describe(scenes: list[Scene]) -> str:
 
     Example: ``alpha = 0.81, mu = 0.8, Omega = 10 rad/s, triangular,
     monodisperse, planar, 10 s, lammps`` (keys that vary between the runs are
-    left out: the legend names them).
+    left out: the legend names them). One scene gives the subtitle of a
+    per-run figure.
     """
     parts = []
     for key, fmt in _DESCRIBED:
         values = {getattr(s, key) for s in scenes}
         if len(values) == 1:
-            parts.append(fmt.format(values.pop()))
+            text = fmt(values.pop()) if callable(fmt) else fmt.format(values.pop())
+            if text:
+                parts.append(text)
     return ", ".join(parts)
 
 

@@ -284,6 +284,7 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
         ax.grid(alpha=0.3, which="both")
     axes.flat[0].legend(fontsize=7)
     n = sorted(set(ok["n_replicas"])) if "n_replicas" in ok else [1]
-    reps = f"{n[0]} replica(s) per setting" if len(n) == 1 else f"{n[0]}-{n[-1]} replicas per setting"
+    reps = (f"{n[0]} replica{'s' if n[0] > 1 else ''} per setting" if len(n) == 1
+            else f"{n[0]}-{n[-1]} replicas per setting")
     fig.suptitle(title + f"\n({reps}; error bars: noise of each error; dotted: 5 %)", fontsize=9)
     _save(fig, path)

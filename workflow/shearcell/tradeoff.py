@@ -13,6 +13,9 @@ run, changed                    -      setting (run) name; the parameters it set
 n_replicas                      -      runs averaged (independent seeds)
 status                          -      ok, or the status of its first failed replica
                                        ("unstable (k of n)"): no errors then
+noise_basis                     -      how the noise columns were found: ``independent``
+                                       (the two settings' standard errors) or ``paired
+                                       (n seeds)`` (see below)
 cost_s                          s      wall time of the simulation one run stands for
                                        (median over the replicas)
 cost_basis                      -      ``measured`` (its own engine run), ``until`` (the
@@ -50,8 +53,11 @@ resolved_profile, ...           -      whether |error| exceeds 2 x its noise (a
 ==============================  =====  =====================================================
 
 Settings re-analysed from the reference's own simulations (``shared``, ``until``)
-share their noise, so their noise columns overstate the noise of the
-difference; the docs say so.
+share their noise. With at least :data:`MIN_PAIRS` replicas their noise columns
+come from the scatter of the per-seed differences (``noise_basis`` ``paired
+(n seeds)``), where that shared noise cancels; with fewer they are the two
+standard errors combined (``independent``), which overstates the noise of the
+difference.
 """
 
 from __future__ import annotations
@@ -93,6 +99,48 @@ def profile_l2(x: np.ndarray, f: np.ndarray, f_err: np.ndarray, x_ref: np.ndarra
     ref_err = np.interp(x, x_ref, f_ref_err)
     scale = _rms(ref)
     return _rms(f - ref) / scale, _rms(np.hypot(f_err, ref_err)) / scale
+
+
+#: Fewest replica pairs for a noise from the scatter of paired differences.
+MIN_PAIRS = 3
+
+
+def paired_l2(x: np.ndarray, f: np.ndarray, x_ref: np.ndarray, f_ref: np.ndarray) -> tuple[float, float]:
+    """Relative L2 distance of two profiles measured on the same simulations, and its noise.
+
+    Replica k of the setting and of the reference come from one engine run
+    (only the analysis differs), so their noise largely cancels in the
+    difference: the noise is taken from the scatter of the per-replica
+    differences, not from the two standard errors.
+
+    Parameters
+    ----------
+    x, f : numpy.ndarray
+        Bin positions ``(n_bins,)`` and per-replica profiles ``(n_replicas, n_bins)``.
+    x_ref, f_ref : numpy.ndarray
+        The same for the reference (same replica order), interpolated onto ``x``.
+
+    Returns
+    -------
+    tuple of float
+        ``(rms(mean_k d_k) / rms(ref), rms(std_k d_k / sqrt n) / rms(ref))``, ``d_k = f_k - ref_k``.
+    """
+    ref = np.stack([np.interp(x, x_ref, row) for row in f_ref])
+    d = f - ref
+    scale = _rms(ref.mean(axis=0))
+    return _rms(d.mean(axis=0)) / scale, _rms(d.std(axis=0, ddof=1) / np.sqrt(d.shape[0])) / scale
+
+
+def paired_ratio(value: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
+    """Relative error ``mean(value) / mean(ref) - 1`` of paired replicas, with its noise from their scatter.
+
+    The noise is the standard error of ``value_k - (1 + rel) ref_k`` over the
+    pairs, divided by ``mean(ref)`` (the delta method for a ratio of means).
+    """
+    value, ref = np.asarray(value, float), np.asarray(ref, float)
+    rel = value.mean() / ref.mean() - 1.0
+    resid = value - (1.0 + rel) * ref
+    return float(rel), float(resid.std(ddof=1) / np.sqrt(resid.size) / abs(ref.mean()))
 
 
 def ratio_error(value: float | None, error: float | None, ref: float | None, ref_error: float | None) -> tuple[float, float]:
@@ -148,21 +196,26 @@ class Setting:
         bins = [r.bins for r in runs]
         self.x = bins[0]["x_over_d"].to_numpy()
 
+        #: per-replica values (replicas along axis 0), for paired differences
+        self.each: dict[str, np.ndarray] = {}
+
         def per_bin(col: str) -> tuple[np.ndarray, np.ndarray]:
-            m, e, _ = stats.replica_mean(np.stack([b[col].to_numpy() for b in bins]),
-                                         np.stack([b[col + "_err"].to_numpy() for b in bins]))
+            self.each[col] = np.stack([b[col].to_numpy() for b in bins])
+            m, e, _ = stats.replica_mean(self.each[col], np.stack([b[col + "_err"].to_numpy() for b in bins]))
             return m, e
 
-        def scalar(pairs: list[tuple[float, float]]) -> tuple[float, float, float]:
-            m, e, sc = stats.replica_mean(np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs]))
+        def scalar(key: str, pairs: list[tuple[float, float]]) -> tuple[float, float, float]:
+            self.each[key] = np.array([p[0] for p in pairs], float)
+            m, e, sc = stats.replica_mean(self.each[key], np.array([p[1] for p in pairs]))
             return float(m), float(e), float(sc)
 
         self.profile = per_bin("deviatoric_fraction")
         self.velocity = per_bin("u_theta_norm")
-        self.trace = scalar([_mean_trace(r) for r in runs])
+        self.trace = scalar("trace", [_mean_trace(r) for r in runs])
         balance = [r.summary["torque_balance"] for r in runs]
-        self.torque = scalar([(b["torque_inner"], b["torque_inner_err"]) for b in balance])
-        self.gap = scalar([(b.get("profile_mean", np.nan), b.get("profile_mean_err", np.nan)) for b in balance])
+        self.torque = scalar("torque", [(b["torque_inner"], b["torque_inner_err"]) for b in balance])
+        self.gap = scalar("gap", [(b.get("profile_mean", np.nan), b.get("profile_mean_err", np.nan))
+                                  for b in balance])
         costs = [_cost(r) for r in runs]
         self.cost = float(np.median([c[0] for c in costs]))
         self.steps = float(np.median([c[1] for c in costs]))
@@ -209,15 +262,28 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
             continue
         st = settings[row["run"]]
         first = st.runs[0]
-        l2, l2_noise = profile_l2(st.x, *st.profile, ref.x, *ref.profile)
-        lu, lu_noise = profile_l2(st.x, *st.velocity, ref.x, *ref.velocity)
-        t_rel, t_err = ratio_error(st.trace[0], st.trace[1], ref.trace[0], ref.trace[1])
         stiff = ref.runs[0].scene.youngs_modulus / first.scene.youngs_modulus
-        ts_rel, ts_err = ratio_error(st.trace[0] * stiff, st.trace[1] * stiff, ref.trace[0], ref.trace[1])
-        q_rel, q_err = ratio_error(st.torque[0], st.torque[1], ref.torque[0], ref.torque[1])
-        g_rel, g_err = ratio_error(st.gap[0], st.gap[1], ref.gap[0], ref.gap[1])
+        paired = (st is not ref and st.basis != "measured" and len(st.runs) == len(ref.runs) >= MIN_PAIRS
+                  and all(r.data_path == q.data_path for r, q in zip(st.runs, ref.runs)))
+        if paired:
+            # the same engine runs, analysed two ways: the noise of the difference is the
+            # scatter of the per-seed differences (most of each run's noise cancels)
+            l2, l2_noise = paired_l2(st.x, st.each["deviatoric_fraction"], ref.x, ref.each["deviatoric_fraction"])
+            lu, lu_noise = paired_l2(st.x, st.each["u_theta_norm"], ref.x, ref.each["u_theta_norm"])
+            t_rel, t_err = paired_ratio(st.each["trace"], ref.each["trace"])
+            ts_rel, ts_err = paired_ratio(st.each["trace"] * stiff, ref.each["trace"])
+            q_rel, q_err = paired_ratio(st.each["torque"], ref.each["torque"])
+            g_rel, g_err = paired_ratio(st.each["gap"], ref.each["gap"])
+        else:
+            l2, l2_noise = profile_l2(st.x, *st.profile, ref.x, *ref.profile)
+            lu, lu_noise = profile_l2(st.x, *st.velocity, ref.x, *ref.velocity)
+            t_rel, t_err = ratio_error(st.trace[0], st.trace[1], ref.trace[0], ref.trace[1])
+            ts_rel, ts_err = ratio_error(st.trace[0] * stiff, st.trace[1] * stiff, ref.trace[0], ref.trace[1])
+            q_rel, q_err = ratio_error(st.torque[0], st.torque[1], ref.torque[0], ref.torque[1])
+            g_rel, g_err = ratio_error(st.gap[0], st.gap[1], ref.gap[0], ref.gap[1])
         row.update({
-            "status": "ok", "cost_s": st.cost, "cost_basis": st.basis, "speedup": ref.cost / st.cost,
+            "status": "ok", "noise_basis": f"paired ({len(st.runs)} seeds)" if paired else "independent",
+            "cost_s": st.cost, "cost_basis": st.basis, "speedup": ref.cost / st.cost,
             "atom_steps": st.steps, "speedup_steps": ref.steps / st.steps,
             "atom_steps_per_s": float(np.median([r.meta["atom_steps_per_s"] for r in st.runs])),
             "n_particles": first.record["packing"]["n_particles"],
