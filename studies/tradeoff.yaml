@@ -3,7 +3,9 @@
 #   snakemake --cores 2 --configfile studies/tradeoff.yaml
 # -> results/tradeoff/{tradeoff.csv, pareto.png}; numbers and advice in docs/tradeoff.md.
 # The standard cell at alpha = 0.77 (steady after ~1.3 s, the shortest transient
-# of the thesis's solid fractions), 10 s per run.
+# of the thesis's solid fractions), 10 s per run, five seeds per setting: one
+# 10 s run leaves 6-9 % noise on sigma_T, five bring it to ~3 %.
+# Cost: ~2.4 core-hours (the reference, 5 x ~20 min, is half of it).
 engine: lammps
 results: results
 scene:
@@ -13,6 +15,7 @@ studies:
   tradeoff:
     description: Collision resolution, stiffness, sampling, averaging time and bins against the finest setting.
     tradeoff_reference: ref
+    replicas: 5
     runs:
       # the reference: 50 steps per collision, the thesis's stiffness, every snapshot, 10 s, 13 bins
       - {name: ref, n_res: 50}
@@ -27,6 +30,10 @@ studies:
       # the cheapest combinations
       - {name: E100_nres6, n_res: 6, youngs_modulus: 6.0e+6}
       - {name: E1000_nres6, n_res: 6, youngs_modulus: 6.0e+5}
+      # particle count: the cell scaled by 1/2 (R = 5 d, H = 7.5 d, 1/4 of the particles), bins ~1.1 d wide as in ref
+      - {name: cell0.5_nres12, n_res: 12, inner_radius: 0.05, gap: 0.075, n_bins: 7}
+      # five times more snapshots at the cheap setting (sigma_T snapshots 0.05 s apart are uncorrelated)
+      - {name: E100_nres12_every0.01, n_res: 12, youngs_modulus: 6.0e+6, sample_interval: 0.01}
       # analysis only, from the reference's own simulation: sampling, averaging time, bins
       - {name: ref_every2, n_res: 50, snapshot_stride: 2}
       - {name: ref_every4, n_res: 50, snapshot_stride: 4}
