@@ -9,6 +9,11 @@ smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_study"):
     table = pd.read_csv(smk.input[0])
     study, sub, fig = smk.wildcards.study, smk.params.subtitle, dict(smk.params.figures)
+    groups = dict(smk.params.groups)
+    n = max(len(v) for v in groups.values())
+    if n > 1:  # one line per setting: its first seed (the trade-off table averages them)
+        table = table[table["run"].isin(list(groups))]
+        sub = f"{sub}; first of {n} seeds shown"
 
     def title(what, kind):
         return plots.title(study, what, fig.get(kind), sub)

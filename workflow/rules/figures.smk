@@ -28,6 +28,7 @@ rule plot_study:
     params:
         subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
         figures=thesis_figures,
+        groups=lambda wildcards: sc_config.replica_groups(config, wildcards.study),
     log:
         f"{RESULTS}/{{study}}/logs/plot_study.log",
     script:
