@@ -2,15 +2,18 @@
 # the combinations users pick, each run against the finest setting (ref).
 #   snakemake --cores 2 --configfile studies/tradeoff.yaml
 # -> results/tradeoff/{tradeoff.csv, pareto.png}; numbers and advice in docs/tradeoff.md.
-# The standard cell at alpha = 0.77 (steady after ~1.3 s, the shortest transient
-# of the thesis's solid fractions), 10 s per run, five seeds per setting: one
-# 10 s run leaves 6-9 % noise on sigma_T, five bring it to ~3 %.
-# Cost: ~2.4 core-hours (the reference, 5 x ~20 min, is half of it).
+# The standard cell at alpha = 0.77, 10 s per run, five seeds per setting (their
+# scatter is the error bar), every run averaged over the same window, 5-10 s:
+# sigma_T relaxes slowly over the first seconds and an automatic (MSER) cut that
+# varies from seed to seed (0.3-4.8 s measured) would add its own scatter.
+# Cost: ~2.6 core-hours (the five reference runs are a third of it).
 engine: lammps
 results: results
 scene:
   solid_fraction: 0.77
   time: 10
+  transient_method: fixed
+  transient: 5
 studies:
   tradeoff:
     description: Collision resolution, stiffness, sampling, averaging time and bins against the finest setting.
@@ -34,10 +37,10 @@ studies:
       - {name: cell0.5_nres12, n_res: 12, inner_radius: 0.05, gap: 0.075, n_bins: 7}
       # five times more snapshots at the cheap setting (sigma_T snapshots 0.05 s apart are uncorrelated)
       - {name: E100_nres12_every0.01, n_res: 12, youngs_modulus: 6.0e+6, sample_interval: 0.01}
-      # analysis only, from the reference's own simulation: sampling, averaging time, bins
+      # analysis only, from the reference's own simulations: sampling, averaging time (2.5 s, 1 s), bins
       - {name: ref_every2, n_res: 50, snapshot_stride: 2}
       - {name: ref_every4, n_res: 50, snapshot_stride: 4}
+      - {name: ref_until7.5, n_res: 50, average_until: 7.5}
       - {name: ref_until6, n_res: 50, average_until: 6}
-      - {name: ref_until4, n_res: 50, average_until: 4}
       - {name: ref_bins6, n_res: 50, n_bins: 6}
       - {name: ref_bins26, n_res: 50, n_bins: 26}

@@ -111,7 +111,8 @@ def test_tradeoff_table_averages_independent_replicas(tiny_tradeoff):
     assert one["sigma_T_mean"] != two["sigma_T_mean"]
     # the setting counts both replicas' snapshots; its own error comes from both
     assert table.loc["ref", "n_steady"] == one["n_steady"] + two["n_steady"]
-    assert table.loc["ref", "sigma_T_scatter"] > 0  # two seeds, two values
+    assert table.loc["ref", "sigma_T_err_scatter"] > 0  # two seeds, two values
+    assert (table["noise_basis"] == "block errors").all()  # two seeds: too few for a scatter
     # analysis-only settings re-analyse the replica with the same seed, not the first one
     shared = json.loads((tiny_tradeoff / "every2_r2" / "shared.json").read_text())
     assert shared["source"].endswith("/ref_r2")

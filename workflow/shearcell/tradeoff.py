@@ -1,9 +1,11 @@
 """Speed against accuracy: every setting of a trade-off study against its reference.
 
 A setting is a run as written in the study; with ``replicas: n`` it is run n
-times with independent seeds and every value below is the replica average
-(errors propagated from each run's block averages). ``tradeoff.csv`` holds one
-row per setting, the reference included:
+times with independent seeds and every value below is the replica average.
+Its errors: with 3 or more seeds the standard error of the replica means (the
+honest one: on the trade-off study the replicas scatter 1.5-3x more than each
+run's block errors say, see docs/tradeoff.md), with fewer the block errors
+propagated. ``tradeoff.csv`` holds one row per setting, the reference included:
 
 ==============================  =====  =====================================================
 column                          unit   meaning
@@ -13,8 +15,9 @@ run, changed                    -      setting (run) name; the parameters it set
 n_replicas                      -      runs averaged (independent seeds)
 status                          -      ok, or the status of its first failed replica
                                        ("unstable (k of n)"): no errors then
-noise_basis                     -      how the noise columns were found: ``independent``
-                                       (the two settings' standard errors) or ``paired
+noise_basis                     -      how the noise columns were found: ``replica
+                                       scatter (n seeds)`` or ``block errors`` (the two
+                                       settings' standard errors combined), or ``paired
                                        (n seeds)`` (see below)
 cost_s                          s      wall time of the simulation one run stands for
                                        (median over the replicas)
@@ -32,14 +35,14 @@ l2_profile, l2_profile_noise    -      relative L2 distance of the sigma_D/sigma
                                        from the reference's, sqrt(mean (f - f_ref)^2) /
                                        rms(f_ref), on the run's bins (reference
                                        interpolated); the noise is the same norm of the
-                                       two standard errors, the value pure noise gives
+                                       two settings' errors, the value pure noise gives
 l2_velocity, l2_velocity_noise  -      the same for u_theta / (Omega R)
 sigma_T_rel, sigma_T_rel_err    -      relative error of the area-mean sigma_T, and its
                                        standard error (block averages of both settings)
-sigma_T_err_own, sigma_T_scatter -     the setting's own relative standard error of
-                                       sigma_T: from the block averages, and from the
-                                       spread of its replicas (NaN for one); they agree
-                                       when the block errors are honest
+sigma_T_err_block,              -      the setting's own relative standard error of
+sigma_T_err_scatter                    sigma_T: from the block averages propagated, and
+                                       from the spread of its replicas (NaN for one);
+                                       they agree when the block errors are honest
 sigma_T_scaled_rel(_err)        -      the same for sigma_T / E (stiffness-scaled: under
                                        volume control stresses scale with the stiffness)
 torque_rel, torque_rel_err      -      relative error of the inner-ring torque (the
@@ -53,7 +56,7 @@ resolved_profile, ...           -      whether |error| exceeds 2 x its noise (a
 ==============================  =====  =====================================================
 
 Settings re-analysed from the reference's own simulations (``shared``, ``until``)
-share their noise. With at least :data:`MIN_PAIRS` replicas their noise columns
+share their noise. With at least :data:`MIN_REPLICAS` replicas their noise columns
 come from the scatter of the per-seed differences (``noise_basis`` ``paired
 (n seeds)``), where that shared noise cancels; with fewer they are the two
 standard errors combined (``independent``), which overstates the noise of the
@@ -101,8 +104,8 @@ def profile_l2(x: np.ndarray, f: np.ndarray, f_err: np.ndarray, x_ref: np.ndarra
     return _rms(f - ref) / scale, _rms(np.hypot(f_err, ref_err)) / scale
 
 
-#: Fewest replica pairs for a noise from the scatter of paired differences.
-MIN_PAIRS = 3
+#: Fewest replicas whose scatter gives the errors (of a setting, or of paired differences).
+MIN_REPLICAS = 3
 
 
 def paired_l2(x: np.ndarray, f: np.ndarray, x_ref: np.ndarray, f_ref: np.ndarray) -> tuple[float, float]:
@@ -178,6 +181,12 @@ def _cost(run: Run) -> tuple[float, float, str]:
 class Setting:
     """One setting of a trade-off study: the average over its replicas.
 
+    With at least :data:`MIN_REPLICAS` replicas the error of every mean is the
+    standard error of the replica means (their scatter / sqrt n): it holds
+    whatever the correlation inside a run, including slow drifts and
+    seed-dependent structures that a run's own block averages cannot see.
+    With fewer it is the block errors propagated.
+
     Attributes
     ----------
     runs : list of Run
@@ -185,33 +194,44 @@ class Setting:
     x : numpy.ndarray
         Bin positions (r - R) / d.
     profile, velocity : tuple of numpy.ndarray
-        ``(mean, propagated error)`` per bin of sigma_D/sigma_T and u_theta/(Omega R).
+        ``(mean, error)`` per bin of sigma_D/sigma_T and u_theta/(Omega R).
     trace, torque, gap : tuple of float
-        ``(mean, propagated error, replica scatter)`` of the area-mean sigma_T, the
-        inner-ring torque and the torque carried across the gap.
+        ``(mean, error)`` of the area-mean sigma_T, the inner-ring torque and the
+        torque carried across the gap.
+    trace_block, trace_scatter : float
+        The two errors of sigma_T side by side (block errors propagated; replica
+        scatter, NaN for one replica).
+    each : dict
+        Per-replica values (replicas along axis 0), for paired differences.
     """
 
     def __init__(self, runs: list[Run]):
         self.runs = runs
+        self.by_scatter = len(runs) >= MIN_REPLICAS
         bins = [r.bins for r in runs]
         self.x = bins[0]["x_over_d"].to_numpy()
-
-        #: per-replica values (replicas along axis 0), for paired differences
         self.each: dict[str, np.ndarray] = {}
 
-        def per_bin(col: str) -> tuple[np.ndarray, np.ndarray]:
-            self.each[col] = np.stack([b[col].to_numpy() for b in bins])
-            m, e, _ = stats.replica_mean(self.each[col], np.stack([b[col + "_err"].to_numpy() for b in bins]))
-            return m, e
+        def combine(key: str, values: np.ndarray, errors: np.ndarray) -> tuple[Any, Any, Any]:
+            self.each[key] = values
+            m, e, sc = stats.replica_mean(values, errors)
+            return m, (sc if self.by_scatter else e), e
 
-        def scalar(key: str, pairs: list[tuple[float, float]]) -> tuple[float, float, float]:
-            self.each[key] = np.array([p[0] for p in pairs], float)
-            m, e, sc = stats.replica_mean(self.each[key], np.array([p[1] for p in pairs]))
-            return float(m), float(e), float(sc)
+        def per_bin(col: str) -> tuple[np.ndarray, np.ndarray]:
+            m, err, _ = combine(col, np.stack([b[col].to_numpy() for b in bins]),
+                                np.stack([b[col + "_err"].to_numpy() for b in bins]))
+            return m, err
+
+        def scalar(key: str, pairs: list[tuple[float, float]]) -> tuple[float, float]:
+            m, err, _ = combine(key, np.array([p[0] for p in pairs], float), np.array([p[1] for p in pairs], float))
+            return float(m), float(err)
 
         self.profile = per_bin("deviatoric_fraction")
         self.velocity = per_bin("u_theta_norm")
-        self.trace = scalar("trace", [_mean_trace(r) for r in runs])
+        traces = [_mean_trace(r) for r in runs]
+        self.trace = scalar("trace", traces)
+        _, block, scatter = stats.replica_mean(self.each["trace"], np.array([t[1] for t in traces]))
+        self.trace_block, self.trace_scatter = float(block), float(scatter)
         balance = [r.summary["torque_balance"] for r in runs]
         self.torque = scalar("torque", [(b["torque_inner"], b["torque_inner_err"]) for b in balance])
         self.gap = scalar("gap", [(b.get("profile_mean", np.nan), b.get("profile_mean_err", np.nan))
@@ -263,7 +283,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
         st = settings[row["run"]]
         first = st.runs[0]
         stiff = ref.runs[0].scene.youngs_modulus / first.scene.youngs_modulus
-        paired = (st is not ref and st.basis != "measured" and len(st.runs) == len(ref.runs) >= MIN_PAIRS
+        paired = (st is not ref and st.basis != "measured" and len(st.runs) == len(ref.runs) >= MIN_REPLICAS
                   and all(r.data_path == q.data_path for r, q in zip(st.runs, ref.runs)))
         if paired:
             # the same engine runs, analysed two ways: the noise of the difference is the
@@ -282,7 +302,10 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
             q_rel, q_err = ratio_error(st.torque[0], st.torque[1], ref.torque[0], ref.torque[1])
             g_rel, g_err = ratio_error(st.gap[0], st.gap[1], ref.gap[0], ref.gap[1])
         row.update({
-            "status": "ok", "noise_basis": f"paired ({len(st.runs)} seeds)" if paired else "independent",
+            "status": "ok",
+            "noise_basis": (f"paired ({len(st.runs)} seeds)" if paired else
+                            f"replica scatter ({len(st.runs)} seeds)" if st.by_scatter and ref.by_scatter
+                            else "block errors"),
             "cost_s": st.cost, "cost_basis": st.basis, "speedup": ref.cost / st.cost,
             "atom_steps": st.steps, "speedup_steps": ref.steps / st.steps,
             "atom_steps_per_s": float(np.median([r.meta["atom_steps_per_s"] for r in st.runs])),
@@ -291,7 +314,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
             "l2_profile": l2, "l2_profile_noise": l2_noise,
             "l2_velocity": lu, "l2_velocity_noise": lu_noise,
             "sigma_T_rel": t_rel, "sigma_T_rel_err": t_err,
-            "sigma_T_scatter": st.trace[2] / st.trace[0], "sigma_T_err_own": st.trace[1] / st.trace[0],
+            "sigma_T_err_block": st.trace_block / st.trace[0], "sigma_T_err_scatter": st.trace_scatter / st.trace[0],
             "sigma_T_scaled_rel": ts_rel, "sigma_T_scaled_rel_err": ts_err,
             "torque_rel": q_rel, "torque_rel_err": q_err,
             "torque_gap_rel": g_rel, "torque_gap_rel_err": g_err,
