@@ -279,6 +279,8 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
             ax.annotate(run, (xi, yi), fontsize=6, textcoords="offset points", xytext=(3, 3))
         ax.axhline(0.05, color="0.5", ls=":", lw=1)
         ax.set_xscale("log")
+        # linear up to 10 %, logarithmic beyond: an outlier (a changed cell) does not flatten the rest
+        ax.set_yscale("symlog", linthresh=0.1, linscale=2)
         ax.set_xlabel("speed-up over the reference (atom-steps) [-]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, which="both")
