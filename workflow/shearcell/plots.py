@@ -249,6 +249,10 @@ def mu_of_i(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | 
     _save(fig, path)
 
 
+#: Highest relative error the Pareto panels show; larger ones are named at the top edge.
+CAP = 0.6
+
+
 def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
     """Error against speed-up per setting (Pareto plot), error bars = the noise of each error.
 
@@ -279,8 +283,14 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
             ax.annotate(run, (xi, yi), fontsize=6, textcoords="offset points", xytext=(3, 3))
         ax.axhline(0.05, color="0.5", ls=":", lw=1)
         ax.set_xscale("log")
-        # linear up to 10 %, logarithmic beyond: an outlier (a changed cell) does not flatten the rest
-        ax.set_yscale("symlog", linthresh=0.1, linscale=2)
+        # an outlier (a changed cell) must not flatten the rest: cap the axis, name what lies above
+        top = min(float(np.nanmax(y + np.nan_to_num(e))) * 1.1, CAP)
+        ax.set_ylim(min(0.0, float(np.nanmin(y - np.nan_to_num(e)))) - 0.02, top)
+        for xi, yi, run in zip(x, y, ok["run"]):
+            if yi > top:
+                ax.annotate(f"{run}: {yi:.2g} above", (xi, top), fontsize=6, color="C3", ha="center",
+                            va="top", textcoords="offset points", xytext=(0, -4),
+                            arrowprops={"arrowstyle": "->", "color": "C3"})
         ax.set_xlabel("speed-up over the reference (atom-steps) [-]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, which="both")
