@@ -6,7 +6,8 @@
 # scatter is the error bar), every run averaged over the same window, 5-10 s:
 # sigma_T relaxes slowly over the first seconds and an automatic (MSER) cut that
 # varies from seed to seed (0.3-4.8 s measured) would add its own scatter.
-# Cost: ~2.6 core-hours (the five reference runs are a third of it).
+# Cost: ~3.2 core-hours of engine time measured (1 h 40 min with --cores 2; the
+# five reference runs, 16-20 min each, are over 40 % of it).
 engine: lammps
 results: results
 scene:
