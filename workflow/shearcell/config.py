@@ -302,7 +302,7 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
             params = {**config["scene"], **spec.get("scene", {}), **over}
             if params["seed"] > MAX_SEED:
                 raise ConfigError(
-                    f"config key studies.{study}.replicas = {spec['replicas']}: run {name} would need seed "
+                    f"config key studies.{study}.replicas = {spec.get('replicas', 1)}: run {name} would need seed "
                     f"{params['seed']}; allowed: seed + replicas - 1 <= {MAX_SEED}")
             scene = Scene(study=study, name=name, engine=spec.get("engine", config["engine"]), **params)
             _physics_checks(scene, f"config key studies.{study} run {name}: ")
