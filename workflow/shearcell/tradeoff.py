@@ -17,8 +17,8 @@ status                          -      ok, or the status of its first failed rep
                                        ("unstable (k of n)"): no errors then
 noise_basis                     -      how the noise columns were found: ``replica
                                        scatter (n seeds)`` or ``block errors`` (the two
-                                       settings' standard errors combined), or ``paired
-                                       (n seeds)`` (see below)
+                                       settings' standard errors combined), ``mixed``
+                                       (one of each), or ``paired (n seeds)`` (see below)
 cost_s                          s      wall time of the simulation one run stands for
                                        (median over the replicas)
 cost_basis                      -      ``measured`` (its own engine run), ``until`` (the
@@ -305,7 +305,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
             "status": "ok",
             "noise_basis": (f"paired ({len(st.runs)} seeds)" if paired else
                             f"replica scatter ({len(st.runs)} seeds)" if st.by_scatter and ref.by_scatter
-                            else "block errors"),
+                            else "mixed" if st.by_scatter or ref.by_scatter else "block errors"),
             "cost_s": st.cost, "cost_basis": st.basis, "speedup": ref.cost / st.cost,
             "atom_steps": st.steps, "speedup_steps": ref.steps / st.steps,
             "atom_steps_per_s": float(np.median([r.meta["atom_steps_per_s"] for r in st.runs])),
