@@ -62,15 +62,18 @@ def killed_and_resumed(request, tmp_path_factory):
     proc.wait()
     assert len(resume.restart_files(killed)) >= 3, "the run ended before it could be killed"
     assert not (killed / "atoms.dump").exists() and (killed / "atoms.dump.part").exists()
-    killed_at = resume.restart_files(killed)[0][0]
+    killed_at, newest = resume.restart_files(killed)[0]
+    # a kill can land while the newest restart file is being written: cut it in
+    # half so that every run of this test takes the fall-back to the one before
+    newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
     meta = _run(killed, kw, engine)
-    assert "cannot resume" not in (killed / "simulate.log").read_text()
+    assert (killed / "simulate.log").read_text().count("cannot resume") == 1
     return whole, killed, killed_at, meta, scene
 
 
 def test_resumed_run_continues_from_its_restart(killed_and_resumed):
     whole, killed, killed_at, meta, _ = killed_and_resumed
-    assert 0 < meta["resumed_from_step"] <= killed_at
+    assert 0 < meta["resumed_from_step"] < killed_at  # from the restart before the cut one
     steps = [s for s, _, _ in read_frames(killed / "atoms.dump")]
     assert steps == [s for s, _, _ in read_frames(whole / "atoms.dump")]  # no frame lost or repeated
     assert [s for s, _, _ in read_frames(killed / "contacts.dump")] == steps
