@@ -233,6 +233,13 @@ def _linearised_errors(snap: dict[str, np.ndarray], inv: dict[str, np.ndarray]) 
             "deviatoric_fraction": stats.block_mean(f_lin).error}
 
 
+def _profile_weights(profile: stats.MeanError) -> tuple[np.ndarray, np.ndarray]:
+    """Bins of a torque profile that have an error bar, and their weights ``1 / err^2``."""
+    e = profile.error
+    good = np.isfinite(profile.mean) & np.isfinite(e) & (e > 0)
+    return good, 1.0 / e[good] ** 2
+
+
 def gap_torque(samples: np.ndarray, profile: stats.MeanError) -> stats.MeanError | None:
     """The torque carried across the gap: the weighted mean of the torque profile over the bins.
 
@@ -249,11 +256,9 @@ def gap_torque(samples: np.ndarray, profile: stats.MeanError) -> stats.MeanError
     MeanError or None
         None when fewer than two bins have an error bar.
     """
-    e = profile.error
-    good = np.isfinite(profile.mean) & np.isfinite(e) & (e > 0)
+    good, wt = _profile_weights(profile)
     if good.sum() < 2:
         return None
-    wt = 1.0 / e[good] ** 2
     return stats.block_mean(samples[:, good] @ wt / wt.sum())
 
 
@@ -267,8 +272,8 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     it sets ``profile_mean_err`` (without it the bins are taken as independent,
     which understates the error).
     """
-    p, e = profile.mean, profile.error
-    good = np.isfinite(p) & np.isfinite(e) & (e > 0)
+    p = profile.mean
+    good, wt = _profile_weights(profile)
     out: dict[str, Any] = {
         "torque_inner": float(inner.mean), "torque_inner_err": float(inner.error),
         "torque_outer": float(outer.mean), "torque_outer_err": float(outer.error),
@@ -276,7 +281,6 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     }
     reasons = []
     if good.sum() >= 2:
-        wt = 1.0 / e[good] ** 2
         mu = float(np.sum(wt * p[good]) / wt.sum())
         dof = int(good.sum() - 1)
         chi2 = float(np.sum(wt * (p[good] - mu) ** 2)) / dof

@@ -212,30 +212,29 @@ class Setting:
         self.x = bins[0]["x_over_d"].to_numpy()
         self.each: dict[str, np.ndarray] = {}
 
-        def combine(key: str, values: np.ndarray, errors: np.ndarray) -> tuple[Any, Any, Any]:
+        def combine(key: str, values: np.ndarray, errors: np.ndarray) -> tuple[Any, Any, Any, Any]:
+            """(mean, the error used, block error propagated, replica scatter) of one quantity."""
             self.each[key] = values
-            m, e, sc = stats.replica_mean(values, errors)
-            return m, (sc if self.by_scatter else e), e
+            m, block, scatter = stats.replica_mean(values, errors)
+            return m, (scatter if self.by_scatter else block), block, scatter
 
         def per_bin(col: str) -> tuple[np.ndarray, np.ndarray]:
-            m, err, _ = combine(col, np.stack([b[col].to_numpy() for b in bins]),
-                                np.stack([b[col + "_err"].to_numpy() for b in bins]))
+            m, err, _, _ = combine(col, np.stack([b[col].to_numpy() for b in bins]),
+                                   np.stack([b[col + "_err"].to_numpy() for b in bins]))
             return m, err
 
-        def scalar(key: str, pairs: list[tuple[float, float]]) -> tuple[float, float]:
-            m, err, _ = combine(key, np.array([p[0] for p in pairs], float), np.array([p[1] for p in pairs], float))
-            return float(m), float(err)
+        def scalar(key: str, pairs: list[tuple[float, float]]) -> tuple[float, float, float, float]:
+            out = combine(key, np.array([p[0] for p in pairs], float), np.array([p[1] for p in pairs], float))
+            return tuple(float(v) for v in out)
 
         self.profile = per_bin("deviatoric_fraction")
         self.velocity = per_bin("u_theta_norm")
-        traces = [_mean_trace(r) for r in runs]
-        self.trace = scalar("trace", traces)
-        _, block, scatter = stats.replica_mean(self.each["trace"], np.array([t[1] for t in traces]))
-        self.trace_block, self.trace_scatter = float(block), float(scatter)
+        mean, err, self.trace_block, self.trace_scatter = scalar("trace", [_mean_trace(r) for r in runs])
+        self.trace = (mean, err)
         balance = [r.summary["torque_balance"] for r in runs]
-        self.torque = scalar("torque", [(b["torque_inner"], b["torque_inner_err"]) for b in balance])
+        self.torque = scalar("torque", [(b["torque_inner"], b["torque_inner_err"]) for b in balance])[:2]
         self.gap = scalar("gap", [(b.get("profile_mean", np.nan), b.get("profile_mean_err", np.nan))
-                                  for b in balance])
+                                  for b in balance])[:2]
         costs = [_cost(r) for r in runs]
         self.cost = float(np.median([c[0] for c in costs]))
         self.steps = float(np.median([c[1] for c in costs]))
