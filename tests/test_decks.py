@@ -118,3 +118,17 @@ def test_unknown_engine_and_inertia_rejected():
         render_deck(make_scene().__class__(**{**base, "engine": "lammps\nshell ls"}))
     with pytest.raises(DeckError, match="inertia"):
         render_deck(make_scene().__class__(**{**base, "inertia": "cube"}))
+
+
+@pytest.mark.parametrize("engine", ["lammps", "liggghts"])
+def test_every_step_ring_torques_only_with_stress_output(engine):
+    kw = {"engine": engine, "inertia": "disc" if engine == "liggghts" else "sphere"}
+    deck = render_deck(make_scene(**kw))
+    assert re.search(r"^fix\s+ring_torque all ave/time 1 \$\{n_sample\} \$\{n_sample\} "
+                     r"c_ring_torque\[1\] c_ring_torque\[2\] file ring_torque.dat.part$", deck, re.M)
+    # a resumed segment writes its own file (fix ave/time cannot append in LIGGGHTS)
+    assert "file ring_torque.dat.resumed.part" in render_deck(make_scene(**kw), resume=True)
+    mono = render_deck(make_scene(engine=engine, mode="monolayer"))
+    assert re.search(r"c_ring_torque\[3\] file ring_torque.dat.part$", mono, re.M) and "v_tz_wall_base" in mono
+    for outputs in ("motion", "none"):
+        assert "ring_torque" not in render_deck(make_scene(**kw), outputs=outputs)

@@ -1,5 +1,6 @@
 """Real LAMMPS runs on tiny decks: snapshots, the two stress routes, errors."""
 
+import os
 import shutil
 
 import numpy as np
@@ -132,3 +133,48 @@ def test_two_mpi_ranks_give_the_same_bins(tiny_run, tmp_path):
     err = np.hypot(b1["sigma_T_err"], b2["sigma_T_err"]).fillna(0) + 1e-6 * b1["sigma_T"].abs().max()
     assert (np.abs(b1["sigma_T"] - b2["sigma_T"]) <= 3 * err).all()
     assert len(next(two.frames()).contacts) == len(next(one.frames()).contacts)
+
+
+ENGINES = ["lammps", pytest.param("liggghts", marks=pytest.mark.skipif(
+    shutil.which("liggghts") is None and not os.environ.get("CI"), reason="LIGGGHTS not installed"))]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_every_step_ring_torques_are_the_dumped_contacts_torques(engine, tmp_path):
+    """With a snapshot at every step, ring_torque.dat must equal the torque of the dumped ring contacts.
+
+    This pins the deck's torque formula (LAMMPS: the contact point of the wall
+    fix; LIGGGHTS: R x / |x| on the ring) to the one the reader applies to the dump.
+    """
+    from conftest import TINY, make_scene, run_scene
+
+    kw = {**TINY, "time": 0.004, "transient": 0.0, "engine": engine,
+          "inertia": "disc" if engine == "liggghts" else "sphere"}
+    kw["sample_interval"] = make_scene(**kw).timestep
+    run = load_run(run_scene(make_scene(**kw), tmp_path / "run"))
+    table = engines.read_ring_torques(run.path / "ring_torque.dat", run.scene.timestep).set_index("step")
+    seen = 0
+    for frame in run.frames():
+        step = round(frame.time / run.scene.timestep)
+        if step == 0:
+            continue
+        wl = frame.walls
+        tz = (wl["cx"] * wl["fy"] - wl["cy"] * wl["fx"]).to_numpy()
+        for code, col in ((0, "torque_inner"), (1, "torque_outer")):
+            snap = tz[wl["wall"].to_numpy() == code].sum()
+            # (fix ave/time writes 6 significant digits)
+            assert table.loc[step, col] == pytest.approx(snap, rel=1e-5, abs=1e-9), (step, col)
+            seen += snap != 0
+    assert seen > 20  # enough steps with a ring contact
+    # every third snapshot: the mean of the three steps since the previous one
+    times = np.array([f.time for f in run.frames()])[::3]
+    coarse = run.ring_torques(times)
+    assert np.isnan(coarse["torque_inner"].iloc[0])
+    steps = np.rint(times / run.scene.timestep).astype(int)
+    assert_allclose(coarse["torque_inner"].iloc[1:],
+                    [table.loc[s - 2:s, "torque_inner"].mean() for s in steps[1:]], rtol=1e-12)
+    # the analysis reads them and says so
+    _, ts, summary = analyse(run)
+    assert summary["torque_balance"]["ring_torques_from"] == "every step"
+    assert_allclose(ts["torque_inner"].iloc[1:],
+                    [table.loc[round(t / run.scene.timestep), "torque_inner"] for t in ts["time"].iloc[1:]])

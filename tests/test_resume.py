@@ -8,6 +8,7 @@ import sys
 import time
 
 import numpy as np
+from numpy.testing import assert_array_equal
 import pytest
 
 from shearcell import engines, load_run, resume
@@ -78,6 +79,14 @@ def test_resumed_run_continues_from_its_restart(killed_and_resumed):
     assert steps == [s for s, _, _ in read_frames(whole / "atoms.dump")]  # no frame lost or repeated
     assert [s for s, _, _ in read_frames(killed / "contacts.dump")] == steps
     assert not resume.restart_files(killed) and not (killed / "atoms.dump.part").exists()
+    # the every-step ring torques: one row per snapshot interval, none lost or repeated,
+    # those before the restart as in the uninterrupted run
+    t_whole, t_killed = (np.loadtxt(d / resume.TORQUE_FILE, ndmin=2) for d in (whole, killed))
+    assert_array_equal(t_killed[:, 0], t_whole[:, 0])
+    assert_array_equal(t_whole[:, 0], steps[1:])
+    before = t_whole[:, 0] <= meta["resumed_from_step"]
+    assert before.sum() >= 2 and np.array_equal(t_killed[before], t_whole[before])
+    assert not list(killed.glob("ring_torque*.part"))
     banners = [l for l in (killed / "log.lammps").read_text().splitlines()
                if l.startswith(("LAMMPS (", "LIGGGHTS ("))]
     assert len(banners) >= 2  # one per segment
@@ -120,3 +129,19 @@ def test_unreadable_restart_falls_back(tmp_path):
     meta = _run(run_dir, kw)
     assert meta["resumed_from_step"] == 0
     assert "cannot resume from restart.100.bin" in (run_dir / "simulate.log").read_text()
+
+
+def test_torque_table_of_a_resumed_segment_is_joined_and_cut(tmp_path):
+    """Rows up to the restart step stay; a resumed segment's rows are appended, its header dropped."""
+    head = "# Time-averaged data for fix ring_torque\n# TimeStep c_ring_torque[1] c_ring_torque[2]\n"
+    part = tmp_path / (resume.TORQUE_FILE + resume.PART)
+    resumed = tmp_path / (resume.TORQUE_FILE + resume.RESUMED + resume.PART)
+    part.write_text(head + "10 1 -1\n20 2 -2\n30 3 -3\n")
+    resumed.write_text(head + "40 4 -4\n50 5 -5\n")
+    resume.prepare_resume(tmp_path, 40)  # a second kill: resume again from step 40
+    assert not resumed.exists()
+    assert part.read_text() == head + "10 1 -1\n20 2 -2\n30 3 -3\n40 4 -4\n"
+    resumed.write_text(head + "50 5 -5\n")
+    resume.finish(tmp_path)
+    assert (tmp_path / resume.TORQUE_FILE).read_text() == head + "".join(f"{k}0 {k} -{k}\n" for k in range(1, 6))
+    assert not part.exists() and not resumed.exists()

@@ -20,6 +20,7 @@ import numpy as np
 
 from . import __version__, atomic, contact
 from .packing import Packing, initial_velocities, pack
+from .resume import PART, RESUMED, TORQUE_FILE
 from .scene import Scene
 
 DECKS_DIR = Path(__file__).resolve().parents[2] / "decks"
@@ -122,6 +123,11 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     base = {"lammps": ["wall_base"], "liggghts": ["wall_floor", "wall_lid"]}[choice(scene.engine, "engine",
                                                                                tuple(TEMPLATES))]
     values["walls"] = ["wall_in", "wall_out"] + (base if values["monolayer"] else [])
+    # the every-step ring torques: inner, outer and (monolayer) floor and lid
+    # together as one "wall_base" column; the file a resumed run writes is kept
+    # apart until shearcell.resume joins them
+    values["torque_walls"] = ["wall_in", "wall_out"] + (["wall_base"] if values["monolayer"] else [])
+    values["torque_file"] = TORQUE_FILE + (RESUMED if resume else "") + PART
     # LIGGGHTS's friction per pair of material types (deck variables, fixed names):
     # particles 1, inner ring 2, outer ring 3, floor and lid 4 (monolayer only)
     partners = ["${mu}", "${mu_in}", "${mu_out}"] + (["${mu_base}"] if values["monolayer"] else [])

@@ -390,6 +390,36 @@ def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float,
     return _read(run_dir, timestep, walls_of, contacts_of, (12, 26))
 
 
+def read_ring_torques(path: str | Path, timestep: float) -> pd.DataFrame | None:
+    """The every-step ring torques a deck with stress output writes (``ring_torque.dat``).
+
+    Both engines write it with ``fix ave/time``: one row per snapshot interval,
+    the time step at its end and the mean over its steps of the z torque of the
+    inner ring, the outer ring and (monolayer mode) floor and lid together on
+    the particles.
+
+    Returns
+    -------
+    pandas.DataFrame or None
+        ``step, time [s], torque_inner, torque_outer, torque_base [N m]``
+        (``torque_base`` 0 in 2D); None when the file is missing.
+    """
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        v = np.loadtxt(path, comments="#", ndmin=2)
+    except ValueError as exc:
+        raise DumpError(f"{path}: not a ring-torque table ({exc})") from None
+    if v.size == 0:
+        v = np.zeros((0, 3))
+    if v.shape[1] not in (3, 4):
+        raise DumpError(f"{path}: expected 3 or 4 columns (step, inner, outer[, base]), found {v.shape[1]}")
+    steps = v[:, 0].astype(np.int64)
+    return pd.DataFrame({"step": steps, "time": steps * timestep, "torque_inner": v[:, 1],
+                         "torque_outer": v[:, 2], "torque_base": v[:, 3] if v.shape[1] == 4 else 0.0})
+
+
 def frames(scene, run_dir: str | Path) -> Iterator[Frame]:
     """Frames of a run of ``scene`` in ``run_dir``, read with its engine's reader."""
     if scene.engine == "liggghts":

@@ -7,7 +7,9 @@ Snakemake output, so a killed job leaves them in place. When the job runs
 again with the same deck, the runner truncates the partial dumps to the frames
 before the newest restart and resumes from it; when it ends well the parts are
 renamed to their final names, the log segments joined into ``log.lammps`` and
-the restart files removed. A different deck (any parameter changed) discards
+the restart files removed. The every-step ring torques (``ring_torque.dat``, a
+table the engine cannot append to) go to a separate file in a resumed segment,
+``ring_torque.dat.resumed.part``, joined to the first at the next resume or at the end. A different deck (any parameter changed) discards
 the old parts and starts over.
 """
 
@@ -21,6 +23,10 @@ from . import atomic
 
 DUMPS = ("atoms.dump", "contacts.dump")
 PART = ".part"
+#: Every-step ring torques, one row per snapshot interval (fix ave/time).
+TORQUE_FILE = "ring_torque.dat"
+#: Suffix (before PART) of the torque file a resumed segment writes.
+RESUMED = ".resumed"
 DIGEST_FILE = "restart.deck.sha256"
 _RESTART = re.compile(r"^restart\.(\d+)\.bin$")
 _SEGMENT = re.compile(r"^log\.lammps\.part(\d+)$")
@@ -51,7 +57,7 @@ def clear(run_dir: Path) -> None:
     run_dir = Path(run_dir)
     for _, p in restart_files(run_dir) + _segments(run_dir):
         p.unlink()
-    for name in DUMPS:
+    for name in DUMPS + (TORQUE_FILE, TORQUE_FILE + RESUMED):
         (run_dir / (name + PART)).unlink(missing_ok=True)
     (run_dir / DIGEST_FILE).unlink(missing_ok=True)
 
@@ -83,11 +89,38 @@ def truncate_dump(path: Path, step: int) -> None:
     atomic.write_text(path, "".join("ITEM: TIMESTEP\n" + c for c in keep))
 
 
+def _join_torques(run_dir: Path) -> None:
+    """Append the rows of a resumed segment's torque file to the run's, and remove it."""
+    resumed = run_dir / (TORQUE_FILE + RESUMED + PART)
+    if not resumed.exists():
+        return
+    part = run_dir / (TORQUE_FILE + PART)
+    rows = [line for line in resumed.read_text().splitlines(keepends=True) if not line.startswith("#")]
+    atomic.write_text(part, (part.read_text() if part.exists() else "") + "".join(rows))
+    resumed.unlink()
+
+
+def truncate_table(path: Path, step: int) -> None:
+    """Keep the comment lines of a fix ave/time table and its rows up to ``step``.
+
+    A row at step s averages the steps before it, which the restart file of step
+    s has seen; the resumed run writes the next row at s + n_sample.
+    """
+    path = Path(path)
+    if not path.exists():
+        return
+    keep = [line for line in path.read_text().splitlines(keepends=True)
+            if line.startswith("#") or (line.split() and line.split()[0].isdigit() and int(line.split()[0]) <= step)]
+    atomic.write_text(path, "".join(keep))
+
+
 def prepare_resume(run_dir: Path, step: int) -> None:
-    """Cut the partial dumps and log segments back to ``step`` before resuming from it."""
+    """Cut the partial dumps, the torque table and log segments back to ``step`` before resuming from it."""
     run_dir = Path(run_dir)
     for name in DUMPS:
         truncate_dump(run_dir / (name + PART), step)
+    _join_torques(run_dir)
+    truncate_table(run_dir / (TORQUE_FILE + PART), step)
     for start, p in _segments(run_dir):
         if start >= step:
             p.unlink()
@@ -96,7 +129,8 @@ def prepare_resume(run_dir: Path, step: int) -> None:
 def finish(run_dir: Path) -> None:
     """Rename the parts to their final names, join the log segments, drop the restart files."""
     run_dir = Path(run_dir)
-    for name in DUMPS:
+    _join_torques(run_dir)
+    for name in DUMPS + (TORQUE_FILE,):
         part = run_dir / (name + PART)
         if part.exists():
             part.replace(run_dir / name)

@@ -6,6 +6,7 @@ Layout of a run directory (written by the workflow)::
     deck.lmp        the rendered deck;  atoms.data  the initial packing
     log.lammps      engine log;  run.json  engine version, timings, commit
     atoms.dump      per-atom snapshots;  contacts.dump  pair contacts
+    ring_torque.dat ring torques averaged over every step between snapshots
     bins.csv        radial bin table;  timeseries.csv  domain averages per snapshot
     summary.json    analysis parameters, steady-state start, torque balance, spikes
     shared.json     only in a run that reuses an identical run's simulation:
@@ -23,9 +24,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .engines import Frame
+from .engines import Frame, read_ring_torques
 from .engines import frames as read_frames
 from .config import scene_defaults
+from .resume import TORQUE_FILE
 from .scene import ANALYSIS_KEYS, Scene
 from .stress import engine_moments, force_moments
 
@@ -121,6 +123,40 @@ class Run:
                 return
             if k % stride == 0:
                 yield frame
+
+    def ring_torques(self, times: np.ndarray) -> pd.DataFrame | None:
+        """Every-step mean ring torques over the interval up to each analysed snapshot.
+
+        Parameters
+        ----------
+        times : numpy.ndarray
+            Times of the analysed snapshots [s] (those :meth:`frames` yields), increasing.
+
+        Returns
+        -------
+        pandas.DataFrame or None
+            One row per snapshot: ``torque_inner, torque_outer, torque_base`` [N m],
+            the z torque of each ring (and of floor and lid) on the particles
+            averaged over every step after the previous snapshot up to this one
+            (NaN for the first); None for a run without ``ring_torque.dat``
+            (decks before shearcell 0.3.0, or without stress output).
+        """
+        table = read_ring_torques(self.data_path / TORQUE_FILE, self.scene.timestep)
+        if table is None:
+            return None
+        times = np.asarray(times, float)
+        t = table["time"].to_numpy()
+        tol = 1e-6 * self.scene.timestep
+        # row k of the table belongs to the first snapshot at or after it
+        slot = np.searchsorted(times + tol, t, side="left")
+        keep = (slot > 0) & (slot < times.size)
+        out = {}
+        for col in ("torque_inner", "torque_outer", "torque_base"):
+            total = np.bincount(slot[keep], table[col].to_numpy()[keep], minlength=times.size)
+            count = np.bincount(slot[keep], minlength=times.size)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                out[col] = np.where(count > 0, total / count, np.nan)
+        return pd.DataFrame(out)
 
     def snapshots(self, route: str = "auto") -> Iterator[tuple[float, pd.DataFrame]]:
         """Yield ``(time [s], DataFrame)`` per snapshot.

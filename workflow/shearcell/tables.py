@@ -49,11 +49,14 @@ their errors by the delta method on the per-snapshot series.
 0.4 s moving averages ``sigma_D_ma, sigma_T_ma`` (thesis fig 4.1),
 ``kinetic_energy [J]`` (translation + rotation), ``n_contacts``,
 ``n_wall_contacts``, ``torque_inner, torque_outer, torque_base [N m]`` (z torque of
-each ring, and of floor and lid, on the particles about the axis), ``steady`` (1 for the snapshots averaged),
-``spike`` (1 for flagged spikes).
+each ring, and of floor and lid, on the particles about the axis: the mean over
+every step since the previous snapshot, from ``ring_torque.dat``, NaN at the
+first snapshot; from the snapshot's own wall contacts for runs without that
+file), ``steady`` (1 for the snapshots averaged), ``spike`` (1 for flagged spikes).
 
 ``summary.json``: the analysis parameters, the detected steady-state start and
-the cut used, the torque balance (ring torques with errors, their ratio, the
+the cut used, the torque balance (ring torques with errors and where they came
+from, ``ring_torques_from``: ``every step`` or ``snapshots``, their ratio, the
 torque carried across the gap ``profile_mean`` with the error of its own block
 averages, the spread and chi^2/dof of the torque profile, a verdict with
 reasons), the spikes
@@ -377,6 +380,11 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     snap = bin_stress(m_all, areas, h)
     ts = pd.DataFrame(rows)
     t = ts["time"].to_numpy()
+    # the ring torques from every step (ring_torque.dat) where the deck wrote
+    # them: the snapshots' own are a rare-event sample next to a dilute layer
+    every_step = run.ring_torques(t)
+    if every_step is not None:
+        ts[["torque_inner", "torque_outer", "torque_base"]] = every_step.to_numpy()
     ts.insert(1, "sigma_D", snap["sigma_D"] @ areas / areas.sum())
     ts.insert(2, "sigma_T", snap["sigma_T"] @ areas / areas.sum())
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -436,9 +444,10 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     base_inside = -(np.cumsum(base_b, axis=1) - 0.5 * base_b)
     profile_snap = TORQUE_SIGN * 2 * np.pi * r_mid**2 * h * (steady["sigma_rt"] + k_rt_snap) + base_inside
     profile = stats.block_mean(profile_snap)
-    inner = stats.block_mean(ts["torque_inner"].to_numpy()[idx])
-    outer = stats.block_mean(ts["torque_outer"].to_numpy()[idx])
-    base = stats.block_mean(ts["torque_base"].to_numpy()[idx]) if scene.monolayer else None
+    rings = idx[np.isfinite(ts["torque_inner"].to_numpy()[idx])]  # the first interval has no every-step mean
+    inner = stats.block_mean(ts["torque_inner"].to_numpy()[rings])
+    outer = stats.block_mean(ts["torque_outer"].to_numpy()[rings])
+    base = stats.block_mean(ts["torque_base"].to_numpy()[rings]) if scene.monolayer else None
     late = i_steady >= 0.45 * t.size
 
     u_norm = u.mean / scene.ring_speed
@@ -472,7 +481,8 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         "steady_state_start": t_steady, "steady_state_start_ke": float(t[i_steady_ke]), "cut": float(t_cut),
         "cut_method": scene.transient_method,
         "n_eff_median": float(np.nanmedian(trace_stats.n_eff)),
-        "torque_balance": torque_balance(profile, inner, outer, late, base, gap_torque(profile_snap, profile)),
+        "torque_balance": {**torque_balance(profile, inner, outer, late, base, gap_torque(profile_snap, profile)),
+                           "ring_torques_from": "snapshots" if every_step is None else "every step"},
         "spikes": spike_list,
         "shear_band_width_d": shear_band_width(x_over_d, u_norm),
         "shear_rate_tardos": scene.tardos_shear_rate,
