@@ -256,20 +256,25 @@ CAP = 0.6
 def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
     """Error against speed-up per setting (Pareto plot), error bars = the noise of each error.
 
-    Four panels: the L2 errors of the sigma_D/sigma_T and u_theta/(Omega R)
-    profiles, the relative error of sigma_T (raw; the stiffness-scaled one is in
-    the table) and that of the torque carried across the gap (the ring's own
-    torque, much noisier, is in the table), against the speed-up in atom-steps.
-    The settings on the Pareto front (none faster and more accurate) are joined.
+    Six panels, every error of the trade-off table: the L2 errors of the
+    sigma_D/sigma_T and u_theta/(Omega R) profiles, the relative errors of
+    sigma_T raw and stiffness-scaled, of the inner-ring torque (from every step
+    where the runs wrote ``ring_torque.dat``) and of the torque carried across
+    the gap, against the speed-up in atom-steps. The settings on the Pareto
+    front (none faster and more accurate) are joined.
     """
     from .tradeoff import pareto_front
 
     ok = table[table["status"] == "ok"]
+    ring = ("every step" if "torque_from" in ok and (ok["torque_from"] == "every step").all()
+            else "snapshots")
     panels = (("l2_profile", "l2_profile_noise", r"L2 error of $\sigma_D/\sigma_T$ profile"),
               ("l2_velocity", "l2_velocity_noise", r"L2 error of $u_\theta/\Omega R$ profile"),
-              ("sigma_T_rel", "sigma_T_rel_err", r"|error| of $\sigma_T$ (raw; table: also $\sigma_T/E$)"),
+              ("sigma_T_rel", "sigma_T_rel_err", r"|error| of $\sigma_T$"),
+              ("sigma_T_scaled_rel", "sigma_T_scaled_rel_err", r"|error| of $\sigma_T / E$ (stiffness-scaled)"),
+              ("torque_rel", "torque_rel_err", f"|error| of the inner-ring torque ({ring})"),
               ("torque_gap_rel", "torque_gap_rel_err", "|error| of the torque across the gap"))
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8))
     for ax, (col, noise, label) in zip(axes.flat, panels):
         x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[col].to_numpy()), ok[noise].to_numpy()
         for basis, marker in (("measured", "o"), ("until", "s"), ("shared", "^")):

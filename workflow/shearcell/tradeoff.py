@@ -45,8 +45,11 @@ sigma_T_err_scatter                    sigma_T: from the block averages propagat
                                        they agree when the block errors are honest
 sigma_T_scaled_rel(_err)        -      the same for sigma_T / E (stiffness-scaled: under
                                        volume control stresses scale with the stiffness)
-torque_rel, torque_rel_err      -      relative error of the inner-ring torque (the
-                                       ring's own contacts: noisy, few contacts carry it)
+torque_rel, torque_rel_err      -      relative error of the inner-ring torque: its mean
+                                       over every step (``ring_torque.dat``) where the runs
+                                       wrote it, else from the snapshots' ring contacts
+                                       (a rare-event sample: few snapshots catch one)
+torque_from                     -      ``every step`` or ``snapshots``: which of the two
 torque_gap_rel(_err)            -      relative error of the torque carried across the
                                        gap (summary's profile_mean: the weighted mean of
                                        the torque profile, equal to the ring torque in a
@@ -235,6 +238,8 @@ class Setting:
         self.torque = scalar("torque", [(b["torque_inner"], b["torque_inner_err"]) for b in balance])[:2]
         self.gap = scalar("gap", [(b.get("profile_mean", np.nan), b.get("profile_mean_err", np.nan))
                                   for b in balance])[:2]
+        sources = {b.get("ring_torques_from", "snapshots") for b in balance}
+        self.torque_from = sources.pop() if len(sources) == 1 else "mixed"
         costs = [_cost(r) for r in runs]
         self.cost = float(np.median([c[0] for c in costs]))
         self.steps = float(np.median([c[1] for c in costs]))
@@ -315,7 +320,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
             "sigma_T_rel": t_rel, "sigma_T_rel_err": t_err,
             "sigma_T_err_block": st.trace_block / st.trace[0], "sigma_T_err_scatter": st.trace_scatter / st.trace[0],
             "sigma_T_scaled_rel": ts_rel, "sigma_T_scaled_rel_err": ts_err,
-            "torque_rel": q_rel, "torque_rel_err": q_err,
+            "torque_rel": q_rel, "torque_rel_err": q_err, "torque_from": st.torque_from,
             "torque_gap_rel": g_rel, "torque_gap_rel_err": g_err,
         })
     out = pd.DataFrame(rows)
