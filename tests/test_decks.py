@@ -121,10 +121,11 @@ def test_unknown_engine_and_inertia_rejected():
 
 
 @pytest.mark.parametrize("engine", ["lammps", "liggghts"])
-def test_every_step_ring_torques_only_with_stress_output(engine):
+def test_ring_torques_only_with_stress_output(engine):
     kw = {"engine": engine, "inertia": "disc" if engine == "liggghts" else "sphere"}
     deck = render_deck(make_scene(**kw))
-    assert re.search(r"^fix\s+ring_torque all ave/time 1 \$\{n_sample\} \$\{n_sample\} "
+    assert re.search(r"^variable n_torque\s+equal 12 ", deck, re.M) and re.search(r"^variable n_tq_rep\s+equal 375 ", deck, re.M)
+    assert re.search(r"^fix\s+ring_torque all ave/time \$\{n_torque\} \$\{n_tq_rep\} \$\{n_sample\} "
                      r"c_ring_torque\[1\] c_ring_torque\[2\] file ring_torque.dat.part$", deck, re.M)
     # a resumed segment writes its own file (fix ave/time cannot append in LIGGGHTS)
     assert "file ring_torque.dat.resumed.part" in render_deck(make_scene(**kw), resume=True)

@@ -140,41 +140,63 @@ ENGINES = ["lammps", pytest.param("liggghts", marks=pytest.mark.skipif(
 
 
 @pytest.mark.parametrize("engine", ENGINES)
-def test_every_step_ring_torques_are_the_dumped_contacts_torques(engine, tmp_path):
-    """With a snapshot at every step, ring_torque.dat must equal the torque of the dumped ring contacts.
+def test_ring_torque_table_holds_the_dumped_contacts_torques(engine, tmp_path):
+    """With one torque sample per snapshot, ring_torque.dat must equal the torque of the dumped ring contacts.
 
     This pins the deck's torque formula (LAMMPS: the contact point of the wall
-    fix; LIGGGHTS: R x / |x| on the ring) to the one the reader applies to the dump.
+    fix; LIGGGHTS: R x / (R +- r) on the ring, exact up to the overlap) to the
+    one the reader applies to the dump.
     """
     from conftest import TINY, make_scene, run_scene
 
     kw = {**TINY, "time": 0.004, "transient": 0.0, "engine": engine,
           "inertia": "disc" if engine == "liggghts" else "sphere"}
     kw["sample_interval"] = make_scene(**kw).timestep
-    run = load_run(run_scene(make_scene(**kw), tmp_path / "run"))
-    table = engines.read_ring_torques(run.path / "ring_torque.dat", run.scene.timestep).set_index("step")
+    scene = make_scene(**kw)
+    assert scene.sample_every == scene.torque_every == 1
+    run = load_run(run_scene(scene, tmp_path / "run"))
+    table = engines.read_ring_torques(run.path / "ring_torque.dat", scene.timestep).set_index("step")
+    assert (np.diff(table.index) == scene.sample_every).all()
     seen = 0
     for frame in run.frames():
-        step = round(frame.time / run.scene.timestep)
+        step = round(frame.time / scene.timestep)
         if step == 0:
             continue
         wl = frame.walls
         tz = (wl["cx"] * wl["fy"] - wl["cy"] * wl["fx"]).to_numpy()
         for code, col in ((0, "torque_inner"), (1, "torque_outer")):
             snap = tz[wl["wall"].to_numpy() == code].sum()
-            # (fix ave/time writes 6 significant digits)
-            assert table.loc[step, col] == pytest.approx(snap, rel=1e-5, abs=1e-9), (step, col)
+            # fix ave/time writes 6 significant digits; LIGGGHTS's contact point is off by the overlap
+            assert table.loc[step, col] == pytest.approx(snap, rel=1e-3 if engine == "liggghts" else 1e-5,
+                                                         abs=1e-9), (step, col)
             seen += snap != 0
-    assert seen > 20  # enough steps with a ring contact
-    # every third snapshot: the mean of the three steps since the previous one
+    assert seen > 10  # enough snapshots with a ring contact
+    # every third snapshot: the mean of the rows since the previous one
     times = np.array([f.time for f in run.frames()])[::3]
     coarse = run.ring_torques(times)
     assert np.isnan(coarse["torque_inner"].iloc[0])
-    steps = np.rint(times / run.scene.timestep).astype(int)
+    steps = np.rint(times / scene.timestep).astype(int)
+    rows = table["torque_inner"]
     assert_allclose(coarse["torque_inner"].iloc[1:],
-                    [table.loc[s - 2:s, "torque_inner"].mean() for s in steps[1:]], rtol=1e-12)
+                    [rows[(rows.index > a) & (rows.index <= b)].mean() for a, b in zip(steps[:-1], steps[1:])],
+                    rtol=1e-12)
     # the analysis reads them and says so
     _, ts, summary = analyse(run)
     assert summary["torque_balance"]["ring_torques_from"] == "every step"
     assert_allclose(ts["torque_inner"].iloc[1:],
-                    [table.loc[round(t / run.scene.timestep), "torque_inner"] for t in ts["time"].iloc[1:]])
+                    [table.loc[round(t / scene.timestep), "torque_inner"] for t in ts["time"].iloc[1:]])
+
+
+def test_torque_stride_divides_the_snapshot_interval():
+    """About one sample per collision time, and the requested snapshot times kept where a divisor allows."""
+    from conftest import make_scene
+
+    # requested 0.05 s = 4497, 18736, 2248 and 1790 steps: no divisor of 4497 and 18736
+    # between n_res / 2 and n_res, so they become multiples of n_res
+    for kw, stride, every in (({"n_res": 12}, 12, 4500), ({"n_res": 50}, 50, 18750), ({"n_res": 6}, 4, 2248),
+                              ({"n_res": 12, "youngs_modulus": 6e7}, 10, 1790)):
+        scene = make_scene(sample_interval=0.05, **kw)
+        assert (scene.torque_every, scene.sample_every) == (stride, every), kw
+        assert abs(scene.sample_every - round(0.05 / scene.timestep)) <= scene.n_res / 2
+    fine = make_scene(sample_interval=make_scene().timestep * 5)  # closer than a collision: each sampled
+    assert (fine.torque_every, fine.sample_every) == (5, 5)

@@ -102,6 +102,8 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
         "time": scene.time,
         "sample_every": scene.sample_every,
         "sample_interval": scene.sample_interval,
+        "torque_every": scene.torque_every,
+        "torque_repeat": scene.sample_every // scene.torque_every,
         "thermo_every": max(1, scene.n_steps // THERMO_LINES),
         "skin": SKIN_FRACTION * scene.diameter,
         "restart_every": scene.sample_every * max(1, -(-scene.n_steps // (RESTARTS * scene.sample_every))),

@@ -165,9 +165,36 @@ class Scene:
         return self.sample_every * max(1, int(math.ceil(self.time / (self.sample_every * self.timestep) - 0.01)))
 
     @property
-    def sample_every(self) -> int:
-        """Steps between snapshots (at least 1)."""
+    def torque_every(self) -> int:
+        """Steps between the ring-torque samples the deck averages between snapshots.
+
+        About one sample per collision time (n_res steps): on the trade-off
+        cell, samples every 6, 12 and 24 steps gave the every-step mean ring
+        torques within 2 % (its error: 12 %), while the per-particle torque
+        variable costs 30-50 % of the engine's time if evaluated at every step
+        (docs/engines.md). It must divide the snapshot interval: the largest
+        divisor of the requested interval (in steps) between n_res / 2 and n_res
+        is taken, so that the snapshot times stay as requested; where none is,
+        n_res itself, and :attr:`sample_every` is rounded to a multiple of it
+        (by at most n_res / 2 steps). Snapshots closer than n_res steps are
+        each sampled once.
+        """
+        target = max(1, int(math.floor(self.n_res + 0.5)))
+        n = self._requested_sample_every
+        if n <= target:  # snapshots at least once per collision time: a sample at each
+            return n
+        fits = [k for k in range(target, (target + 1) // 2 - 1, -1) if n % k == 0]
+        return fits[0] if fits else target
+
+    @property
+    def _requested_sample_every(self) -> int:
         return max(1, int(round(self.sample_interval / self.timestep)))
+
+    @property
+    def sample_every(self) -> int:
+        """Steps between snapshots: the sampling interval in whole steps, a multiple of :attr:`torque_every`."""
+        k = self.torque_every
+        return k * max(1, int(round(self.sample_interval / (k * self.timestep))))
 
     @property
     def expected_particles(self) -> int:
@@ -216,6 +243,7 @@ class Scene:
             "restitution": self.restitution,
             "n_steps": self.n_steps,
             "sample_every": self.sample_every,
+            "torque_every": self.torque_every,
             "tardos_shear_rate": self.tardos_shear_rate,
             "small_diameter": self.small_diameter,
             "lid": self.lid,
