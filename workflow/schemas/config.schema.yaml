@@ -186,7 +186,10 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 0.05
-        description: Simulated time between snapshots (atom and contact dumps) [s].
+        description: >
+          Simulated time between snapshots (atom and contact dumps) [s]. In steps it is a
+          whole multiple of the ring-torque stride (about n_res steps, shearcell.scene.Scene.torque_every):
+          rounded by at most n_res/2 steps where no divisor fits.
       n_bins:
         type: integer
         minimum: 1
