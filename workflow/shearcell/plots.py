@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import textwrap
+
 from pathlib import Path
 from typing import Any
 
@@ -284,18 +286,19 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
         front = pareto_front(1 / x, y)
         order = np.argsort(x[front])
         ax.plot(x[front][order], y[front][order], "-", color="C3", lw=1, alpha=0.6, label="Pareto front")
-        for xi, yi, run in zip(x, y, ok["run"]):
-            ax.annotate(run, (xi, yi), fontsize=6, textcoords="offset points", xytext=(3, 3))
         ax.axhline(0.05, color="0.5", ls=":", lw=1)
         ax.set_xscale("log")
         # an outlier (a changed cell) must not flatten the rest: cap the axis, name what lies above
         top = min(float(np.nanmax(y + np.nan_to_num(e))) * 1.1, CAP)
         ax.set_ylim(min(0.0, float(np.nanmin(y - np.nan_to_num(e)))) - 0.02, top)
-        for xi, yi, run in zip(x, y, ok["run"]):
-            if yi > top:
-                ax.annotate(f"{run}: {yi:.2g} above", (xi, top), fontsize=6, color="C3", ha="center",
-                            va="top", textcoords="offset points", xytext=(0, -4),
-                            arrowprops={"arrowstyle": "->", "color": "C3"})
+        above = y > top
+        for xi, yi, run in zip(x[~above], y[~above], ok["run"][~above]):
+            ax.annotate(run, (xi, yi), fontsize=6, textcoords="offset points", xytext=(3, 3))
+        if above.any():  # marked at the edge, named and valued in one note
+            ax.plot(x[above], np.full(above.sum(), top), "^", color="C3", ms=6, clip_on=False)
+            names = ", ".join(f"{run} {yi:.3g}" for run, yi in zip(ok["run"][above], y[above]))
+            ax.text(0.02, 0.97, textwrap.fill(f"above the axis: {names}", 70), transform=ax.transAxes,
+                    fontsize=6, color="C3", va="top", bbox={"fc": "white", "ec": "none", "alpha": 0.8})
         ax.set_xlabel("speed-up over the reference (atom-steps) [-]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, which="both")
