@@ -182,7 +182,7 @@ def test_ring_torque_table_holds_the_dumped_contacts_torques(engine, tmp_path):
                     rtol=1e-12)
     # the analysis reads them and says so
     _, ts, summary = analyse(run)
-    assert summary["torque_balance"]["ring_torques_from"] == "every step"
+    assert summary["torque_balance"]["ring_torques_from"] == "ring_torque.dat"
     assert_allclose(ts["torque_inner"].iloc[1:],
                     [table.loc[round(t / scene.timestep), "torque_inner"] for t in ts["time"].iloc[1:]])
 

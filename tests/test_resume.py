@@ -79,7 +79,7 @@ def test_resumed_run_continues_from_its_restart(killed_and_resumed):
     assert steps == [s for s, _, _ in read_frames(whole / "atoms.dump")]  # no frame lost or repeated
     assert [s for s, _, _ in read_frames(killed / "contacts.dump")] == steps
     assert not resume.restart_files(killed) and not (killed / "atoms.dump.part").exists()
-    # the every-step ring torques: one row per snapshot interval, none lost or repeated,
+    # the ring-torque table: one row per snapshot interval, none lost or repeated,
     # those before the restart as in the uninterrupted run
     t_whole, t_killed = (np.loadtxt(d / resume.TORQUE_FILE, ndmin=2) for d in (whole, killed))
     assert_array_equal(t_killed[:, 0], t_whole[:, 0])

@@ -125,7 +125,7 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     base = {"lammps": ["wall_base"], "liggghts": ["wall_floor", "wall_lid"]}[choice(scene.engine, "engine",
                                                                                tuple(TEMPLATES))]
     values["walls"] = ["wall_in", "wall_out"] + (base if values["monolayer"] else [])
-    # the every-step ring torques: inner, outer and (monolayer) floor and lid
+    # the sampled ring torques: inner, outer and (monolayer) floor and lid
     # together as one "wall_base" column; the file a resumed run writes is kept
     # apart until shearcell.resume joins them
     values["torque_walls"] = ["wall_in", "wall_out"] + (["wall_base"] if values["monolayer"] else [])

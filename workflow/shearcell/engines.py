@@ -391,12 +391,12 @@ def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float,
 
 
 def read_ring_torques(path: str | Path, timestep: float) -> pd.DataFrame | None:
-    """The every-step ring torques a deck with stress output writes (``ring_torque.dat``).
+    """The ring torques a deck with stress output writes (``ring_torque.dat``).
 
     Both engines write it with ``fix ave/time``: one row per snapshot interval,
-    the time step at its end and the mean over its steps of the z torque of the
-    inner ring, the outer ring and (monolayer mode) floor and lid together on
-    the particles.
+    the time step at its end and the mean, over samples every
+    ``Scene.torque_every`` steps in it, of the z torque of the inner ring, the
+    outer ring and (monolayer mode) floor and lid together on the particles.
 
     Returns
     -------

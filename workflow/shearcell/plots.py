@@ -260,15 +260,15 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
 
     Six panels, every error of the trade-off table: the L2 errors of the
     sigma_D/sigma_T and u_theta/(Omega R) profiles, the relative errors of
-    sigma_T raw and stiffness-scaled, of the inner-ring torque (from every step
-    where the runs wrote ``ring_torque.dat``) and of the torque carried across
+    sigma_T raw and stiffness-scaled, of the inner-ring torque (from ``ring_torque.dat``
+    where the runs wrote it) and of the torque carried across
     the gap, against the speed-up in atom-steps. The settings on the Pareto
     front (none faster and more accurate) are joined.
     """
     from .tradeoff import pareto_front
 
     ok = table[table["status"] == "ok"]
-    ring = ("every step" if "torque_from" in ok and (ok["torque_from"] == "every step").all()
+    ring = ("ring_torque.dat" if "torque_from" in ok and (ok["torque_from"] == "ring_torque.dat").all()
             else "snapshots")
     panels = (("l2_profile", "l2_profile_noise", r"L2 error of $\sigma_D/\sigma_T$ profile"),
               ("l2_velocity", "l2_velocity_noise", r"L2 error of $u_\theta/\Omega R$ profile"),

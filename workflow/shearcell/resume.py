@@ -7,10 +7,11 @@ Snakemake output, so a killed job leaves them in place. When the job runs
 again with the same deck, the runner truncates the partial dumps to the frames
 before the newest restart and resumes from it; when it ends well the parts are
 renamed to their final names, the log segments joined into ``log.lammps`` and
-the restart files removed. The every-step ring torques (``ring_torque.dat``, a
-table the engine cannot append to) go to a separate file in a resumed segment,
-``ring_torque.dat.resumed.part``, joined to the first at the next resume or at the end. A different deck (any parameter changed) discards
-the old parts and starts over.
+the restart files removed. The ring-torque table (``ring_torque.dat``, which
+LIGGGHTS's fix ave/time cannot append to) goes to a separate file in a resumed
+segment, ``ring_torque.dat.resumed.part``, joined to the first at the next
+resume or at the end. A different deck (any parameter changed) discards the
+old parts and starts over.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from . import atomic
 
 DUMPS = ("atoms.dump", "contacts.dump")
 PART = ".part"
-#: Every-step ring torques, one row per snapshot interval (fix ave/time).
+#: Ring torques, one row per snapshot interval (fix ave/time).
 TORQUE_FILE = "ring_torque.dat"
 #: Suffix (before PART) of the torque file a resumed segment writes.
 RESUMED = ".resumed"

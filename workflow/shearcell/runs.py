@@ -6,7 +6,7 @@ Layout of a run directory (written by the workflow)::
     deck.lmp        the rendered deck;  atoms.data  the initial packing
     log.lammps      engine log;  run.json  engine version, timings, commit
     atoms.dump      per-atom snapshots;  contacts.dump  pair contacts
-    ring_torque.dat ring torques averaged over every step between snapshots
+    ring_torque.dat ring torques, mean over each snapshot interval (~one sample per collision)
     bins.csv        radial bin table;  timeseries.csv  domain averages per snapshot
     summary.json    analysis parameters, steady-state start, torque balance, spikes
     shared.json     only in a run that reuses an identical run's simulation:
@@ -125,7 +125,7 @@ class Run:
                 yield frame
 
     def ring_torques(self, times: np.ndarray) -> pd.DataFrame | None:
-        """Every-step mean ring torques over the interval up to each analysed snapshot.
+        """Mean ring torques over the interval up to each analysed snapshot (``ring_torque.dat``).
 
         Parameters
         ----------
@@ -137,7 +137,7 @@ class Run:
         pandas.DataFrame or None
             One row per snapshot: ``torque_inner, torque_outer, torque_base`` [N m],
             the z torque of each ring (and of floor and lid) on the particles
-            averaged over every step after the previous snapshot up to this one
+            averaged over the table's rows after the previous snapshot up to this one
             (NaN for the first); None for a run without ``ring_torque.dat``
             (decks before shearcell 0.3.0, or without stress output).
         """

@@ -50,13 +50,13 @@ their errors by the delta method on the per-snapshot series.
 ``kinetic_energy [J]`` (translation + rotation), ``n_contacts``,
 ``n_wall_contacts``, ``torque_inner, torque_outer, torque_base [N m]`` (z torque of
 each ring, and of floor and lid, on the particles about the axis: the mean over
-every step since the previous snapshot, from ``ring_torque.dat``, NaN at the
-first snapshot; from the snapshot's own wall contacts for runs without that
+the interval since the previous snapshot, sampled every ``Scene.torque_every``
+steps, from ``ring_torque.dat``, NaN at the first snapshot; from the snapshot's own wall contacts for runs without that
 file), ``steady`` (1 for the snapshots averaged), ``spike`` (1 for flagged spikes).
 
 ``summary.json``: the analysis parameters, the detected steady-state start and
 the cut used, the torque balance (ring torques with errors and where they came
-from, ``ring_torques_from``: ``every step`` or ``snapshots``, their ratio, the
+from, ``ring_torques_from``: ``ring_torque.dat`` or ``snapshots``, their ratio, the
 torque carried across the gap ``profile_mean`` with the error of its own block
 averages, the spread and chi^2/dof of the torque profile, a verdict with
 reasons), the spikes
@@ -380,11 +380,11 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     snap = bin_stress(m_all, areas, h)
     ts = pd.DataFrame(rows)
     t = ts["time"].to_numpy()
-    # the ring torques from every step (ring_torque.dat) where the deck wrote
-    # them: the snapshots' own are a rare-event sample next to a dilute layer
-    every_step = run.ring_torques(t)
-    if every_step is not None:
-        ts[["torque_inner", "torque_outer", "torque_base"]] = every_step.to_numpy()
+    # the ring torques sampled once per collision time (ring_torque.dat) where
+    # the deck wrote them: the snapshots' own are a rare-event sample next to a dilute layer
+    sampled = run.ring_torques(t)
+    if sampled is not None:
+        ts[["torque_inner", "torque_outer", "torque_base"]] = sampled.to_numpy()
     ts.insert(1, "sigma_D", snap["sigma_D"] @ areas / areas.sum())
     ts.insert(2, "sigma_T", snap["sigma_T"] @ areas / areas.sum())
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -444,7 +444,7 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
     base_inside = -(np.cumsum(base_b, axis=1) - 0.5 * base_b)
     profile_snap = TORQUE_SIGN * 2 * np.pi * r_mid**2 * h * (steady["sigma_rt"] + k_rt_snap) + base_inside
     profile = stats.block_mean(profile_snap)
-    rings = idx[np.isfinite(ts["torque_inner"].to_numpy()[idx])]  # the first interval has no every-step mean
+    rings = idx[np.isfinite(ts["torque_inner"].to_numpy()[idx])]  # the first snapshot has no interval mean
     inner = stats.block_mean(ts["torque_inner"].to_numpy()[rings])
     outer = stats.block_mean(ts["torque_outer"].to_numpy()[rings])
     base = stats.block_mean(ts["torque_base"].to_numpy()[rings]) if scene.monolayer else None
@@ -482,7 +482,7 @@ def analyse(run: Run) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
         "cut_method": scene.transient_method,
         "n_eff_median": float(np.nanmedian(trace_stats.n_eff)),
         "torque_balance": {**torque_balance(profile, inner, outer, late, base, gap_torque(profile_snap, profile)),
-                           "ring_torques_from": "snapshots" if every_step is None else "every step"},
+                           "ring_torques_from": "snapshots" if sampled is None else "ring_torque.dat"},
         "spikes": spike_list,
         "shear_band_width_d": shear_band_width(x_over_d, u_norm),
         "shear_rate_tardos": scene.tardos_shear_rate,

@@ -46,10 +46,10 @@ sigma_T_err_scatter                    sigma_T: from the block averages propagat
 sigma_T_scaled_rel(_err)        -      the same for sigma_T / E (stiffness-scaled: under
                                        volume control stresses scale with the stiffness)
 torque_rel, torque_rel_err      -      relative error of the inner-ring torque: its mean
-                                       over every step (``ring_torque.dat``) where the runs
-                                       wrote it, else from the snapshots' ring contacts
+                                       from ``ring_torque.dat`` (sampled once per collision
+                                       time) where the runs wrote it, else from the snapshots' ring contacts
                                        (a rare-event sample: few snapshots catch one)
-torque_from                     -      ``every step`` or ``snapshots``: which of the two
+torque_from                     -      ``ring_torque.dat`` or ``snapshots``: which of the two
 torque_gap_rel(_err)            -      relative error of the torque carried across the
                                        gap (summary's profile_mean: the weighted mean of
                                        the torque profile, equal to the ring torque in a
