@@ -200,3 +200,19 @@ def test_torque_stride_divides_the_snapshot_interval():
         assert abs(scene.sample_every - round(0.05 / scene.timestep)) <= scene.n_res / 2
     fine = make_scene(sample_interval=make_scene().timestep * 5)  # closer than a collision: each sampled
     assert (fine.torque_every, fine.sample_every) == (5, 5)
+
+
+def test_runs_without_a_torque_table_fall_back_to_the_snapshots(tiny_run, tmp_path):
+    """Runs of decks before shearcell 0.3.0 have no ring_torque.dat: the snapshots' ring contacts are used."""
+    for name in ("scene.json", "run.json", "atoms.dump", "contacts.dump"):
+        shutil.copy(tiny_run / name, tmp_path / name)
+    run = load_run(tmp_path, TINY_ANALYSIS)
+    assert run.ring_torques(np.array([0.0, 1.0])) is None
+    _, ts, summary = analyse(run)
+    assert summary["torque_balance"]["ring_torques_from"] == "snapshots"
+    assert np.isfinite(ts["torque_inner"]).all()
+    _, ts_new, new = analyse(load_run(tiny_run, TINY_ANALYSIS))
+    assert new["torque_balance"]["ring_torques_from"] == "ring_torque.dat" and np.isnan(ts_new["torque_inner"].iloc[0])
+    (tmp_path / "ring_torque.dat").write_text("# header\n10 1.0\n")
+    with pytest.raises(DumpError, match="expected 3 or 4 columns"):
+        run.ring_torques(np.array([0.0, 1.0]))
