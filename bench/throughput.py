@@ -8,8 +8,10 @@ Usage::
 Renders the standard-case scene (thesis table 4.1) for a short simulated time
 with each output level of ``shearcell.decks.OUTPUTS`` — ``stress`` (what the
 pipeline runs), ``motion`` (atom positions only) and ``none`` (bare physics) —
-runs each ``--repeats`` times serially with LAMMPS, and prints the median
-atom-steps/s, its ratio to the bare deck, and the analysis time per snapshot
+runs each ``--repeats`` times serially with ``--engine``, and prints the median
+atom-steps/s with its range, its ratio to the bare deck (of the medians, and
+the median and range of each repeat's ratio to the bare run beside it), and
+the analysis time per snapshot
 next to the simulation time per snapshot. The machine is shared: medians and
 ratios are what to quote.
 
@@ -99,10 +101,14 @@ def main(argv: list[str] | None = None) -> int:
     bare = statistics.median(results["none"])
     print(f"{scene.engine}: {n_atoms} particles, {n_steps} steps of {scene.timestep:.4g} s, "
           f"{n_snap} snapshots, {args.repeats} repeats (median)")
-    print(f"{'outputs':<8} {'atom-steps/s':>14} {'vs bare':>8}")
+    print(f"{'outputs':<8} {'atom-steps/s':>14} {'min':>10} {'max':>10} {'vs bare':>8} {'paired':>7} {'range':>13}")
     for outputs in OUTPUTS:
         med = statistics.median(results[outputs])
-        print(f"{outputs:<8} {med:14.4g} {med / bare:8.3f}")
+        # the ratio of each repeat's run to the bare run next to it: a drift in
+        # the machine's load between repeats cancels in it
+        paired = [a / b for a, b in zip(results[outputs], results["none"])]
+        print(f"{outputs:<8} {med:14.4g} {min(results[outputs]):10.4g} {max(results[outputs]):10.4g} "
+              f"{med / bare:8.3f} {statistics.median(paired):7.3f} {min(paired):6.3f}-{max(paired):<6.3f}")
     sim_per_snap = n_atoms * n_steps / statistics.median(results["stress"]) / max(n_snap, 1)
     ana_per_snap = statistics.median(analysis) / max(n_snap, 1)
     print(f"simulation per snapshot {sim_per_snap * 1e3:.1f} ms, analysis per snapshot "
