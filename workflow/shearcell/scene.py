@@ -172,7 +172,7 @@ class Scene:
         cell, samples every 6, 12 and 24 steps gave the every-step mean ring
         torques within 2 % (its error: 12 %), while the per-particle torque
         variable costs 30-50 % of the engine's time if evaluated at every step
-        (docs/engines.md). It must divide the snapshot interval: the largest
+        (docs/statistics.md). It must divide the snapshot interval: the largest
         divisor of the requested interval (in steps) between n_res / 2 and n_res
         is taken, so that the snapshot times stay as requested; where none is,
         n_res itself, and :attr:`sample_every` is rounded to a multiple of it
