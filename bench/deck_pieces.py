@@ -1,0 +1,146 @@
+"""What each optional piece of the pipeline deck costs: the deck taken apart.
+
+Usage::
+
+    python bench/deck_pieces.py [--steps 18000] [--repeats 3] [--solid-fraction 0.81] [--engine lammps]
+
+Renders the standard case (thesis table 4.1, as ``bench/throughput.py``) with
+the pipeline's outputs (``stress``) and bare (``none``), and derives from the
+rendered pipeline deck, by removing lines and keywords, the decks in between:
+
+1. ``pipeline``   the deck the workflow runs;
+2. ``-torque``    without the ring-torque sampling (``ring_torque.dat``);
+3. ``-contacts``  and without the walls' per-atom contact data (LAMMPS
+   ``contacts``, LIGGGHTS ``store_force``) and its dump columns;
+4. ``-stress``    and without stress/atom, the pair computes and the contact
+   dump (an atom dump of positions and restart files are left);
+5. ``bare``       the renderer's ``none`` deck.
+
+Each is run ``--repeats`` times for ``--steps`` steps, interleaved, with the
+engine's own command line in the rendered folder. Printed per deck: the median
+loop time (the engine's ``Loop time``), atom-steps/s and its ratio to the bare
+deck, and the ranges of the output and pair-force shares of the loop time
+from the engine's timing breakdown. The shares are read inside each run, so a
+drift of the machine's speed does not move them; but the decks' trajectories
+part after a few thousand steps (round-off at a dump or restart step, in a
+chaotic flow), so the pair work differs a little between decks and the pair
+share is an estimate, not a bound. Every removal must match the rendered deck,
+or the script stops: a template change cannot silently leave a piece in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from throughput import scene_for
+
+from shearcell.decks import write_run_inputs
+from shearcell.engines import command
+
+#: (pattern, replacement) edits per engine and step, applied cumulatively to the
+#: pipeline deck; a pattern that matches nothing is an error.
+EDITS: dict[str, list[tuple[str, list[tuple[str, str]]]]] = {
+    "lammps": [
+        ("-torque", [(r"(?m)^variable +tz_\w+ atom .*\n", ""), (r"(?m)^compute +ring_torque .*\n", ""),
+                     (r"(?m)^fix +ring_torque .*\n", "")]),
+        ("-contacts", [(r"(?m) contacts$", ""), (r" f_wall_\w+\[\d\]", "")]),
+        ("-stress", [(r"(?m)^compute +(stress|pair_ids|pair_f) .*\n", ""),
+                     (r"(?m)^dump(_modify)? +contacts .*\n", ""), (r" c_stress\[\d\]", ""), (r" tqz", "")]),
+    ],
+    "liggghts": [
+        ("-torque", [(r"(?m)^variable +tz_\w+ atom .*\n", ""), (r"(?m)^compute +(ring_torque|radius) .*\n", ""),
+                     (r"(?m)^fix +ring_torque .*\n", "")]),
+        # the atom dump's explicit format (one per column) goes with the columns
+        ("-contacts", [(r" store_force yes", ""), (r" f_force_wall_\w+\[\d\]", ""),
+                       (r'(?m)^(dump_modify +atoms) format "[^"]*"', r"\1")]),
+        ("-stress", [(r"(?m)^compute +(stress|pair_f) .*\n", ""),
+                     (r"(?m)^dump(_modify)? +contacts .*\n", ""), (r" c_stress\[\d\]", ""), (r" tqz", "")]),
+    ],
+}
+
+_LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+)", re.M)
+
+
+def _share(log: str, section: str) -> float:
+    """Percent of the loop time in one row of the timing breakdown (LAMMPS or LIGGGHTS format)."""
+    rows = {"Output": ("Output", "Outpt"), "Pair": ("Pair", "Pair")}[section]
+    new = re.findall(rf"^{rows[0]}\s*\|.*\|\s*([0-9.]+)\s*$", log, re.M)
+    old = re.findall(rf"^{rows[1]}\s+time \(%\) = [0-9.eE+-]+ \(([0-9.]+)\)", log, re.M)
+    found = new or old
+    return float(found[-1]) if found else float("nan")
+
+
+def variants(engine: str, pipeline: str, bare: str) -> dict[str, str]:
+    """The decks between the pipeline deck and the bare one, each piece removed in turn."""
+    out = {"pipeline": pipeline}
+    deck = pipeline
+    for name, edits in EDITS[engine]:
+        for pattern, repl in edits:
+            deck, n = re.subn(pattern, repl, deck)
+            if n == 0:
+                raise SystemExit(f"deck_pieces: '{pattern}' ({name}) matches nothing in the {engine} deck")
+        out[name] = deck
+    out["bare"] = bare
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=18000, help="time steps per run")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--solid-fraction", type=float, default=0.81)
+    ap.add_argument("--engine", choices=("lammps", "liggghts"), default="lammps")
+    args = ap.parse_args(argv)
+    scene = scene_for(1.0, args.solid_fraction, args.engine)
+    with tempfile.TemporaryDirectory() as tmp:
+        decks = {}
+        for outputs in ("stress", "none"):
+            work = Path(tmp) / outputs
+            work.mkdir()
+            packing = write_run_inputs(scene, work / "deck.lmp", work / "atoms.data", work / "scene.json", outputs)
+            decks[outputs] = (work / "deck.lmp").read_text()
+        steps = re.compile(r"(?m)^(variable +n_steps +equal) +\d+")
+        decks = {k: steps.sub(rf"\g<1> {args.steps}", v) for k, v in decks.items()}
+        runs = variants(args.engine, decks["stress"], decks["none"])
+        for name, deck in runs.items():
+            work = Path(tmp) / name
+            work.mkdir(exist_ok=True)
+            (work / "atoms.data").write_bytes((Path(tmp) / "stress" / "atoms.data").read_bytes())
+            (work / "deck.lmp").write_text(deck)
+        loop: dict[str, list[float]] = {k: [] for k in runs}
+        output: dict[str, list[float]] = {k: [] for k in runs}
+        pair: dict[str, list[float]] = {k: [] for k in runs}
+        for rep in range(args.repeats):
+            for name in runs:  # interleaved, so drifts in machine load hit all alike
+                work = Path(tmp) / name
+                for old in work.glob("restart.*"):
+                    old.unlink()
+                proc = subprocess.run(command(args.engine, "deck.lmp", log="log.bench") + ["-screen", "none"],
+                                      cwd=work, capture_output=True, text=True)
+                log = (work / "log.bench").read_text(errors="replace")
+                found = _LOOP.findall(log)
+                if not found:  # LIGGGHTS may exit 1 at the end; a missing loop time is the failure
+                    raise SystemExit(f"deck_pieces: {name} did not run (exit {proc.returncode}); see its log:\n"
+                                     + log[-2000:])
+                loop[name].append(float(found[-1]))
+                output[name].append(_share(log, "Output"))
+                pair[name].append(_share(log, "Pair"))
+                print(f"  {name:<10} repeat {rep + 1}: {loop[name][-1]:.2f} s", file=sys.stderr)
+    bare = statistics.median(loop["bare"])
+    print(f"{args.engine}: {packing.n} particles, {args.steps} steps, {args.repeats} repeats (median loop time)")
+    print(f"{'deck':<10} {'loop s':>8} {'atom-steps/s':>13} {'vs bare':>8} {'output %':>12} {'pair %':>12}")
+    for name in runs:
+        med = statistics.median(loop[name])
+        print(f"{name:<10} {med:8.2f} {packing.n * args.steps / med:13.4g} {bare / med:8.3f} "
+              f"{min(output[name]):5.2f}-{max(output[name]):<5.2f} {min(pair[name]):5.1f}-{max(pair[name]):<5.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
