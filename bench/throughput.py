@@ -11,9 +11,9 @@ pipeline runs), ``motion`` (atom positions only) and ``none`` (bare physics) —
 runs each ``--repeats`` times serially with ``--engine``, and prints the median
 atom-steps/s with its range, its ratio to the bare deck (of the medians, and
 the median and range of each repeat's ratio to the bare run beside it), and
-the analysis time per snapshot
-next to the simulation time per snapshot. The machine is shared: medians and
-ratios are what to quote.
+the analysis time per snapshot next to the simulation time per snapshot. The
+machine is shared: medians and ratios are what to quote (``bench/deck_pieces.py``
+takes the pipeline deck apart piece by piece).
 
 With ``--scales`` it instead runs the pipeline deck on cells whose inner radius
 and gap are scaled by each factor (particle count ~ factor^2) and prints, per
