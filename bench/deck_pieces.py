@@ -40,7 +40,7 @@ from pathlib import Path
 
 from throughput import scene_for
 
-from shearcell.decks import write_run_inputs
+from shearcell.decks import render_deck, write_run_inputs
 from shearcell.engines import command
 
 #: (pattern, replacement) edits per engine and step, applied cumulatively to the
@@ -99,19 +99,17 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     scene = scene_for(1.0, args.solid_fraction, args.engine)
     with tempfile.TemporaryDirectory() as tmp:
-        decks = {}
-        for outputs in ("stress", "none"):
-            work = Path(tmp) / outputs
-            work.mkdir()
-            packing = write_run_inputs(scene, work / "deck.lmp", work / "atoms.data", work / "scene.json", outputs)
-            decks[outputs] = (work / "deck.lmp").read_text()
+        # one packing for all decks; the bare deck is rendered from the same scene
+        inputs = Path(tmp) / "inputs"
+        packing = write_run_inputs(scene, inputs / "deck.lmp", inputs / "atoms.data", inputs / "scene.json")
         steps = re.compile(r"(?m)^(variable +n_steps +equal) +\d+")
-        decks = {k: steps.sub(rf"\g<1> {args.steps}", v) for k, v in decks.items()}
-        runs = variants(args.engine, decks["stress"], decks["none"])
+        runs = variants(args.engine, *(steps.sub(rf"\g<1> {args.steps}", deck) for deck in
+                                       ((inputs / "deck.lmp").read_text(), render_deck(scene, "none"))))
+        data = (inputs / "atoms.data").read_bytes()
         for name, deck in runs.items():
             work = Path(tmp) / name
-            work.mkdir(exist_ok=True)
-            (work / "atoms.data").write_bytes((Path(tmp) / "stress" / "atoms.data").read_bytes())
+            work.mkdir()
+            (work / "atoms.data").write_bytes(data)
             (work / "deck.lmp").write_text(deck)
         loop: dict[str, list[float]] = {k: [] for k in runs}
         output: dict[str, list[float]] = {k: [] for k in runs}
