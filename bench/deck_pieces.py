@@ -18,9 +18,10 @@ rendered pipeline deck, by removing lines and keywords, the decks in between:
 
 Each is run ``--repeats`` times for ``--steps`` steps, interleaved, with the
 engine's own command line in the rendered folder. Printed per deck: the median
-loop time (the engine's ``Loop time``), atom-steps/s and its ratio to the bare
-deck, and the ranges of the output and pair-force shares of the loop time
-from the engine's timing breakdown. The shares are read inside each run, so a
+loop time (the engine's ``Loop time``, summed over the segments in which the
+LAMMPS deck runs), atom-steps/s and its ratio to the bare deck, and the ranges
+of the output and pair-force shares of the loop time from the engine's timing
+breakdown (LAMMPS: of the last segment). The shares are read inside each run, so a
 drift of the machine's speed does not move them; but the decks' trajectories
 part after a few thousand steps (round-off at a dump or restart step, in a
 chaotic flow), so the pair work differs a little between decks and the pair
@@ -76,6 +77,14 @@ def _share(log: str, section: str) -> float:
     return float(found[-1]) if found else float("nan")
 
 
+def with_steps(deck: str, steps: int) -> str:
+    """The deck with its run length set to ``steps``."""
+    out, n = re.subn(r"(?m)^(variable +n_steps +equal) +\d+", rf"\g<1> {steps}", deck)
+    if n != 1:
+        raise SystemExit("bench: no 'variable n_steps equal' line in the deck")
+    return out
+
+
 def variants(engine: str, pipeline: str, bare: str) -> dict[str, str]:
     """The decks between the pipeline deck and the bare one, each piece removed in turn."""
     out = {"pipeline": pipeline}
@@ -90,6 +99,46 @@ def variants(engine: str, pipeline: str, bare: str) -> dict[str, str]:
     return out
 
 
+def loop_time(log: str) -> float | None:
+    """The engine's loop time [s], summed over the segments of a ``run ... every`` run; None if it did not run."""
+    found = _LOOP.findall(log)
+    return sum(map(float, found)) if found else None
+
+
+def time_decks(engine: str, decks: dict[str, str], data: bytes, repeats: int, tmp: Path
+               ) -> tuple[dict[str, list[float]], dict[str, list[float]], dict[str, list[float]]]:
+    """Run each deck ``repeats`` times, interleaved; per deck the loop times [s] and output and pair shares [%].
+
+    The shares come from the engine's last timing breakdown (in a LAMMPS run
+    in segments, that of the last segment).
+    """
+    for name, deck in decks.items():
+        work = tmp / name
+        work.mkdir()
+        (work / "atoms.data").write_bytes(data)
+        (work / "deck.lmp").write_text(deck)
+    loop: dict[str, list[float]] = {k: [] for k in decks}
+    output: dict[str, list[float]] = {k: [] for k in decks}
+    pair: dict[str, list[float]] = {k: [] for k in decks}
+    for rep in range(repeats):
+        for name in decks:  # interleaved, so drifts in machine load hit all alike
+            work = tmp / name
+            for old in work.glob("restart.*"):
+                old.unlink()
+            proc = subprocess.run(command(engine, "deck.lmp", log="log.bench") + ["-screen", "none"],
+                                  cwd=work, capture_output=True, text=True)
+            log = (work / "log.bench").read_text(errors="replace")
+            seconds = loop_time(log)
+            if seconds is None:  # LIGGGHTS may exit 1 at the end; a missing loop time is the failure
+                raise SystemExit(f"bench: {name} did not run (exit {proc.returncode}); see its log:\n"
+                                 + log[-2000:])
+            loop[name].append(seconds)
+            output[name].append(_share(log, "Output"))
+            pair[name].append(_share(log, "Pair"))
+            print(f"  {name:<10} repeat {rep + 1}: {seconds:.2f} s", file=sys.stderr)
+    return loop, output, pair
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=18000, help="time steps per run")
@@ -98,38 +147,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--engine", choices=("lammps", "liggghts"), default="lammps")
     args = ap.parse_args(argv)
     scene = scene_for(1.0, args.solid_fraction, args.engine)
+    if args.steps % scene.band_every:
+        raise SystemExit(f"deck_pieces: --steps must be a multiple of {scene.band_every} (the ring-band segment)")
     with tempfile.TemporaryDirectory() as tmp:
         # one packing for all decks; the bare deck is rendered from the same scene
         inputs = Path(tmp) / "inputs"
         packing = write_run_inputs(scene, inputs / "deck.lmp", inputs / "atoms.data", inputs / "scene.json")
-        steps = re.compile(r"(?m)^(variable +n_steps +equal) +\d+")
-        runs = variants(args.engine, *(steps.sub(rf"\g<1> {args.steps}", deck) for deck in
+        runs = variants(args.engine, *(with_steps(deck, args.steps) for deck in
                                        ((inputs / "deck.lmp").read_text(), render_deck(scene, "none"))))
-        data = (inputs / "atoms.data").read_bytes()
-        for name, deck in runs.items():
-            work = Path(tmp) / name
-            work.mkdir()
-            (work / "atoms.data").write_bytes(data)
-            (work / "deck.lmp").write_text(deck)
-        loop: dict[str, list[float]] = {k: [] for k in runs}
-        output: dict[str, list[float]] = {k: [] for k in runs}
-        pair: dict[str, list[float]] = {k: [] for k in runs}
-        for rep in range(args.repeats):
-            for name in runs:  # interleaved, so drifts in machine load hit all alike
-                work = Path(tmp) / name
-                for old in work.glob("restart.*"):
-                    old.unlink()
-                proc = subprocess.run(command(args.engine, "deck.lmp", log="log.bench") + ["-screen", "none"],
-                                      cwd=work, capture_output=True, text=True)
-                log = (work / "log.bench").read_text(errors="replace")
-                found = _LOOP.findall(log)
-                if not found:  # LIGGGHTS may exit 1 at the end; a missing loop time is the failure
-                    raise SystemExit(f"deck_pieces: {name} did not run (exit {proc.returncode}); see its log:\n"
-                                     + log[-2000:])
-                loop[name].append(float(found[-1]))
-                output[name].append(_share(log, "Output"))
-                pair[name].append(_share(log, "Pair"))
-                print(f"  {name:<10} repeat {rep + 1}: {loop[name][-1]:.2f} s", file=sys.stderr)
+        loop, output, pair = time_decks(args.engine, runs, (inputs / "atoms.data").read_bytes(), args.repeats,
+                                        Path(tmp))
     bare = statistics.median(loop["bare"])
     print(f"{args.engine}: {packing.n} particles, {args.steps} steps, {args.repeats} repeats (median loop time)")
     print(f"{'deck':<10} {'loop s':>8} {'atom-steps/s':>13} {'vs bare':>8} {'output %':>12} {'pair %':>12}")

@@ -14,8 +14,8 @@ from conftest import make_scene
 REQUIRED = [r"^units\s+si$", r"^dimension\s+2$", r"^atom_style\s+sphere$", r"^pair_style\s+granular$",
             r"hertz/material .* tangential mindlin NULL 1.0 \$\{mu\} damping tsuji",
             r"^region\s+inner cylinder z 0 0 \$\{R_in\} INF INF side out rotate v_theta",
-            r"^fix\s+wall_in all wall/gran/region granular .* region inner contacts",
-            r"^fix\s+wall_out all wall/gran/region granular .* region outer contacts",
+            r"^fix\s+wall_in ring_in wall/gran/region granular .* region inner contacts",
+            r"^fix\s+wall_out ring_out wall/gran/region granular .* region outer contacts",
             r"^fix\s+plane all enforce2d$", r"^compute\s+stress all stress/atom NULL pair",
             r"^dump\s+contacts all local", r"^thermo_style\s+custom step time ke cpuremain"]
 
@@ -28,7 +28,7 @@ def test_required_commands_present():
 
 def test_enforce2d_after_all_force_fixes():
     deck = render_deck(make_scene())
-    assert deck.index("fix             plane all enforce2d") > deck.index("wall_out all wall/gran/region")
+    assert deck.index("fix             plane all enforce2d") > deck.index("wall_out ring_out wall/gran/region")
 
 
 def test_time_step_and_values_come_from_the_scene():

@@ -1,6 +1,7 @@
 """Real LAMMPS runs on tiny decks: snapshots, the two stress routes, errors."""
 
 import os
+import re
 import shutil
 
 import numpy as np
@@ -8,11 +9,12 @@ import pytest
 from numpy.testing import assert_allclose
 
 from shearcell import contact, engines, load_run
+from shearcell.decks import write_run_inputs
 from shearcell.dumps import DumpError
 from shearcell.runs import SNAPSHOT_COLUMNS, snapshot_table
 from shearcell.tables import analyse
 
-from conftest import TINY_ANALYSIS
+from conftest import TINY, TINY_ANALYSIS, make_scene
 
 
 def test_tiny_run_produces_snapshots(tiny_run):
@@ -216,3 +218,51 @@ def test_runs_without_a_torque_table_fall_back_to_the_snapshots(tiny_run, tmp_pa
     (tmp_path / "ring_torque.dat").write_text("# header\n10 1.0\n")
     with pytest.raises(DumpError, match="expected 3 or 4 columns"):
         run.ring_torques(np.array([0.0, 1.0]))
+
+
+def _run_edited(scene, run_dir, edit):
+    """Render ``scene``, apply ``edit`` to its deck text and run it with the real engine."""
+    run_dir.mkdir(parents=True)
+    packing = write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json")
+    deck = run_dir / "deck.lmp"
+    deck.write_text(edit(deck.read_text()))
+    return engines.run(scene.engine, run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
+                       n_atoms=packing.n, meta_path=run_dir / "run.json")
+
+
+def test_ring_bands_give_the_run_of_walls_that_see_every_atom(tiny_run, tmp_path):
+    """Handing each ring only the atoms of its band changes nothing: same snapshots, same ring forces."""
+    def everyone(deck):
+        deck, n = re.subn(r"(?m)^(fix +wall_(?:in|out)) ring_(?:in|out) ", r"\1 all ", deck)
+        assert n == 2
+        return deck
+
+    scene = make_scene(**TINY)
+    assert scene.n_steps // scene.band_every >= 5  # several regroupings
+    _run_edited(scene, tmp_path / "all", everyone)
+    banded = list(load_run(tiny_run, TINY_ANALYSIS).frames())
+    every = list(load_run(tmp_path / "all", TINY_ANALYSIS).frames())
+    assert len(banded) == len(every) == scene.n_steps // scene.sample_every + 1
+    touching = np.zeros(2, int)
+    for a, b in zip(banded, every):
+        assert_allclose(a.atoms[["x", "y", "vx", "vy", "omega"]].to_numpy(),
+                        b.atoms[["x", "y", "vx", "vy", "omega"]].to_numpy(), rtol=1e-9, atol=1e-12)
+        assert_allclose(a.walls[["id", "wall", "fx", "fy"]].to_numpy(), b.walls[["id", "wall", "fx", "fy"]].to_numpy(),
+                        rtol=1e-7, atol=1e-12)
+        touching += np.bincount(a.walls["wall"].astype(int), minlength=2)[:2]
+    assert touching.min() > 0 and touching.sum() >= 10  # both rings touched: the comparison can fail
+
+
+def test_an_atom_straying_into_a_ring_band_stops_the_run_as_unstable(tmp_path):
+    """The band alarm (fix halt) is plumbed through: an alarm radius beyond the band fires at once."""
+    scene = make_scene(**TINY)
+    wide = scene.inner_radius + 2.0 * scene.band_width
+
+    def alarm_beyond_band(deck):
+        deck, n = re.subn(r"(?m)^(variable R_al_in +equal) \S+", rf"\g<1> {wide}", deck)
+        assert n == 1
+        return deck
+
+    meta = _run_edited(scene, tmp_path / "run", alarm_beyond_band)
+    assert meta["status"] == "unstable"
+    assert "ring band" in meta["reason"] and f"step {scene.band_every} " in meta["reason"]

@@ -106,6 +106,14 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
         "torque_repeat": scene.sample_every // scene.torque_every,
         "thermo_every": max(1, scene.n_steps // THERMO_LINES),
         "skin": SKIN_FRACTION * scene.diameter,
+        # the ring bands (LAMMPS): atoms within band_width of a ring, regrouped
+        # every band_every steps; an atom outside a band found within the
+        # alarm radius has come half way to touching its ring in one regrouping
+        "band_every": scene.band_every,
+        "band_inner": scene.inner_radius + scene.band_width,
+        "band_outer": scene.outer_radius - scene.band_width,
+        "alarm_inner": scene.inner_radius + 0.5 * (scene.band_width + scene.radius),
+        "alarm_outer": scene.outer_radius - 0.5 * (scene.band_width + scene.radius),
         "restart_every": scene.sample_every * max(1, -(-scene.n_steps // (RESTARTS * scene.sample_every))),
     }
     values: dict[str, Any] = {k: number(v, k) for k, v in n.items()}

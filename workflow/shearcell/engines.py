@@ -15,7 +15,7 @@ import subprocess
 import sys
 import time as _time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -104,18 +104,32 @@ def _git_commit() -> str | None:
     return out.stdout.strip() if out.returncode == 0 else None
 
 
-def _progress(line: str, n_steps: int, label: str, shown: list[int], err: TextIO) -> None:
+@dataclass
+class _Progress:
+    """What the progress lines have shown: the last percentage, and when and at which step the segment began."""
+
+    shown: int = -10
+    t0: float = field(default_factory=_time.perf_counter)
+    first_step: int | None = None
+
+
+def _progress(line: str, n_steps: int, label: str, state: _Progress, err: TextIO) -> None:
+    """Every 10 % of the steps, a line with the simulated time, kinetic energy and wall time left.
+
+    The time left is extrapolated from this segment's own pace (the engine's
+    ``cpuremain`` covers only one ``run ... every`` segment in the LAMMPS deck).
+    """
     parts = line.split()
     if len(parts) != 4 or not parts[0].isdigit():
         return
     step = int(parts[0])
+    if state.first_step is None:
+        state.first_step, state.t0 = step, _time.perf_counter()
     pct = int(100 * step / max(n_steps, 1))
-    if pct >= shown[0] + 10 or step == n_steps:
-        shown[0] = pct - pct % 10
-        try:
-            remain = float(parts[3])
-        except ValueError:
-            remain = float("nan")
+    if pct >= state.shown + 10 or (step == n_steps and state.shown < 100):
+        state.shown = pct - pct % 10
+        done = step - state.first_step
+        remain = (_time.perf_counter() - state.t0) * (n_steps - step) / done if done > 0 else float("nan")
         err.write(f"[{label}] {pct:3d}%  t = {float(parts[1]):.4g} s  KE = {float(parts[2]):.3g} J"
                   f"  ~{remain:.0f} s left\n")
         err.flush()
@@ -134,7 +148,7 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
     # the venv's lib/ holds the MPI and LAMMPS shared libraries
     lib = Path(sys.executable).parent.parent / "lib"
     env["LD_LIBRARY_PATH"] = f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
-    version, errors, shown, started = None, [], [-10], False
+    version, errors, shown, started = None, [], _Progress(), False
     with open(log_path, "a") as log:
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
         log.flush()

@@ -20,6 +20,12 @@ from . import contact
 #: them re-bins the snapshots but never reruns the engine.
 ANALYSIS_KEYS = ("transient", "transient_method", "n_bins", "weights", "thickness", "snapshot_stride",
                  "average_until")
+#: Width of the ring bands in particle diameters (:attr:`Scene.band_width`).
+BAND_DIAMETERS = 2.0
+#: Speed an atom outside a ring band may reach, in impact speeds, before the
+#: bands are regrouped (:attr:`Scene.band_every`); particles rebound from the
+#: ring at up to twice its speed.
+BAND_SPEED_FACTOR = 4.0
 
 
 @dataclass(frozen=True)
@@ -196,6 +202,41 @@ class Scene:
         k = self.torque_every
         return k * max(1, int(round(self.sample_interval / (k * self.timestep))))
 
+    # ---- ring bands (LAMMPS) -----------------------------------------------
+    @property
+    def band_width(self) -> float:
+        """Width of the band of atoms handed to each ring's wall fix [m]: :data:`BAND_DIAMETERS` d.
+
+        LAMMPS's ``fix wall/gran/region`` visits every atom of its group at every
+        step (and rotates the position of each for the inner ring): the LAMMPS
+        deck hands it only the atoms whose centre lies within this distance of
+        the ring, regrouped every :attr:`band_every` steps (docs/engines.md).
+        """
+        return BAND_DIAMETERS * self.diameter
+
+    @property
+    def band_every(self) -> int:
+        """Steps between regroupings of the ring bands, a divisor of :attr:`sample_every`.
+
+        An atom outside a band must not reach its ring before the next
+        regrouping: moving at :data:`BAND_SPEED_FACTOR` times the
+        :attr:`impact_speed` it covers at most w - d/2 (w the
+        :attr:`band_width`, d/2 the largest radius) in this many steps. The
+        largest divisor of the snapshot interval that keeps to this is taken,
+        so that snapshots and restarts fall on regroupings; the deck stops the
+        run as unstable if an atom outside a band comes within half that
+        margin of its ring (``shearcell.stability``).
+        """
+        speed = self.impact_speed
+        if self.monolayer:  # a particle falling from the lid
+            speed = max(speed, math.sqrt(2.0 * self.gravity * self.lid))
+        n = self.sample_every
+        if speed <= 0.0:
+            return n
+        limit = int((self.band_width - 0.5 * self.diameter) / (BAND_SPEED_FACTOR * speed * self.timestep))
+        divisors = {d for k in range(1, math.isqrt(n) + 1) if n % k == 0 for d in (k, n // k)}
+        return max([d for d in divisors if d <= limit], default=1)
+
     @property
     def expected_particles(self) -> int:
         """Particles the target solid fraction puts in the annulus (before packing)."""
@@ -244,6 +285,8 @@ class Scene:
             "n_steps": self.n_steps,
             "sample_every": self.sample_every,
             "torque_every": self.torque_every,
+            "band_width": self.band_width,
+            "band_every": self.band_every,
             "tardos_shear_rate": self.tardos_shear_rate,
             "small_diameter": self.small_diameter,
             "lid": self.lid,
