@@ -15,6 +15,8 @@ with logged(smk.log[0], "bin_run") as log:
     write_csv_atomic(bins, smk.output.bins)
     atomic.write_json(smk.output.summary, summary)
     tb = summary["torque_balance"]
-    log.info("%d snapshots, steady from %.3g s (%s), %d averaged, %d spikes; torque balance %s %s",
-             summary["n_snapshots"], summary["steady_state_start"], summary["cut_method"],
-             summary["n_steady"], len(summary["spikes"]), tb["balance"], "; ".join(tb["reasons"]))
+    start = summary["steady_state_start"]  # None where nothing was averaged (an unstable run)
+    log.info("%s: %d snapshots, steady from %s (%s), %d averaged, %d spikes; torque balance %s %s",
+             summary["status"], summary["n_snapshots"], "-" if start is None else f"{start:.3g} s",
+             summary["cut_method"], summary["n_steady"], len(summary["spikes"]), tb["balance"],
+             "; ".join(tb["reasons"]))

@@ -106,7 +106,7 @@ def _git_commit() -> str | None:
 
 @dataclass
 class _Progress:
-    """What the progress lines have shown: the last percentage, and when and at which step the segment began."""
+    """What the progress lines have shown (the last percentage), and the wall time and step of the engine's first line."""
 
     shown: int = -10
     t0: float = field(default_factory=_time.perf_counter)
@@ -116,8 +116,9 @@ class _Progress:
 def _progress(line: str, n_steps: int, label: str, state: _Progress, err: TextIO) -> None:
     """Every 10 % of the steps, a line with the simulated time, kinetic energy and wall time left.
 
-    The time left is extrapolated from this segment's own pace (the engine's
-    ``cpuremain`` covers only one ``run ... every`` segment in the LAMMPS deck).
+    The time left is extrapolated from the pace since the engine's first
+    progress line (a resumed run starts at its restart step); the engine's own
+    ``cpuremain`` covers only one ``run ... every`` segment of the LAMMPS deck.
     """
     parts = line.split()
     if len(parts) != 4 or not parts[0].isdigit():
@@ -129,9 +130,9 @@ def _progress(line: str, n_steps: int, label: str, state: _Progress, err: TextIO
     if pct >= state.shown + 10 or (step == n_steps and state.shown < 100):
         state.shown = pct - pct % 10
         done = step - state.first_step
-        remain = (_time.perf_counter() - state.t0) * (n_steps - step) / done if done > 0 else float("nan")
-        err.write(f"[{label}] {pct:3d}%  t = {float(parts[1]):.4g} s  KE = {float(parts[2]):.3g} J"
-                  f"  ~{remain:.0f} s left\n")
+        left = (f"  ~{(_time.perf_counter() - state.t0) * (n_steps - step) / done:.0f} s left"
+                if done > 0 else "")
+        err.write(f"[{label}] {pct:3d}%  t = {float(parts[1]):.4g} s  KE = {float(parts[2]):.3g} J{left}\n")
         err.flush()
 
 
