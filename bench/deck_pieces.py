@@ -21,7 +21,8 @@ engine's own command line in the rendered folder. Printed per deck: the median
 loop time (the engine's ``Loop time``, summed over the segments in which the
 LAMMPS deck runs), atom-steps/s and its ratio to the bare deck, and the ranges
 of the output and pair-force shares of the loop time from the engine's timing
-breakdown (LAMMPS: of the last segment). The shares are read inside each run, so a
+breakdown (not for the LAMMPS deck since shearcell 0.4.0: a run in segments
+prints only its last segment's breakdown). The shares are read inside each run, so a
 drift of the machine's speed does not move them; but the decks' trajectories
 part after a few thousand steps (round-off at a dump or restart step, in a
 chaotic flow), so the pair work differs a little between decks and the pair
@@ -32,6 +33,7 @@ or the script stops: a template change cannot silently leave a piece in.
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import statistics
 import subprocess
@@ -99,6 +101,13 @@ def variants(engine: str, pipeline: str, bare: str) -> dict[str, str]:
     return out
 
 
+def _span(values: list[float], digits: int) -> str:
+    """'min-max' of the shares, or '-' where the runs gave none."""
+    if any(math.isnan(v) for v in values):
+        return "-"
+    return f"{min(values):.{digits}f}-{max(values):.{digits}f}"
+
+
 def loop_time(log: str) -> float | None:
     """The engine's loop time [s], summed over the segments of a ``run ... every`` run; None if it did not run."""
     found = _LOOP.findall(log)
@@ -109,8 +118,9 @@ def time_decks(engine: str, decks: dict[str, str], data: bytes, repeats: int, tm
                ) -> tuple[dict[str, list[float]], dict[str, list[float]], dict[str, list[float]]]:
     """Run each deck ``repeats`` times, interleaved; per deck the loop times [s] and output and pair shares [%].
 
-    The shares come from the engine's last timing breakdown (in a LAMMPS run
-    in segments, that of the last segment).
+    The shares come from the engine's timing breakdown; they are NaN for a run
+    in segments (the LAMMPS deck's ``run ... every``), which prints only its
+    last segment's.
     """
     for name, deck in decks.items():
         work = tmp / name
@@ -133,8 +143,11 @@ def time_decks(engine: str, decks: dict[str, str], data: bytes, repeats: int, tm
                 raise SystemExit(f"bench: {name} did not run (exit {proc.returncode}); see its log:\n"
                                  + log[-2000:])
             loop[name].append(seconds)
-            output[name].append(_share(log, "Output"))
-            pair[name].append(_share(log, "Pair"))
+            # a run in segments prints the breakdown of its last segment only,
+            # which holds the final dump: no measure of the whole run
+            whole = len(_LOOP.findall(log)) == 1
+            output[name].append(_share(log, "Output") if whole else float("nan"))
+            pair[name].append(_share(log, "Pair") if whole else float("nan"))
             print(f"  {name:<10} repeat {rep + 1}: {seconds:.2f} s", file=sys.stderr)
     return loop, output, pair
 
@@ -163,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in runs:
         med = statistics.median(loop[name])
         print(f"{name:<10} {med:8.2f} {packing.n * args.steps / med:13.4g} {bare / med:8.3f} "
-              f"{min(output[name]):5.2f}-{max(output[name]):<5.2f} {min(pair[name]):5.1f}-{max(pair[name]):<5.1f}")
+              f"{_span(output[name], 2):>12} {_span(pair[name], 1):>12}")
     return 0
 
 
