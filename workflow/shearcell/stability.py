@@ -5,9 +5,10 @@ A run is ``unstable`` (and its snapshots are not averaged) when any of these hol
 * the engine stopped on a numerical error (lost atoms, atoms out of range, a
   neighbour-list overflow) or printed a non-finite thermo value;
 * (LAMMPS) an atom outside a ring band came half way to its ring between two
-  regroupings of the bands, i.e. moved faster than
+  regroupings of the bands, i.e. moved faster than half
   :data:`shearcell.scene.BAND_SPEED_FACTOR` times the impact speed (see
-  :attr:`shearcell.scene.Scene.band_every`; the wall would have missed it);
+  :attr:`shearcell.scene.Scene.band_every`; at the full factor the wall could
+  have missed it);
 * a snapshot holds a non-finite position, velocity or force moment;
 * a pair or ring overlap exceeds ``MAX_OVERLAP`` = 5 % of the particle
   diameter (a head-on Hertz collision at the standard case's ring speed,
@@ -47,7 +48,7 @@ def engine_reason(errors: list[str]) -> str | None:
         if line.startswith("ERROR") and NUMERICAL_ERRORS.search(line):
             if BAND_HALT in line:
                 return ("an atom outside a ring band came half way to its ring between regroupings "
-                        f"(faster than {BAND_SPEED_FACTOR:g} x the impact speed): {line}")
+                        f"(faster than {BAND_SPEED_FACTOR / 2:g} x the impact speed): {line}")
             return line
     return None
 
