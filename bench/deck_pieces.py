@@ -21,8 +21,11 @@ engine's own command line in the rendered folder. Printed per deck: the median
 loop time (the engine's ``Loop time``, summed over the segments in which the
 LAMMPS deck runs), atom-steps/s and its ratio to the bare deck, and the ranges
 of the output and pair-force shares of the loop time from the engine's timing
-breakdown (not for the LAMMPS deck since shearcell 0.4.0: a run in segments
-prints only its last segment's breakdown). The shares are read inside each run, so a
+breakdown (for the LAMMPS deck, which runs in segments, summed over the
+segments). With ``--settle S`` the pipeline deck first shears the cell for S
+simulated seconds and writes a restart file; every deck (the renderer's
+resume decks, edited as above) then continues from it: the sheared state
+production runs spend their time in. The shares are read inside each run, so a
 drift of the machine's speed does not move them; but the decks' trajectories
 part after a few thousand steps (round-off at a dump or restart step, in a
 chaotic flow), so the pair work differs a little between decks and the pair
@@ -71,12 +74,44 @@ _LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+)", re.M)
 
 
 def _share(log: str, section: str) -> float:
-    """Percent of the loop time in one row of the timing breakdown (LAMMPS or LIGGGHTS format)."""
+    """Percent of the loop time in one row of the timing breakdown (LAMMPS or LIGGGHTS format).
+
+    A LAMMPS run in segments prints a breakdown per segment (with ``post
+    yes``): their average-time column is summed against the summed loop time.
+    """
     rows = {"Output": ("Output", "Outpt"), "Pair": ("Pair", "Pair")}[section]
-    new = re.findall(rf"^{rows[0]}\s*\|.*\|\s*([0-9.]+)\s*$", log, re.M)
+    new = re.findall(rf"^{rows[0]}\s*\|\s*[0-9.eE+-]+\s*\|\s*([0-9.eE+-]+)\s*\|", log, re.M)
+    if new:
+        return 100.0 * sum(map(float, new)) / loop_time(log)
     old = re.findall(rf"^{rows[1]}\s+time \(%\) = [0-9.eE+-]+ \(([0-9.]+)\)", log, re.M)
-    found = new or old
-    return float(found[-1]) if found else float("nan")
+    return float(old[-1]) if old else float("nan")
+
+
+def settle(scene, inputs: Path, seconds: float) -> int:
+    """Shear the packed cell in ``inputs`` for ``seconds`` with its pipeline deck; the step of the restart file.
+
+    The restart file is ``inputs/restart.<step>.bin``; the renderer's resume
+    decks continue from it (see :func:`resumed`).
+    """
+    steps = scene.sample_every * max(1, math.ceil(seconds / (scene.sample_every * scene.timestep)))
+    deck = with_steps((inputs / "deck.lmp").read_text(), steps)
+    deck, n = re.subn(r"(?m)^(variable +n_restart +equal) +\d+", rf"\g<1> {steps}", deck)
+    if n != 1:
+        raise SystemExit("bench: no 'variable n_restart equal' line in the deck")
+    (inputs / "settle.lmp").write_text(deck)
+    print(f"  settling: {steps} steps ({seconds:g} s)", file=sys.stderr)
+    subprocess.run(command(scene.engine, "settle.lmp", log="log.settle") + ["-screen", "none"], cwd=inputs,
+                   capture_output=True, text=True)
+    if not (inputs / f"restart.{steps}.bin").exists():
+        raise SystemExit("bench: the settling run wrote no restart file; see its log:\n"
+                         + (inputs / "log.settle").read_text(errors="replace")[-2000:])
+    return steps
+
+
+def resumed(scene, outputs: str, inputs: Path, start: int, steps: int) -> str:
+    """The resume deck of ``outputs`` that runs ``steps`` steps on from ``inputs/restart.<start>.bin``."""
+    deck = with_steps(render_deck(scene, outputs, resume=True), start + steps)
+    return deck.replace("${restart_file}", str(inputs / f"restart.{start}.bin"))
 
 
 def with_steps(deck: str, steps: int) -> str:
@@ -118,15 +153,15 @@ def time_decks(engine: str, decks: dict[str, str], data: bytes, repeats: int, tm
                ) -> tuple[dict[str, list[float]], dict[str, list[float]], dict[str, list[float]]]:
     """Run each deck ``repeats`` times, interleaved; per deck the loop times [s] and output and pair shares [%].
 
-    The shares come from the engine's timing breakdown; they are NaN for a run
-    in segments (the LAMMPS deck's ``run ... every``), which prints only its
-    last segment's.
+    The shares come from the engine's timing breakdown: the LAMMPS deck's
+    ``run ... every`` is switched to ``post yes``, so that every segment
+    prints its own (the same few lines per segment in every deck).
     """
     for name, deck in decks.items():
         work = tmp / name
         work.mkdir()
         (work / "atoms.data").write_bytes(data)
-        (work / "deck.lmp").write_text(deck)
+        (work / "deck.lmp").write_text(deck.replace(" pre no post no every ", " pre no post yes every "))
     loop: dict[str, list[float]] = {k: [] for k in decks}
     output: dict[str, list[float]] = {k: [] for k in decks}
     pair: dict[str, list[float]] = {k: [] for k in decks}
@@ -143,11 +178,8 @@ def time_decks(engine: str, decks: dict[str, str], data: bytes, repeats: int, tm
                 raise SystemExit(f"bench: {name} did not run (exit {proc.returncode}); see its log:\n"
                                  + log[-2000:])
             loop[name].append(seconds)
-            # a run in segments prints the breakdown of its last segment only,
-            # which holds the final dump: no measure of the whole run
-            whole = len(_LOOP.findall(log)) == 1
-            output[name].append(_share(log, "Output") if whole else float("nan"))
-            pair[name].append(_share(log, "Pair") if whole else float("nan"))
+            output[name].append(_share(log, "Output"))
+            pair[name].append(_share(log, "Pair"))
             print(f"  {name:<10} repeat {rep + 1}: {seconds:.2f} s", file=sys.stderr)
     return loop, output, pair
 
@@ -158,20 +190,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--solid-fraction", type=float, default=0.81)
     ap.add_argument("--engine", choices=("lammps", "liggghts"), default="lammps")
+    ap.add_argument("--settle", type=float, default=0.0,
+                    help="simulated seconds of shear before the timed runs, which then start from a restart")
     args = ap.parse_args(argv)
     scene = scene_for(1.0, args.solid_fraction, args.engine)
-    if args.steps % scene.band_every:
+    if args.engine == "lammps" and args.steps % scene.band_every:
         raise SystemExit(f"deck_pieces: --steps must be a multiple of {scene.band_every} (the ring-band segment)")
     with tempfile.TemporaryDirectory() as tmp:
         # one packing for all decks; the bare deck is rendered from the same scene
         inputs = Path(tmp) / "inputs"
         packing = write_run_inputs(scene, inputs / "deck.lmp", inputs / "atoms.data", inputs / "scene.json")
-        runs = variants(args.engine, *(with_steps(deck, args.steps) for deck in
-                                       ((inputs / "deck.lmp").read_text(), render_deck(scene, "none"))))
+        if args.settle > 0:
+            start = settle(scene, inputs, args.settle)
+            runs = variants(args.engine, *(resumed(scene, out, inputs, start, args.steps) for out in ("stress", "none")))
+        else:
+            start = 0
+            runs = variants(args.engine, *(with_steps(deck, args.steps) for deck in
+                                           ((inputs / "deck.lmp").read_text(), render_deck(scene, "none"))))
         loop, output, pair = time_decks(args.engine, runs, (inputs / "atoms.data").read_bytes(), args.repeats,
                                         Path(tmp))
     bare = statistics.median(loop["bare"])
-    print(f"{args.engine}: {packing.n} particles, {args.steps} steps, {args.repeats} repeats (median loop time)")
+    print(f"{args.engine}: {packing.n} particles, {args.steps} steps from step {start}, {args.repeats} repeats "
+          f"(median loop time)")
     print(f"{'deck':<10} {'loop s':>8} {'atom-steps/s':>13} {'vs bare':>8} {'output %':>12} {'pair %':>12}")
     for name in runs:
         med = statistics.median(loop[name])
