@@ -47,6 +47,7 @@ from pathlib import Path
 from throughput import scene_for
 
 from shearcell.decks import render_deck, write_run_inputs
+from shearcell.packing import Packing
 from shearcell.engines import command
 
 #: (pattern, replacement) edits per engine and step, applied cumulatively to the
@@ -112,6 +113,23 @@ def resumed(scene, outputs: str, inputs: Path, start: int, steps: int) -> str:
     """The resume deck of ``outputs`` that runs ``steps`` steps on from ``inputs/restart.<start>.bin``."""
     deck = with_steps(render_deck(scene, outputs, resume=True), start + steps)
     return deck.replace("${restart_file}", str(inputs / f"restart.{start}.bin"))
+
+
+def timed_decks(scene, inputs: Path, steps: int, seconds: float) -> tuple[Packing, int, str, str]:
+    """Pack ``scene`` into ``inputs`` and render the pipeline and bare decks to time for ``steps`` steps.
+
+    With ``seconds`` > 0 the cell is first sheared that long (:func:`settle`)
+    and both decks continue from the restart; otherwise they start from the
+    packing. Returns the packing, the start step and the two decks.
+    """
+    if scene.engine == "lammps" and steps % scene.band_every:
+        raise SystemExit(f"bench: --steps must be a multiple of {scene.band_every} (the ring-band segment)")
+    packing = write_run_inputs(scene, inputs / "deck.lmp", inputs / "atoms.data", inputs / "scene.json")
+    if seconds > 0:
+        start = settle(scene, inputs, seconds)
+        return packing, start, *(resumed(scene, out, inputs, start, steps) for out in ("stress", "none"))
+    return packing, 0, *(with_steps(deck, steps) for deck in
+                         ((inputs / "deck.lmp").read_text(), render_deck(scene, "none")))
 
 
 def with_steps(deck: str, steps: int) -> str:
@@ -194,19 +212,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="simulated seconds of shear before the timed runs, which then start from a restart")
     args = ap.parse_args(argv)
     scene = scene_for(1.0, args.solid_fraction, args.engine)
-    if args.engine == "lammps" and args.steps % scene.band_every:
-        raise SystemExit(f"deck_pieces: --steps must be a multiple of {scene.band_every} (the ring-band segment)")
     with tempfile.TemporaryDirectory() as tmp:
         # one packing for all decks; the bare deck is rendered from the same scene
         inputs = Path(tmp) / "inputs"
-        packing = write_run_inputs(scene, inputs / "deck.lmp", inputs / "atoms.data", inputs / "scene.json")
-        if args.settle > 0:
-            start = settle(scene, inputs, args.settle)
-            runs = variants(args.engine, *(resumed(scene, out, inputs, start, args.steps) for out in ("stress", "none")))
-        else:
-            start = 0
-            runs = variants(args.engine, *(with_steps(deck, args.steps) for deck in
-                                           ((inputs / "deck.lmp").read_text(), render_deck(scene, "none"))))
+        packing, start, pipeline, bare = timed_decks(scene, inputs, args.steps, args.settle)
+        runs = variants(args.engine, pipeline, bare)
         loop, output, pair = time_decks(args.engine, runs, (inputs / "atoms.data").read_bytes(), args.repeats,
                                         Path(tmp))
     bare = statistics.median(loop["bare"])

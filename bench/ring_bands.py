@@ -32,10 +32,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from deck_pieces import resumed, settle, time_decks, with_steps
+from deck_pieces import time_decks, timed_decks
 from throughput import scene_for
-
-from shearcell.decks import render_deck, write_run_inputs
 
 
 def every_atom(deck: str) -> str:
@@ -72,18 +70,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="simulated seconds of shear before the timed runs, which then start from a restart")
     args = ap.parse_args(argv)
     scene = scene_for(1.0, args.solid_fraction, "lammps")
-    if args.steps % scene.band_every:
-        raise SystemExit(f"ring_bands: --steps must be a multiple of {scene.band_every} (the ring-band segment)")
     with tempfile.TemporaryDirectory() as tmp:
         inputs = Path(tmp) / "inputs"
-        packing = write_run_inputs(scene, inputs / "deck.lmp", inputs / "atoms.data", inputs / "scene.json")
-        if args.settle > 0:
-            start = settle(scene, inputs, args.settle)
-            pipeline, bare = (resumed(scene, out, inputs, start, args.steps) for out in ("stress", "none"))
-        else:
-            start = 0
-            pipeline = with_steps((inputs / "deck.lmp").read_text(), args.steps)
-            bare = with_steps(render_deck(scene, "none"), args.steps)
+        packing, start, pipeline, bare = timed_decks(scene, inputs, args.steps, args.settle)
         decks = {"pipeline": pipeline, "pipeline-all": every_atom(pipeline), "bare": bare, "bare-all": every_atom(bare)}
         loop, _, _ = time_decks("lammps", decks, (inputs / "atoms.data").read_bytes(), args.repeats, Path(tmp))
         same = {k: _first_progress(Path(tmp), k) for k in decks}

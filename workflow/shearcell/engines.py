@@ -149,7 +149,7 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
     # the venv's lib/ holds the MPI and LAMMPS shared libraries
     lib = Path(sys.executable).parent.parent / "lib"
     env["LD_LIBRARY_PATH"] = f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
-    version, errors, shown, started = None, [], _Progress(), False
+    version, errors, progress, started = None, [], _Progress(), False
     with open(log_path, "a") as log:
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
         log.flush()
@@ -164,7 +164,7 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
                 started = True
             if _ERROR_LINE.match(line):
                 errors.append(line.strip())
-            _progress(line, n_steps, label, shown, sys.stderr)
+            _progress(line, n_steps, label, progress, sys.stderr)
         rc = proc.wait()
     return _Segment(rc, errors, version, started)
 
