@@ -54,9 +54,11 @@ from shearcell.engines import command
 #: pipeline deck; a pattern that matches nothing is an error.
 EDITS: dict[str, list[tuple[str, list[tuple[str, str]]]]] = {
     "lammps": [
-        ("-torque", [(r"(?m)^variable +tz_\w+ atom .*\n", ""), (r"(?m)^compute +ring_torque .*\n", ""),
-                     (r"(?m)^fix +ring_torque .*\n", "")]),
-        ("-contacts", [(r"(?m) contacts$", ""), (r" f_wall_\w+\[\d\]", "")]),
+        ("-torque", [(r"(?m)^variable +tz_\w+ atom .*\n", ""), (r"(?m)^compute +ring_torque\w* .*\n", ""),
+                     (r"(?m)^fix +ring_torque\w* .*\n", "")]),
+        # the rings' forces (fix store/force, in place of the walls' per-atom contact arrays)
+        ("-contacts", [(r"(?m)^fix +ring_f0 .*\n", ""), (r"(?m)^variable +f[xy]_ring .*\n", ""),
+                       (r" v_f[xy]_ring", "")]),
         ("-stress", [(r"(?m)^compute +(stress|pair_ids|pair_f) .*\n", ""),
                      (r"(?m)^dump(_modify)? +contacts .*\n", ""), (r" c_stress\[\d\]", ""), (r" tqz", "")]),
     ],

@@ -14,8 +14,9 @@ from conftest import make_scene
 REQUIRED = [r"^units\s+si$", r"^dimension\s+2$", r"^atom_style\s+sphere$", r"^pair_style\s+granular$",
             r"hertz/material .* tangential mindlin NULL 1.0 \$\{mu\} damping tsuji",
             r"^region\s+inner cylinder z 0 0 \$\{R_in\} INF INF side out rotate v_theta",
-            r"^fix\s+wall_in ring_in wall/gran/region granular .* region inner contacts",
-            r"^fix\s+wall_out ring_out wall/gran/region granular .* region outer contacts",
+            r"^fix\s+wall_in ring_in wall/gran/region granular .* region inner$",
+            r"^fix\s+wall_out ring_out wall/gran/region granular .* region outer$",
+            r"^fix\s+ring_f0 all store/force$", r"^variable\s+fx_ring atom fx-f_ring_f0\[1\]$",
             r"^fix\s+plane all enforce2d$", r"^compute\s+stress all stress/atom NULL pair",
             r"^dump\s+contacts all local", r"^thermo_style\s+custom step time ke cpuremain"]
 
@@ -29,6 +30,20 @@ def test_required_commands_present():
 def test_enforce2d_after_all_force_fixes():
     deck = render_deck(make_scene())
     assert deck.index("fix             plane all enforce2d") > deck.index("wall_out ring_out wall/gran/region")
+
+
+@pytest.mark.parametrize("mode", ["planar", "monolayer"])
+def test_ring_forces_come_from_the_force_stored_just_before_the_rings(mode):
+    """LAMMPS: f - f_ring_f0 is the ring force only if every other x, y force is added before the store."""
+    deck = render_deck(make_scene(mode=mode))
+    fixes = re.findall(r"^fix\s+(\w+) ", deck, re.M)
+    assert fixes.index("ring_f0") + 1 == fixes.index("wall_in") and fixes.index("wall_out") == fixes.index("wall_in") + 1
+    for before in ("wall_base", "gravity") if mode == "monolayer" else ():
+        assert fixes.index(before) < fixes.index("ring_f0"), before
+    # after the rings only integration, z-only force changes, the band alarm and outputs
+    assert set(fixes[fixes.index("wall_out") + 1:]) <= {"bands", "integrate", "plane", "confine", "ring_torque"}
+    assert not re.search(r"^fix\s+wall_(in|out) .* contacts", deck, re.M)  # no ring contact arrays
+    assert "v_fx_ring v_fy_ring" in deck and "f_wall_in[" not in deck
 
 
 def test_time_step_and_values_come_from_the_scene():
@@ -125,11 +140,20 @@ def test_ring_torques_only_with_stress_output(engine):
     kw = {"engine": engine, "inertia": "disc" if engine == "liggghts" else "sphere"}
     deck = render_deck(make_scene(**kw))
     assert re.search(r"^variable n_torque\s+equal 12 ", deck, re.M) and re.search(r"^variable n_tq_rep\s+equal 375 ", deck, re.M)
+    # LAMMPS sums each ring's torque over its band only, LIGGGHTS (no bands) over all atoms
+    columns = ("c_ring_torque_wall_in c_ring_torque_wall_out" if engine == "lammps"
+               else r"c_ring_torque\[1\] c_ring_torque\[2\]")
     assert re.search(r"^fix\s+ring_torque all ave/time \$\{n_torque\} \$\{n_tq_rep\} \$\{n_sample\} "
-                     r"c_ring_torque\[1\] c_ring_torque\[2\] file ring_torque.dat.part$", deck, re.M)
+                     + columns + " file ring_torque.dat.part$", deck, re.M)
+    if engine == "lammps":
+        for wall, group in (("in", "ring_in"), ("out", "ring_out")):
+            assert re.search(rf"^compute\s+ring_torque_wall_{wall} {group} reduce sum v_tz_wall_{wall}$", deck, re.M)
     # a resumed segment writes its own file (fix ave/time cannot append in LIGGGHTS)
     assert "file ring_torque.dat.resumed.part" in render_deck(make_scene(**kw), resume=True)
     mono = render_deck(make_scene(engine=engine, mode="monolayer"))
-    assert re.search(r"c_ring_torque\[3\] file ring_torque.dat.part$", mono, re.M) and "v_tz_wall_base" in mono
+    last = "c_ring_torque_wall_base" if engine == "lammps" else r"c_ring_torque\[3\]"
+    assert re.search(last + " file ring_torque.dat.part$", mono, re.M) and "v_tz_wall_base" in mono
+    if engine == "lammps":  # the floor and lid touch every atom
+        assert re.search(r"^compute\s+ring_torque_wall_base all reduce sum v_tz_wall_base$", mono, re.M)
     for outputs in ("motion", "none"):
         assert "ring_torque" not in render_deck(make_scene(**kw), outputs=outputs)

@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 
 from shearcell import contact, engines, load_run
 from shearcell.decks import write_run_inputs
-from shearcell.dumps import DumpError
+from shearcell.dumps import DumpError, read_frames
 from shearcell.runs import SNAPSHOT_COLUMNS, snapshot_table
 from shearcell.tables import analyse
 
@@ -231,8 +231,9 @@ def _run_edited(scene, run_dir, edit):
 
 
 def test_ring_bands_give_the_run_of_walls_that_see_every_atom(tiny_run, tmp_path):
-    """Handing each ring only the atoms of its band changes nothing: same snapshots, same ring forces."""
+    """Handing each ring only the atoms of its band changes nothing: same snapshots, ring forces and torques."""
     def everyone(deck):
+        # the torque sums stay on the bands: there they tell the two rings' forces apart
         deck, n = re.subn(r"(?m)^(fix +wall_(?:in|out)) ring_(?:in|out) ", r"\1 all ", deck)
         assert n == 2
         return deck
@@ -251,6 +252,31 @@ def test_ring_bands_give_the_run_of_walls_that_see_every_atom(tiny_run, tmp_path
                         rtol=1e-7, atol=1e-12)
         touching += np.bincount(a.walls["wall"].astype(int), minlength=2)[:2]
     assert touching.min() > 0 and touching.sum() >= 10  # both rings touched: the comparison can fail
+    torques = [engines.read_ring_torques(path / "ring_torque.dat", scene.timestep) for path in (tiny_run, tmp_path / "all")]
+    assert (torques[0]["torque_inner"] != 0).any() and (torques[0]["torque_outer"] != 0).any()
+    assert_allclose(torques[0].to_numpy(), torques[1].to_numpy(), rtol=1e-5, atol=1e-12)
+
+
+def test_dumped_ring_forces_are_the_ring_walls_own(tmp_path):
+    """The deck's ring force (total minus the force stored before the rings) equals the walls' contact arrays."""
+    def with_contact_arrays(deck):
+        deck, n = re.subn(r"(?m)^(fix +wall_(?:in|out) .* region (?:inner|outer))$", r"\1 contacts", deck)
+        assert n == 2
+        deck, n = re.subn(r"v_fx_ring v_fy_ring ",
+                          "v_fx_ring v_fy_ring f_wall_in[2] f_wall_in[3] f_wall_out[2] f_wall_out[3] ", deck)
+        assert n == 1
+        return deck
+
+    scene = make_scene(**TINY)
+    assert _run_edited(scene, tmp_path / "run", with_contact_arrays)["status"] == "ok"
+    touching = np.zeros(2, int)
+    for _, columns, values in read_frames(tmp_path / "run" / "atoms.dump"):
+        col = {c: values[:, columns.index(c)] for c in columns}
+        for axis, k in (("x", 2), ("y", 3)):
+            assert_allclose(col[f"v_f{axis}_ring"], col[f"f_wall_in[{k}]"] + col[f"f_wall_out[{k}]"],
+                            rtol=1e-9, atol=1e-12)
+        touching += [(col["f_wall_in[2]"] != 0).sum(), (col["f_wall_out[2]"] != 0).sum()]
+    assert touching.min() > 0  # both rings touched: the comparison can fail
 
 
 def test_an_atom_straying_into_a_ring_band_stops_the_run_as_unstable(tmp_path):

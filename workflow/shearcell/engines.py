@@ -55,7 +55,8 @@ class Frame:
     walls : pandas.DataFrame
         One row per particle-wall contact: ``id``, ``wall`` (0 inner ring,
         1 outer ring, 2 floor or lid), ``fx, fy, fz`` force of the wall on the
-        particle [N] (fz 0 where not dumped), ``cx, cy`` contact point [m].
+        particle [N] (fz 0 where not dumped: the LAMMPS deck dumps the rings'
+        x and y only), ``cx, cy`` contact point [m].
     """
 
     time: float
@@ -314,8 +315,29 @@ def _read(run_dir: str | Path, timestep: float, walls_of, contacts_of, contact_c
         yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
 
 
-def read_lammps(run_dir: str | Path, timestep: float) -> Iterator[Frame]:
+def _ring_contacts(atoms: pd.DataFrame, force: np.ndarray, code: int, ring: float) -> pd.DataFrame:
+    """Ring contacts from each atom's ring force (``force``: n x 2 or n x 3; 0 where none touches).
+
+    On a cylinder of radius ``ring`` about the z axis the contact point lies at
+    ``ring x / |x|``, at the particle's height.
+    """
+    x, y = atoms["x"].to_numpy(), atoms["y"].to_numpy()
+    touch = (force != 0).any(axis=1)
+    scale = ring / np.hypot(x[touch], y[touch])
+    return pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
+                         "fx": force[touch, 0], "fy": force[touch, 1],
+                         "fz": force[touch, 2] if force.shape[1] > 2 else 0.0,
+                         "cx": x[touch] * scale, "cy": y[touch] * scale})
+
+
+def read_lammps(run_dir: str | Path, timestep: float, ring_radii: tuple[float, float]) -> Iterator[Frame]:
     """Frames of a LAMMPS run written by the shearcell deck.
+
+    The deck dumps each particle's ring force (``v_fx_ring v_fy_ring``, from
+    ``fix store/force``): it belongs to the ring the particle is nearer to,
+    and its contact point lies on that ring, radially out from the centre.
+    Dumps of decks before shearcell 0.4.1 hold the ring walls' contact arrays
+    (``f_wall_in[k]``) instead; both are read.
 
     Parameters
     ----------
@@ -323,9 +345,18 @@ def read_lammps(run_dir: str | Path, timestep: float) -> Iterator[Frame]:
         Folder holding ``atoms.dump`` and, when stresses were dumped, ``contacts.dump``.
     timestep : float
         The run's time step [s], to turn steps into simulated time.
+    ring_radii : tuple of float
+        Inner and outer ring radius [m].
     """
+    middle = 0.5 * (ring_radii[0] + ring_radii[1])
+
     def walls_of(columns, values, atoms, path):
         walls = []
+        if "v_fx_ring" in columns:
+            force = values[:, [_col(columns, c, path) for c in ("v_fx_ring", "v_fy_ring")]]
+            inner = np.hypot(atoms["x"].to_numpy(), atoms["y"].to_numpy()) < middle
+            for code, (side, ring) in enumerate(zip((inner, ~inner), ring_radii)):
+                walls.append(_ring_contacts(atoms[side], force[side], code, ring))
         for prefix, code in _WALLS:
             if f"{prefix}[1]" not in columns:
                 continue
@@ -372,18 +403,13 @@ def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float,
     """
     def walls_of(columns, values, atoms, path):
         x, y = atoms["x"].to_numpy(), atoms["y"].to_numpy()
-        rho = np.hypot(x, y)
         walls = []
         for (prefix, code), ring in zip(_LIGGGHTS_WALLS, ring_radii):
             if f"{prefix}[1]" not in columns:
                 continue
-            f = values[:, [_col(columns, f"{prefix}[{k}]", path) for k in (1, 2)]]
-            touch = (f[:, 0] != 0) | (f[:, 1] != 0)
-            scale = ring / rho[touch]
-            fz = values[touch, columns.index(f"{prefix}[3]")] if f"{prefix}[3]" in columns else 0.0
-            walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
-                                       "fx": f[touch, 0], "fy": f[touch, 1], "fz": fz,
-                                       "cx": x[touch] * scale, "cy": y[touch] * scale}))
+            k = (1, 2, 3) if f"{prefix}[3]" in columns else (1, 2)
+            walls.append(_ring_contacts(atoms, values[:, [_col(columns, f"{prefix}[{i}]", path) for i in k]],
+                                        code, ring))
         for prefix in _LIGGGHTS_BASE:  # floor and lid: the contact lies on the particle's axis
             if f"{prefix}[1]" not in columns:
                 continue
@@ -439,4 +465,4 @@ def frames(scene, run_dir: str | Path) -> Iterator[Frame]:
     """Frames of a run of ``scene`` in ``run_dir``, read with its engine's reader."""
     if scene.engine == "liggghts":
         return read_liggghts(run_dir, scene.timestep, (scene.inner_radius, scene.outer_radius))
-    return read_lammps(run_dir, scene.timestep)
+    return read_lammps(run_dir, scene.timestep, (scene.inner_radius, scene.outer_radius))
