@@ -7,7 +7,7 @@ The data path, one module per stage::
            -> plots
 """
 
-__version__ = "0.4.0"
+__version__ = "0.4.1"
 
 
 def load_run(run_dir, analysis=None):
