@@ -1,0 +1,31 @@
+"""The benchmarks take the rendered decks apart: their edits must still match the templates."""
+
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+from shearcell.decks import render_deck
+
+from conftest import make_scene
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+import deck_pieces  # noqa: E402
+
+
+@pytest.mark.parametrize("engine", ["lammps", "liggghts"])
+def test_deck_pieces_removes_each_optional_piece(engine):
+    """Each step of bench/deck_pieces.py removes its piece and nothing the run needs."""
+    scene = make_scene(engine=engine, inertia="disc" if engine == "liggghts" else "sphere")
+    decks = deck_pieces.variants(engine, render_deck(scene), render_deck(scene, "none"))
+    assert list(decks) == ["pipeline", "-torque", "-contacts", "-stress", "bare"]
+    assert "ring_torque" in decks["pipeline"] and "ring_torque" not in decks["-torque"]
+    ring_forces = r"store/force|v_f[xy]_ring" if engine == "lammps" else r"store_force yes|f_force_wall"
+    assert re.search(ring_forces, decks["-torque"]) and not re.search(ring_forces, decks["-contacts"])
+    assert "stress/atom" in decks["-contacts"]
+    for piece in ("stress/atom", "pair_f", "contacts.dump", "c_stress"):
+        assert piece not in decks["-stress"], piece
+    for deck in decks.values():  # the physics stays: pair style, both rings, integration, the run
+        for needed in ("pair_style", "fix             wall_in", "fix             wall_out", "nve/sphere", "run "):
+            assert needed in deck, needed
