@@ -132,7 +132,8 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     # per-atom wall-contact arrays the atom dump lists (fix ids of the templates;
     # LAMMPS dumps the rings' forces from fix store/force instead)
     engine = choice(scene.engine, "engine", tuple(TEMPLATES))
-    rings, base = {"lammps": ([], ["wall_base"]), "liggghts": (["wall_in", "wall_out"], ["wall_floor", "wall_lid"])}[engine]
+    rings, base = {"lammps": ([], ["wall_base"]),
+                   "liggghts": (["wall_in", "wall_out"], ["wall_floor", "wall_lid"])}[engine]
     values["walls"] = rings + (base if values["monolayer"] else [])
     # the sampled ring torques: inner, outer and (monolayer) floor and lid
     # together as one "wall_base" column; the file a resumed run writes is kept
