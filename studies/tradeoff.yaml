@@ -6,8 +6,9 @@
 # scatter is the error bar), every run averaged over the same window, 5-10 s:
 # sigma_T relaxes slowly over the first seconds and an automatic (MSER) cut that
 # varies from seed to seed (0.3-4.8 s measured) would add its own scatter.
-# Cost: ~3.2 core-hours of engine time measured (1 h 40 min with --cores 2; the
-# five reference runs, 16-20 min each, are over 40 % of it).
+# Cost measured (shearcell 0.4.1, 2-core AMD EPYC, 16 Dec 2026): 1 h 10 min with
+# --cores 2, 2.04 core-hours of engine time; the five reference runs, 9-11 min
+# each, are 41 % of it.
 engine: lammps
 results: results
 scene:
