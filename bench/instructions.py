@@ -31,8 +31,6 @@ particles) take about 2 minutes per deck on a 2 GHz core.
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
-import os
 import re
 import shutil
 import subprocess
@@ -43,13 +41,15 @@ from pathlib import Path
 from deck_pieces import timed_decks, variants
 from throughput import scene_for
 
+from shearcell.engines import engine_environment
+
 #: callgrind counts only inside this function (and what it calls): the time-step loop
 LOOP_FUNCTION = "*Verlet::run*"
 
 
 def engine_binary(engine: str) -> tuple[list[str], dict[str, str]]:
     """The engine's native executable and its environment (valgrind cannot follow the ``lmp`` Python wrapper)."""
-    env = dict(os.environ)
+    env = engine_environment()
     if engine == "liggghts":
         found = shutil.which("liggghts")
         if not found:
@@ -57,13 +57,7 @@ def engine_binary(engine: str) -> tuple[list[str], dict[str, str]]:
         return [found], env
     import lammps
 
-    binary = Path(lammps.__file__).parent / "lmp"
-    # the lmp console script puts the MPICH of lammps[mpi] on the library path
-    mpi = [p for p in (importlib.metadata.files("mpich") or []) if "libmpi.so" in str(p)]
-    if mpi:
-        env["LD_LIBRARY_PATH"] = os.pathsep.join(filter(None, [env.get("LD_LIBRARY_PATH"),
-                                                               str(Path(mpi[0].locate()).parent)]))
-    return [str(binary)], env
+    return [str(Path(lammps.__file__).parent / "lmp")], env
 
 
 def count(deck: str, data: bytes, work: Path, engine: str) -> tuple[int, dict[str, int]]:

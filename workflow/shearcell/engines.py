@@ -145,11 +145,21 @@ class _Segment:
     started: bool  # the engine reached its time loop
 
 
-def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, label: str) -> _Segment:
+def engine_environment() -> dict[str, str]:
+    """The environment the engines run in: this one, with the venv's ``lib/`` on ``LD_LIBRARY_PATH``.
+
+    That folder holds the MPI and LAMMPS shared libraries of ``lammps[mpi]``,
+    which the bundled binary needs when it is called without the ``lmp``
+    console script.
+    """
     env = dict(os.environ)
-    # the venv's lib/ holds the MPI and LAMMPS shared libraries
     lib = Path(sys.executable).parent.parent / "lib"
     env["LD_LIBRARY_PATH"] = f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
+    return env
+
+
+def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, label: str) -> _Segment:
+    env = engine_environment()
     version, errors, progress, started = None, [], _Progress(), False
     with open(log_path, "a") as log:
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
