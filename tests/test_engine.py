@@ -292,3 +292,20 @@ def test_an_atom_straying_into_a_ring_band_stops_the_run_as_unstable(tmp_path):
     meta = _run_edited(scene, tmp_path / "run", alarm_beyond_band)
     assert meta["status"] == "unstable"
     assert "ring band" in meta["reason"] and f"step {scene.band_every} " in meta["reason"]
+
+
+def test_a_dump_with_both_ring_force_forms_counts_each_ring_contact_once(tmp_path):
+    """Stored ring force and the old contact arrays in one dump (a hand-edited deck): read once."""
+    cols = ("id type x y v_fx_ring v_fy_ring " + " ".join(f"f_wall_in[{k}]" for k in range(1, 7)) + " "
+            + " ".join(f"f_wall_out[{k}]" for k in range(1, 7)))
+    # atom 1 touches the inner ring (R = 0.1) at (0.1, 0), atom 2 the outer one (0.25) at (0, 0.25)
+    rows = ["1 1 0.102 0 1.5 -0.5 1 1.5 -0.5 0 0.1 0 0 0 0 0 0 0",
+            "2 1 0 0.247 0.25 -2 0 0 0 0 0 0 1 0.25 -2 0 0 0.25"]
+    (tmp_path / "atoms.dump").write_text("ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n2\n"
+                                         "ITEM: BOX BOUNDS pp pp pp\n-1 1\n-1 1\n-1 1\n"
+                                         f"ITEM: ATOMS {cols}\n" + "\n".join(rows) + "\n")
+    (frame,) = list(engines.read_lammps(tmp_path, 1e-5, (0.1, 0.25)))
+    walls = frame.walls.sort_values("id")
+    assert list(walls["id"]) == [1, 2] and list(walls["wall"]) == [0, 1]
+    assert_allclose(walls[["fx", "fy", "cx", "cy"]].to_numpy(), [[1.5, -0.5, 0.1, 0.0], [0.25, -2.0, 0.0, 0.25]])
+    assert_allclose(frame.time, 1e-3)

@@ -347,7 +347,8 @@ def read_lammps(run_dir: str | Path, timestep: float, ring_radii: tuple[float, f
     ``fix store/force``): it belongs to the ring the particle is nearer to,
     and its contact point lies on that ring, radially out from the centre.
     Dumps of decks before shearcell 0.4.1 hold the ring walls' contact arrays
-    (``f_wall_in[k]``) instead; both are read.
+    (``f_wall_in[k]``) instead; both are read. A dump that holds both forms
+    (a hand-edited deck) has its ring contacts read once, from the stored force.
 
     Parameters
     ----------
@@ -362,13 +363,14 @@ def read_lammps(run_dir: str | Path, timestep: float, ring_radii: tuple[float, f
 
     def walls_of(columns, values, atoms, path):
         walls = []
-        if "v_fx_ring" in columns:
+        stored = "v_fx_ring" in columns
+        if stored:
             force = values[:, [_col(columns, c, path) for c in ("v_fx_ring", "v_fy_ring")]]
             inner = np.hypot(atoms["x"].to_numpy(), atoms["y"].to_numpy()) < middle
             for code, (side, ring) in enumerate(zip((inner, ~inner), ring_radii)):
                 walls.append(_ring_contacts(atoms[side], force[side], code, ring))
         for prefix, code in _WALLS:
-            if f"{prefix}[1]" not in columns:
+            if f"{prefix}[1]" not in columns or (stored and code < 2):  # rings: read above already
                 continue
             touch = values[:, _col(columns, f"{prefix}[1]", path)] > 0
             w = values[touch][:, [_col(columns, f"{prefix}[{k}]", path) for k in (2, 3, 5, 6)]]
