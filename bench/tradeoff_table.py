@@ -6,7 +6,8 @@ Usage::
 
 Prints one markdown row per setting: the speed-up in atom-steps and each
 error against the reference in percent, with its noise in brackets; bold
-where the error is resolved (more than twice its noise).
+where the difference is resolved (``resolved_*``: permutation test p < 0.05,
+or without enough seeds for one more than twice its noise).
 """
 
 from __future__ import annotations

@@ -1,9 +1,11 @@
 """Statistics on constructed series with known answers."""
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from shearcell import stats
+from shearcell.stats import permutation_pvalue
 
 
 def _ar1(phi, n, replicas, seed=0):
@@ -72,3 +74,36 @@ def test_replica_mean_propagates_errors_and_measures_the_scatter():
     rng = np.random.default_rng(4)
     m, e, sc = replica_mean(rng.normal(10.0, 0.5, 400), np.full(400, 0.5))
     assert_allclose(sc, e, rtol=0.1)
+
+
+def _gap(mean_a, mean_b):
+    return np.abs(mean_a - mean_b)
+
+
+def test_permutation_pvalue_of_separated_groups_is_the_exact_smallest():
+    # 3 against 3, every value of a above every value of b: of the comb(6, 3) = 20
+    # labellings only the observed one and its mirror reach the observed gap
+    assert permutation_pvalue(np.array([10.0, 11, 12]), np.array([0.0, 1, 2]), _gap) == 2 / 20
+    # paired: 5 pairs, all differences positive; 2 of the 2^5 = 32 sign patterns reach it
+    assert permutation_pvalue(np.arange(1.0, 6), np.zeros(5), _gap, paired=True) == 2 / 32
+    # too many labellings to enumerate (comb(20, 10)): drawn, none of them reaches it
+    p = permutation_pvalue(np.arange(10.0) + 100, np.arange(10.0), _gap, n_max=999)
+    assert p == 1 / 1000
+    # no difference at all: every labelling reaches it
+    assert permutation_pvalue(np.ones(4), np.ones(4), _gap) == 1.0
+
+
+def test_permutation_pvalue_is_uniform_under_the_null_and_takes_profiles():
+    rng = np.random.default_rng(11)
+    # 13-bin profiles with strongly correlated bins (a common amplitude per seed)
+    def seeds(n):
+        return 1.0 + 0.3 * rng.normal(size=(n, 1)) + 0.05 * rng.normal(size=(n, 13))
+    l2 = lambda a, b: np.sqrt(np.mean((a - b) ** 2, axis=-1))  # noqa: E731
+    p = np.array([permutation_pvalue(seeds(5), seeds(5), l2) for _ in range(300)])
+    # a 5 % test rejects about 5 % of null cases (binomial sd of the share: 1.3 %)
+    assert 0.01 < np.mean(p < 0.05) < 0.10
+    assert 0.4 < np.median(p) < 0.6
+    # a shift of 0.6, 4.5 times the standard error of the difference (0.3 sqrt(2/10)), is found
+    assert permutation_pvalue(seeds(10) + 0.6, seeds(10), l2) < 0.01
+    with pytest.raises(ValueError, match="paired"):
+        permutation_pvalue(seeds(3), seeds(4), l2, paired=True)

@@ -8,7 +8,10 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from shearcell.tradeoff import paired_l2, paired_ratio, pareto_front, profile_l2, ratio_error
+from types import SimpleNamespace
+
+from shearcell.tradeoff import (difference_pvalues, paired_l2, paired_ratio, pareto_front, profile_l2,
+                                ratio_error)
 
 from conftest import ROOT
 from test_workflow import _smk
@@ -49,6 +52,32 @@ def test_paired_differences_cancel_the_noise_two_analyses_share():
     assert_allclose(rel, 0.05, rtol=1e-12) and assert_allclose(err, 0.0, atol=1e-12)
     rel, err = paired_ratio(np.array([2.0, 2.2, 1.8]), np.array([1.0, 1.0, 1.0]))
     assert_allclose([rel, err], [1.0, 0.2 / np.sqrt(3)])
+
+
+def _fake_setting(rng, n, x, trace=10.0, shape=1.0):
+    """A setting's per-seed values as the table keeps them (Setting.each), seeds scattering 10 %."""
+    amp = 1 + 0.1 * rng.normal(size=(n, 1))
+    profile = amp * shape * (0.1 + 0.3 * np.exp(-x / 2))
+    each = {"deviatoric_fraction": profile, "u_theta_norm": amp * np.exp(-x / 3), "trace": trace * amp[:, 0],
+            "torque": amp[:, 0], "gap": amp[:, 0]}
+    return SimpleNamespace(runs=[None] * n, x=x, each=each)
+
+
+def test_difference_pvalues_find_a_shifted_trace_and_only_it():
+    rng = np.random.default_rng(2)
+    x = np.linspace(0.5, 14.5, 13)
+    ref = _fake_setting(rng, 10, x)
+    # a setting whose sigma_T is 50 % higher (5 standard errors of the difference), the rest the same
+    p = difference_pvalues(_fake_setting(rng, 10, x, trace=15.0), ref, 1.0, paired=False)
+    assert p["sigma_T"] < 1e-3 and p["sigma_T_scaled"] < 1e-3
+    assert all(p[k] > 0.01 for k in ("profile", "velocity", "torque", "torque_gap"))
+    # the same setting at a stiffness 1.5 times lower: in scaled units the traces agree
+    assert difference_pvalues(_fake_setting(rng, 10, x, trace=15.0), ref, 1 / 1.5, False)["sigma_T_scaled"] > 0.01
+    # a profile 30 % higher on other bins (7 instead of 13, the reference interpolated)
+    xs = np.linspace(0.5, 14.5, 7)
+    assert difference_pvalues(_fake_setting(rng, 5, xs, shape=1.3), ref, 1.0, False)["profile"] < 0.01
+    # too few seeds for a test: no p-values
+    assert np.isnan(list(difference_pvalues(_fake_setting(rng, 2, x), ref, 1.0, False).values())).all()
 
 
 def test_ratio_error_and_pareto_front():
@@ -113,6 +142,9 @@ def test_tradeoff_table_averages_independent_replicas(tiny_tradeoff):
     assert table.loc["ref", "n_steady"] == one["n_steady"] + two["n_steady"]
     assert table.loc["ref", "sigma_T_err_scatter"] > 0  # two seeds, two values
     assert (table["noise_basis"] == "block errors").all()  # two seeds: too few for a scatter
+    assert table["p_profile"].isna().all()  # and for a permutation test: resolved by the noise
+    by_noise = (table["torque_gap_rel"].abs() > 2 * table["torque_gap_rel_err"]) & (table.index != "ref")
+    assert (table["resolved_torque_gap"] == by_noise).all()
     # analysis-only settings re-analyse the replica with the same seed, not the first one
     shared = json.loads((tiny_tradeoff / "every2_r2" / "shared.json").read_text())
     assert shared["source"].endswith("/ref_r2")

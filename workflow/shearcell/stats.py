@@ -1,4 +1,4 @@
-"""Time-series statistics: block-averaged errors, steady-state detection, spikes.
+"""Statistics: block-averaged errors, steady-state detection, spikes, replica tests.
 
 Methods (documented in docs/statistics.md):
 
@@ -18,11 +18,23 @@ Methods (documented in docs/statistics.md):
 * **Spikes** — samples more than ``k`` robust standard deviations above the
   median, the robust standard deviation being 1.4826 x the median absolute
   deviation; default k = 6.
+* **Do two settings differ?** — a permutation test on their replicas
+  (independent seeds): under the null hypothesis that the setting makes no
+  difference the replicas of both are exchangeable, so the p-value is the
+  share of relabellings (all of them where there are few, else a fixed
+  random sample) whose statistic reaches the observed one. Replicas that
+  share a simulation (two analyses of one run) are relabelled within each
+  pair only. It needs no assumption on the distribution or on the
+  correlation between bins, and it is exact for a handful of seeds, where a
+  2-sigma rule with 4 degrees of freedom would flag about 1 in 9 null cells.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import combinations
+from math import comb
+from typing import Callable
 
 import numpy as np
 
@@ -172,3 +184,75 @@ def replica_mean(means: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.
     n = m.shape[0]
     scatter = m.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.full(m.shape[1:], np.nan)
     return m.mean(axis=0), np.sqrt(np.sum(e**2, axis=0)) / n, scatter
+
+
+#: Relabellings a permutation test draws when there are more than this many in all.
+PERMUTATIONS = 9999
+
+
+def _labellings(n_a: int, n_b: int, paired: bool, n_max: int, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
+    """0/1 matrices (relabelling x replica) that say which replicas form group a, and whether they are all of them."""
+    if paired:
+        if 2**n_a <= n_max:
+            return (np.arange(2**n_a)[:, None] >> np.arange(n_a) & 1).astype(float), True
+        return rng.integers(0, 2, (n_max, n_a)).astype(float), False
+    n = n_a + n_b
+    if comb(n, n_a) <= n_max:
+        rows = np.zeros((comb(n, n_a), n))
+        for i, members in enumerate(combinations(range(n), n_a)):
+            rows[i, list(members)] = 1.0
+        return rows, True
+    rows = np.zeros((n_max, n))
+    picks = np.argsort(rng.random((n_max, n)), axis=1)[:, :n_a]
+    np.put_along_axis(rows, picks, 1.0, axis=1)
+    return rows, False
+
+
+def permutation_pvalue(a: np.ndarray, b: np.ndarray, statistic: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                       paired: bool = False, n_max: int = PERMUTATIONS, seed: int = 0) -> float:
+    """p-value of a permutation test that two sets of replicas come from one distribution.
+
+    Parameters
+    ----------
+    a, b : numpy.ndarray
+        The replicas of the two settings along axis 0 (scalars or profiles
+        ``(n, n_bins)``); with ``paired``, replica k of ``a`` and of ``b`` come
+        from the same simulation and the two must be equally many.
+    statistic : callable
+        ``statistic(mean_a, mean_b)`` of the two groups' means, vectorised
+        along axis 0 (one row per relabelling); larger is more extreme, e.g.
+        ``abs(mean_a / mean_b - 1)``.
+    paired : bool
+        Relabel within each pair only (``2**n`` labellings) instead of across
+        the pooled replicas (``comb(n_a + n_b, n_a)``).
+    n_max : int
+        Enumerate every labelling where there are at most this many, else
+        draw this many at random (with ``seed``, so the answer is reproducible).
+
+    Returns
+    -------
+    float
+        Share of labellings whose statistic reaches the observed one, the
+        observed labelling counted: ``k / N`` enumerated, ``(k + 1) / (N + 1)``
+        drawn. The smallest possible value is ``1 / N`` (2 / N for a symmetric
+        statistic), so 5 seeds against 5 can reach 0.008, 5 paired seeds only
+        0.0625.
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if paired and a.shape != b.shape:
+        raise ValueError(f"paired replicas must match: {a.shape} against {b.shape}")
+    observed = float(statistic(a.mean(axis=0)[None], b.mean(axis=0)[None])[0])
+    rows, exhaustive = _labellings(len(a), len(b), paired, n_max, np.random.default_rng(seed))
+    flat_a, flat_b = a.reshape(len(a), -1), b.reshape(len(b), -1)
+    if paired:
+        mean_a = (rows @ flat_a + (1 - rows) @ flat_b) / len(a)
+        mean_b = (rows @ flat_b + (1 - rows) @ flat_a) / len(a)
+    else:
+        pool = np.concatenate([flat_a, flat_b])
+        mean_a = rows @ pool / len(a)
+        mean_b = (1 - rows) @ pool / len(b)
+    shape = (-1,) + a.shape[1:]
+    values = statistic(mean_a.reshape(shape), mean_b.reshape(shape))
+    # a tolerance so that labellings tying with the observed one by symmetry count as reaching it
+    hits = int(np.sum(values >= observed * (1 - 1e-12)))
+    return hits / len(rows) if exhaustive else (hits + 1) / (len(rows) + 1)

@@ -54,7 +54,13 @@ torque_gap_rel(_err)            -      relative error of the torque carried acro
                                        gap (summary's profile_mean: the weighted mean of
                                        the torque profile, equal to the ring torque in a
                                        steady state, from every contact in the gap)
-resolved_profile, ...           -      whether |error| exceeds 2 x its noise (a
+p_profile, ...                  -      p-value of a permutation test that the setting
+                                       and the reference differ in that measure (the
+                                       statistic is the measure itself; relabelling within
+                                       each seed for paired settings): NaN with fewer than
+                                       MIN_REPLICAS seeds on either side
+resolved_profile, ...           -      whether the difference is resolved: p < 0.05, or
+                                       without a p-value |error| > 2 x its noise (a
                                        difference inside the noise is not a result)
 ==============================  =====  =====================================================
 
@@ -77,7 +83,10 @@ import pandas as pd
 from . import stats
 from .runs import Run
 
-#: An error counts as resolved when it exceeds this many times its noise.
+#: A difference counts as resolved when its permutation test gives a p-value below this.
+SIGNIFICANCE = 0.05
+
+#: Without a p-value (too few seeds) an error counts as resolved when it exceeds this many times its noise.
 RESOLVED_SIGMAS = 2.0
 
 
@@ -111,6 +120,48 @@ def profile_l2(x: np.ndarray, f: np.ndarray, f_err: np.ndarray, x_ref: np.ndarra
 MIN_REPLICAS = 3
 
 
+def _on_bins(x: np.ndarray, x_ref: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Per-replica profiles ``rows`` (replicas x bins at ``x_ref``) interpolated onto the bins ``x``."""
+    return np.stack([np.interp(x, x_ref, row) for row in rows])
+
+
+def l2_statistic(mean: np.ndarray, mean_ref: np.ndarray) -> np.ndarray:
+    """Relative L2 distance ``rms(mean - mean_ref) / rms(mean_ref)`` along the last axis (bins)."""
+    return np.sqrt(np.nanmean((mean - mean_ref) ** 2, axis=-1) / np.nanmean(mean_ref**2, axis=-1))
+
+
+def ratio_statistic(mean: np.ndarray, mean_ref: np.ndarray) -> np.ndarray:
+    """Size of the relative error ``|mean / mean_ref - 1|``."""
+    return np.abs(mean / mean_ref - 1.0)
+
+
+def difference_pvalues(st: Setting, ref: Setting, stiffness_ratio: float, paired: bool) -> dict[str, float]:
+    """Permutation-test p-values that a setting and the reference differ, one per measure of the table.
+
+    Each statistic is the table's own measure (the L2 distance of the two
+    means' profiles, or the size of a relative error), so a p-value says how
+    often relabelled seeds reach the error the table shows
+    (:func:`shearcell.stats.permutation_pvalue`). NaN where either side has
+    fewer than :data:`MIN_REPLICAS` seeds or a value is missing.
+    """
+    keys = ("profile", "velocity", "sigma_T", "sigma_T_scaled", "torque", "torque_gap")
+    if min(len(st.runs), len(ref.runs)) < MIN_REPLICAS:
+        return {k: np.nan for k in keys}
+    pairs = {
+        "profile": (st.each["deviatoric_fraction"], _on_bins(st.x, ref.x, ref.each["deviatoric_fraction"]), l2_statistic),
+        "velocity": (st.each["u_theta_norm"], _on_bins(st.x, ref.x, ref.each["u_theta_norm"]), l2_statistic),
+        "sigma_T": (st.each["trace"], ref.each["trace"], ratio_statistic),
+        "sigma_T_scaled": (st.each["trace"] * stiffness_ratio, ref.each["trace"], ratio_statistic),
+        "torque": (st.each["torque"], ref.each["torque"], ratio_statistic),
+        "torque_gap": (st.each["gap"], ref.each["gap"], ratio_statistic),
+    }
+    out = {}
+    for key, (a, b, statistic) in pairs.items():
+        finite = np.isfinite(a).all() and np.isfinite(b).all() if a.ndim == 1 else True
+        out[key] = stats.permutation_pvalue(a, b, statistic, paired=paired) if finite else np.nan
+    return out
+
+
 def paired_l2(x: np.ndarray, f: np.ndarray, x_ref: np.ndarray, f_ref: np.ndarray) -> tuple[float, float]:
     """Relative L2 distance of two profiles measured on the same simulations, and its noise.
 
@@ -131,7 +182,7 @@ def paired_l2(x: np.ndarray, f: np.ndarray, x_ref: np.ndarray, f_ref: np.ndarray
     tuple of float
         ``(rms(mean_k d_k) / rms(ref), rms(std_k d_k / sqrt n) / rms(ref))``, ``d_k = f_k - ref_k``.
     """
-    ref = np.stack([np.interp(x, x_ref, row) for row in f_ref])
+    ref = _on_bins(x, x_ref, f_ref)
     d = f - ref
     scale = _rms(ref.mean(axis=0))
     return _rms(d.mean(axis=0)) / scale, _rms(d.std(axis=0, ddof=1) / np.sqrt(d.shape[0])) / scale
@@ -322,12 +373,15 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
             "sigma_T_scaled_rel": ts_rel, "sigma_T_scaled_rel_err": ts_err,
             "torque_rel": q_rel, "torque_rel_err": q_err, "torque_from": st.torque_from,
             "torque_gap_rel": g_rel, "torque_gap_rel_err": g_err,
+            **{f"p_{k}": v for k, v in difference_pvalues(st, ref, stiff, paired).items()},
         })
     out = pd.DataFrame(rows)
     ok = out["status"] == "ok"
     for col, noise in NOISE_OF.items():
-        key = "resolved_" + col.replace("_rel", "").replace("l2_", "")
-        out[key] = np.where(ok, np.abs(out[col]) > RESOLVED_SIGMAS * out[noise], False)
+        key = col.replace("_rel", "").replace("l2_", "")
+        pvalue = out.get("p_" + key, pd.Series(np.nan, index=out.index))
+        by_noise = np.abs(out[col]) > RESOLVED_SIGMAS * out[noise]
+        out["resolved_" + key] = np.where(ok, np.where(np.isfinite(pvalue), pvalue < SIGNIFICANCE, by_noise), False)
     out.loc[out["run"] == reference, [c for c in out.columns if c.startswith("resolved_")]] = False
     return out
 
