@@ -279,10 +279,20 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
     fig, axes = plt.subplots(2, 3, figsize=(15, 8))
     for ax, (col, noise, label) in zip(axes.flat, panels):
         x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[col].to_numpy()), ok[noise].to_numpy()
-        for basis, marker in (("measured", "o"), ("until", "s"), ("shared", "^")):
+        resolved_col = "resolved_" + col.replace("_rel", "").replace("l2_", "")
+        resolved = (ok[resolved_col].astype(bool).to_numpy() if resolved_col in ok
+                    else np.ones(len(ok), dtype=bool))
+        for i, (basis, marker) in enumerate((("measured", "o"), ("until", "s"), ("shared", "^"))):
             m = (ok["cost_basis"] == basis).to_numpy()
-            if m.any():
-                ax.errorbar(x[m], y[m], yerr=e[m], fmt=marker, ms=5, capsize=2, label=f"cost {basis}")
+            if not m.any():
+                continue
+            # filled: the difference from the reference is resolved; open: inside the noise
+            label = f"cost {basis}"
+            for sel, face in ((m & resolved, f"C{i}"), (m & ~resolved, "none")):
+                if sel.any():
+                    ax.errorbar(x[sel], y[sel], yerr=e[sel], fmt=marker, ms=5, capsize=2, color=f"C{i}",
+                                mfc=face, label=label)
+                    label = None
         front = pareto_front(1 / x, y)
         order = np.argsort(x[front])
         ax.plot(x[front][order], y[front][order], "-", color="C3", lw=1, alpha=0.6, label="Pareto front")
@@ -306,5 +316,6 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
     n = sorted(set(ok["n_replicas"])) if "n_replicas" in ok else [1]
     reps = (f"{n[0]} replica{'s' if n[0] > 1 else ''} per setting" if len(n) == 1
             else f"{n[0]}-{n[-1]} replicas per setting")
-    fig.suptitle(title + f"\n({reps}; error bars: noise of each error; dotted: 5 %)", fontsize=9)
+    fig.suptitle(title + f"\n({reps}; error bars: noise of each error; filled: resolved, open: inside the noise;"
+                 " dotted: 5 %)", fontsize=9)
     _save(fig, path)
