@@ -1,15 +1,15 @@
 # Speed against accuracy (issue 6): the costly knobs varied one at a time and in
 # the combinations users pick, each run against the finest setting (ref).
 #   snakemake --cores 2 --configfile studies/tradeoff.yaml
-# -> results/tradeoff/{tradeoff.csv, pareto.png} and results/tradeoff_ten/ (ten seeds
-# of three settings); numbers and advice in docs/tradeoff.md.
-# The standard cell at alpha = 0.77, 10 s per run, five seeds per setting (their
+# -> results/tradeoff/{tradeoff.csv, pareto.png}; numbers and advice in docs/tradeoff.md.
+# The standard cell at alpha = 0.77, 10 s per run, ten seeds per setting (their
 # scatter is the error bar), every run averaged over the same window, 5-10 s:
 # sigma_T relaxes slowly over the first seconds and an automatic (MSER) cut that
 # varies from seed to seed (0.3-4.8 s measured) would add its own scatter.
-# Cost measured (shearcell 0.4.1, 2-core AMD EPYC, 16 Dec 2026): 1 h 10 min with
-# --cores 2, 2.04 core-hours of engine time; the five reference runs, 9-11 min
-# each, are 41 % of it; the ten-seed study adds 29 min.
+# Cost measured (shearcell 0.4.1, 2-core AMD EPYC, 16 Dec 2026): 110 simulations,
+# 4.04 core-hours of engine time, 2 h 21 min with --cores 2 (run in three parts:
+# seeds 1-5, then seeds 6-10 of three settings, then of the other eight); the ten
+# reference runs, 8-11 min each, are 39 % of it. With replicas: 5, 1 h 10 min.
 engine: lammps
 results: results
 scene:
@@ -21,7 +21,7 @@ studies:
   tradeoff:
     description: Collision resolution, stiffness, sampling, averaging time and bins against the finest setting.
     tradeoff_reference: ref
-    replicas: 5
+    replicas: 10
     runs:
       # the reference: 50 steps per collision, the thesis's stiffness, every snapshot, 10 s, 13 bins
       - {name: ref, n_res: 50}
@@ -47,14 +47,3 @@ studies:
       - {name: ref_until6, n_res: 50, average_until: 6}
       - {name: ref_bins6, n_res: 50, n_bins: 6}
       - {name: ref_bins26, n_res: 50, n_bins: 26}
-  # the reference and the two E/100 settings with ten seeds: seeds 1-5 are the runs
-  # above (shared, not simulated again), seeds 6-10 are 15 more simulations (29 min
-  # with --cores 2 on the machine above) -> results/tradeoff_ten/
-  tradeoff_ten:
-    description: The reference and the two E/100 settings with ten seeds.
-    tradeoff_reference: ref
-    replicas: 10
-    runs:
-      - {name: ref, n_res: 50}
-      - {name: E100_nres12, n_res: 12, youngs_modulus: 6.0e+6}
-      - {name: E100_nres6, n_res: 6, youngs_modulus: 6.0e+6}
