@@ -144,12 +144,14 @@ def difference_pvalues(st: Setting, ref: Setting, stiffness_ratio: float, paired
     (:func:`shearcell.stats.permutation_pvalue`). NaN where either side has
     fewer than :data:`MIN_REPLICAS` seeds or a value is missing.
     """
-    keys = ("profile", "velocity", "sigma_T", "sigma_T_scaled", "torque", "torque_gap")
     if min(len(st.runs), len(ref.runs)) < MIN_REPLICAS:
-        return {k: np.nan for k in keys}
+        return {measure_key(col): np.nan for col in NOISE_OF}
+    def profiles(col: str) -> tuple[np.ndarray, np.ndarray, Any]:
+        return st.each[col], _on_bins(st.x, ref.x, ref.each[col]), l2_statistic
+
     pairs = {
-        "profile": (st.each["deviatoric_fraction"], _on_bins(st.x, ref.x, ref.each["deviatoric_fraction"]), l2_statistic),
-        "velocity": (st.each["u_theta_norm"], _on_bins(st.x, ref.x, ref.each["u_theta_norm"]), l2_statistic),
+        "profile": profiles("deviatoric_fraction"),
+        "velocity": profiles("u_theta_norm"),
         "sigma_T": (st.each["trace"], ref.each["trace"], ratio_statistic),
         "sigma_T_scaled": (st.each["trace"] * stiffness_ratio, ref.each["trace"], ratio_statistic),
         "torque": (st.each["torque"], ref.each["torque"], ratio_statistic),
@@ -378,12 +380,20 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
     out = pd.DataFrame(rows)
     ok = out["status"] == "ok"
     for col, noise in NOISE_OF.items():
-        key = col.replace("_rel", "").replace("l2_", "")
+        key = measure_key(col)
         pvalue = out.get("p_" + key, pd.Series(np.nan, index=out.index))
         by_noise = np.abs(out[col]) > RESOLVED_SIGMAS * out[noise]
         out["resolved_" + key] = np.where(ok, np.where(np.isfinite(pvalue), pvalue < SIGNIFICANCE, by_noise), False)
     out.loc[out["run"] == reference, [c for c in out.columns if c.startswith("resolved_")]] = False
     return out
+
+
+def measure_key(column: str) -> str:
+    """The measure an error column belongs to, as its ``p_*`` and ``resolved_*`` columns name it.
+
+    ``l2_profile`` -> ``profile``, ``sigma_T_rel`` -> ``sigma_T``, ``torque_gap_rel`` -> ``torque_gap``.
+    """
+    return column.replace("_rel", "").replace("l2_", "")
 
 
 #: Each error column of the table and the column of its noise.
