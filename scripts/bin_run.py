@@ -15,8 +15,8 @@ with logged(smk.log[0], "bin_run") as log:
     write_csv_atomic(bins, smk.output.bins)
     atomic.write_json(smk.output.summary, summary)
     tb = summary["torque_balance"]
-    start = summary["steady_state_start"]  # None where nothing was averaged (an unstable run)
-    log.info("%s: %d snapshots, steady from %s (%s), %d averaged, %d spikes; torque balance %s %s",
-             summary["status"], summary["n_snapshots"], "-" if start is None else f"{start:.3g} s",
-             summary["cut_method"], summary["n_steady"], len(summary["spikes"]), tb["balance"],
-             "; ".join(tb["reasons"]))
+    # None where nothing was averaged (an unstable run)
+    cut, start = (("-" if summary[k] is None else f"{summary[k]:.3g} s") for k in ("cut", "steady_state_start"))
+    log.info("%s: %d snapshots, averaged from %s (%s; MSER-5 steady from %s), %d averaged, %d spikes; "
+             "torque balance %s %s", summary["status"], summary["n_snapshots"], cut, summary["cut_method"], start,
+             summary["n_steady"], len(summary["spikes"]), tb["balance"], "; ".join(tb["reasons"]))

@@ -1,0 +1,41 @@
+# Does a longer run average the sigma_D/sigma_T profile shape, or only more seeds?
+# (issue 6; docs/tradeoff.md, "How the noise falls with the averaging time").
+#   snakemake --cores 2 --configfile studies/averaging_time.yaml
+# -> results/averaging_time{,_stiff}/summary.csv and each run's bins.csv
+# Ten seeds of one long run each, re-analysed over windows of 2.5 s up to the
+# whole run after the 5 s transient (analysis only: one simulation per seed).
+# The seed-to-seed scatter of each window's profiles says how the noise falls
+# with the averaging time. Two stiffnesses at n_res 6: E/100 (the trade-off
+# study's cheap setting; its shapes scatter 0.14-0.16 per seed over 5 s) and
+# the thesis's E (0.27-0.30 per seed, like the reference's 0.26).
+# Cost measured (shearcell 0.4.1, 2-core AMD EPYC, 16 Dec 2026): E/100 for
+# 60 s, 0.41 core-hours, 20 min 34 s with --cores 2.
+engine: lammps
+results: results
+scene:
+  solid_fraction: 0.77
+  transient_method: fixed
+  transient: 5
+  n_res: 6
+studies:
+  averaging_time:
+    description: E/100 at n_res 6 for 60 s, ten seeds, averaged over windows from 2.5 s to 55 s.
+    replicas: 10
+    scene: {time: 60, youngs_modulus: 6.0e+6}
+    runs:
+      - {name: until7.5, average_until: 7.5}
+      - {name: until10, average_until: 10}
+      - {name: until15, average_until: 15}
+      - {name: until25, average_until: 25}
+      - {name: until35, average_until: 35}
+      - {name: full}
+  averaging_time_stiff:
+    description: The thesis's E at n_res 6 for 40 s, ten seeds, averaged over windows from 2.5 s to 35 s.
+    replicas: 10
+    scene: {time: 40}
+    runs:
+      - {name: until7.5, average_until: 7.5}
+      - {name: until10, average_until: 10}
+      - {name: until15, average_until: 15}
+      - {name: until25, average_until: 25}
+      - {name: full}
