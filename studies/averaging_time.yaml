@@ -8,8 +8,9 @@
 # with the averaging time. Two stiffnesses at n_res 6: E/100 (the trade-off
 # study's cheap setting; its shapes scatter 0.14-0.16 per seed over 5 s) and
 # the thesis's E (0.27-0.30 per seed, like the reference's 0.26).
-# Cost measured (shearcell 0.4.1, 2-core AMD EPYC, 16 Dec 2026): E/100 for
-# 60 s, 0.41 core-hours, 20 min 34 s with --cores 2.
+# Cost measured (shearcell 0.4.1, 2-core AMD EPYC, 16 Dec 2026), --cores 2:
+# E/100 for 60 s 0.41 core-hours, 20 min 34 s; E for 40 s 1.23 core-hours,
+# 44 min 43 s (beside a CI run for part of it).
 engine: lammps
 results: results
 scene:
