@@ -1,14 +1,13 @@
 """The trade-off table: error measures on constructed profiles, and a tiny study end to end."""
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
 from numpy.testing import assert_allclose
-
-from types import SimpleNamespace
 
 from shearcell.tradeoff import (difference_pvalues, paired_l2, paired_ratio, pareto_front, profile_l2,
                                 ratio_error)
