@@ -146,6 +146,7 @@ def difference_pvalues(st: Setting, ref: Setting, stiffness_ratio: float, paired
     """
     if min(len(st.runs), len(ref.runs)) < MIN_REPLICAS:
         return {measure_key(col): np.nan for col in NOISE_OF}
+
     def profiles(col: str) -> tuple[np.ndarray, np.ndarray, Any]:
         return st.each[col], _on_bins(st.x, ref.x, ref.each[col]), l2_statistic
 
