@@ -1,4 +1,5 @@
-"""Snakemake entry point: tradeoff.csv -> Pareto plot of error against speed-up."""
+"""Snakemake entry point: tradeoff.csv -> Pareto plot of error against speed-up;
+tradeoff_profiles.csv -> each setting's profiles against the reference's."""
 
 import pandas as pd
 
@@ -7,6 +8,9 @@ from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_tradeoff"):
-    table = pd.read_csv(smk.input[0])
-    plots.tradeoff(table, plots.title(smk.wildcards.study, "speed against accuracy", None, smk.params.subtitle),
-                   smk.output[0])
+    study, subtitle = smk.wildcards.study, smk.params.subtitle
+    plots.tradeoff(pd.read_csv(smk.input.table), plots.title(study, "speed against accuracy", None, subtitle),
+                   smk.output.pareto)
+    plots.tradeoff_profiles(pd.read_csv(smk.input.profiles), smk.params.reference,
+                            plots.title(study, "profiles against the reference", None, subtitle),
+                            smk.output.profiles)

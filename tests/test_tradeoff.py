@@ -9,8 +9,8 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from shearcell.tradeoff import (difference_pvalues, paired_l2, paired_ratio, pareto_front, profile_l2,
-                                ratio_error)
+from shearcell.tradeoff import (difference_pvalues, paired_difference, paired_l2, paired_ratio, pareto_front,
+                                profile_l2, ratio_error)
 
 from conftest import ROOT
 from test_workflow import _smk
@@ -47,6 +47,11 @@ def test_paired_differences_cancel_the_noise_two_analyses_share():
     indep_noise = profile_l2(x, other.mean(0), np.full(13, 0.05 / np.sqrt(5)), x, ref.mean(0),
                              np.full(13, 0.05 / np.sqrt(5)))[1]
     assert indep_noise > 10 * noise
+    # bin by bin: the 5 % offset (0.05 x the reference's mean); of the seeds' noise only 5 % of it stays
+    # (0.05 x 0.05 / sqrt 5 = 0.0011, with the analysis noise 0.0012), against 0.032 for independent seeds
+    diff, diff_err = paired_difference(x, other, x, ref)
+    assert_allclose(diff, 0.05 * ref.mean(axis=0), atol=0.002)
+    assert (diff_err < 0.0025).all() and diff_err.mean() > 0.0005
     rel, err = paired_ratio(1.05 * ref.mean(axis=1), ref.mean(axis=1))
     assert_allclose(rel, 0.05, rtol=1e-12) and assert_allclose(err, 0.0, atol=1e-12)
     rel, err = paired_ratio(np.array([2.0, 2.2, 1.8]), np.array([1.0, 1.0, 1.0]))
@@ -126,6 +131,26 @@ def test_tradeoff_table_against_the_reference(tiny_tradeoff):
     assert table.loc["bins3", "n_steady"] == ref["n_steady"]
     assert table.loc["every2", "n_steady"] < ref["n_steady"]
     assert "changed" in table and table.loc["coarse", "changed"] == "n_res=12"
+
+
+def test_tradeoff_profiles_say_where_each_setting_differs(tiny_tradeoff):
+    profiles = pd.read_csv(tiny_tradeoff / "tradeoff_profiles.csv")
+    assert (tiny_tradeoff / "tradeoff_profiles.png").stat().st_size > 0
+    bins = pd.read_csv(tiny_tradeoff / "ref" / "bins.csv")
+    assert list(profiles.groupby("setting", sort=False).size().items()) == [
+        ("ref", len(bins)), ("coarse", len(bins)), ("soft", len(bins)), ("every2", len(bins)), ("half", len(bins)),
+        ("bins3", 3)]
+    ref = profiles[profiles["setting"] == "ref"].set_index("bin")
+    coarse = profiles[profiles["setting"] == "coarse"].set_index("bin")
+    for col in ("deviatoric_fraction", "u_theta_norm"):
+        # the reference's mean is the mean of its two seeds' profiles (10 digits in the CSV files)
+        seeds = [pd.read_csv(tiny_tradeoff / run / "bins.csv")[col] for run in ("ref", "ref_r2")]
+        assert_allclose(ref[col], (seeds[0] + seeds[1]) / 2, rtol=1e-8)
+        assert (ref["d_" + col] == 0).all()
+        assert_allclose(ref["d_" + col + "_err"], ref[col + "_err"])
+        # another setting on the same bins: the plain difference, both errors combined
+        assert_allclose(coarse["d_" + col], coarse[col] - ref[col], rtol=1e-8, atol=1e-9)
+        assert_allclose(coarse["d_" + col + "_err"], np.hypot(coarse[col + "_err"], ref[col + "_err"]), rtol=1e-8)
 
 
 def test_tradeoff_table_averages_independent_replicas(tiny_tradeoff):

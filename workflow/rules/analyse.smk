@@ -53,7 +53,8 @@ rule tradeoff_table:
         study_bins,
         summary=f"{RESULTS}/{{study}}/summary.csv",
     output:
-        f"{RESULTS}/{{study}}/tradeoff.csv",
+        table=f"{RESULTS}/{{study}}/tradeoff.csv",
+        profiles=f"{RESULTS}/{{study}}/tradeoff_profiles.csv",
     params:
         run_dirs=run_dirs,
         reference=lambda wildcards: config["studies"][wildcards.study]["tradeoff_reference"],

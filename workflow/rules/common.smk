@@ -103,7 +103,8 @@ def all_targets():
         if config["studies"][study].get("snapshots"):
             out += [f"{RESULTS}/{study}/{s.name}/packing.png" for s in scenes]
         if config["studies"][study].get("tradeoff_reference"):
-            out += [f"{RESULTS}/{study}/tradeoff.csv", f"{RESULTS}/{study}/pareto.png"]
+            out += [f"{RESULTS}/{study}/{name}" for name in
+                    ("tradeoff.csv", "tradeoff_profiles.csv", "pareto.png", "tradeoff_profiles.png")]
         if config["studies"][study].get("stability_map"):
             out.append(f"{RESULTS}/{study}/stability.png")
         if config["studies"][study].get("shear_rate_curve"):

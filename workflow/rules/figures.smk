@@ -119,15 +119,22 @@ rule plot_packing:
 
 rule plot_tradeoff:
     input:
-        f"{RESULTS}/{{study}}/tradeoff.csv",
+        table=f"{RESULTS}/{{study}}/tradeoff.csv",
+        profiles=f"{RESULTS}/{{study}}/tradeoff_profiles.csv",
     output:
-        report(
+        pareto=report(
             f"{RESULTS}/{{study}}/pareto.png",
             caption="../report/pareto.rst",
             category="{study}",
         ),
+        profiles=report(
+            f"{RESULTS}/{{study}}/tradeoff_profiles.png",
+            caption="../report/tradeoff_profiles.rst",
+            category="{study}",
+        ),
     params:
         subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
+        reference=lambda wildcards: config["studies"][wildcards.study]["tradeoff_reference"],
     log:
         f"{RESULTS}/{{study}}/logs/plot_tradeoff.log",
     script:

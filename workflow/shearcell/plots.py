@@ -319,3 +319,54 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
     fig.suptitle(title + f"\n({reps}; error bars: noise of each error; filled: resolved, open: inside the noise;"
                  " dotted: 5 %)", fontsize=9)
     _save(fig, path)
+
+
+def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str, path: str | Path) -> None:
+    """Where each setting's profiles differ from the reference's: means on top, differences below.
+
+    Two columns, sigma_D/sigma_T and u_theta/(Omega R) (log scale) against
+    x/d. Top: each setting's replica mean with its error bars, the reference in black.
+    Bottom: setting minus reference with the noise of that difference; the
+    grey band is the reference's own error, so a difference inside it is
+    noise.
+
+    Parameters
+    ----------
+    profiles : DataFrame
+        ``tradeoff_profiles.csv`` (:func:`shearcell.tradeoff.tradeoff_profiles`).
+    reference : str
+        The reference setting's name.
+    """
+    # (column, label, log scale on top: the velocity falls by orders of magnitude across the gap)
+    panels = (("deviatoric_fraction", r"$\sigma_D/\sigma_T$", False), ("u_theta_norm", r"$u_\theta/\Omega R$", True))
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8), sharex=True)
+    settings = list(dict.fromkeys(profiles["setting"]))
+    colours = plt.get_cmap("tab20")
+    for j, (col, label, log) in enumerate(panels):
+        top, bottom = axes[0, j], axes[1, j]
+        if log:
+            top.set_yscale("log")
+        for i, name in enumerate(settings):
+            part = profiles[profiles["setting"] == name]
+            x = part["x_over_d"].to_numpy()
+            if name == reference:
+                top.errorbar(x, part[col], yerr=part[col + "_err"], fmt="-o", color="k", ms=4, lw=2, capsize=2,
+                             label=f"{name} (reference)", zorder=3)
+                band = part["d_" + col + "_err"].to_numpy()
+                bottom.fill_between(x, -band, band, color="0.8", label=f"{name}'s own error")
+                continue
+            colour = colours((i % 20) / 20 + 0.025)
+            top.errorbar(x, part[col], yerr=part[col + "_err"], fmt="-o", color=colour, ms=3, lw=1, capsize=2,
+                         label=name)
+            bottom.errorbar(x, part["d_" + col], yerr=part["d_" + col + "_err"], fmt="-o", color=colour, ms=3,
+                            lw=1, capsize=2)
+        bottom.axhline(0.0, color="k", lw=1)
+        top.set_ylabel(label)
+        bottom.set_ylabel(f"{label} − reference")
+        bottom.set_xlabel("distance from inner ring x / d [-]")
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    axes[1, 0].legend(fontsize=7, loc="best")
+    fig.suptitle(title + "\n(error bars: replica scatter / √n, or the noise of each difference)", fontsize=9)
+    _save(fig, path)

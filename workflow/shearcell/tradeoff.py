@@ -185,10 +185,19 @@ def paired_l2(x: np.ndarray, f: np.ndarray, x_ref: np.ndarray, f_ref: np.ndarray
     tuple of float
         ``(rms(mean_k d_k) / rms(ref), rms(std_k d_k / sqrt n) / rms(ref))``, ``d_k = f_k - ref_k``.
     """
-    ref = _on_bins(x, x_ref, f_ref)
-    d = f - ref
-    scale = _rms(ref.mean(axis=0))
-    return _rms(d.mean(axis=0)) / scale, _rms(d.std(axis=0, ddof=1) / np.sqrt(d.shape[0])) / scale
+    diff, diff_err = paired_difference(x, f, x_ref, f_ref)
+    scale = _rms(_on_bins(x, x_ref, f_ref).mean(axis=0))
+    return _rms(diff) / scale, _rms(diff_err) / scale
+
+
+def paired_difference(x: np.ndarray, f: np.ndarray, x_ref: np.ndarray,
+                      f_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-bin mean of the per-replica differences ``f_k - ref_k`` and its standard error (their scatter / sqrt n).
+
+    Arguments as for :func:`paired_l2`.
+    """
+    d = f - _on_bins(x, x_ref, f_ref)
+    return d.mean(axis=0), d.std(axis=0, ddof=1) / np.sqrt(d.shape[0])
 
 
 def paired_ratio(value: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
@@ -300,6 +309,18 @@ class Setting:
         self.basis = costs[0][2]
 
 
+def _paired(st: Setting, ref: Setting) -> bool:
+    """Whether a setting re-analyses the reference's own simulations, seed by seed (enough of them)."""
+    return (st is not ref and st.basis != "measured" and len(st.runs) == len(ref.runs) >= MIN_REPLICAS
+            and all(r.data_path == q.data_path for r, q in zip(st.runs, ref.runs)))
+
+
+def _groups(run_dirs: list[str], groups: dict[str, list[str]] | None) -> tuple[dict[str, Run], dict[str, list[str]]]:
+    """The study's runs by name, and its settings (every run its own where ``groups`` is None)."""
+    runs = {Path(d).name: Run(d) for d in run_dirs}
+    return runs, groups or {name: [name] for name in runs}
+
+
 def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dict[str, Any]],
                    groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
     """The trade-off table of a study (see the module docstring): one row per setting.
@@ -316,8 +337,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
         Setting name -> the names of its replica runs
         (:func:`shearcell.config.replica_groups`); default: every run is its own setting.
     """
-    runs = {Path(d).name: Run(d) for d in run_dirs}
-    groups = groups or {name: [name] for name in runs}
+    runs, groups = _groups(run_dirs, groups)
     if reference not in groups:
         raise ValueError(f"reference run {reference!r} is not in the study; allowed: one of {', '.join(groups)}")
     settings: dict[str, Setting] = {}
@@ -341,8 +361,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
         st = settings[row["run"]]
         first = st.runs[0]
         stiff = ref.runs[0].scene.youngs_modulus / first.scene.youngs_modulus
-        paired = (st is not ref and st.basis != "measured" and len(st.runs) == len(ref.runs) >= MIN_REPLICAS
-                  and all(r.data_path == q.data_path for r, q in zip(st.runs, ref.runs)))
+        paired = _paired(st, ref)
         if paired:
             # the same engine runs, analysed two ways: the noise of the difference is the
             # scatter of the per-seed differences (most of each run's noise cancels)
@@ -387,6 +406,67 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
         out["resolved_" + key] = np.where(ok, np.where(np.isfinite(pvalue), pvalue < SIGNIFICANCE, by_noise), False)
     out.loc[out["run"] == reference, [c for c in out.columns if c.startswith("resolved_")]] = False
     return out
+
+
+#: The profiles of tradeoff_profiles.csv: column of bins.csv -> the Setting attribute with its (mean, error).
+PROFILES = {"deviatoric_fraction": "profile", "u_theta_norm": "velocity"}
+
+
+def tradeoff_profiles(run_dirs: list[str], reference: str,
+                      groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
+    """Each setting's mean profiles and their difference from the reference's, bin by bin.
+
+    Where the table's L2 errors say how far a profile is from the
+    reference's, this table says where: ``tradeoff_profiles.csv``, one row
+    per setting and bin (settings with a failed replica left out):
+
+    =============================  =====  ================================================
+    column                         unit   meaning
+    =============================  =====  ================================================
+    setting                        -      setting name (as in tradeoff.csv)
+    bin, x_over_d                  -      bin index; its centre (r - R) / d
+    <profile>, <profile>_err       -      replica mean, and its error (as in the table:
+                                          replica scatter / sqrt n with 3 or more seeds,
+                                          else block errors propagated)
+    d_<profile>, d_<profile>_err   -      setting minus reference (the reference
+                                          interpolated onto the setting's bins) and the
+                                          noise of that difference: both errors combined,
+                                          or the scatter of the per-seed differences for
+                                          re-analyses of the reference's simulations; for
+                                          the reference itself 0 and its own error
+    =============================  =====  ================================================
+
+    ``<profile>`` is each key of :data:`PROFILES`: ``deviatoric_fraction``
+    (sigma_D / sigma_T) and ``u_theta_norm`` (u_theta / (Omega R)), both
+    dimensionless.
+
+    Parameters
+    ----------
+    run_dirs, reference, groups
+        As for :func:`tradeoff_table`.
+    """
+    runs, groups = _groups(run_dirs, groups)
+    settings = {name: Setting([runs[m] for m in members]) for name, members in groups.items()
+                if all(runs[m].summary["status"] == "ok" for m in members)}
+    if reference not in settings:
+        raise ValueError(f"reference run {reference!r} is not an analysed setting of the study; "
+                         f"allowed: one of {', '.join(settings) or '(none)'}")
+    ref = settings[reference]
+    frames = []
+    for name, st in settings.items():
+        frame: dict[str, Any] = {"setting": name, "bin": np.arange(st.x.size), "x_over_d": st.x}
+        for col, attr in PROFILES.items():
+            mean, err = getattr(st, attr)
+            ref_mean, ref_err = (np.interp(st.x, ref.x, v) for v in getattr(ref, attr))
+            if st is ref:
+                diff, diff_err = np.zeros_like(mean), err
+            elif _paired(st, ref):
+                diff, diff_err = paired_difference(st.x, st.each[col], ref.x, ref.each[col])
+            else:
+                diff, diff_err = mean - ref_mean, np.hypot(err, ref_err)
+            frame.update({col: mean, col + "_err": err, "d_" + col: diff, "d_" + col + "_err": diff_err})
+        frames.append(pd.DataFrame(frame))
+    return pd.concat(frames, ignore_index=True)
 
 
 def measure_key(column: str) -> str:
