@@ -7,7 +7,8 @@ Usage::
 Prints one markdown row per setting: the speed-up in atom-steps and each
 error against the reference in percent, with its noise in brackets; bold
 where the difference is resolved (``resolved_*``: permutation test p < 0.05,
-or without enough seeds for one more than twice its noise).
+or without enough seeds for one more than twice its noise); † where it holds
+among all the table's tests (``q_*``, Benjamini-Hochberg q < 0.05).
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from __future__ import annotations
 import sys
 
 import pandas as pd
+
+from shearcell.tradeoff import SIGNIFICANCE
 
 #: (error column, noise column, resolved column, header, signed, decimals)
 COLUMNS = (("l2_profile", "l2_profile_noise", "resolved_profile", "L2 of σ_D/σ_T profile", False, 0),
@@ -25,9 +28,11 @@ COLUMNS = (("l2_profile", "l2_profile_noise", "resolved_profile", "L2 of σ_D/σ
 
 
 def cell(row: pd.Series, col: str, noise: str, resolved: str, signed: bool, decimals: int) -> str:
-    """One table cell: ``error % (noise)``, bold when resolved."""
+    """One table cell: ``error % (noise)``, bold when resolved, † when it holds as one of the table's tests (q < 0.05)."""
     text = f"{100 * row[col]:{'+' if signed else ''}.{decimals}f} % ({100 * row[noise]:.{decimals}f})"
-    return f"**{text}**" if bool(row[resolved]) else text
+    text = f"**{text}**" if bool(row[resolved]) else text
+    q = row.get(resolved.replace("resolved_", "q_"), float("nan"))
+    return text + " †" if q < SIGNIFICANCE else text
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -107,3 +107,22 @@ def test_permutation_pvalue_is_uniform_under_the_null_and_takes_profiles():
     assert permutation_pvalue(seeds(10) + 0.6, seeds(10), l2) < 0.01
     with pytest.raises(ValueError, match="paired"):
         permutation_pvalue(seeds(3), seeds(4), l2, paired=True)
+
+
+def test_fdr_qvalues_by_hand_and_on_null_families():
+    # m = 4 finite p-values: sorted 0.01, 0.03, 0.04, 0.2 -> p m / rank 0.04, 0.06, 0.0533, 0.2,
+    # then the running minimum from the top: 0.04, 0.0533, 0.0533, 0.2
+    q = stats.fdr_qvalues(np.array([0.01, 0.04, 0.03, 0.2, np.nan]))
+    assert_allclose(q[:4], [0.04, 0.16 / 3, 0.16 / 3, 0.2])
+    assert np.isnan(q[4])
+    assert_allclose(stats.fdr_qvalues(np.array([0.9, 0.95])), [0.95, 0.95])
+    # 200 tables of 96 null tests (the trade-off table's size): p < 0.05 flags a cell in nearly
+    # every table (1 - 0.95^96 = 99 %), q < 0.05 in about 5 % of them (Benjamini-Hochberg's bound)
+    rng = np.random.default_rng(7)
+    null = rng.random((200, 96))
+    assert (null < 0.05).any(axis=1).mean() > 0.95
+    flagged = np.array([(stats.fdr_qvalues(row) < 0.05).any() for row in null])
+    assert flagged.mean() < 0.1
+    # ten real effects among them are all kept
+    family = np.concatenate([np.full(10, 1e-4), null[0, :86]])
+    assert (stats.fdr_qvalues(family)[:10] < 0.05).all()

@@ -167,6 +167,7 @@ def test_tradeoff_table_averages_independent_replicas(tiny_tradeoff):
     assert table.loc["ref", "sigma_T_err_scatter"] > 0  # two seeds, two values
     assert (table["noise_basis"] == "block errors").all()  # two seeds: too few for a scatter
     assert table["p_profile"].isna().all()  # and for a permutation test: resolved by the noise
+    assert table[[c for c in table if c.startswith("q_")]].isna().all().all() and "q_torque_gap" in table
     by_noise = (table["torque_gap_rel"].abs() > 2 * table["torque_gap_rel_err"]) & (table.index != "ref")
     assert (table["resolved_torque_gap"] == by_noise).all()
     # analysis-only settings re-analyse the replica with the same seed, not the first one

@@ -27,6 +27,9 @@ Methods (documented in docs/statistics.md):
   pair only. It needs no assumption on the distribution or on the
   correlation between bins, and it is exact for a handful of seeds, where a
   2-sigma rule with 4 degrees of freedom would flag about 1 in 9 null cells.
+* **Many tests at once** — Benjamini-Hochberg q-values over a table's
+  p-values: flagging q < 0.05 bounds the expected share of false alarms among
+  the flagged cells, where p < 0.05 expects 1 in 20 of the null cells.
 """
 
 from __future__ import annotations
@@ -256,3 +259,35 @@ def permutation_pvalue(a: np.ndarray, b: np.ndarray, statistic: Callable[[np.nda
     # a tolerance so that labellings tying with the observed one by symmetry count as reaching it
     hits = int(np.sum(values >= observed * (1 - 1e-12)))
     return hits / len(rows) if exhaustive else (hits + 1) / (len(rows) + 1)
+
+
+def fdr_qvalues(p: np.ndarray) -> np.ndarray:
+    """Benjamini-Hochberg q-values of a family of p-values (NaN stays NaN and is not counted).
+
+    ``q_(i) = min_{j >= i} p_(j) m / j`` over the m finite p-values sorted
+    ascending (capped at 1). Flagging every test with q < 0.05 keeps the
+    expected share of false alarms among the flagged ones below 5 %
+    (Benjamini & Hochberg 1995; for independent or positively dependent
+    tests), where flagging p < 0.05 expects 5 % of all the null tests.
+
+    Parameters
+    ----------
+    p : numpy.ndarray
+        p-values, any shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        q-values, same shape.
+    """
+    p = np.asarray(p, float)
+    q = np.full(p.shape, np.nan)
+    finite = np.isfinite(p)
+    values = p[finite]
+    if values.size:
+        order = np.argsort(values)
+        scaled = values[order] * values.size / np.arange(1, values.size + 1)
+        out = np.empty_like(values)
+        out[order] = np.minimum(np.minimum.accumulate(scaled[::-1])[::-1], 1.0)
+        q[finite] = out
+    return q

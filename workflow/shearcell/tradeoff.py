@@ -62,6 +62,11 @@ p_profile, ...                  -      p-value of a permutation test that the se
 resolved_profile, ...           -      whether the difference is resolved: p < 0.05, or
                                        without a p-value |error| > 2 x its noise (a
                                        difference inside the noise is not a result)
+q_profile, ...                  -      Benjamini-Hochberg q-value of p_* over every
+                                       p-value of the table (the reference's row left
+                                       out): the cells with q < 0.05 hold, in expectation,
+                                       under 5 % false alarms, where p < 0.05 flags 1 in
+                                       20 null cells (NaN where p_* is)
 ==============================  =====  =====================================================
 
 Settings re-analysed from the reference's own simulations (``shared``, ``until``)
@@ -405,6 +410,15 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
         by_noise = np.abs(out[col]) > RESOLVED_SIGMAS * out[noise]
         out["resolved_" + key] = np.where(ok, np.where(np.isfinite(pvalue), pvalue < SIGNIFICANCE, by_noise), False)
     out.loc[out["run"] == reference, [c for c in out.columns if c.startswith("resolved_")]] = False
+    # the table's tests as one family: q-values for reading many cells at once
+    tested = (ok & (out["run"] != reference)).to_numpy()
+    keys = [measure_key(col) for col in NOISE_OF]
+    pvalues = np.stack([out.get("p_" + key, pd.Series(np.nan, index=out.index)).to_numpy(float)
+                        for key in keys], axis=1)
+    q = np.full(pvalues.shape, np.nan)
+    q[tested] = stats.fdr_qvalues(pvalues[tested])
+    for j, key in enumerate(keys):
+        out["q_" + key] = q[:, j]
     return out
 
 
