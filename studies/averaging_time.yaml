@@ -45,18 +45,18 @@ studies:
   # runs (studies/tradeoff.yaml) the shape's noise was 9-12 %; averaged over 5-40 s
   # the seeds scatter about half as much. Every run is 40 s and averaged from 5 s.
   long_stiffness:
-    description: Softening at n_res 6 against the thesis's E, averaged over 5-40 s, fifteen seeds.
+    description: Softening at n_res 6 against the thesis's E, averaged over 5-40 s, ten seeds.
     tradeoff_reference: E
-    replicas: 15
+    replicas: 10
     scene: {time: 40}
     runs:
       - {name: E}
       - {name: E100, youngs_modulus: 6.0e+6}
       - {name: E1000, youngs_modulus: 6.0e+5}
   long_resolution:
-    description: Collision resolution at E/100 against n_res 50, averaged over 5-40 s, ten seeds.
+    description: Collision resolution at E/100 against n_res 50, averaged over 5-40 s, six seeds.
     tradeoff_reference: nres50
-    replicas: 10
+    replicas: 6
     scene: {time: 40, youngs_modulus: 6.0e+6}
     runs:
       - {name: nres50, n_res: 50}
