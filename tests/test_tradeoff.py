@@ -9,8 +9,8 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from shearcell.tradeoff import (difference_pvalues, paired_difference, paired_l2, paired_ratio, pareto_front,
-                                profile_l2, ratio_error)
+from shearcell.tradeoff import (_changed, difference_pvalues, paired_difference, paired_l2, paired_ratio,
+                                pareto_front, profile_l2, ratio_error)
 
 from conftest import ROOT
 from test_workflow import _smk
@@ -131,6 +131,7 @@ def test_tradeoff_table_against_the_reference(tiny_tradeoff):
     assert table.loc["bins3", "n_steady"] == ref["n_steady"]
     assert table.loc["every2", "n_steady"] < ref["n_steady"]
     assert "changed" in table and table.loc["coarse", "changed"] == "n_res=12"
+    assert _changed({}) == "(study scene)"  # not "(reference)": the reference may set keys
 
 
 def test_tradeoff_profiles_say_where_each_setting_differs(tiny_tradeoff):

@@ -11,7 +11,7 @@ propagated. ``tradeoff.csv`` holds one row per setting, the reference included:
 column                          unit   meaning
 ==============================  =====  =====================================================
 run, changed                    -      setting (run) name; the parameters it sets on top
-                                       of the study
+                                       of the study ("(study scene)" for none)
 n_replicas                      -      runs averaged (independent seeds)
 status                          -      ok, or the status of its first failed replica
                                        ("unstable (k of n)"): no errors then
@@ -234,7 +234,7 @@ def _mean_trace(run: Run) -> tuple[float, float]:
 
 def _changed(over: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else f"{k}={v}"
-                     for k, v in over.items()) or "(reference)"
+                     for k, v in over.items()) or "(study scene)"
 
 
 def _cost(run: Run) -> tuple[float, float, str]:
