@@ -1,7 +1,8 @@
 # Does a longer run average the sigma_D/sigma_T profile shape, or only more seeds?
 # (issue 6; docs/tradeoff.md, "How the noise falls with the averaging time").
 #   snakemake --cores 2 --configfile studies/averaging_time.yaml
-# -> results/averaging_time{,_stiff}/summary.csv and each run's bins.csv
+# -> results/averaging_time{,_stiff}/summary.csv and each run's bins.csv, and
+#    results/long_{stiffness,resolution}/ (trade-off tables and figures, below)
 # Ten seeds of one long run each, re-analysed over windows of 2.5 s up to the
 # whole run after the 5 s transient (analysis only: one simulation per seed).
 # The seed-to-seed scatter of each window's profiles says how the noise falls
@@ -11,6 +12,13 @@
 # Cost measured (shearcell 0.4.1, 2-core AMD EPYC, 16 Dec 2026), --cores 2:
 # E/100 for 60 s 0.41 core-hours, 20 min 34 s; E for 40 s 1.23 core-hours,
 # 44 min 43 s (beside a CI run for part of it).
+# long_stiffness and long_resolution (the shape at 5 %, docs/tradeoff.md, "Long
+# runs"): build them alone with their targets,
+#   snakemake --cores 2 --configfile studies/averaging_time.yaml \
+#       results/long_stiffness/tradeoff_profiles.png results/long_resolution/tradeoff_profiles.png
+# 17 Dec 2026, same machine, from a fresh clone: 2.74 core-hours for 42
+# simulations (the E runs shared with averaging_time_stiff), 43 min 29 s for
+# long_resolution then 49 min 40 s for long_stiffness.
 engine: lammps
 results: results
 scene:
