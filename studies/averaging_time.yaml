@@ -12,13 +12,14 @@
 # Cost measured (shearcell 0.4.1, 2-core AMD EPYC, 16 Dec 2026), --cores 2:
 # E/100 for 60 s 0.41 core-hours, 20 min 34 s; E for 40 s 1.23 core-hours,
 # 44 min 43 s (beside a CI run for part of it).
-# long_stiffness and long_resolution (the shape at 5 %, docs/tradeoff.md, "Long
-# runs"): build them alone with their targets,
+# long_stiffness, long_resolution, long_sampling (the shape at 5 %,
+# docs/tradeoff.md, "Long runs"): build them alone with their targets,
 #   snakemake --cores 2 --configfile studies/averaging_time.yaml \
-#       results/long_stiffness/tradeoff_profiles.png results/long_resolution/tradeoff_profiles.png
+#       results/long_{stiffness,resolution,sampling}/tradeoff_profiles.png
 # 17 Dec 2026, same machine, from a fresh clone: 2.74 core-hours for 42
 # simulations (the E runs shared with averaging_time_stiff), 43 min 29 s for
-# long_resolution then 49 min 40 s for long_stiffness.
+# long_resolution then 49 min 40 s for long_stiffness; long_sampling (analysis
+# only) 7 min 11 s.
 engine: lammps
 results: results
 scene:
@@ -70,3 +71,14 @@ studies:
       - {name: nres50, n_res: 50}
       - {name: nres12, n_res: 12}
       - {name: nres6}
+  # The sampling interval over the same long windows: every 2nd and 4th snapshot
+  # of long_stiffness's E runs (0.1 s and 0.2 s; analysis only, no engine run).
+  long_sampling:
+    description: Every 2nd and 4th snapshot of the long E runs (n_res 6), averaged over 5-40 s, ten seeds.
+    tradeoff_reference: E
+    replicas: 10
+    scene: {time: 40}
+    runs:
+      - {name: E}
+      - {name: every2, snapshot_stride: 2}
+      - {name: every4, snapshot_stride: 4}
