@@ -320,20 +320,47 @@ def _paired(st: Setting, ref: Setting) -> bool:
             and all(r.data_path == q.data_path for r, q in zip(st.runs, ref.runs)))
 
 
-def _groups(run_dirs: list[str], groups: dict[str, list[str]] | None) -> tuple[dict[str, Run], dict[str, list[str]]]:
-    """The study's runs by name, and its settings (every run its own where ``groups`` is None)."""
-    runs = {Path(d).name: Run(d) for d in run_dirs}
-    return runs, groups or {name: [name] for name in runs}
-
-
-def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dict[str, Any]],
-                   groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
-    """The trade-off table of a study (see the module docstring): one row per setting.
+class StudyRuns:
+    """A trade-off study's runs, read once for both of its tables.
 
     Parameters
     ----------
     run_dirs : list of str
         The study's analysed run directories.
+    groups : dict, optional
+        Setting name -> the names of its replica runs
+        (:func:`shearcell.config.replica_groups`); default: every run is its own setting.
+
+    Attributes
+    ----------
+    runs : dict
+        Run name -> :class:`Run`.
+    groups : dict
+        Setting name -> its runs' names.
+    settings : dict
+        Setting name -> :class:`Setting`, for the settings whose replicas all ended ``ok``.
+    """
+
+    def __init__(self, run_dirs: list[str], groups: dict[str, list[str]] | None = None):
+        self.runs = {Path(d).name: Run(d) for d in run_dirs}
+        self.groups = groups or {name: [name] for name in self.runs}
+        self.settings = {name: Setting([self.runs[m] for m in members]) for name, members in self.groups.items()
+                         if all(self.runs[m].summary["status"] == "ok" for m in members)}
+
+
+def _study(run_dirs: list[str] | StudyRuns, groups: dict[str, list[str]] | None) -> StudyRuns:
+    return run_dirs if isinstance(run_dirs, StudyRuns) else StudyRuns(run_dirs, groups)
+
+
+def tradeoff_table(run_dirs: list[str] | StudyRuns, reference: str, overrides: dict[str, dict[str, Any]],
+                   groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
+    """The trade-off table of a study (see the module docstring): one row per setting.
+
+    Parameters
+    ----------
+    run_dirs : list of str or StudyRuns
+        The study's analysed run directories, or those runs already read
+        (then ``groups`` is theirs).
     reference : str
         Name of the reference setting (the finest).
     overrides : dict
@@ -342,10 +369,10 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
         Setting name -> the names of its replica runs
         (:func:`shearcell.config.replica_groups`); default: every run is its own setting.
     """
-    runs, groups = _groups(run_dirs, groups)
+    study = _study(run_dirs, groups)
+    runs, groups, settings = study.runs, study.groups, study.settings
     if reference not in groups:
         raise ValueError(f"reference run {reference!r} is not in the study; allowed: one of {', '.join(groups)}")
-    settings: dict[str, Setting] = {}
     rows = []
     for name, members in groups.items():
         bad = [m for m in members if runs[m].summary["status"] != "ok"]
@@ -357,7 +384,6 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
             status = runs[bad[0]].summary["status"]
             rows.append({**row, "status": status if len(members) == 1 else f"{status} ({len(bad)} of {len(members)})"})
             continue
-        settings[name] = Setting([runs[m] for m in members])
         rows.append(row)
     ref = settings[reference]
     for row in rows:
@@ -426,7 +452,7 @@ def tradeoff_table(run_dirs: list[str], reference: str, overrides: dict[str, dic
 PROFILES = {"deviatoric_fraction": "profile", "u_theta_norm": "velocity"}
 
 
-def tradeoff_profiles(run_dirs: list[str], reference: str,
+def tradeoff_profiles(run_dirs: list[str] | StudyRuns, reference: str,
                       groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
     """Each setting's mean profiles and their difference from the reference's, bin by bin.
 
@@ -459,9 +485,7 @@ def tradeoff_profiles(run_dirs: list[str], reference: str,
     run_dirs, reference, groups
         As for :func:`tradeoff_table`.
     """
-    runs, groups = _groups(run_dirs, groups)
-    settings = {name: Setting([runs[m] for m in members]) for name, members in groups.items()
-                if all(runs[m].summary["status"] == "ok" for m in members)}
+    settings = _study(run_dirs, groups).settings
     if reference not in settings:
         raise ValueError(f"reference run {reference!r} is not an analysed setting of the study; "
                          f"allowed: one of {', '.join(settings) or '(none)'}")
