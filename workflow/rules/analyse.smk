@@ -57,7 +57,7 @@ rule tradeoff_table:
         profiles=f"{RESULTS}/{{study}}/tradeoff_profiles.csv",
     params:
         run_dirs=run_dirs,
-        reference=lambda wildcards: config["studies"][wildcards.study]["tradeoff_reference"],
+        reference=tradeoff_reference,
         overrides=lambda wildcards: sc_config.overrides(config, wildcards.study),
         groups=lambda wildcards: sc_config.replica_groups(config, wildcards.study),
     log:

@@ -82,6 +82,11 @@ def thesis_figures(wildcards):
     return config["studies"][wildcards.study].get("thesis_figures", {})
 
 
+def tradeoff_reference(wildcards):
+    """The reference setting of a trade-off study (key ``tradeoff_reference``)."""
+    return config["studies"][wildcards.study]["tradeoff_reference"]
+
+
 def run_dirs(wildcards):
     """Run directories of a study, in config order."""
     return [f"{RESULTS}/{wildcards.study}/{s.name}" for s in STUDIES[wildcards.study]]

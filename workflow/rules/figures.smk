@@ -134,7 +134,7 @@ rule plot_tradeoff:
         ),
     params:
         subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
-        reference=lambda wildcards: config["studies"][wildcards.study]["tradeoff_reference"],
+        reference=tradeoff_reference,
     log:
         f"{RESULTS}/{{study}}/logs/plot_tradeoff.log",
     script:
