@@ -1,0 +1,63 @@
+"""The file names of a results folder, defined once.
+
+The workflow rules, the engine runner, the resume logic and :func:`shearcell.load_run`
+all name files through these constants::
+
+    <results>/<study>/            STUDY_FILES (bins.csv, summary.csv, status.csv, figures)
+    <results>/<study>/<run>/      RUN_FILES (scene.json, deck.lmp, ..., summary.json)
+    <results>/<study>/<run>/logs/<rule>.log
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+# ---- a run directory ---------------------------------------------------------
+#: Simulation parameters, derived values, parameter hash and achieved packing.
+SCENE = "scene.json"
+#: The rendered deck and the deck that resumes it from a restart file.
+DECK = "deck.lmp"
+RESUME_DECK = "resume.lmp"
+#: The initial packing (engine data file).
+DATA = "atoms.data"
+#: Per-atom snapshots and pair contacts per snapshot.
+ATOMS_DUMP = "atoms.dump"
+CONTACTS_DUMP = "contacts.dump"
+#: The engine's log (both engines write it under this name).
+ENGINE_LOG = "log.lammps"
+#: Engine version, command, wall time, atom-steps/s, git commit.
+META = "run.json"
+#: Ring torques, one row per snapshot interval (fix ave/time).
+TORQUE = "ring_torque.dat"
+#: The analysis outputs of a run.
+BINS = "bins.csv"
+TIMESERIES = "timeseries.csv"
+SUMMARY = "summary.json"
+#: Only in a run that reuses an identical run's simulation: ``{"source": "<study>/<run>"}``.
+SHARED = "shared.json"
+#: One log per rule, ``logs/<rule>.log``.
+LOGS = "logs"
+#: Per-run figures.
+TIMESERIES_PNG = "timeseries.png"
+PACKING_PNG = "packing.png"
+
+#: Every file name a run directory can hold (besides ``logs/`` and the resume parts).
+RUN_FILES = (SCENE, DECK, RESUME_DECK, DATA, ATOMS_DUMP, CONTACTS_DUMP, ENGINE_LOG, META, TORQUE,
+             BINS, TIMESERIES, SUMMARY, SHARED, TIMESERIES_PNG, PACKING_PNG)
+#: The engine's outputs: what an unstable run leaves as empty placeholders.
+DUMPS = (ATOMS_DUMP, CONTACTS_DUMP)
+
+# ---- a study folder ------------------------------------------------------------
+STUDY_BINS = "bins.csv"
+STUDY_SUMMARY = "summary.csv"
+STATUS = "status.csv"
+#: Names a run may not take: they would collide with the study's own files and folders.
+STUDY_FILES = (STUDY_BINS, STUDY_SUMMARY, STATUS, LOGS, "curves.csv", "fits.json", "tradeoff.csv",
+               "tradeoff_profiles.csv", "deviatoric_fraction.png", "sigma_T.png", "velocity.png",
+               "torque.png", "shear_rate.png", "mu_I.png", "pareto.png", "tradeoff_profiles.png",
+               "stability.png")
+
+
+def log_file(run_dir: str | Path, rule: str) -> Path:
+    """The log of one rule in a run or study folder."""
+    return Path(run_dir) / LOGS / f"{rule}.log"
