@@ -13,7 +13,7 @@ def test_t_quantiles_match_tables():
     # two-sided 95 %: t(0.975, dof)
     for dof, table in ((1, 12.706), (2, 4.303), (3, 3.182), (5, 2.571), (10, 2.228), (30, 2.042)):
         assert_allclose(curves.t_quantile(0.975, dof), table, rtol=0.01)
-    assert_allclose(curves._z(0.975), 1.959964, rtol=1e-6)
+    assert_allclose(curves.t_quantile(0.975, math.inf), 1.959964, rtol=1e-6)  # the normal limit
 
 
 def test_power_law_slope_and_interval():
@@ -28,6 +28,20 @@ def test_power_law_slope_and_interval():
     exact = curves.power_law_fit(x, 2 * x**2)
     assert_allclose([exact["n"], exact["A"]], [2.0, 2.0], rtol=1e-9)
     assert math.isnan(curves.power_law_fit(x[:2], x[:2])["n_lo"])
+    # one shear rate only (replicas at one Omega): no slope, rather than a rank-deficient fit
+    assert math.isnan(curves.power_law_fit(np.full(4, 2.0), np.arange(1.0, 5))["n"])
+
+
+def test_power_law_interval_by_hand():
+    """The interval written out: residual variance over m - 2, the slope's standard error, t(0.975, m - 2)."""
+    rng = np.random.default_rng(6)
+    x = np.logspace(0, 2, 7)
+    y = 0.5 * x**1.2 * np.exp(0.2 * rng.normal(size=x.size))
+    lx, ly = np.log(x), np.log(y)
+    n, c = np.polyfit(lx, ly, 1)
+    se = np.sqrt(np.sum((ly - n * lx - c) ** 2) / 5 / np.sum((lx - lx.mean()) ** 2))
+    fit = curves.power_law_fit(x, y)
+    assert_allclose([fit["n"], fit["A"], fit["n_hi"] - fit["n"]], [n, np.exp(c), 2.570582 * se], rtol=1e-6)
 
 
 def test_mu_of_i_recovers_its_parameters():

@@ -66,7 +66,8 @@ def test_replica_mean_propagates_errors_and_measures_the_scatter():
     assert_allclose([m, e, sc], [2.0, 0.25, 1.0])  # sqrt(0.09 + 0.16) / 2; std 1.414 / sqrt 2
     # per bin: replicas along axis 0
     m, e, sc = replica_mean(np.array([[1.0, 2.0], [1.0, 4.0]]), np.full((2, 2), 0.2))
-    assert_allclose(m, [1.0, 3.0]) and assert_allclose(sc, [0.0, 1.0])
+    assert_allclose(m, [1.0, 3.0])
+    assert_allclose(sc, [0.0, 1.0])
     assert_allclose(e, [0.2 / np.sqrt(2)] * 2)
     _, _, one = replica_mean(np.array([5.0]), np.array([0.1]))
     assert np.isnan(one)
@@ -86,8 +87,10 @@ def test_permutation_pvalue_of_separated_groups_is_the_exact_smallest():
     assert permutation_pvalue(np.array([10.0, 11, 12]), np.array([0.0, 1, 2]), _gap) == 2 / 20
     # paired: 5 pairs, all differences positive; 2 of the 2^5 = 32 sign patterns reach it
     assert permutation_pvalue(np.arange(1.0, 6), np.zeros(5), _gap, paired=True) == 2 / 32
-    # too many labellings to enumerate (comb(20, 10)): drawn, none of them reaches it
-    p = permutation_pvalue(np.arange(10.0) + 100, np.arange(10.0), _gap, n_max=999)
+    # too many labellings to enumerate (comb(20, 10)): drawn, none of them reaches it. Seed 1: scipy's
+    # 999 draws from seed 0 happen to include the observed split itself (a 999 x 2 / comb(20, 10) = 1.1 %
+    # event), giving 2 / 1000 there; the seed is named so that the draws this assertion describes are fixed
+    p = permutation_pvalue(np.arange(10.0) + 100, np.arange(10.0), _gap, n_max=999, seed=1)
     assert p == 1 / 1000
     # no difference at all: every labelling reaches it
     assert permutation_pvalue(np.ones(4), np.ones(4), _gap) == 1.0
@@ -126,3 +129,52 @@ def test_fdr_qvalues_by_hand_and_on_null_families():
     # ten real effects among them are all kept
     family = np.concatenate([np.full(10, 1e-4), null[0, :86]])
     assert (stats.fdr_qvalues(family)[:10] < 0.05).all()
+
+
+# ---- our own estimators against independent implementations ----------------------------------------
+
+
+def _mser_by_loop(x):
+    """MSER written out: for each truncation d of the first half, the kept samples' squared deviations / (n - d)^2."""
+    n = len(x)
+    scores = [np.sum((x[d:] - x[d:].mean()) ** 2) / (n - d) ** 2 for d in range(n // 2 + 1)]
+    return int(np.argmin(scores))
+
+
+def test_mser_matches_a_loop_implementation():
+    rng = np.random.default_rng(21)
+    for trial in range(20):
+        n = int(rng.integers(8, 400))
+        step = rng.integers(0, n // 2 + 1)
+        x = rng.normal(size=n) + np.where(np.arange(n) < step, rng.normal(0, 3), 0.0)
+        assert stats.mser_start(x) == _mser_by_loop(x), trial
+        # MSER-5: the rule on batch means, the index in samples
+        nb = n // 5
+        assert stats.mser_start(x, batch=5) == 5 * _mser_by_loop(x[: 5 * nb].reshape(nb, 5).mean(axis=1))
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.5, 0.9])
+def test_autocorrelation_time_against_the_analytic_ar1_value(phi):
+    """tau_int of AR(1) is (1 + phi) / (2 (1 - phi)) samples; 2 tau_int = (1 + phi) / (1 - phi), the
+    factor by which correlation inflates the variance of the mean."""
+    x = _ar1(phi, 200_000, 1, seed=5)[:, 0]
+    assert_allclose(2 * stats.autocorrelation_time(x), (1 + phi) / (1 - phi), rtol=0.05)
+
+
+def test_block_error_against_the_exact_ar1_standard_error():
+    """The exact variance of an n-sample AR(1) mean (unit innovations), summed over every lag, not the
+    large-n limit: var = s2 / n [1 + 2 sum_k (1 - k/n) phi^k], s2 = 1 / (1 - phi^2)."""
+    phi, n = 0.9, 4000
+    k = np.arange(1, n)
+    exact = np.sqrt(1 / (1 - phi**2) / n * (1 + 2 * np.sum((1 - k / n) * phi**k)))
+    est = stats.block_mean(_ar1(phi, n, 200, seed=8))
+    assert_allclose(np.sqrt(np.nanmean(est.error**2)), exact, rtol=0.1)
+
+
+def test_robust_sigma_is_the_scaled_mad():
+    rng = np.random.default_rng(9)
+    x = rng.normal(3.0, 2.0, 20001)
+    x[:50] = np.nan
+    by_hand = np.nanmedian(np.abs(x - np.nanmedian(x))) * stats.MAD_TO_SIGMA
+    assert_allclose(stats.robust_sigma(x), by_hand, rtol=1e-12)
+    assert_allclose(stats.robust_sigma(x), 2.0, rtol=0.03)

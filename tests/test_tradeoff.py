@@ -53,7 +53,8 @@ def test_paired_differences_cancel_the_noise_two_analyses_share():
     assert_allclose(diff, 0.05 * ref.mean(axis=0), atol=0.002)
     assert (diff_err < 0.0025).all() and diff_err.mean() > 0.0005
     rel, err = paired_ratio(1.05 * ref.mean(axis=1), ref.mean(axis=1))
-    assert_allclose(rel, 0.05, rtol=1e-12) and assert_allclose(err, 0.0, atol=1e-12)
+    assert_allclose(rel, 0.05, rtol=1e-12)
+    assert_allclose(err, 0.0, atol=1e-12)
     rel, err = paired_ratio(np.array([2.0, 2.2, 1.8]), np.array([1.0, 1.0, 1.0]))
     assert_allclose([rel, err], [1.0, 0.2 / np.sqrt(3)])
 

@@ -14,10 +14,9 @@ Per run (one row of a study's summary table):
   mode g plays no part).
 
 Fits: the log-log slope n of tau against gamma_dot per solid fraction, by least
-squares, with a 95 % confidence interval from Student's t (quantile exact for
-1 and 2 degrees of freedom, else by the Cornish-Fisher expansion, within 1 %
-for 3 or more), over all of the study's Omega values and over its low and high
-halves; and
+squares (``scipy.stats.linregress``), with a 95 % confidence interval from
+Student's t (``scipy.stats.t.ppf``), over all of the study's Omega values and
+over its low and high halves; and
 ``mu(I) = mu_s + (mu_2 - mu_s) / (I_0 / I + 1)`` (Jop, Forterre & Pouliquen
 2006) where at least 4 points span a decade of I: linear least squares in
 (mu_s, mu_2) for each I_0 on a log grid, the best I_0 kept.
@@ -30,68 +29,38 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import scipy.stats
 
 #: Confidence level of the slope intervals.
 CONFIDENCE = 0.95
 
 
-def _z(p: float) -> float:
-    """Standard normal quantile (Acklam's rational approximation, |error| < 1.2e-9)."""
-    a = (-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
-         -3.066479806614716e01, 2.506628277459239e00)
-    b = (-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
-         -1.328068155288572e01)
-    c = (-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00, -2.549732539343734e00,
-         4.374664141464968e00, 2.938163982698783e00)
-    d = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00)
-    if p < 0.02425:
-        q = math.sqrt(-2 * math.log(p))
-        return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / \
-            ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1)
-    if p > 1 - 0.02425:
-        return -_z(1 - p)
-    q = p - 0.5
-    r = q * q
-    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q / \
-        (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1)
-
-
-def t_quantile(p: float, dof: int) -> float:
-    """Student t quantile: exact for 1 and 2 degrees of freedom, else the Cornish-Fisher expansion."""
-    if dof == 1:
-        return math.tan(math.pi * (p - 0.5))
-    if dof == 2:
-        a = 2.0 * p - 1.0
-        return a * math.sqrt(2.0 / (1.0 - a * a))
-    z = _z(p)
-    v = float(dof)
-    return (z + (z**3 + z) / (4 * v) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * v**2)
-            + (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / (384 * v**3))
+def t_quantile(p: float, dof: float) -> float:
+    """Student t quantile (:func:`scipy.stats.t.ppf`; ``dof = inf`` gives the normal quantile)."""
+    return float(scipy.stats.t.ppf(p, dof))
 
 
 def power_law_fit(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
-    """Fit ``y = A x^n`` in log-log space.
+    """Fit ``y = A x^n`` in log-log space (least squares, :func:`scipy.stats.linregress`).
 
     Returns
     -------
     dict
-        ``n``, ``n_lo``, ``n_hi`` (95 % interval; NaN with fewer than 3 points),
-        ``A`` and ``points``.
+        ``n``, ``n_lo``, ``n_hi`` (95 % interval from Student's t; NaN with
+        fewer than 3 points), ``A`` and ``points``. All NaN but ``points`` with
+        fewer than 2 points or a single shear rate (no slope to fit).
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
     ok = (x > 0) & (y > 0) & np.isfinite(x) & np.isfinite(y)
     lx, ly = np.log(x[ok]), np.log(y[ok])
     m = lx.size
-    if m < 2:
+    if m < 2 or np.ptp(lx) == 0:
         return {"n": float("nan"), "n_lo": float("nan"), "n_hi": float("nan"), "A": float("nan"), "points": m}
-    n, c = np.polyfit(lx, ly, 1)
-    half = float("nan")
-    if m >= 3:
-        resid = ly - (n * lx + c)
-        s2 = float(resid @ resid) / (m - 2)
-        se = math.sqrt(s2 / float(((lx - lx.mean()) ** 2).sum()))
-        half = t_quantile(0.5 + CONFIDENCE / 2, m - 2) * se
-    return {"n": float(n), "n_lo": float(n - half), "n_hi": float(n + half), "A": float(math.exp(c)), "points": m}
+    fit = scipy.stats.linregress(lx, ly)
+    # two points fix the line exactly: no residuals, so no interval
+    half = t_quantile(0.5 + CONFIDENCE / 2, m - 2) * fit.stderr if m >= 3 else float("nan")
+    n = float(fit.slope)
+    return {"n": n, "n_lo": n - half, "n_hi": n + half, "A": math.exp(fit.intercept), "points": m}
 
 
 def mu_of_i_fit(i_num: np.ndarray, mu: np.ndarray) -> dict[str, float] | None:

@@ -35,13 +35,13 @@ Methods (documented in docs/statistics.md):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import combinations
-from math import comb
 from typing import Callable
 
 import numpy as np
+import scipy.stats
 
-#: MAD -> standard deviation for a normal distribution.
+#: MAD -> standard deviation for a normal distribution, 1 / Phi^-1(3/4) (what
+#: ``scipy.stats.median_abs_deviation(scale="normal")`` divides by; kept for callers that scale a MAD).
 MAD_TO_SIGMA = 1.482602218505602
 #: Default spike threshold in robust standard deviations.
 SPIKE_SIGMAS = 6.0
@@ -157,11 +157,16 @@ def mser_start(x: np.ndarray, batch: int = 1) -> int:
     return int(np.argmin(score[: half + 1]))
 
 
+def robust_sigma(x: np.ndarray) -> float:
+    """Robust standard deviation: the median absolute deviation scaled to a normal's sigma (NaN ignored)."""
+    return float(scipy.stats.median_abs_deviation(np.asarray(x, float), scale="normal", nan_policy="omit"))
+
+
 def spikes(x: np.ndarray, k: float = SPIKE_SIGMAS) -> np.ndarray:
     """Boolean mask of samples more than k robust standard deviations above the median."""
     x = np.asarray(x, dtype=float)
     med = np.nanmedian(x)
-    mad = np.nanmedian(np.abs(x - med)) * MAD_TO_SIGMA
+    mad = robust_sigma(x)
     if not np.isfinite(mad) or mad == 0:
         return np.zeros(x.shape, dtype=bool)
     return (x - med) > k * mad
@@ -193,27 +198,13 @@ def replica_mean(means: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.
 PERMUTATIONS = 9999
 
 
-def _labellings(n_a: int, n_b: int, paired: bool, n_max: int, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
-    """0/1 matrices (relabelling x replica) that say which replicas form group a, and whether they are all of them."""
-    if paired:
-        if 2**n_a <= n_max:
-            return (np.arange(2**n_a)[:, None] >> np.arange(n_a) & 1).astype(float), True
-        return rng.integers(0, 2, (n_max, n_a)).astype(float), False
-    n = n_a + n_b
-    if comb(n, n_a) <= n_max:
-        rows = np.zeros((comb(n, n_a), n))
-        for i, members in enumerate(combinations(range(n), n_a)):
-            rows[i, list(members)] = 1.0
-        return rows, True
-    rows = np.zeros((n_max, n))
-    picks = np.argsort(rng.random((n_max, n)), axis=1)[:, :n_a]
-    np.put_along_axis(rows, picks, 1.0, axis=1)
-    return rows, False
-
-
 def permutation_pvalue(a: np.ndarray, b: np.ndarray, statistic: Callable[[np.ndarray, np.ndarray], np.ndarray],
                        paired: bool = False, n_max: int = PERMUTATIONS, seed: int = 0) -> float:
     """p-value of a permutation test that two sets of replicas come from one distribution.
+
+    A wrapper of :func:`scipy.stats.permutation_test` (``alternative="greater"``)
+    that permutes replica indices, so that a replica may be a whole profile
+    and the statistic sees the two groups' means.
 
     Parameters
     ----------
@@ -226,8 +217,9 @@ def permutation_pvalue(a: np.ndarray, b: np.ndarray, statistic: Callable[[np.nda
         along axis 0 (one row per relabelling); larger is more extreme, e.g.
         ``abs(mean_a / mean_b - 1)``.
     paired : bool
-        Relabel within each pair only (``2**n`` labellings) instead of across
-        the pooled replicas (``comb(n_a + n_b, n_a)``).
+        Relabel within each pair only (``2**n`` labellings, scipy's
+        ``permutation_type="samples"``) instead of across the pooled replicas
+        (``comb(n_a + n_b, n_a)``, ``"independent"``).
     n_max : int
         Enumerate every labelling where there are at most this many, else
         draw this many at random (with ``seed``, so the answer is reproducible).
@@ -244,31 +236,28 @@ def permutation_pvalue(a: np.ndarray, b: np.ndarray, statistic: Callable[[np.nda
     a, b = np.asarray(a, float), np.asarray(b, float)
     if paired and a.shape != b.shape:
         raise ValueError(f"paired replicas must match: {a.shape} against {b.shape}")
-    observed = float(statistic(a.mean(axis=0)[None], b.mean(axis=0)[None])[0])
-    rows, exhaustive = _labellings(len(a), len(b), paired, n_max, np.random.default_rng(seed))
-    flat_a, flat_b = a.reshape(len(a), -1), b.reshape(len(b), -1)
-    if paired:
-        mean_a = (rows @ flat_a + (1 - rows) @ flat_b) / len(a)
-        mean_b = (rows @ flat_b + (1 - rows) @ flat_a) / len(a)
-    else:
-        pool = np.concatenate([flat_a, flat_b])
-        mean_a = rows @ pool / len(a)
-        mean_b = (1 - rows) @ pool / len(b)
-    shape = (-1,) + a.shape[1:]
-    values = statistic(mean_a.reshape(shape), mean_b.reshape(shape))
-    # a tolerance so that labellings tying with the observed one by symmetry count as reaching it
-    hits = int(np.sum(values >= observed * (1 - 1e-12)))
-    return hits / len(rows) if exhaustive else (hits + 1) / (len(rows) + 1)
+    pool = np.concatenate([a, b])
+
+    def means(ia: np.ndarray, ib: np.ndarray, axis: int = -1) -> np.ndarray:
+        # scipy hands over index arrays (relabellings x replicas); replicas are rows of the pool
+        return statistic(pool[ia].mean(axis=ia.ndim - 1), pool[ib].mean(axis=ib.ndim - 1))
+
+    labels = (np.arange(len(a)), np.arange(len(a), len(pool)))
+    res = scipy.stats.permutation_test(labels, means, permutation_type="samples" if paired else "independent",
+                                       vectorized=True, n_resamples=n_max, alternative="greater",
+                                       random_state=np.random.default_rng(seed))
+    return float(res.pvalue)
 
 
 def fdr_qvalues(p: np.ndarray) -> np.ndarray:
     """Benjamini-Hochberg q-values of a family of p-values (NaN stays NaN and is not counted).
 
     ``q_(i) = min_{j >= i} p_(j) m / j`` over the m finite p-values sorted
-    ascending (capped at 1). Flagging every test with q < 0.05 keeps the
-    expected share of false alarms among the flagged ones below 5 %
-    (Benjamini & Hochberg 1995; for independent or positively dependent
-    tests), where flagging p < 0.05 expects 5 % of all the null tests.
+    ascending (capped at 1; :func:`scipy.stats.false_discovery_control`,
+    method ``bh``). Flagging every test with q < 0.05 keeps the expected
+    share of false alarms among the flagged ones below 5 % (Benjamini &
+    Hochberg 1995; for independent or positively dependent tests), where
+    flagging p < 0.05 expects 5 % of all the null tests.
 
     Parameters
     ----------
@@ -283,11 +272,7 @@ def fdr_qvalues(p: np.ndarray) -> np.ndarray:
     p = np.asarray(p, float)
     q = np.full(p.shape, np.nan)
     finite = np.isfinite(p)
-    values = p[finite]
-    if values.size:
-        order = np.argsort(values)
-        scaled = values[order] * values.size / np.arange(1, values.size + 1)
-        out = np.empty_like(values)
-        out[order] = np.minimum(np.minimum.accumulate(scaled[::-1])[::-1], 1.0)
-        q[finite] = out
+    # scipy has no NaN policy here: the missing tests are left out of the family, not counted as tests
+    if finite.any():
+        q[finite] = scipy.stats.false_discovery_control(p[finite], method="bh")
     return q
