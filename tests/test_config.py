@@ -131,13 +131,16 @@ def test_every_scene_key_is_documented():
     for key, sub in schema["properties"]["scene"]["properties"].items():
         assert sub.get("description"), key
         assert "default" in sub, key
-    readme = (ROOT / "README.md").read_text()
-    for key in list(schema["properties"]["scene"]["properties"]) + ["engine", "results", "studies"]:
-        assert f"`{key}`" in readme, f"README does not document {key}"
+    # docs/configuration.md is generated from the schema (shearcell.docgen; its
+    # staleness is tested in test_docs.py): the generator must list every key
+    from shearcell import docgen
+    reference = docgen.configuration_md(schema)
+    for key in list(schema["properties"]["scene"]["properties"]) + ["engine", "results", "scene", "studies"]:
+        assert f"| `{key}` |" in reference, f"docs/configuration.md does not document {key}"
     study = schema["properties"]["studies"]["additionalProperties"]["properties"]
     for key, sub in study.items():
         assert sub.get("description"), key
-        assert f"| `{key}` |" in readme, f"README does not document the study key {key}"
+        assert f"| `{key}` |" in reference, f"docs/configuration.md does not document the study key {key}"
 
 
 def test_generated_run_names_are_checked_at_start():

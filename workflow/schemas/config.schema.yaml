@@ -264,7 +264,7 @@ properties:
         tradeoff_reference:
           type: string
           pattern: "^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
-          description: Name of this study's reference run (the finest setting); also build tradeoff.csv and pareto.png - every run's cost and errors against it.
+          description: Name of this study's reference run (the finest setting); also build tradeoff.csv and pareto.png (every run's cost and errors against it), tradeoff_profiles.csv and tradeoff_profiles.png (each setting's profiles and their difference from the reference's).
         replicas:
           type: integer
           minimum: 1

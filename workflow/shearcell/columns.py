@@ -1,0 +1,266 @@
+"""Every output column of shearcell, defined once: name, unit, meaning.
+
+The tuples below are in the exact order in which the columns appear in the
+files (CSV column order, or key order of ``summary.json``). ``docs/outputs.md``
+is generated from them (``python -m shearcell.docgen``), and a test checks that
+the order matches what the analysis writes, so a column added to the analysis
+without an entry here fails the tests.
+
+Units are SI. 2D stresses (N/m) become Pa by dividing by the cell thickness h
+(scene key ``thickness``, default one diameter d). ``-`` marks a dimensionless
+quantity or a label.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Column:
+    """One output column (or JSON key).
+
+    Parameters
+    ----------
+    name : str
+        The column name exactly as written in the file.
+    unit : str
+        SI unit, ``-`` for dimensionless numbers and labels.
+    meaning : str
+        What the value is, in one or two sentences (markdown allowed).
+    """
+
+    name: str
+    unit: str
+    meaning: str
+
+
+def names(columns: tuple[Column, ...]) -> tuple[str, ...]:
+    """The names of a column tuple, in order.
+
+    Parameters
+    ----------
+    columns : tuple of Column
+        E.g. :data:`BINS`.
+
+    Returns
+    -------
+    tuple of str
+        The column names, e.g. to select and order a DataFrame's columns.
+    """
+    return tuple(c.name for c in columns)
+
+
+def _err(of: str, unit: str) -> Column:
+    # every error column means the same thing; written once here so the
+    # wording cannot drift between the dozen _err columns
+    return Column(f"{of}_err", unit, f"standard error of the time mean of `{of}` (block averaging; "
+                                     "empty when the run has fewer than two blocks)")
+
+
+# ---- bins.csv of one run -------------------------------------------------------
+#: Geometry of the radial bins: the first columns of bins.csv.
+BIN_GEOMETRY: tuple[Column, ...] = (
+    Column("bin", "-", "bin index, 0 at the inner ring"),
+    Column("r_lo", "m", "inner edge of the bin"),
+    Column("r_hi", "m", "outer edge of the bin"),
+    Column("r_mid", "m", "middle radius of the bin"),
+    Column("x_over_d", "-", "(r_mid − R) / d: distance from the inner ring in particle diameters"),
+    Column("area", "m²", "bin area A_b"),
+)
+
+#: The averaged values of bins.csv (NaN in an unstable run), after the geometry.
+BIN_VALUES: tuple[Column, ...] = (
+    Column("solid_fraction", "-", "bin solid fraction Σ_p w A^p / A_b (eq 2.14 per bin), Lätzel weights w"),
+    _err("solid_fraction", "-"),
+    Column("sigma_rr", "Pa", "radial normal stress σ_rr of the time-averaged tensor, compression positive"),
+    Column("sigma_tt", "Pa", "azimuthal normal stress σ_θθ, compression positive"),
+    Column("sigma_rt", "Pa", "polar shear stress σ_rθ (symmetric part)"),
+    Column("sigma_T", "Pa", "trace σ_rr + σ_θθ"),
+    Column("sigma_D", "Pa", "in-plane deviatoric stress √(((σ_rr − σ_θθ)/2)² + σ_rθ²), the maximum shear stress"),
+    Column("deviatoric_fraction", "-", "σ_D / σ_T"),
+    Column("sigma_D_3d", "Pa", "thesis eq 2.10 with zero out-of-plane stress (→ 0.289 σ_T for isotropic stress)"),
+    Column("deviatoric_fraction_3d", "-", "sigma_D_3d / σ_T, the thesis-comparable ratio"),
+    _err("sigma_rr", "Pa"),
+    _err("sigma_tt", "Pa"),
+    _err("sigma_rt", "Pa"),
+    _err("sigma_T", "Pa"),
+    _err("sigma_D", "Pa"),
+    _err("deviatoric_fraction", "-"),
+    Column("u_theta", "m/s", "weighted mean azimuthal velocity u_θ"),
+    _err("u_theta", "m/s"),
+    Column("u_theta_norm", "-", "u_θ / (Ω R): the velocity relative to the inner ring's speed"),
+    _err("u_theta_norm", "-"),
+    Column("n_eff", "-", "effectively independent snapshots of σ_T: snapshots / (2 τ_int)"),
+    Column("sigma_k_rr", "Pa", "kinetic (streaming) stress Σ w m v′_r v′_r / (A_b h), v′ relative to the "
+                               "bin's mean u_θ"),
+    Column("sigma_k_tt", "Pa", "kinetic stress, θθ component"),
+    Column("sigma_k_rt", "Pa", "kinetic stress, rθ component"),
+    Column("sigma_k_T", "Pa", "trace of the kinetic stress"),
+    Column("kinetic_fraction", "-", "σ^k_T / (σ_T + σ^k_T): where streaming matters"),
+    Column("torque_base_inside", "N·m", "torque the floor and lid take from the particles inside r_mid "
+                                        "(monolayer mode; 0 in 2D)"),
+    Column("torque_profile", "N·m", "2π r_mid² h (σ_rθ + σ^k_rθ) + `torque_base_inside`: the torque carried "
+                                    "across radius r_mid by contacts and streaming, plus what the floor and "
+                                    "lid took on the way; in a steady state the inner-ring torque at every r"),
+    _err("torque_profile", "N·m"),
+    Column("shear_rate_local", "1/s", "½ |∂u_θ/∂r − u_θ/r| (eq 2.15) from the velocity profile"),
+    Column("sigma_T_no_spikes", "Pa", "σ_T without the snapshots flagged as spikes"),
+    Column("sigma_D_no_spikes", "Pa", "σ_D without the spike snapshots"),
+    Column("deviatoric_fraction_no_spikes", "-", "σ_D / σ_T without the spike snapshots"),
+)
+
+#: What the averages rest on: the last columns of bins.csv.
+BIN_COUNTS: tuple[Column, ...] = (
+    Column("n_snapshots", "-", "snapshots averaged (0 in an unstable run)"),
+    Column("t_from", "s", "time of the first snapshot averaged"),
+)
+
+#: All columns of a run's bins.csv, in order.
+BINS: tuple[Column, ...] = BIN_GEOMETRY + BIN_VALUES + BIN_COUNTS
+
+# ---- timeseries.csv of one run -------------------------------------------------
+_RING = ("each the mean over the interval since the previous snapshot, sampled once per collision "
+         "time (every ~n_res steps) into `ring_torque.dat`; NaN at the first snapshot; from the "
+         "snapshot's own wall contacts for runs without that file")
+
+#: All columns of a run's timeseries.csv (one row per snapshot), in order.
+TIMESERIES: tuple[Column, ...] = (
+    Column("time", "s", "simulated time of the snapshot"),
+    Column("sigma_D", "Pa", "area-weighted mean of the bins' σ_D in this snapshot"),
+    Column("sigma_T", "Pa", "area-weighted mean of the bins' σ_T in this snapshot"),
+    Column("deviatoric_fraction", "-", "sigma_D / sigma_T of this row"),
+    Column("sigma_D_ma", "Pa", "trailing 0.4 s moving average of sigma_D (thesis fig 4.1)"),
+    Column("sigma_T_ma", "Pa", "trailing 0.4 s moving average of sigma_T"),
+    Column("kinetic_energy", "J", "translational plus rotational kinetic energy of all particles"),
+    Column("n_contacts", "-", "particle–particle contacts"),
+    Column("n_wall_contacts", "-", "particle–wall contacts (rings; floor and lid in the monolayer mode)"),
+    Column("torque_inner", "N·m", "z torque of the inner ring on the particles about the axis; " + _RING),
+    Column("torque_outer", "N·m", "z torque of the outer ring on the particles; " + _RING),
+    Column("torque_base", "N·m", "z torque of floor and lid on the particles (monolayer mode; 0 in 2D); "
+                                 + _RING),
+    Column("steady", "-", "1 for the snapshots averaged into bins.csv, else 0"),
+    Column("spike", "-", "1 for a steady snapshot flagged as a spike, else 0"),
+)
+
+# ---- the study folder ------------------------------------------------------------
+#: The columns the study's bins.csv puts in front of each run's bin columns.
+STUDY_BINS_FRONT: tuple[Column, ...] = (
+    Column("study", "-", "study name"),
+    Column("run", "-", "run name, e.g. `alpha0.81`"),
+    Column("hash", "-", "stable 12-hex-digit hash of the run's simulation parameters"),
+    Column("target_solid_fraction", "-", "the scene's target global solid fraction α (`solid_fraction`)"),
+    Column("packing_solid_fraction", "-", "the solid fraction the initial packing reached"),
+    Column("omega", "rad/s", "inner ring angular velocity Ω"),
+    Column("friction", "-", "particle–particle friction μ"),
+    Column("packing", "-", "initial placement: `triangular`, `circular` or `random`"),
+)
+
+#: All columns of the study's bins.csv: every run's bin table in one long table.
+STUDY_BINS: tuple[Column, ...] = STUDY_BINS_FRONT + BINS
+
+#: Columns of the study's summary.csv (one row per run), in order.
+STUDY_SUMMARY: tuple[Column, ...] = (
+    Column("study", "-", "study name"),
+    Column("run", "-", "run name"),
+    Column("hash", "-", "stable hash of the run's simulation parameters"),
+    Column("status", "-", "`ok` or `unstable`"),
+    Column("reason", "-", "why the run is unstable (empty when ok)"),
+    Column("solid_fraction", "-", "target global solid fraction α"),
+    Column("packing_solid_fraction", "-", "solid fraction the initial packing reached"),
+    Column("omega", "rad/s", "inner ring angular velocity Ω"),
+    Column("friction", "-", "particle–particle friction μ"),
+    Column("packing", "-", "initial placement"),
+    Column("size_distribution", "-", "`monodisperse` or `bimodal`"),
+    Column("mode", "-", "`planar` or `monolayer`"),
+    Column("confine", "-", "monolayer confining force on or off"),
+    Column("n_particles", "-", "particles in the cell"),
+    Column("steady_state_start", "s", "steady-state start found by MSER-5"),
+    Column("cut", "s", "start of the averaging window actually used"),
+    Column("n_steady", "-", "snapshots averaged"),
+    Column("n_eff_median", "-", "median over the bins of n_eff"),
+    Column("sigma_T_mean", "Pa", "σ_T, area-weighted over the gap"),
+    Column("sigma_D_mean", "Pa", "σ_D, area-weighted over the gap"),
+    Column("torque_inner", "N·m", "mean inner-ring torque on the particles"),
+    Column("torque_outer", "N·m", "mean outer-ring torque on the particles"),
+    Column("torque_profile", "N·m", "torque carried across the gap (`torque_balance.profile_mean`)"),
+    Column("torque_balance", "-", "`ok`, `fails` or `not computed`"),
+    Column("reasons", "-", "why the torque balance fails, `; `-separated"),
+    Column("n_spikes", "-", "spike snapshots flagged"),
+    Column("shear_band_width_d", "-", "e-folding length of u_θ/(ΩR) from the ring outwards, in diameters"),
+    Column("shear_rate_tardos", "1/s", "Ω R / H (eq 2.16)"),
+    Column("shear_rate_local_mean", "1/s", "area mean of the local shear rate (eq 2.15)"),
+    Column("kinetic_fraction_max", "-", "largest kinetic_fraction over the bins"),
+    Column("wall_time_s", "s", "wall time of the engine run"),
+    Column("atom_steps_per_s", "atom-steps/s", "engine throughput: particles × steps / wall time"),
+    Column("shared_with", "-", "`study/run` whose simulation a shared run reuses (its wall time is not "
+                               "spent again); empty otherwise"),
+)
+
+#: Columns of the study's status.csv, written after every invocation, also a failed one.
+STATUS: tuple[Column, ...] = (
+    Column("run", "-", "run name"),
+    Column("status", "-", "`ok` or `unstable` once analysed, `simulated` before the analysis, `failed` "
+                          "when the engine stopped with an error, `pending` when not run yet"),
+    Column("reason", "-", "the engine's error line, or the instability"),
+)
+
+# ---- summary.json of one run -------------------------------------------------------
+#: Keys of ``summary.json["torque_balance"]``.
+TORQUE_BALANCE: tuple[Column, ...] = (
+    Column("torque_inner", "N·m", "mean inner-ring torque on the particles"),
+    Column("torque_inner_err", "N·m", "its standard error"),
+    Column("torque_outer", "N·m", "mean outer-ring torque on the particles"),
+    Column("torque_outer_err", "N·m", "its standard error"),
+    Column("inner_over_outer", "-", "−torque_inner / torque_outer: 1 when the rings balance"),
+    Column("profile_mean", "N·m", "torque carried across the gap: the error-weighted mean of the torque "
+                                  "profile over the bins"),
+    Column("profile_mean_err", "N·m", "its error, from block averages of the per-snapshot weighted mean"),
+    Column("profile_spread", "-", "standard deviation of the torque profile over the bins / |profile_mean|"),
+    Column("chi2_dof", "-", "χ²/dof of the profile around profile_mean"),
+    Column("dof", "-", "degrees of freedom of that χ² (bins with an error bar − 1)"),
+    Column("torque_base", "N·m", "mean torque of floor and lid on the particles (monolayer mode only)"),
+    Column("torque_base_err", "N·m", "its standard error (monolayer mode only)"),
+    Column("balance", "-", "`ok`, `fails`, or `not computed` (unstable run)"),
+    Column("reasons", "-", "why it fails: a profile not constant (χ²/dof above 1 + 3√(2/dof)); ring "
+                           "(and base) torques not cancelling within 3 standard errors; fewer than 10 "
+                           "independent samples; a steady state that starts after 45 % of the snapshots"),
+    Column("ring_torques_from", "-", "`ring_torque.dat` or `snapshots` (runs from decks before shearcell 0.3.0)"),
+)
+
+#: Keys of each entry of ``summary.json["spikes"]``.
+SPIKE: tuple[Column, ...] = (
+    Column("time", "s", "time of the spike snapshot"),
+    Column("sigma_D", "Pa", "its domain-mean σ_D"),
+    Column("robust_z", "-", "(σ_D − median) / (1.4826 × MAD) over the steady snapshots"),
+    Column("x_over_d", "-", "x/d of the bin where σ_D peaked in that snapshot"),
+)
+
+#: Top-level keys of a run's summary.json, in the order the analysis writes them.
+SUMMARY_JSON: tuple[Column, ...] = (
+    Column("study", "-", "study name"),
+    Column("run", "-", "run name"),
+    Column("hash", "-", "stable hash of the run's simulation parameters"),
+    Column("status", "-", "`ok`, or `unstable` (then nothing is averaged and most values are null)"),
+    Column("reason", "-", "why the run is unstable; null when ok"),
+    Column("analysis", "-", "the analysis parameters used (transient, transient_method, n_bins, weights, "
+                            "thickness, snapshot_stride, average_until)"),
+    Column("n_snapshots", "-", "snapshots analysed"),
+    Column("n_steady", "-", "snapshots averaged"),
+    Column("steady_state_start", "s", "steady-state start by MSER-5 on the domain-mean σ_D series after "
+                                      "the first, contact-free snapshot"),
+    Column("steady_state_start_ke", "s", "the same rule on the kinetic energy, for comparison: a much later "
+                                         "value means the flow is still drifting"),
+    Column("cut", "s", "start of the averaging window used"),
+    Column("cut_method", "-", "`mser` or `fixed` (scene key `transient_method`)"),
+    Column("n_eff_median", "-", "median over the bins of n_eff"),
+    Column("torque_balance", "-", "the torque balance, a mapping (keys below)"),
+    Column("spikes", "-", "the spike snapshots, a list of mappings (keys below)"),
+    Column("shear_band_width_d", "-", "e-folding length of u_θ/(ΩR) fitted from the ring outwards over the "
+                                      "bins with u_θ > 1 % of ΩR, in diameters"),
+    Column("shear_rate_tardos", "1/s", "Ω R / H (eq 2.16)"),
+    Column("shear_rate_local_mean", "1/s", "area mean of the local shear rate (eq 2.15)"),
+    Column("sigma_T_mean", "Pa", "σ_T, area-weighted over the gap"),
+    Column("sigma_D_mean", "Pa", "σ_D, area-weighted over the gap"),
+    Column("kinetic_fraction_max", "-", "largest kinetic_fraction over the bins"),
+)
