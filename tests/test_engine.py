@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 
 from shearcell import contact, engines, load_run
 from shearcell.decks import write_run_inputs
-from shearcell.dumps import DumpError, read_frames
+from shearcell.engines.dumps import DumpError, read_frames
 from shearcell.runs import SNAPSHOT_COLUMNS, snapshot_table
 from shearcell.tables import analyse
 
@@ -239,7 +239,7 @@ def test_ring_bands_give_the_run_of_walls_that_see_every_atom(tiny_run, tmp_path
         return deck
 
     scene = make_scene(**TINY)
-    assert scene.n_steps // scene.band_every >= 5  # several regroupings
+    assert scene.n_steps // engines.get("lammps").band_every(scene) >= 5  # several regroupings
     _run_edited(scene, tmp_path / "all", everyone)
     banded = list(load_run(tiny_run, TINY_ANALYSIS).frames())
     every = list(load_run(tmp_path / "all", TINY_ANALYSIS).frames())
@@ -282,7 +282,7 @@ def test_dumped_ring_forces_are_the_ring_walls_own(tmp_path):
 def test_an_atom_straying_into_a_ring_band_stops_the_run_as_unstable(tmp_path):
     """The band alarm (fix halt) is plumbed through: an alarm radius beyond the band fires at once."""
     scene = make_scene(**TINY)
-    wide = scene.inner_radius + 2.0 * scene.band_width
+    wide = scene.inner_radius + 2.0 * engines.get("lammps").band_width(scene)
 
     def alarm_beyond_band(deck):
         deck, n = re.subn(r"(?m)^(variable R_al_in +equal) \S+", rf"\g<1> {wide}", deck)
@@ -291,7 +291,7 @@ def test_an_atom_straying_into_a_ring_band_stops_the_run_as_unstable(tmp_path):
 
     meta = _run_edited(scene, tmp_path / "run", alarm_beyond_band)
     assert meta["status"] == "unstable"
-    assert "ring band" in meta["reason"] and f"step {scene.band_every} " in meta["reason"]
+    assert "ring band" in meta["reason"] and f"step {engines.get("lammps").band_every(scene)} " in meta["reason"]
 
 
 def test_a_dump_with_both_ring_force_forms_counts_each_ring_contact_once(tmp_path):

@@ -19,9 +19,11 @@ from typing import Any
 import jsonschema
 import yaml
 
+from . import engines, resources
 from .scene import Scene
 
-SCHEMA_PATH = Path(__file__).resolve().parents[1] / "schemas" / "config.schema.yaml"
+#: The schema file, shipped with the package (:mod:`shearcell.resources`).
+SCHEMA = "config.schema.yaml"
 
 #: Short prefixes for run names built from varied keys (``alpha0.81``).
 NAME_PREFIX = {"solid_fraction": "alpha", "friction": "mu", "omega": "omega", "packing": "",
@@ -39,8 +41,7 @@ class ConfigError(ValueError):
 
 def load_schema() -> dict[str, Any]:
     """The config schema as a dict."""
-    with open(SCHEMA_PATH) as fh:
-        return yaml.safe_load(fh)
+    return yaml.safe_load(resources.read_text("schemas", SCHEMA))
 
 
 def _key(path: list[Any] | tuple[Any, ...]) -> str:
@@ -236,10 +237,9 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.time = {scene.time:g} s needs {scene.n_steps} steps of {scene.timestep:.3g} s; "
             f"allowed: at most {MAX_STEPS} steps per run (shorten time or lower n_res)")
-    if scene.engine == "liggghts" and scene.inertia != "disc" and not scene.monolayer:
-        raise ConfigError(
-            f"{where}scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
-            "nve/sphere integrates discs); allowed: disc")
+    refusal = engines.get(scene.engine).refuse(scene)
+    if refusal:
+        raise ConfigError(f"{where}{refusal}")
     if scene.size_distribution == "bimodal" and scene.packing != "random":
         raise ConfigError(
             f"{where}scene.packing = {scene.packing} cannot place a bimodal size distribution; allowed: random")

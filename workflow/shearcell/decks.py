@@ -1,70 +1,34 @@
-"""Rendering a scene into an engine deck: the only place where values become deck text.
+"""Rendering a scene into an engine deck and data file: the only place where values become deck text.
 
 A deck is a program (LAMMPS has a ``shell`` command), so nothing from the
-config reaches it unchecked: numbers must be finite reals and are formatted
-here; the only strings are identifiers matched against a strict pattern and
-enum values checked against the allowed set. The templates live in
-``decks/`` at the repository root.
+config reaches it unchecked: every value goes through :mod:`shearcell.safe`.
+The templates ship with the package (:mod:`shearcell.resources`); what differs
+per engine (template, atom types, densities, extra values) comes from its
+adapter (:mod:`shearcell.engines`).
 """
 
 from __future__ import annotations
 
 import math
-import numbers
-import re
 from pathlib import Path
 from typing import Any
 
 import jinja2
 import numpy as np
 
-from . import __version__, atomic, contact
+from . import __version__, atomic, contact, engines
 from .packing import Packing, initial_velocities, pack
+from .resources import read_text
 from .resume import PART, RESUMED, TORQUE_FILE
+from .safe import DeckError, choice, identifier, number  # noqa: F401 (DeckError: part of this API)
 from .scene import Scene
 
-DECKS_DIR = Path(__file__).resolve().parents[2] / "decks"
-TEMPLATES = {"lammps": "lammps.in.j2", "liggghts": "liggghts.in.j2"}
-#: Atom types in the data file: LIGGGHTS gives the rings material types 2 and 3.
-ATOM_TYPES = {"lammps": 1, "liggghts": 3}
-#: LIGGGHTS's floor and lid are material type 4 (monolayer mode).
-MONOLAYER_ATOM_TYPES = {"lammps": 1, "liggghts": 4}
-_IDENT = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 #: Neighbour skin as a fraction of the particle diameter.
 SKIN_FRACTION = 0.2
 #: Progress lines per run.
 THERMO_LINES = 100
 #: Restart files per run.
 RESTARTS = 10
-
-
-class DeckError(ValueError):
-    """A value that cannot be rendered safely into a deck."""
-
-
-def number(value: Any, key: str) -> str:
-    """Format a finite real number for a deck, or raise :class:`DeckError` naming ``key``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise DeckError(f"deck value {key}: {value!r} is not a number; allowed: finite real numbers")
-    if not math.isfinite(float(value)):
-        raise DeckError(f"deck value {key}: {value!r} is not finite; allowed: finite real numbers")
-    if isinstance(value, numbers.Integral):
-        return str(int(value))
-    return f"{float(value):.12g}"
-
-
-def identifier(value: Any, key: str) -> str:
-    """Check a name for a deck comment: letters, digits, '.', '_' and '-' only."""
-    if not isinstance(value, str) or not _IDENT.match(value):
-        raise DeckError(f"deck value {key}: {value!r} is not allowed; allowed: names matching {_IDENT.pattern}")
-    return value
-
-
-def choice(value: Any, key: str, allowed: tuple[str, ...]) -> str:
-    """Check an enum value against ``allowed``."""
-    if value not in allowed:
-        raise DeckError(f"deck value {key}: {value!r} is not allowed; allowed: one of {', '.join(allowed)}")
-    return value
 
 
 #: What a deck writes besides progress lines: everything the stress tables
@@ -106,14 +70,6 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
         "torque_repeat": scene.sample_every // scene.torque_every,
         "thermo_every": max(1, scene.n_steps // THERMO_LINES),
         "skin": SKIN_FRACTION * scene.diameter,
-        # the ring bands (LAMMPS): atoms within band_width of a ring, regrouped
-        # every band_every steps; an atom outside a band found within the
-        # alarm radius has come half way to touching its ring in one regrouping
-        "band_every": scene.band_every,
-        "band_inner": scene.inner_radius + scene.band_width,
-        "band_outer": scene.outer_radius - scene.band_width,
-        "alarm_inner": scene.inner_radius + 0.5 * (scene.band_width + scene.radius),
-        "alarm_outer": scene.outer_radius - 0.5 * (scene.band_width + scene.radius),
         "restart_every": scene.sample_every * max(1, -(-scene.n_steps // (RESTARTS * scene.sample_every))),
     }
     values: dict[str, Any] = {k: number(v, k) for k, v in n.items()}
@@ -129,45 +85,27 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     if values["monolayer"]:
         values.update({k: number(v, k) for k, v in (("floor_friction", scene.floor_friction),
                                                       ("lid", scene.lid), ("gravity", scene.gravity))})
-    # per-atom wall-contact arrays the atom dump lists (fix ids of the templates;
-    # LAMMPS dumps the rings' forces from fix store/force instead)
-    engine = choice(scene.engine, "engine", tuple(TEMPLATES))
-    rings, base = {"lammps": ([], ["wall_base"]),
-                   "liggghts": (["wall_in", "wall_out"], ["wall_floor", "wall_lid"])}[engine]
-    values["walls"] = rings + (base if values["monolayer"] else [])
+    adapter = engines.get(choice(scene.engine, "engine", tuple(engines.ENGINES)))
+    values.update(adapter.deck_values(scene, values["monolayer"]))
     # the sampled ring torques: inner, outer and (monolayer) floor and lid
     # together as one "wall_base" column; the file a resumed run writes is kept
     # apart until shearcell.resume joins them
     values["torque_walls"] = ["wall_in", "wall_out"] + (["wall_base"] if values["monolayer"] else [])
     values["torque_file"] = TORQUE_FILE + (RESUMED if resume else "") + PART
-    # LIGGGHTS's friction per pair of material types (deck variables, fixed names):
-    # particles 1, inner ring 2, outer ring 3, floor and lid 4 (monolayer only)
-    partners = ["${mu}", "${mu_in}", "${mu_out}"] + (["${mu_base}"] if values["monolayer"] else [])
-    values["friction_matrix"] = [partners] + [[p] + ["0"] * (len(partners) - 1) for p in partners[1:]]
     return values
 
 
 def render_deck(scene: Scene, outputs: str = "stress", resume: bool = False) -> str:
     """The deck text for ``scene`` on its engine."""
-    engine = choice(scene.engine, "engine", tuple(TEMPLATES))
-    env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(DECKS_DIR),
-        undefined=jinja2.StrictUndefined,
-        keep_trailing_newline=True,
-        autoescape=False,
-    )
-    return env.get_template(TEMPLATES[engine]).render(**deck_values(scene, outputs, resume))
+    adapter = engines.get(choice(scene.engine, "engine", tuple(engines.ENGINES)))
+    env = jinja2.Environment(undefined=jinja2.StrictUndefined, keep_trailing_newline=True, autoescape=False)
+    template = env.from_string(read_text("templates", adapter.template))
+    return template.render(**deck_values(scene, outputs, resume))
 
 
 def data_density(scene: Scene, radius: float) -> float:
-    """Density to list in the data file so that the engine gives a particle the sphere's mass.
-
-    LAMMPS (atom_style sphere) computes 4/3 pi r^3 rho even in 2D; LIGGGHTS in 2D
-    computes pi r^2 rho, so it gets rho 4 r / 3 (in 3D, the monolayer mode, the sphere's).
-    """
-    if scene.engine == "liggghts" and not scene.monolayer:
-        return float(contact.sphere_mass(radius, scene.density)) / (np.pi * radius**2)
-    return scene.density
+    """Density to list in the data file so that the engine gives a particle the sphere's mass."""
+    return engines.get(scene.engine).data_density(scene, radius)
 
 
 def resting_heights(scene: Scene, radius: np.ndarray) -> np.ndarray:
@@ -190,7 +128,7 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
         f"solid fraction {number(packing.solid_fraction, 'solid_fraction')}",
         "",
         f"{packing.n} atoms",
-        f"{(MONOLAYER_ATOM_TYPES if scene.monolayer else ATOM_TYPES)[choice(scene.engine, 'engine', tuple(TEMPLATES))]} atom types",
+        f"{engines.get(choice(scene.engine, 'engine', tuple(engines.ENGINES))).atom_types(scene)} atom types",
         f"{number(-half, 'xlo')} {number(half, 'xhi')} xlo xhi",
         f"{number(-half, 'ylo')} {number(half, 'yhi')} ylo yhi",
         (f"{number(-0.5 * scene.diameter, 'zlo')} {number(scene.lid + 0.5 * scene.diameter, 'zhi')} zlo zhi"

@@ -14,19 +14,12 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from . import contact
+from . import contact, engines
 
 #: Keys that only change the analysis of a run, not the simulation: changing
 #: them re-bins the snapshots but never reruns the engine.
 ANALYSIS_KEYS = ("transient", "transient_method", "n_bins", "weights", "thickness", "snapshot_stride",
                  "average_until")
-#: Width of the ring bands in particle diameters (:attr:`Scene.band_width`).
-BAND_DIAMETERS = 2.0
-#: Speed an atom outside a ring band may reach, in impact speeds, before the
-#: bands are regrouped (:attr:`Scene.band_every`); particles rebound from the
-#: ring at up to twice its speed.
-BAND_SPEED_FACTOR = 4.0
-
 
 @dataclass(frozen=True)
 class Scene:
@@ -150,14 +143,12 @@ class Scene:
 
     @property
     def restitution(self) -> float:
-        """The restitution coefficient the engine takes for the Tsuji damping scale.
+        """The restitution coefficient the engine takes for the Tsuji damping scale (its adapter's rule).
 
         LAMMPS (``damping tsuji``) maps it back with Tsuji's fit; LIGGGHTS's Hertz
         dashpot needs another e for the same damping (see :mod:`shearcell.contact`).
         """
-        if self.engine == "liggghts":
-            return contact.restitution_for_beta_dashpot(self.damping)
-        return contact.restitution_from_tsuji_alpha(self.damping)
+        return engines.get(self.engine).restitution(self.damping)
 
     @property
     def particle_mass(self) -> float:
@@ -201,41 +192,6 @@ class Scene:
         """Steps between snapshots: the sampling interval in whole steps, a multiple of :attr:`torque_every`."""
         k = self.torque_every
         return k * max(1, int(round(self.sample_interval / (k * self.timestep))))
-
-    # ---- ring bands (LAMMPS) -----------------------------------------------
-    @property
-    def band_width(self) -> float:
-        """Width of the band of atoms handed to each ring's wall fix [m]: :data:`BAND_DIAMETERS` d.
-
-        LAMMPS's ``fix wall/gran/region`` visits every atom of its group at every
-        step (and rotates the position of each for the inner ring): the LAMMPS
-        deck hands it only the atoms whose centre lies within this distance of
-        the ring, regrouped every :attr:`band_every` steps (docs/engines.md).
-        """
-        return BAND_DIAMETERS * self.diameter
-
-    @property
-    def band_every(self) -> int:
-        """Steps between regroupings of the ring bands, a divisor of :attr:`sample_every`.
-
-        An atom outside a band must not reach its ring before the next
-        regrouping: moving at :data:`BAND_SPEED_FACTOR` times the
-        :attr:`impact_speed` it covers at most w - d/2 (w the
-        :attr:`band_width`, d/2 the largest radius) in this many steps. The
-        largest divisor of the snapshot interval that keeps to this is taken,
-        so that snapshots and restarts fall on regroupings; the deck stops the
-        run as unstable if an atom outside a band comes within half that
-        margin of its ring (``shearcell.stability``).
-        """
-        speed = self.impact_speed
-        if self.monolayer:  # a particle falling from the lid
-            speed = max(speed, math.sqrt(2.0 * self.gravity * self.lid))
-        n = self.sample_every
-        if speed <= 0.0:
-            return n
-        limit = int((self.band_width - 0.5 * self.diameter) / (BAND_SPEED_FACTOR * speed * self.timestep))
-        divisors = {d for k in range(1, math.isqrt(n) + 1) if n % k == 0 for d in (k, n // k)}
-        return max([d for d in divisors if d <= limit], default=1)
 
     @property
     def expected_particles(self) -> int:
@@ -285,11 +241,10 @@ class Scene:
             "n_steps": self.n_steps,
             "sample_every": self.sample_every,
             "torque_every": self.torque_every,
-            "band_width": self.band_width,
-            "band_every": self.band_every,
             "tardos_shear_rate": self.tardos_shear_rate,
             "small_diameter": self.small_diameter,
             "lid": self.lid,
+            **engines.get(self.engine).derived(self),
         }
 
     def to_json(self) -> dict[str, Any]:

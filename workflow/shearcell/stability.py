@@ -4,11 +4,9 @@ A run is ``unstable`` (and its snapshots are not averaged) when any of these hol
 
 * the engine stopped on a numerical error (lost atoms, atoms out of range, a
   neighbour-list overflow) or printed a non-finite thermo value;
-* (LAMMPS) an atom outside a ring band came half way to its ring between two
-  regroupings of the bands, i.e. moved faster than half
-  :data:`shearcell.scene.BAND_SPEED_FACTOR` times the impact speed (see
-  :attr:`shearcell.scene.Scene.band_every`; at the full factor the wall could
-  have missed it);
+* an engine's own alarm fired (LAMMPS: an atom outside a ring band came half
+  way to its ring between two regroupings of the bands; see
+  :meth:`shearcell.engines.lammps.Lammps.band_every`);
 * a snapshot holds a non-finite position, velocity or force moment;
 * a pair or ring overlap exceeds ``MAX_OVERLAP`` = 5 % of the particle
   diameter (a head-on Hertz collision at the standard case's ring speed,
@@ -30,25 +28,20 @@ import re
 import numpy as np
 
 from . import stress
-from .scene import BAND_SPEED_FACTOR
+from .engines.base import Wall
 
 MAX_OVERLAP = 0.05
 KE_LIMIT = 10.0
 MIN_STEPS_PER_COLLISION = 3.0
-#: The LAMMPS deck's fix halt on an atom that strayed towards a ring from outside its band.
-BAND_HALT = "Fix halt condition for fix-id bands"
 #: Engine errors that mean the integration went bad rather than a broken deck.
 NUMERICAL_ERRORS = re.compile(r"Lost atoms|Out of range atoms|Neighbor list overflow|"
-                              r"Too many neighbor bins|Non-numeric|[Nn]a[Nn]\b|inf\b|" + BAND_HALT)
+                              r"Too many neighbor bins|Non-numeric|[Nn]a[Nn]\b|inf\b")
 
 
 def engine_reason(errors: list[str]) -> str | None:
-    """The engine error line that marks numerical trouble, or None."""
+    """The engine error line that marks numerical trouble, or None (adapters add their own alarms)."""
     for line in errors:
         if line.startswith("ERROR") and NUMERICAL_ERRORS.search(line):
-            if BAND_HALT in line:
-                return ("an atom outside a ring band came half way to its ring between regroupings "
-                        f"(faster than {BAND_SPEED_FACTOR / 2:g} x the impact speed): {line}")
             return line
     return None
 
@@ -104,7 +97,7 @@ class Monitor:
             dist = np.sqrt(c["bx"].to_numpy() ** 2 + c["by"].to_numpy() ** 2 + bz**2)
             ov = (radius[i] + radius[j] - dist) / (radius[i] + radius[j])
             self.worst_overlap = max(self.worst_overlap, float(ov.max()))
-        rings = frame.walls[frame.walls["wall"] < 2]  # floor/lid contacts have no in-plane lever
+        rings = frame.walls[frame.walls["wall"] != Wall.BASE]  # floor/lid contacts have no in-plane lever
         if len(rings):
             w, lx, ly = stress.wall_levers(at, rings)
             lever = np.hypot(lx, ly)

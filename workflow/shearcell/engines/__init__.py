@@ -1,0 +1,47 @@
+"""The DEM engines: one adapter per engine behind one interface, the runner, the readers.
+
+::
+
+    base      Frame (the engine-neutral snapshot), Wall codes, the Engine interface
+    lammps    the LAMMPS adapter (ring bands, its MPICH, its dumps)
+    liggghts  the LIGGGHTS adapter (material types, 2D conventions, its dumps)
+    runner    command line, progress, resume from restarts, run.json
+    readers   the frame loop and ring-torque table both engines share
+    dumps     LAMMPS-style text dumps, frame by frame
+
+Adding an engine means one new adapter module and one line in
+:data:`runner.ENGINES`; nothing outside this package names an engine.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .base import Engine, EngineError, Frame, Wall
+from .dumps import DumpError
+from .readers import read_ring_torques
+from .runner import ENGINES, command, engine_environment, executable, get, run
+
+if TYPE_CHECKING:
+    from ..scene import Scene
+
+
+def frames(scene: "Scene", run_dir: str | Path) -> Iterator[Frame]:
+    """Frames of a run of ``scene`` in ``run_dir``, read with its engine's reader."""
+    return get(scene.engine).read_frames(run_dir, scene.timestep, (scene.inner_radius, scene.outer_radius))
+
+
+def read_lammps(run_dir: str | Path, timestep: float, ring_radii: tuple[float, float]) -> Iterator[Frame]:
+    """Frames of a LAMMPS run (see :meth:`shearcell.engines.lammps.Lammps.read_frames`)."""
+    return ENGINES["lammps"].read_frames(run_dir, timestep, ring_radii)
+
+
+def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float, float]) -> Iterator[Frame]:
+    """Frames of a LIGGGHTS run (see :meth:`shearcell.engines.liggghts.Liggghts.read_frames`)."""
+    return ENGINES["liggghts"].read_frames(run_dir, timestep, ring_radii)
+
+
+__all__ = ["ENGINES", "DumpError", "Engine", "EngineError", "Frame", "Wall", "command", "engine_environment",
+           "executable", "frames", "get", "read_lammps", "read_liggghts", "read_ring_torques", "run"]

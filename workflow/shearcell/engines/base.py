@@ -1,0 +1,139 @@
+"""The seam between the engines and everything else: the :class:`Frame`, wall codes and the adapter interface.
+
+Each engine (LAMMPS, LIGGGHTS) has one adapter, a subclass of :class:`Engine`,
+that holds all it does differently: its deck template and the values only it
+needs, atom types, restitution and density rules, launch quirks, dump readers
+and the scenes it refuses. Code outside :mod:`shearcell.engines` asks the
+adapter (``engines.get(scene.engine)``) and never branches on the engine name.
+"""
+
+from __future__ import annotations
+
+import enum
+import re
+import shlex
+import shutil
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import pandas as pd
+
+if TYPE_CHECKING:  # the scene is only passed through; engines never build one
+    from ..scene import Scene
+
+
+class EngineError(RuntimeError):
+    """The engine is missing, or a run ended with an error."""
+
+
+class Wall(enum.IntEnum):
+    """What a particle touches in :attr:`Frame.walls` (column ``wall``)."""
+
+    INNER = 0
+    OUTER = 1
+    #: Floor or lid (monolayer mode); its contact lies on the particle's axis.
+    BASE = 2
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One snapshot in the engine-independent format.
+
+    Attributes
+    ----------
+    time : float
+        Simulated time [s].
+    atoms : pandas.DataFrame
+        One row per particle: ``id, type, radius [m], mass [kg], x, y [m],
+        vx, vy [m/s], omega [rad/s]`` and, where the engine dumps them, its
+        pair-force stress x area ``sxx, syy, sxy [N m]`` (``sxy`` = sum of l_x f_y)
+        and the total z torque ``tqz [N m]``; in the monolayer mode also
+        ``z [m], vz [m/s], omega_x, omega_y [rad/s]``.
+    contacts : pandas.DataFrame
+        One row per touching pair: ``i, j`` (ids), ``fx, fy`` total contact
+        force on i [N], ``bx, by`` = x_i - x_j [m] (and ``bz`` in the monolayer mode).
+    walls : pandas.DataFrame
+        One row per particle-wall contact: ``id``, ``wall`` (a :class:`Wall`
+        code), ``fx, fy, fz`` force of the wall on the particle [N] (fz 0
+        where not dumped: the LAMMPS deck dumps the rings' x and y only),
+        ``cx, cy`` contact point [m].
+    """
+
+    time: float
+    atoms: pd.DataFrame
+    contacts: pd.DataFrame
+    walls: pd.DataFrame
+
+
+class Engine:
+    """What one DEM engine does its own way; subclass per engine, one instance each.
+
+    The class attributes name the executable and template; the methods take a
+    validated :class:`~shearcell.scene.Scene`.
+    """
+
+    #: The config's ``engine`` value.
+    name: ClassVar[str]
+    #: Executable on PATH (or beside the venv's python).
+    executable_name: ClassVar[str]
+    #: How to install the engine, for the start-up error.
+    install_hint: ClassVar[str]
+    #: Deck template in the package's ``templates`` folder.
+    template: ClassVar[str]
+    #: The version line the engine prints first.
+    version_line: ClassVar[re.Pattern[str]] = re.compile(r"^(?:LAMMPS|LIGGGHTS) \((?:Version )?(.+?)(?:,.*)?\)")
+
+    # ---- start-up -----------------------------------------------------------
+    def refuse(self, scene: "Scene") -> str | None:
+        """Why this engine cannot run ``scene`` (one line naming the key), or None."""
+        return None
+
+    def executable(self) -> str:
+        """Path of the engine's executable; :class:`EngineError` with the install command if missing."""
+        name = self.executable_name
+        found = shutil.which(name) or shutil.which(name, path=str(Path(sys.executable).parent))
+        if not found:
+            raise EngineError(f"{self.name} executable '{name}' not found; install it with: {self.install_hint}")
+        return found
+
+    def launcher(self, mpi: str) -> list[str]:
+        """The MPI launcher command (``mpi`` split, its program resolved on PATH)."""
+        launcher = shlex.split(mpi)
+        launcher[0] = shutil.which(launcher[0]) or launcher[0]
+        return launcher
+
+    # ---- decks and data files --------------------------------------------------
+    def restitution(self, damping: float) -> float:
+        """The restitution coefficient to give the engine for the damping ``damping`` (Tsuji alpha)."""
+        raise NotImplementedError
+
+    def atom_types(self, scene: "Scene") -> int:
+        """Atom (material) types the data file declares."""
+        return 1
+
+    def data_density(self, scene: "Scene", radius: float) -> float:
+        """Density to list in the data file so that the engine gives a particle the sphere's mass."""
+        return scene.density
+
+    def deck_values(self, scene: "Scene", monolayer: bool) -> dict[str, Any]:
+        """Template values only this engine's deck uses (formatted, or names the adapter chose)."""
+        return {}
+
+    def derived(self, scene: "Scene") -> dict[str, float | int]:
+        """Engine-specific derived values recorded in ``scene.json``."""
+        return {}
+
+    # ---- runs -----------------------------------------------------------------
+    def numerical_reason(self, errors: list[str]) -> str | None:
+        """The engine error line that marks numerical trouble (an unstable run), or None."""
+        from .. import stability  # stability reads Frames: import it only when a run ends
+
+        return stability.engine_reason(errors)
+
+    def read_frames(self, run_dir: str | Path, timestep: float,
+                    ring_radii: tuple[float, float]) -> Iterator[Frame]:
+        """Frames of a run of this engine's deck in ``run_dir``."""
+        raise NotImplementedError

@@ -1,0 +1,119 @@
+"""LIGGGHTS 3.8 (from Debian, ``apt-get install liggghts``): material types, its 2D conventions, its dumps.
+
+Facts measured on this engine are in docs/engines.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from .. import contact
+from .base import Engine, Frame, Wall
+from .readers import column, read, ring_contacts
+
+if TYPE_CHECKING:
+    from ..scene import Scene
+
+#: Ring walls of the deck (``store_force`` arrays) and their codes.
+RING_FIXES = (("f_force_wall_in", Wall.INNER), ("f_force_wall_out", Wall.OUTER))
+#: Floor and lid of the monolayer deck.
+BASE_FIXES = ("f_force_wall_floor", "f_force_wall_lid")
+
+
+class Liggghts(Engine):
+    """The LIGGGHTS adapter."""
+
+    name = "liggghts"
+    executable_name = "liggghts"
+    install_hint = "apt-get install liggghts"
+    template = "liggghts.in.j2"
+
+    def refuse(self, scene: "Scene") -> str | None:
+        """Its 2D ``nve/sphere`` integrates discs: a planar scene must have ``inertia: disc``."""
+        if scene.inertia != "disc" and not scene.monolayer:
+            return (f"scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
+                    "nve/sphere integrates discs); allowed: disc")
+        return None
+
+    def restitution(self, damping: float) -> float:
+        """Its Hertz dashpot needs another e for the same damping (see :mod:`shearcell.contact`)."""
+        return contact.restitution_for_beta_dashpot(damping)
+
+    def atom_types(self, scene: "Scene") -> int:
+        """Material types: particles 1, inner ring 2, outer ring 3, floor and lid 4 (monolayer)."""
+        return 4 if scene.monolayer else 3
+
+    def data_density(self, scene: "Scene", radius: float) -> float:
+        """In 2D it computes the mass as pi r^2 rho, so it gets rho 4 r / 3 (in 3D the sphere's)."""
+        if not scene.monolayer:
+            return float(contact.sphere_mass(radius, scene.density)) / (np.pi * radius**2)
+        return scene.density
+
+    def deck_values(self, scene: "Scene", monolayer: bool) -> dict[str, Any]:
+        """The walls whose ``store_force`` arrays the atom dump lists, and the friction per pair of types.
+
+        The friction matrix holds deck variables of fixed names: particles 1,
+        inner ring 2, outer ring 3, floor and lid 4 (monolayer only); walls only
+        touch particles, so only row and column 1 matter.
+        """
+        partners = ["${mu}", "${mu_in}", "${mu_out}"] + (["${mu_base}"] if monolayer else [])
+        return {"walls": ["wall_in", "wall_out"] + (["wall_floor", "wall_lid"] if monolayer else []),
+                "friction_matrix": [partners] + [[p] + ["0"] * (len(partners) - 1) for p in partners[1:]]}
+
+    def read_frames(self, run_dir: str | Path, timestep: float,
+                    ring_radii: tuple[float, float]) -> Iterator[Frame]:
+        """Frames of a LIGGGHTS run written by the shearcell deck.
+
+        Its primitive walls report each particle's ring force (``store_force``)
+        but no contact point; on a cylinder of radius R it is ``R x / |x|``.
+        Contact dumps have 12 columns (pos id force, the deck's), or 26 from
+        decks before shearcell 0.2.0 (also force_normal force_tangential torque
+        history contactArea delta).
+
+        Parameters
+        ----------
+        run_dir : str or Path
+            Folder holding ``atoms.dump`` and ``contacts.dump``.
+        timestep : float
+            The run's time step [s].
+        ring_radii : tuple of float
+            Inner and outer ring radius [m].
+        """
+        return read(run_dir, timestep, _walls_reader(ring_radii), _contacts, (12, 26))
+
+
+def _walls_reader(ring_radii: tuple[float, float]):
+    """The ring, floor and lid contacts of one LIGGGHTS atom frame."""
+
+    def walls_of(columns: list[str], values: np.ndarray, atoms: pd.DataFrame, path: Path) -> list[pd.DataFrame]:
+        x, y = atoms["x"].to_numpy(), atoms["y"].to_numpy()
+        walls = []
+        for (prefix, code), ring in zip(RING_FIXES, ring_radii):
+            if f"{prefix}[1]" not in columns:
+                continue
+            k = (1, 2, 3) if f"{prefix}[3]" in columns else (1, 2)
+            walls.append(ring_contacts(atoms, values[:, [column(columns, f"{prefix}[{i}]", path) for i in k]],
+                                       int(code), ring))
+        for prefix in BASE_FIXES:  # floor and lid: the contact lies on the particle's axis
+            if f"{prefix}[1]" not in columns:
+                continue
+            f = values[:, [column(columns, f"{prefix}[{k}]", path) for k in (1, 2, 3)]]
+            touch = (f != 0).any(axis=1)
+            walls.append(pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": int(Wall.BASE),
+                                       "fx": f[touch, 0], "fy": f[touch, 1], "fz": f[touch, 2],
+                                       "cx": x[touch], "cy": y[touch]}))
+        return walls
+
+    return walls_of
+
+
+def _contacts(cv: np.ndarray) -> pd.DataFrame:
+    """Pair contacts of a LIGGGHTS contact frame: pos (x_i y_i z_i x_j y_j z_j), id (i j periodic), force on i."""
+    return pd.DataFrame({"i": cv[:, 6].astype(np.int64), "j": cv[:, 7].astype(np.int64),
+                         "fx": cv[:, 9], "fy": cv[:, 10],
+                         "bx": cv[:, 0] - cv[:, 3], "by": cv[:, 1] - cv[:, 4], "bz": cv[:, 2] - cv[:, 5]})

@@ -1,0 +1,120 @@
+"""The parts of dump reading both engines share: the frame loop, ring contacts, the ring-torque table.
+
+The engine-specific parts (which columns hold a wall's force, the layout of a
+contact row) are the adapters' (:mod:`.lammps`, :mod:`.liggghts`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import layout
+from .base import Frame
+from .dumps import DumpError, read_frames
+
+#: Dump column -> Frame.atoms column.
+ATOM_COLUMNS = {"id": "id", "type": "type", "radius": "radius", "mass": "mass", "x": "x", "y": "y",
+                "vx": "vx", "vy": "vy", "omegaz": "omega",
+                "c_stress[1]": "sxx", "c_stress[2]": "syy", "c_stress[4]": "sxy", "tqz": "tqz",
+                # monolayer mode only
+                "z": "z", "vz": "vz", "omegax": "omega_x", "omegay": "omega_y"}
+WALL_COLUMNS = ("id", "wall", "fx", "fy", "fz", "cx", "cy")
+CONTACT_COLUMNS = ("i", "j", "fx", "fy", "bx", "by")
+
+#: ``walls_of(columns, values, atoms, path)``: the wall contacts of one atom frame.
+WallsOf = Callable[[list[str], np.ndarray, pd.DataFrame, Path], list[pd.DataFrame]]
+#: ``contacts_of(values)``: the pair contacts of one contact frame.
+ContactsOf = Callable[[np.ndarray], pd.DataFrame]
+
+
+def column(columns: list[str], name: str, path: Path) -> int:
+    """Index of a dump column, or :class:`DumpError` naming the file and what it has."""
+    try:
+        return columns.index(name)
+    except ValueError:
+        raise DumpError(f"{path}: column {name!r} missing (found {', '.join(columns)})") from None
+
+
+def empty(columns: tuple[str, ...]) -> pd.DataFrame:
+    """A table with the given float columns and no rows."""
+    return pd.DataFrame({k: pd.Series(dtype=float) for k in columns})
+
+
+def read(run_dir: str | Path, timestep: float, walls_of: WallsOf, contacts_of: ContactsOf,
+         contact_columns: tuple[int, ...]) -> Iterator[Frame]:
+    """The frame loop both engines share: atoms, then the engine's ring and pair contacts.
+
+    ``contact_columns`` are the widths a contact frame may have.
+    """
+    run_dir = Path(run_dir)
+    atoms_path, contacts_path = run_dir / layout.ATOMS_DUMP, run_dir / layout.CONTACTS_DUMP
+    contact_frames = read_frames(contacts_path) if contacts_path.exists() and contacts_path.stat().st_size else None
+    for step, columns, values in read_frames(atoms_path):
+        keep = [c for c in columns if c in ATOM_COLUMNS]
+        atoms = pd.DataFrame(values[:, [columns.index(c) for c in keep]],
+                             columns=[ATOM_COLUMNS[c] for c in keep])
+        atoms[["id", "type"]] = atoms[["id", "type"]].astype(np.int64)
+        walls = walls_of(columns, values, atoms, atoms_path)
+        walls_df = pd.concat(walls, ignore_index=True) if walls else empty(WALL_COLUMNS)
+        contacts = empty(CONTACT_COLUMNS)
+        if contact_frames is not None:
+            try:
+                cstep, _, cv = next(contact_frames)
+            except StopIteration:
+                raise DumpError(f"{contacts_path}: ends before step {step} of {atoms_path}") from None
+            if cstep != step:
+                raise DumpError(f"{contacts_path}: step {cstep} where {atoms_path} has step {step}")
+            if cv.shape[1] not in contact_columns:
+                raise DumpError(f"{contacts_path}: expected {' or '.join(map(str, contact_columns))} "
+                                f"columns, found {cv.shape[1]}")
+            contacts = contacts_of(cv)
+        yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
+
+
+def ring_contacts(atoms: pd.DataFrame, force: np.ndarray, code: int, ring: float) -> pd.DataFrame:
+    """Ring contacts from each atom's ring force (``force``: n x 2 or n x 3; 0 where none touches).
+
+    On a cylinder of radius ``ring`` about the z axis the contact point lies at
+    ``ring x / |x|``, at the particle's height.
+    """
+    x, y = atoms["x"].to_numpy(), atoms["y"].to_numpy()
+    touch = (force != 0).any(axis=1)
+    scale = ring / np.hypot(x[touch], y[touch])
+    return pd.DataFrame({"id": atoms["id"].to_numpy()[touch], "wall": code,
+                         "fx": force[touch, 0], "fy": force[touch, 1],
+                         "fz": force[touch, 2] if force.shape[1] > 2 else 0.0,
+                         "cx": x[touch] * scale, "cy": y[touch] * scale})
+
+
+def read_ring_torques(path: str | Path, timestep: float) -> pd.DataFrame | None:
+    """The ring torques a deck with stress output writes (``ring_torque.dat``).
+
+    Both engines write it with ``fix ave/time``: one row per snapshot interval,
+    the time step at its end and the mean, over samples every
+    ``Scene.torque_every`` steps in it, of the z torque of the inner ring, the
+    outer ring and (monolayer mode) floor and lid together on the particles.
+
+    Returns
+    -------
+    pandas.DataFrame or None
+        ``step, time [s], torque_inner, torque_outer, torque_base [N m]``
+        (``torque_base`` 0 in 2D); None when the file is missing.
+    """
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        v = np.loadtxt(path, comments="#", ndmin=2)
+    except ValueError as exc:
+        raise DumpError(f"{path}: not a ring-torque table ({exc})") from None
+    if v.size == 0:
+        v = np.zeros((0, 3))
+    if v.shape[1] not in (3, 4):
+        raise DumpError(f"{path}: expected 3 or 4 columns (step, inner, outer[, base]), found {v.shape[1]}")
+    steps = v[:, 0].astype(np.int64)
+    return pd.DataFrame({"step": steps, "time": steps * timestep, "torque_inner": v[:, 1],
+                         "torque_outer": v[:, 2], "torque_base": v[:, 3] if v.shape[1] == 4 else 0.0})

@@ -1,0 +1,230 @@
+"""Running an engine on a rendered deck: the command line, progress, resume from restarts, run.json.
+
+Everything engine-specific comes from the engine's adapter (:func:`shearcell.engines.get`).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import re
+import shlex
+import subprocess
+import sys
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from .. import __version__, atomic, layout, resume, stability
+from .base import Engine, EngineError
+from .lammps import Lammps
+from .liggghts import Liggghts
+
+#: The adapters, by the config's ``engine`` value.
+ENGINES: dict[str, Engine] = {e.name: e for e in (Lammps(), Liggghts())}
+_ERROR_LINE = re.compile(r"^(ERROR|Last command).*")
+
+
+def get(engine: str) -> Engine:
+    """The adapter of an engine; ValueError naming the allowed engines otherwise."""
+    try:
+        return ENGINES[engine]
+    except KeyError:
+        raise ValueError(f"engine {engine!r} is not allowed; allowed: {', '.join(ENGINES)}") from None
+
+
+def executable(engine: str) -> str:
+    """Path of the engine's executable; :class:`EngineError` with the install command if missing."""
+    return get(engine).executable()
+
+
+def command(engine: str, deck: str, mpi: str = "", tasks: int = 1, log: str = layout.ENGINE_LOG,
+            variables: dict[str, str] | None = None) -> list[str]:
+    """The command line that runs ``deck`` (serial, or ``mpi -n tasks`` when mpi is set).
+
+    ``variables`` become ``-var NAME VALUE`` (names and values chosen by the
+    runner, never taken from a config).
+    """
+    adapter = get(engine)
+    cmd = [adapter.executable(), "-in", deck, "-log", log]
+    for name, value in (variables or {}).items():
+        cmd += ["-var", name, value]
+    if mpi and tasks > 1:
+        cmd = adapter.launcher(mpi) + ["-n", str(int(tasks))] + cmd
+    return cmd
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
+                             capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+@dataclass
+class _Progress:
+    """What the progress lines have shown (the last percentage), and the wall time and step of the engine's first line."""
+
+    shown: int = -10
+    t0: float = field(default_factory=_time.perf_counter)
+    first_step: int | None = None
+
+
+def _progress(line: str, n_steps: int, label: str, state: _Progress, err: TextIO) -> None:
+    """Every 10 % of the steps, a line with the simulated time, kinetic energy and wall time left.
+
+    The time left is extrapolated from the pace since the engine's first
+    progress line (a resumed run starts at its restart step); the engine's own
+    ``cpuremain`` covers only one ``run ... every`` segment of the LAMMPS deck.
+    """
+    parts = line.split()
+    if len(parts) != 4 or not parts[0].isdigit():
+        return
+    step = int(parts[0])
+    if state.first_step is None:
+        state.first_step, state.t0 = step, _time.perf_counter()
+    pct = int(100 * step / max(n_steps, 1))
+    if pct >= state.shown + 10 or (step == n_steps and state.shown < 100):
+        state.shown = pct - pct % 10
+        done = step - state.first_step
+        left = (f"  ~{(_time.perf_counter() - state.t0) * (n_steps - step) / done:.0f} s left"
+                if done > 0 else "")
+        err.write(f"[{label}] {pct:3d}%  t = {float(parts[1]):.4g} s  KE = {float(parts[2]):.3g} J{left}\n")
+        err.flush()
+
+
+@dataclass
+class _Segment:
+    rc: int
+    errors: list[str]
+    version: str | None
+    started: bool  # the engine reached its time loop
+
+
+def engine_environment() -> dict[str, str]:
+    """The environment the engines run in: this one, with the venv's ``lib/`` on ``LD_LIBRARY_PATH``.
+
+    That folder holds the MPI and LAMMPS shared libraries of ``lammps[mpi]``,
+    which the bundled binary needs when it is called without the ``lmp``
+    console script.
+    """
+    env = dict(os.environ)
+    lib = Path(sys.executable).parent.parent / "lib"
+    env["LD_LIBRARY_PATH"] = f"{lib}:{env['LD_LIBRARY_PATH']}" if env.get("LD_LIBRARY_PATH") else str(lib)
+    return env
+
+
+def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, label: str,
+            version_line: re.Pattern[str]) -> _Segment:
+    env = engine_environment()
+    version, errors, progress, started = None, [], _Progress(), False
+    with open(log_path, "a") as log:
+        log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
+        log.flush()
+        proc = subprocess.Popen(cmd, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True, errors="replace", env=env, stdin=subprocess.DEVNULL)
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            log.write(line)
+            if version is None and (m := version_line.match(line)):
+                version = m.group(1)
+            if line.startswith("Setting up Verlet run"):
+                started = True
+            if _ERROR_LINE.match(line):
+                errors.append(line.strip())
+            _progress(line, n_steps, label, progress, sys.stderr)
+        rc = proc.wait()
+    return _Segment(rc, errors, version, started)
+
+
+def _failed(seg: _Segment) -> bool:
+    return seg.rc != 0 or any(e.startswith("ERROR") for e in seg.errors)
+
+
+def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_steps: int,
+        n_atoms: int, label: str = "", mpi: str = "", tasks: int = 1,
+        meta_path: str | Path | None = None, resume_deck: str | None = None) -> dict[str, Any]:
+    """Run a rendered deck in ``run_dir``; stream the engine's output to ``log_path``.
+
+    Progress (percentage, simulated time, kinetic energy, time left) is written
+    to stderr every 10 %. With ``resume_deck``, a run that was killed resumes
+    from its newest restart file (see :mod:`shearcell.resume`); a restart file
+    the engine cannot read is skipped for the one before it. On success the
+    run's metadata (engine version, command, wall time, atom-steps/s, resumed
+    segments, package version, git commit) is written to ``meta_path`` and returned.
+
+    A run that stops on numerical trouble (lost atoms, non-finite output; see
+    :mod:`shearcell.stability`) is not an error: its metadata says
+    ``status: unstable`` with the engine's line as ``reason``.
+
+    Raises
+    ------
+    EngineError
+        If the engine is missing, or exits non-zero or prints an ERROR line for
+        any other reason; the message carries the engine's error line.
+    """
+    run_dir = Path(run_dir)
+    adapter = get(engine)
+    attempts: list[tuple[int, Path] | None] = list(resume.candidates(run_dir, deck)) if resume_deck else []
+    if not resume_deck:
+        resume.clear(run_dir)
+    attempts.append(None)  # finally: from the start
+    t0 = _time.time()
+    for attempt in attempts:
+        if attempt is None:
+            start = 0
+            resume.prepare_resume(run_dir, 0)
+            cmd = command(engine, deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part0")
+        else:
+            start, restart_file = attempt
+            resume.prepare_resume(run_dir, start)
+            cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part{start}",
+                          variables={"restart_file": restart_file.name})
+        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line)
+        if not _failed(seg) or adapter.numerical_reason(seg.errors):
+            break
+        if attempt is not None and not seg.started:
+            with open(log_path, "a") as log:
+                log.write(f"shearcell: cannot resume from {attempt[1].name}; trying an older restart\n")
+            attempt[1].unlink()
+            continue
+        detail = "; ".join(seg.errors) if seg.errors else f"exit status {seg.rc}, no ERROR line (see {log_path})"
+        raise EngineError(f"{engine} run in {run_dir} failed: {detail}")
+    wall = _time.time() - t0
+    resume.finish(run_dir)
+    reason = adapter.numerical_reason(seg.errors) if _failed(seg) else None
+    log_file = run_dir / layout.ENGINE_LOG
+    if reason is None and log_file.exists():
+        reason = stability.thermo_reason(log_file.read_text())
+    if reason is not None:
+        # numerical trouble is a result, not a failure: the run is marked and
+        # left out of averages, and the rest of the study goes on
+        for name in layout.DUMPS + (layout.ENGINE_LOG,):
+            (run_dir / name).touch()
+        sys.stderr.write(f"[{label}] unstable: {reason}\n")
+    meta = {
+        "engine": engine,
+        "status": "unstable" if reason else "ok",
+        "reason": reason,
+        "engine_version": seg.version,
+        "command": cmd,
+        "ranks": tasks if mpi and tasks > 1 else 1,
+        "n_atoms": n_atoms,
+        "n_steps": n_steps,
+        "resumed_from_step": start,
+        "wall_time_s": wall,
+        "atom_steps_per_s": n_atoms * (n_steps - start) / wall if wall > 0 else None,
+        "shearcell_version": __version__,
+        "git_commit": _git_commit(),
+        "host": platform.node(),
+        "python": platform.python_version(),
+        "finished": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    if meta_path is not None:
+        atomic.write_json(meta_path, meta)
+    return meta
+
+
