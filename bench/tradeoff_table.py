@@ -17,34 +17,33 @@ import sys
 
 import pandas as pd
 
-from shearcell.tradeoff import SIGNIFICANCE
+from shearcell.tradeoff import MEASURE_BY_KEY, SIGNIFICANCE, Measure
 
-#: (error column, noise column, resolved column, header, signed, decimals)
-COLUMNS = (("l2_profile", "l2_profile_noise", "resolved_profile", "L2 of σ_D/σ_T profile", False, 0),
-           ("l2_velocity", "l2_velocity_noise", "resolved_velocity", "L2 of u_θ/ΩR", False, 1),
-           ("sigma_T_rel", "sigma_T_rel_err", "resolved_sigma_T", "σ_T", True, 0),
-           ("torque_rel", "torque_rel_err", "resolved_torque", "inner-ring torque", True, 0),
-           ("torque_gap_rel", "torque_gap_rel_err", "resolved_torque_gap", "torque across the gap", True, 0))
+#: (measure, header, signed, decimals): the measures docs/tradeoff.md shows (its columns from the registry)
+COLUMNS = ((MEASURE_BY_KEY["profile"], "L2 of σ_D/σ_T profile", False, 0),
+           (MEASURE_BY_KEY["velocity"], "L2 of u_θ/ΩR", False, 1),
+           (MEASURE_BY_KEY["sigma_T"], "σ_T", True, 0),
+           (MEASURE_BY_KEY["torque"], "inner-ring torque", True, 0),
+           (MEASURE_BY_KEY["torque_gap"], "torque across the gap", True, 0))
 
 
-def cell(row: pd.Series, col: str, noise: str, resolved: str, signed: bool, decimals: int) -> str:
+def cell(row: pd.Series, measure: Measure, signed: bool, decimals: int) -> str:
     """One table cell: ``error % (noise)``, bold when resolved, † when it holds as one of the table's tests (q < 0.05)."""
-    text = f"{100 * row[col]:{'+' if signed else ''}.{decimals}f} % ({100 * row[noise]:.{decimals}f})"
-    text = f"**{text}**" if bool(row[resolved]) else text
-    q = row.get(resolved.replace("resolved_", "q_"), float("nan"))
-    return text + " †" if q < SIGNIFICANCE else text
+    text = f"{100 * row[measure.value]:{'+' if signed else ''}.{decimals}f} % ({100 * row[measure.noise]:.{decimals}f})"
+    text = f"**{text}**" if bool(row[measure.resolved]) else text
+    return text + " †" if row.get(measure.q, float("nan")) < SIGNIFICANCE else text
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     table = pd.read_csv(argv[0] if argv else "results/tradeoff/tradeoff.csv")
-    print("| setting | changed | speed-up | " + " | ".join(c[3] for c in COLUMNS) + " |")
+    print("| setting | changed | speed-up | " + " | ".join(c[1] for c in COLUMNS) + " |")
     print("| --- " * (3 + len(COLUMNS)) + "|")
     for _, row in table.iterrows():
         if row["status"] != "ok":
             print(f"| {row['run']} | {row['changed']} | {row['status']} |" + " |" * len(COLUMNS))
             continue
-        cells = [cell(row, *c[:3], c[4], c[5]) for c in COLUMNS]
+        cells = [cell(row, measure, signed, decimals) for measure, _, signed, decimals in COLUMNS]
         print(f"| {row['run']} | {row['changed']} | {row['speedup_steps']:.1f} | " + " | ".join(cells) + " |")
     return 0
 

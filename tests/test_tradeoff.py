@@ -9,8 +9,8 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from shearcell.tradeoff import (_changed, difference_pvalues, paired_difference, paired_l2, paired_ratio,
-                                pareto_front, profile_l2, ratio_error)
+from shearcell.tradeoff import (MEASURES, Setting, StudyRuns, _changed, difference_pvalues, paired_difference,
+                                paired_l2, paired_ratio, pareto_front, profile_l2, ratio_error, tradeoff_table)
 
 from conftest import ROOT
 from test_workflow import _smk
@@ -178,3 +178,94 @@ def test_tradeoff_table_averages_independent_replicas(tiny_tradeoff):
     # the gap torque: the reference against itself is exact, the others carry a noise
     assert table.loc["ref", "torque_gap_rel"] == 0
     assert (table.loc[["coarse", "soft", "bins3"], "torque_gap_rel_err"] > 0).all()
+
+
+# ---- a constructed study (no engine): runs with just the attributes a Setting reads --------------------
+
+
+def _fake_run(rng, name, path, n_bins=13, amp=1.0, trace=1e4, e=6e8, data_path=None, until=None,
+             status="ok", wall=100.0, steps=1e5, n_steady=40, source="ring_torque.dat"):
+    x = np.linspace(0.5, 14.5, n_bins)
+    noise = lambda s: 1 + s * rng.normal(size=n_bins)  # noqa: E731
+    bins = pd.DataFrame({"x_over_d": x,
+                         "deviatoric_fraction": amp * (0.1 + 0.3 * np.exp(-x / 2)) * noise(0.02),
+                         "deviatoric_fraction_err": np.full(n_bins, 0.004),
+                         "u_theta_norm": amp * np.exp(-x / 3) * noise(0.03),
+                         "u_theta_norm_err": np.full(n_bins, 0.002)})
+    ts = pd.DataFrame({"steady": np.r_[np.zeros(10), np.ones(n_steady)],
+                       "sigma_T": trace * amp * (1 + 0.05 * rng.normal(size=10 + n_steady))})
+    tq = amp * (1 + 0.05 * rng.normal())
+    summary = {"status": status, "n_steady": n_steady,
+               "torque_balance": {"torque_inner": tq, "torque_inner_err": 0.03, "profile_mean": tq * 1.01,
+                                  "profile_mean_err": 0.02, "ring_torques_from": source}}
+    scene = SimpleNamespace(youngs_modulus=e, average_until=until, time=0.3)
+    return SimpleNamespace(name=name, path=path, data_path=data_path or path, bins=bins, timeseries=ts,
+                           summary=summary, scene=scene,
+                           record={"packing": {"n_particles": 500}, "derived": {"n_steps": steps}},
+                           meta={"wall_time_s": wall, "atom_steps_per_s": 500 * steps / wall})
+
+
+def _fake_study(seed=1):
+    """ref (4 seeds), coarse (4, 7 bins), soft (4, E/100), every2 and half (paired re-analyses),
+    bins3 (paired, 3 bins), few (2 seeds: mixed), broken (one replica unstable), big (2 seeds, scaled)."""
+    rng = np.random.default_rng(seed)
+    runs, groups = {}, {}
+
+    def add(setting, n, **kw):
+        names = [setting] + [f"{setting}_r{k + 1}" for k in range(1, n)]
+        groups[setting] = names
+        for k, name in enumerate(names):
+            amp = 1 + 0.08 * rng.normal()
+            over = dict(kw)
+            if over.pop("shared", False):
+                over["data_path"] = f"/fake/ref{'' if k == 0 else f'_r{k + 1}'}"
+                amp = runs[groups["ref"][k]].amp
+            status = over.pop("statuses", ["ok"] * n)[k]
+            run = _fake_run(rng, name, f"/fake/{name}", amp=amp * over.pop("scale", 1.0), status=status, **over)
+            run.amp = amp
+            runs[name] = run
+
+    add("ref", 4, wall=400.0, steps=4e5)
+    add("coarse", 4, n_bins=7, wall=200.0, steps=2e5)
+    add("soft", 4, e=6e6, trace=2e3, wall=60.0, steps=6e4)
+    add("every2", 4, shared=True, wall=400.0, steps=4e5, n_steady=20)
+    add("half", 4, shared=True, until=0.15, wall=400.0, steps=4e5)
+    add("bins3", 4, shared=True, n_bins=3, wall=400.0, steps=4e5)
+    add("few", 2, wall=150.0, steps=1.5e5, source="snapshots")
+    add("broken", 3, statuses=["ok", "unstable", "ok"])
+    add("big", 3, scale=1.3, wall=100.0, steps=1e5)
+    study = object.__new__(StudyRuns)
+    study.runs, study.groups = runs, groups
+    study.settings = {name: Setting([runs[m] for m in members]) for name, members in groups.items()
+                      if all(runs[m].summary["status"] == "ok" for m in members)}
+    overrides = {"coarse": {"n_res": 12}, "soft": {"youngs_modulus": 6e6}, "every2": {"snapshot_stride": 2},
+                 "half": {"average_until": 0.15}, "bins3": {"n_bins": 3}, "few": {"n_res": 16},
+                 "broken": {"time_step": 1e-4}, "big": {"omega": 2.0}}
+    return study, overrides
+
+
+#: tradeoff.csv's columns, in order: the layout docs and users read (the registry must reproduce it).
+TABLE_COLUMNS = [
+    "run", "changed", "n_replicas", "status", "noise_basis", "cost_s", "cost_basis", "speedup", "atom_steps",
+    "speedup_steps", "atom_steps_per_s", "n_particles", "n_steady", "l2_profile", "l2_profile_noise",
+    "l2_velocity", "l2_velocity_noise", "sigma_T_rel", "sigma_T_rel_err", "sigma_T_err_block",
+    "sigma_T_err_scatter", "sigma_T_scaled_rel", "sigma_T_scaled_rel_err", "torque_rel", "torque_rel_err",
+    "torque_from", "torque_gap_rel", "torque_gap_rel_err"] + [
+    f"{kind}_{key}" for kind in ("p", "resolved", "q")
+    for key in ("profile", "velocity", "sigma_T", "sigma_T_scaled", "torque", "torque_gap")]
+
+
+def test_constructed_study_table_columns_and_tests():
+    study, overrides = _fake_study()
+    table = tradeoff_table(study, "ref", overrides).set_index("run", drop=False)
+    assert list(table.columns) == TABLE_COLUMNS
+    assert [m.key for m in MEASURES] == ["profile", "velocity", "sigma_T", "sigma_T_scaled", "torque", "torque_gap"]
+    assert table.loc["every2", "noise_basis"] == "paired (4 seeds)" and table.loc["few", "noise_basis"] == "mixed"
+    assert table.loc["broken", "status"] == "unstable (1 of 3)" and np.isnan(table.loc["broken", "p_profile"])
+    # exact permutation tests: 4 seeds against 4 in comb(8, 4) = 70 labellings, 4 pairs in 2^4 = 16
+    for run, n in (("coarse", 70), ("soft", 70), ("every2", 16), ("half", 16), ("bins3", 16), ("big", 35)):
+        p = table.loc[run, [m.p for m in MEASURES]].to_numpy(float)
+        assert_allclose(p * n, np.round(p * n), atol=1e-9, err_msg=run)
+    assert (table.loc["ref", [m.resolved for m in MEASURES]] == False).all()  # noqa: E712
+    tested = table.loc[["coarse", "soft", "every2", "half", "bins3", "big"], [m.q for m in MEASURES]]
+    assert tested.notna().all().all() and table.loc[["ref", "few"], [m.q for m in MEASURES]].isna().all().all()

@@ -265,7 +265,7 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
     the gap, against the speed-up in atom-steps. The settings on the Pareto
     front (none faster and more accurate) are joined.
     """
-    from .tradeoff import measure_key, pareto_front
+    from .tradeoff import MEASURES, pareto_front
 
     ok = table[table["status"] == "ok"]
     ring = ("ring_torque.dat" if "torque_from" in ok and (ok["torque_from"] == "ring_torque.dat").all()
@@ -279,7 +279,7 @@ def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
     fig, axes = plt.subplots(2, 3, figsize=(15, 8))
     for ax, (col, noise, label) in zip(axes.flat, panels):
         x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[col].to_numpy()), ok[noise].to_numpy()
-        resolved_col = "resolved_" + measure_key(col)
+        resolved_col = next(m.resolved for m in MEASURES if m.value == col)
         resolved = (ok[resolved_col].astype(bool).to_numpy() if resolved_col in ok
                     else np.ones(len(ok), dtype=bool))
         for i, (basis, marker) in enumerate((("measured", "o"), ("until", "s"), ("shared", "^"))):

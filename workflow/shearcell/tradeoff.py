@@ -79,8 +79,9 @@ difference.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import pandas as pd
@@ -148,26 +149,15 @@ def difference_pvalues(st: Setting, ref: Setting, stiffness_ratio: float, paired
     often relabelled seeds reach the error the table shows
     (:func:`shearcell.stats.permutation_pvalue`). NaN where either side has
     fewer than :data:`MIN_REPLICAS` seeds or a value is missing.
+
+    Returns
+    -------
+    dict
+        :attr:`Measure.key` -> p-value, for every measure of :data:`MEASURES`.
     """
     if min(len(st.runs), len(ref.runs)) < MIN_REPLICAS:
-        return {measure_key(col): np.nan for col in NOISE_OF}
-
-    def profiles(col: str) -> tuple[np.ndarray, np.ndarray, Any]:
-        return st.each[col], _on_bins(st.x, ref.x, ref.each[col]), l2_statistic
-
-    pairs = {
-        "profile": profiles("deviatoric_fraction"),
-        "velocity": profiles("u_theta_norm"),
-        "sigma_T": (st.each["trace"], ref.each["trace"], ratio_statistic),
-        "sigma_T_scaled": (st.each["trace"] * stiffness_ratio, ref.each["trace"], ratio_statistic),
-        "torque": (st.each["torque"], ref.each["torque"], ratio_statistic),
-        "torque_gap": (st.each["gap"], ref.each["gap"], ratio_statistic),
-    }
-    out = {}
-    for key, (a, b, statistic) in pairs.items():
-        finite = np.isfinite(a).all() and np.isfinite(b).all() if a.ndim == 1 else True
-        out[key] = stats.permutation_pvalue(a, b, statistic, paired=paired) if finite else np.nan
-    return out
+        return {m.key: np.nan for m in MEASURES}
+    return {m.key: m.pvalue(st, ref, stiffness_ratio, paired) for m in MEASURES}
 
 
 def paired_l2(x: np.ndarray, f: np.ndarray, x_ref: np.ndarray, f_ref: np.ndarray) -> tuple[float, float]:
@@ -224,6 +214,112 @@ def ratio_error(value: float | None, error: float | None, ref: float | None, ref
     return ratio - 1.0, abs(ratio) * float(np.hypot(error / value, ref_error / ref))
 
 
+@dataclass(frozen=True)
+class Measure:
+    """One error measure of the trade-off table: how it is found, its noise, its columns and its plot panel.
+
+    Attributes
+    ----------
+    key : str
+        Its name in the ``p_*``, ``q_*`` and ``resolved_*`` columns.
+    value, noise : str
+        The columns of the error and of its noise (the value pure noise gives).
+    quantity : str
+        The per-replica quantity compared (a key of :attr:`Setting.each`).
+    profile : bool
+        A profile per bin, compared by the relative L2 distance (the
+        reference interpolated onto the setting's bins); else a scalar,
+        compared by its relative error.
+    scaled : bool
+        Compare ``quantity / E`` (the setting's value times E_ref / E): under
+        volume control stresses scale with the stiffness.
+    title, label : str
+        The Pareto plot's panel title (``{torque_from}`` is filled in with
+        where the torques came from) and y-axis label, with its unit.
+    extra : callable, optional
+        ``extra(setting)`` -> further columns written right after this
+        measure's own (the setting's own errors, the torque's source).
+    """
+
+    key: str
+    value: str
+    noise: str
+    quantity: str
+    profile: bool
+    title: str
+    label: str
+    scaled: bool = False
+    extra: Callable[[Setting], dict[str, Any]] | None = None
+
+    @property
+    def p(self) -> str:
+        return "p_" + self.key
+
+    @property
+    def q(self) -> str:
+        return "q_" + self.key
+
+    @property
+    def resolved(self) -> str:
+        return "resolved_" + self.key
+
+    def replicas(self, st: Setting, ref: Setting, stiffness_ratio: float) -> tuple[np.ndarray, np.ndarray]:
+        """Per-replica values of the setting and of the reference as compared (profiles on the setting's bins)."""
+        a = st.each[self.quantity] * stiffness_ratio if self.scaled else st.each[self.quantity]
+        b = _on_bins(st.x, ref.x, ref.each[self.quantity]) if self.profile else ref.each[self.quantity]
+        return a, b
+
+    def error(self, st: Setting, ref: Setting, stiffness_ratio: float, paired: bool) -> tuple[float, float]:
+        """The error of a setting against the reference and its noise (paired: from the per-seed differences)."""
+        q, scale = self.quantity, stiffness_ratio if self.scaled else 1.0
+        if self.profile:
+            if paired:
+                return paired_l2(st.x, st.each[q], ref.x, ref.each[q])
+            return profile_l2(st.x, *st.mean_error[q], ref.x, *ref.mean_error[q])
+        if paired:
+            return paired_ratio(st.each[q] * scale, ref.each[q])
+        (m, e), (m_ref, e_ref) = st.mean_error[q], ref.mean_error[q]
+        return ratio_error(m * scale, e * scale, m_ref, e_ref)
+
+    def columns(self, st: Setting, ref: Setting, stiffness_ratio: float, paired: bool) -> dict[str, Any]:
+        """This measure's columns of a setting's row: error, noise, and its extra columns."""
+        value, noise = self.error(st, ref, stiffness_ratio, paired)
+        return {self.value: value, self.noise: noise, **(self.extra(st) if self.extra else {})}
+
+    def pvalue(self, st: Setting, ref: Setting, stiffness_ratio: float, paired: bool) -> float:
+        """Permutation-test p-value that the setting and the reference differ in this measure (NaN if a value is missing)."""
+        a, b = self.replicas(st, ref, stiffness_ratio)
+        if not self.profile and not (np.isfinite(a).all() and np.isfinite(b).all()):
+            return np.nan
+        statistic = l2_statistic if self.profile else ratio_statistic
+        return stats.permutation_pvalue(a, b, statistic, paired=paired)
+
+
+def _own_trace_errors(st: Setting) -> dict[str, float]:
+    return {"sigma_T_err_block": st.trace_block / st.trace[0], "sigma_T_err_scatter": st.trace_scatter / st.trace[0]}
+
+
+#: The table's error measures, in the order of their columns (and of the Pareto plot's panels).
+MEASURES = (
+    Measure("profile", "l2_profile", "l2_profile_noise", "deviatoric_fraction", True,
+            r"$\sigma_D/\sigma_T$ profile", r"L2 error of the $\sigma_D/\sigma_T$ profile [-]"),
+    Measure("velocity", "l2_velocity", "l2_velocity_noise", "u_theta_norm", True,
+            r"$u_\theta/\Omega R$ profile", r"L2 error of the $u_\theta/\Omega R$ profile [-]"),
+    Measure("sigma_T", "sigma_T_rel", "sigma_T_rel_err", "trace", False,
+            r"area-mean $\sigma_T$", r"|relative error| of $\sigma_T$ [-]", extra=_own_trace_errors),
+    Measure("sigma_T_scaled", "sigma_T_scaled_rel", "sigma_T_scaled_rel_err", "trace", False,
+            r"$\sigma_T / E$ (stiffness-scaled)", r"|relative error| of $\sigma_T / E$ [-]", scaled=True),
+    Measure("torque", "torque_rel", "torque_rel_err", "torque", False,
+            "inner-ring torque (from {torque_from})", "|relative error| of the inner-ring torque [-]",
+            extra=lambda st: {"torque_from": st.torque_from}),
+    Measure("torque_gap", "torque_gap_rel", "torque_gap_rel_err", "gap", False,
+            "torque across the gap", "|relative error| of the torque across the gap [-]"),
+)
+
+#: Each measure by its key.
+MEASURE_BY_KEY = {m.key: m for m in MEASURES}
+
+
 def _mean_trace(run: Run) -> tuple[float, float]:
     """Area-mean sigma_T over the steady snapshots, with its block-averaged standard error."""
     ts = run.timeseries
@@ -274,6 +370,9 @@ class Setting:
         scatter, NaN for one replica).
     each : dict
         Per-replica values (replicas along axis 0), for paired differences.
+    mean_error : dict
+        The same keys -> ``(mean, error)``: the attributes above by the name of
+        the quantity (:attr:`Measure.quantity`).
     """
 
     def __init__(self, runs: list[Run]):
@@ -308,6 +407,8 @@ class Setting:
                                   for b in balance])[:2]
         sources = {b.get("ring_torques_from", "snapshots") for b in balance}
         self.torque_from = sources.pop() if len(sources) == 1 else "mixed"
+        self.mean_error = {"deviatoric_fraction": self.profile, "u_theta_norm": self.velocity, "trace": self.trace,
+                           "torque": self.torque, "gap": self.gap}
         costs = [_cost(r) for r in runs]
         self.cost = float(np.median([c[0] for c in costs]))
         self.steps = float(np.median([c[1] for c in costs]))
@@ -387,69 +488,70 @@ def tradeoff_table(run_dirs: list[str] | StudyRuns, reference: str, overrides: d
         rows.append(row)
     ref = settings[reference]
     for row in rows:
-        if row["run"] not in settings:
-            continue
-        st = settings[row["run"]]
-        first = st.runs[0]
-        stiff = ref.runs[0].scene.youngs_modulus / first.scene.youngs_modulus
-        paired = _paired(st, ref)
-        if paired:
-            # the same engine runs, analysed two ways: the noise of the difference is the
-            # scatter of the per-seed differences (most of each run's noise cancels)
-            l2, l2_noise = paired_l2(st.x, st.each["deviatoric_fraction"], ref.x, ref.each["deviatoric_fraction"])
-            lu, lu_noise = paired_l2(st.x, st.each["u_theta_norm"], ref.x, ref.each["u_theta_norm"])
-            t_rel, t_err = paired_ratio(st.each["trace"], ref.each["trace"])
-            ts_rel, ts_err = paired_ratio(st.each["trace"] * stiff, ref.each["trace"])
-            q_rel, q_err = paired_ratio(st.each["torque"], ref.each["torque"])
-            g_rel, g_err = paired_ratio(st.each["gap"], ref.each["gap"])
-        else:
-            l2, l2_noise = profile_l2(st.x, *st.profile, ref.x, *ref.profile)
-            lu, lu_noise = profile_l2(st.x, *st.velocity, ref.x, *ref.velocity)
-            t_rel, t_err = ratio_error(st.trace[0], st.trace[1], ref.trace[0], ref.trace[1])
-            ts_rel, ts_err = ratio_error(st.trace[0] * stiff, st.trace[1] * stiff, ref.trace[0], ref.trace[1])
-            q_rel, q_err = ratio_error(st.torque[0], st.torque[1], ref.torque[0], ref.torque[1])
-            g_rel, g_err = ratio_error(st.gap[0], st.gap[1], ref.gap[0], ref.gap[1])
-        row.update({
-            "status": "ok",
-            "noise_basis": (f"paired ({len(st.runs)} seeds)" if paired else
-                            f"replica scatter ({len(st.runs)} seeds)" if st.by_scatter and ref.by_scatter
-                            else "mixed" if st.by_scatter or ref.by_scatter else "block errors"),
-            "cost_s": st.cost, "cost_basis": st.basis, "speedup": ref.cost / st.cost,
-            "atom_steps": st.steps, "speedup_steps": ref.steps / st.steps,
-            "atom_steps_per_s": float(np.median([r.meta["atom_steps_per_s"] for r in st.runs])),
-            "n_particles": first.record["packing"]["n_particles"],
-            "n_steady": int(sum(r.summary["n_steady"] for r in st.runs)),
-            "l2_profile": l2, "l2_profile_noise": l2_noise,
-            "l2_velocity": lu, "l2_velocity_noise": lu_noise,
-            "sigma_T_rel": t_rel, "sigma_T_rel_err": t_err,
-            "sigma_T_err_block": st.trace_block / st.trace[0], "sigma_T_err_scatter": st.trace_scatter / st.trace[0],
-            "sigma_T_scaled_rel": ts_rel, "sigma_T_scaled_rel_err": ts_err,
-            "torque_rel": q_rel, "torque_rel_err": q_err, "torque_from": st.torque_from,
-            "torque_gap_rel": g_rel, "torque_gap_rel_err": g_err,
-            **{f"p_{k}": v for k, v in difference_pvalues(st, ref, stiff, paired).items()},
-        })
+        if row["run"] in settings:
+            row.update(_setting_columns(settings[row["run"]], ref))
     out = pd.DataFrame(rows)
-    ok = out["status"] == "ok"
-    for col, noise in NOISE_OF.items():
-        key = measure_key(col)
-        pvalue = out.get("p_" + key, pd.Series(np.nan, index=out.index))
-        by_noise = np.abs(out[col]) > RESOLVED_SIGMAS * out[noise]
-        out["resolved_" + key] = np.where(ok, np.where(np.isfinite(pvalue), pvalue < SIGNIFICANCE, by_noise), False)
-    out.loc[out["run"] == reference, [c for c in out.columns if c.startswith("resolved_")]] = False
-    # the table's tests as one family: q-values for reading many cells at once
-    tested = (ok & (out["run"] != reference)).to_numpy()
-    keys = [measure_key(col) for col in NOISE_OF]
-    pvalues = np.stack([out.get("p_" + key, pd.Series(np.nan, index=out.index)).to_numpy(float)
-                        for key in keys], axis=1)
-    q = np.full(pvalues.shape, np.nan)
-    q[tested] = stats.fdr_qvalues(pvalues[tested])
-    for j, key in enumerate(keys):
-        out["q_" + key] = q[:, j]
+    _add_resolved(out, reference)
+    _add_qvalues(out, reference)
     return out
 
 
-#: The profiles of tradeoff_profiles.csv: column of bins.csv -> the Setting attribute with its (mean, error).
-PROFILES = {"deviatoric_fraction": "profile", "u_theta_norm": "velocity"}
+def _noise_basis(st: Setting, ref: Setting, paired: bool) -> str:
+    if paired:
+        return f"paired ({len(st.runs)} seeds)"
+    if st.by_scatter and ref.by_scatter:
+        return f"replica scatter ({len(st.runs)} seeds)"
+    return "mixed" if st.by_scatter or ref.by_scatter else "block errors"
+
+
+def _setting_columns(st: Setting, ref: Setting) -> dict[str, Any]:
+    """The columns of an analysed setting's row: cost, then every measure against the reference."""
+    first = st.runs[0]
+    stiff = ref.runs[0].scene.youngs_modulus / first.scene.youngs_modulus
+    # re-analyses of the reference's own engine runs: the noise of a difference is the scatter
+    # of the per-seed differences (most of each run's noise cancels)
+    paired = _paired(st, ref)
+    row: dict[str, Any] = {
+        "status": "ok", "noise_basis": _noise_basis(st, ref, paired),
+        "cost_s": st.cost, "cost_basis": st.basis, "speedup": ref.cost / st.cost,
+        "atom_steps": st.steps, "speedup_steps": ref.steps / st.steps,
+        "atom_steps_per_s": float(np.median([r.meta["atom_steps_per_s"] for r in st.runs])),
+        "n_particles": first.record["packing"]["n_particles"],
+        "n_steady": int(sum(r.summary["n_steady"] for r in st.runs)),
+    }
+    for measure in MEASURES:
+        row.update(measure.columns(st, ref, stiff, paired))
+    row.update({MEASURE_BY_KEY[k].p: v for k, v in difference_pvalues(st, ref, stiff, paired).items()})
+    return row
+
+
+def _pvalues(out: pd.DataFrame, measure: Measure) -> pd.Series:
+    """A measure's p-values (NaN where the table has none: too few seeds anywhere)."""
+    return out.get(measure.p, pd.Series(np.nan, index=out.index))
+
+
+def _add_resolved(out: pd.DataFrame, reference: str) -> None:
+    """``resolved_*``: p < SIGNIFICANCE where there is a p-value, else |error| > RESOLVED_SIGMAS x noise."""
+    ok = out["status"] == "ok"
+    for m in MEASURES:
+        pvalue = _pvalues(out, m)
+        by_noise = np.abs(out[m.value]) > RESOLVED_SIGMAS * out[m.noise]
+        out[m.resolved] = np.where(ok, np.where(np.isfinite(pvalue), pvalue < SIGNIFICANCE, by_noise), False)
+    out.loc[out["run"] == reference, [m.resolved for m in MEASURES]] = False
+
+
+def _add_qvalues(out: pd.DataFrame, reference: str) -> None:
+    """``q_*``: the table's tests as one family (the reference's row left out), for reading many cells at once."""
+    tested = ((out["status"] == "ok") & (out["run"] != reference)).to_numpy()
+    pvalues = np.stack([_pvalues(out, m).to_numpy(float) for m in MEASURES], axis=1)
+    q = np.full(pvalues.shape, np.nan)
+    q[tested] = stats.fdr_qvalues(pvalues[tested])
+    for j, m in enumerate(MEASURES):
+        out[m.q] = q[:, j]
+
+
+#: The profiles of tradeoff_profiles.csv (columns of bins.csv): the quantities of the profile measures.
+PROFILES = tuple(m.quantity for m in MEASURES if m.profile)
 
 
 def tradeoff_profiles(run_dirs: list[str] | StudyRuns, reference: str,
@@ -476,7 +578,7 @@ def tradeoff_profiles(run_dirs: list[str] | StudyRuns, reference: str,
                                           the reference itself 0 and its own error
     =============================  =====  ================================================
 
-    ``<profile>`` is each key of :data:`PROFILES`: ``deviatoric_fraction``
+    ``<profile>`` is each entry of :data:`PROFILES`: ``deviatoric_fraction``
     (sigma_D / sigma_T) and ``u_theta_norm`` (u_theta / (Omega R)), both
     dimensionless.
 
@@ -493,9 +595,9 @@ def tradeoff_profiles(run_dirs: list[str] | StudyRuns, reference: str,
     frames = []
     for name, st in settings.items():
         frame: dict[str, Any] = {"setting": name, "bin": np.arange(st.x.size), "x_over_d": st.x}
-        for col, attr in PROFILES.items():
-            mean, err = getattr(st, attr)
-            ref_mean, ref_err = (np.interp(st.x, ref.x, v) for v in getattr(ref, attr))
+        for col in PROFILES:
+            mean, err = st.mean_error[col]
+            ref_mean, ref_err = (np.interp(st.x, ref.x, v) for v in ref.mean_error[col])
             if st is ref:
                 diff, diff_err = np.zeros_like(mean), err
             elif _paired(st, ref):
@@ -505,20 +607,6 @@ def tradeoff_profiles(run_dirs: list[str] | StudyRuns, reference: str,
             frame.update({col: mean, col + "_err": err, "d_" + col: diff, "d_" + col + "_err": diff_err})
         frames.append(pd.DataFrame(frame))
     return pd.concat(frames, ignore_index=True)
-
-
-def measure_key(column: str) -> str:
-    """The measure an error column belongs to, as its ``p_*`` and ``resolved_*`` columns name it.
-
-    ``l2_profile`` -> ``profile``, ``sigma_T_rel`` -> ``sigma_T``, ``torque_gap_rel`` -> ``torque_gap``.
-    """
-    return column.replace("_rel", "").replace("l2_", "")
-
-
-#: Each error column of the table and the column of its noise.
-NOISE_OF = {"l2_profile": "l2_profile_noise", "l2_velocity": "l2_velocity_noise",
-            "sigma_T_rel": "sigma_T_rel_err", "sigma_T_scaled_rel": "sigma_T_scaled_rel_err",
-            "torque_rel": "torque_rel_err", "torque_gap_rel": "torque_gap_rel_err"}
 
 
 def pareto_front(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
