@@ -23,6 +23,22 @@ include: "workflow/rules/analyse.smk"
 include: "workflow/rules/figures.smk"
 
 
+# Cheap rules run in the main Snakemake process, also with a cluster profile:
+# a queue slot for each would cost more than the work. Rendering, the engine
+# runs, the binning and the packing figure (it reads every snapshot, like the
+# binning) stay cluster jobs.
+localrules:
+    share_run,
+    study_table,
+    shear_rate_curves,
+    tradeoff_table,
+    plot_study,
+    plot_timeseries,
+    plot_stability,
+    plot_curves,
+    plot_tradeoff,
+
+
 rule all:
     input:
         all_targets(),

@@ -9,6 +9,7 @@ import os
 import shutil
 import subprocess
 import sys
+from collections import Counter
 
 import pandas as pd
 import pytest
@@ -35,7 +36,8 @@ def test_smoke_study_through_slurm(tmp_path):
     assert out.returncode == 0, (out.stdout + out.stderr)[-3000:]
     status = pd.read_csv(tmp_path / "results" / "smoke" / "status.csv")
     assert list(status["status"]) == ["ok", "ok"]
-    # every job ran as a Slurm job: one sbatch log per job (render, simulate, bin, plot x2 runs + study rules)
+    # render, simulate and bin of each run ran as Slurm jobs, one sbatch log each (slurm-<rule>-<jobid>.log);
+    # the cheap rules (study table, figures) are localrules and were not submitted
     slurm_logs = list((tmp_path / ".snakemake").glob("slurm-*.log"))
-    assert len(slurm_logs) >= 8
+    assert Counter(p.name.split("-")[1] for p in slurm_logs) == {"render_deck": 2, "simulate": 2, "bin_run": 2}
     assert "Submitted job" in out.stdout + out.stderr or "external jobid" in out.stdout + out.stderr

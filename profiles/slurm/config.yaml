@@ -1,9 +1,13 @@
 # Snakemake profile for a SLURM cluster through the generic cluster executor
 # (pip install "shearcell[cluster]"):
 #   snakemake --profile profiles/slurm --configfile studies/thesis.yaml
-# Each job is submitted with sbatch; its resources come from the rules:
-# simulate asks for {resources.tasks} tasks (MPI ranks), memory and a runtime
-# estimated from its number of atom-steps (workflow/rules/simulate.smk).
+# The jobs of render_deck, simulate and bin_run (and plot_packing, which reads
+# every snapshot) are submitted with sbatch, each with a log
+# .snakemake/slurm-<rule>-<jobid>.log; the cheap rules (share_run, the study
+# tables, the other figures) are localrules (Snakefile) and run in the
+# submitting Snakemake process. Resources come from the rules: simulate asks for
+# {resources.tasks} tasks (MPI ranks), memory and a runtime estimated from its
+# number of atom-steps (workflow/rules/simulate.smk).
 # Point it at your cluster by editing the sbatch line: add --partition=...,
 # --account=..., and set the MPI launcher, e.g. --set-resources simulate:mpi=srun.
 executor: cluster-generic
@@ -13,7 +17,7 @@ cluster-generic-submit-cmd: >-
   --ntasks={resources.tasks}
   --mem={resources.mem_mb}
   --time={resources.runtime}
-  --output=.snakemake/slurm-%j.log
+  --output=.snakemake/slurm-{rule}-%j.log
 jobs: 20
 latency-wait: 30
 rerun-incomplete: true

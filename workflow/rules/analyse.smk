@@ -5,62 +5,64 @@ rule bin_run:
     input:
         # dumps from the run's own simulation, or from the run it shares
         unpack(simulation_files),
-        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+        scene=run_file(layout.SCENE),
     output:
-        bins=f"{RESULTS}/{{study}}/{{run}}/bins.csv",
-        timeseries=f"{RESULTS}/{{study}}/{{run}}/timeseries.csv",
-        summary=f"{RESULTS}/{{study}}/{{run}}/summary.json",
+        bins=run_file(layout.BINS),
+        timeseries=run_file(layout.TIMESERIES),
+        summary=run_file(layout.SUMMARY),
     params:
         analysis=analysis_params,
     log:
-        f"{RESULTS}/{{study}}/{{run}}/logs/bin_run.log",
+        run_log("bin_run"),
     script:
         "../../scripts/bin_run.py"
 
 
 rule study_table:
     input:
-        study_bins,
+        # every run's bins.csv, summary.json, scene.json, and run.json where it was simulated
+        unpack(study_table_inputs),
     output:
-        bins=f"{RESULTS}/{{study}}/bins.csv",
-        summary=f"{RESULTS}/{{study}}/summary.csv",
+        bins=study_file(layout.STUDY_BINS),
+        summary=study_file(layout.STUDY_SUMMARY),
     params:
         run_dirs=run_dirs,
     log:
-        f"{RESULTS}/{{study}}/logs/study_table.log",
+        study_log("study_table"),
     script:
         "../../scripts/study_table.py"
 
 
 rule shear_rate_curves:
     input:
-        f"{RESULTS}/{{study}}/summary.csv",
+        rules.study_table.output.summary,
     output:
-        curves=f"{RESULTS}/{{study}}/curves.csv",
-        fits=f"{RESULTS}/{{study}}/fits.json",
+        curves=study_file("curves.csv"),
+        fits=study_file("fits.json"),
     params:
-        diameter=lambda wildcards: STUDIES[wildcards.study][0].diameter,
-        density=lambda wildcards: STUDIES[wildcards.study][0].density,
-        gravity=lambda wildcards: STUDIES[wildcards.study][0].gravity,
+        diameter=study_diameter,
+        density=study_density,
+        gravity=study_gravity,
     log:
-        f"{RESULTS}/{{study}}/logs/shear_rate_curves.log",
+        study_log("shear_rate_curves"),
     script:
         "../../scripts/shear_rate_curves.py"
 
 
 rule tradeoff_table:
     input:
-        study_bins,
-        summary=f"{RESULTS}/{{study}}/summary.csv",
+        # what study_table reads, plus every run's timeseries.csv
+        unpack(tradeoff_inputs),
+        summary=rules.study_table.output.summary,
     output:
-        table=f"{RESULTS}/{{study}}/tradeoff.csv",
-        profiles=f"{RESULTS}/{{study}}/tradeoff_profiles.csv",
+        table=study_file("tradeoff.csv"),
+        profiles=study_file("tradeoff_profiles.csv"),
     params:
         run_dirs=run_dirs,
         reference=tradeoff_reference,
-        overrides=lambda wildcards: sc_config.overrides(config, wildcards.study),
-        groups=lambda wildcards: sc_config.replica_groups(config, wildcards.study),
+        overrides=study_overrides,
+        groups=replica_groups,
     log:
-        f"{RESULTS}/{{study}}/logs/tradeoff_table.log",
+        study_log("tradeoff_table"),
     script:
         "../../scripts/tradeoff_table.py"

@@ -12,6 +12,7 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow"))
 from shearcell import config as sc_config  # noqa: E402
 
 from shearcell import engines  # noqa: E402
+from shearcell import layout  # noqa: E402
 
 try:
     # one line naming the key and the allowed values, before anything runs
@@ -41,9 +42,61 @@ wildcard_constraints:
     run=r"[A-Za-z0-9][A-Za-z0-9._-]*",
 
 
+# ---- paths: every file name comes from shearcell.layout -----------------------
+#: A run directory and a study folder as wildcard patterns (rule outputs).
+RUN_DIR = f"{RESULTS}/{{study}}/{{run}}"
+STUDY_DIR = f"{RESULTS}/{{study}}"
+#: Engine -> its deck template (named by the engine's adapter) in decks/.
+DECK_TEMPLATES = {
+    name: workflow.source_path(f"../../decks/{adapter.template}")
+    for name, adapter in engines.ENGINES.items()
+}
+
+
+def run_file(name):
+    """Pattern of a file in a run directory: ``results/{study}/{run}/<name>``."""
+    return f"{RUN_DIR}/{name}"
+
+
+def study_file(name):
+    """Pattern of a file in a study folder: ``results/{study}/<name>``."""
+    return f"{STUDY_DIR}/{name}"
+
+
+def run_log(rule):
+    """Pattern of a rule's log in a run directory: ``results/{study}/{run}/logs/<rule>.log``."""
+    return run_file(f"{layout.LOGS}/{rule}.log")
+
+
+def study_log(rule):
+    """Pattern of a rule's log in a study folder: ``results/{study}/logs/<rule>.log``."""
+    return study_file(f"{layout.LOGS}/{rule}.log")
+
+
+def run_path(study, run, name):
+    """A file of one run: ``results/<study>/<run>/<name>``."""
+    return f"{RESULTS}/{study}/{run}/{name}"
+
+
+# ---- a run's scene and simulation ------------------------------------------------
 def scene_of(wildcards):
     """The Scene of a (study, run) pair."""
     return SCENES[(wildcards.study, wildcards.run)]
+
+
+def scene_engine(wildcards):
+    """The engine of a run (``lammps`` or ``liggghts``)."""
+    return scene_of(wildcards).engine
+
+
+def scene_hash(wildcards):
+    """The hash of a run's simulation parameters (a shared run checks its source against it)."""
+    return scene_of(wildcards).hash
+
+
+def deck_template(wildcards):
+    """The deck template of a run's engine: editing it re-renders that engine's runs only."""
+    return DECK_TEMPLATES[scene_engine(wildcards)]
 
 
 def estimated_minutes(scene):
@@ -52,18 +105,40 @@ def estimated_minutes(scene):
     return int(2 * atom_steps / 1e6 / 60) + 5
 
 
+def runtime_minutes(wildcards):
+    """The ``runtime`` resource of a run's simulation [min] (:func:`estimated_minutes`)."""
+    return estimated_minutes(scene_of(wildcards))
+
+
+def memory_mb(wildcards):
+    """The ``mem_mb`` resource of a run's simulation: 500 MB plus 1 MB per million steps."""
+    return 500 + scene_of(wildcards).n_steps // 10**6
+
+
+def shared_source(wildcards):
+    """``<study>/<run>`` of the run whose simulation a run reuses (itself when not shared)."""
+    return "/".join(CANONICAL[(wildcards.study, wildcards.run)])
+
+
 def simulation_dir(wildcards):
     """The run directory that holds a run's simulation: its own, or the one it shares."""
     study, run = CANONICAL[(wildcards.study, wildcards.run)]
     return f"{RESULTS}/{study}/{run}"
 
 
+def source_files(wildcards):
+    """The run.json and scene.json of the run whose simulation a shared run reuses."""
+    d = simulation_dir(wildcards)
+    return {"meta": f"{d}/{layout.META}", "scene": f"{d}/{layout.SCENE}"}
+
+
 def simulation_files(wildcards):
     """The dumps and metadata a run is binned from (plus shared.json for a shared run)."""
     d = simulation_dir(wildcards)
-    files = {"atoms": f"{d}/atoms.dump", "contacts": f"{d}/contacts.dump", "meta": f"{d}/run.json"}
+    files = {"atoms": f"{d}/{layout.ATOMS_DUMP}", "contacts": f"{d}/{layout.CONTACTS_DUMP}",
+             "meta": f"{d}/{layout.META}"}
     if (wildcards.study, wildcards.run) in SHARED:
-        files["shared"] = f"{RESULTS}/{wildcards.study}/{wildcards.run}/shared.json"
+        files["shared"] = run_path(wildcards.study, wildcards.run, layout.SHARED)
     return files
 
 
@@ -75,6 +150,52 @@ def simulation_params(wildcards):
 def analysis_params(wildcards):
     """The parameters of the analysis (bins, weights, cut): a change only re-bins."""
     return scene_of(wildcards).analysis_parameters()
+
+
+def run_subtitle(wildcards):
+    """The parameters of one run, for the subtitle of a per-run figure."""
+    return sc_config.describe([scene_of(wildcards)])
+
+
+# ---- a study -----------------------------------------------------------------------
+def study_scenes(wildcards):
+    """The Scenes of a study, in config order."""
+    return STUDIES[wildcards.study]
+
+
+def study_subtitle(wildcards):
+    """The parameters every run of a study shares, for figure subtitles."""
+    return sc_config.describe(study_scenes(wildcards))
+
+
+def study_diameter(wildcards):
+    """Particle diameter of a study [m] (its first run's; the shear-rate curves scale by it)."""
+    return study_scenes(wildcards)[0].diameter
+
+
+def study_density(wildcards):
+    """Particle density of a study [kg/m^3] (its first run's)."""
+    return study_scenes(wildcards)[0].density
+
+
+def study_gravity(wildcards):
+    """Gravity of a study [m/s^2] (its first run's)."""
+    return study_scenes(wildcards)[0].gravity
+
+
+def study_overrides(wildcards):
+    """Run name -> the parameters each run of a study sets on top of the study's scene."""
+    return sc_config.overrides(config, wildcards.study)
+
+
+def replica_groups(wildcards):
+    """Setting name -> the run names of its replicas (seeds), for a study."""
+    return sc_config.replica_groups(config, wildcards.study)
+
+
+def run_parameters(wildcards):
+    """Run name -> every parameter of that run, for a study."""
+    return {s.name: s.parameters() for s in study_scenes(wildcards)}
 
 
 def thesis_figures(wildcards):
@@ -89,32 +210,63 @@ def tradeoff_reference(wildcards):
 
 def run_dirs(wildcards):
     """Run directories of a study, in config order."""
-    return [f"{RESULTS}/{wildcards.study}/{s.name}" for s in STUDIES[wildcards.study]]
+    return [f"{RESULTS}/{wildcards.study}/{s.name}" for s in study_scenes(wildcards)]
+
+
+def study_run_files(wildcards, *names):
+    """Files ``names`` of every run of a study, in config order."""
+    return [f"{d}/{name}" for d in run_dirs(wildcards) for name in names]
 
 
 def study_bins(wildcards):
     """Bin tables of every run of a study."""
-    return [f"{d}/bins.csv" for d in run_dirs(wildcards)]
+    return study_run_files(wildcards, layout.BINS)
+
+
+def study_simulation_files(wildcards):
+    """What shearcell.runs.Run reads of a study's simulations besides a run's own folder:
+    each run's run.json in its simulation directory, and shared.json of a shared run."""
+    files = []
+    for s in study_scenes(wildcards):
+        key = (wildcards.study, s.name)
+        study, run = CANONICAL[key]
+        files.append(run_path(study, run, layout.META))
+        if key in SHARED:
+            files.append(run_path(wildcards.study, s.name, layout.SHARED))
+    return files
+
+
+def study_table_inputs(wildcards):
+    """Every file the study tables read through shearcell.runs.Run: each run's
+    bins.csv, summary.json and scene.json, and its run.json (and shared.json)."""
+    return {"bins": study_bins(wildcards),
+            "runs": study_run_files(wildcards, layout.SUMMARY, layout.SCENE),
+            "simulations": study_simulation_files(wildcards)}
+
+
+def tradeoff_inputs(wildcards):
+    """The study table inputs plus each run's timeseries.csv (the trade-off's mean trace)."""
+    return {**study_table_inputs(wildcards), "timeseries": study_run_files(wildcards, layout.TIMESERIES)}
 
 
 def all_targets():
-    """Every study's figures and tables, and every run's time-development plot."""
+    """Every study's figures and tables, and every run's time-development plot
+    (the outputs of the rules that make them, so that each file is named once)."""
     out = []
     for study, scenes in STUDIES.items():
-        out += [f"{RESULTS}/{study}/{name}" for name in
-                ("bins.csv", "summary.csv", "deviatoric_fraction.png", "sigma_T.png",
-                 "velocity.png", "torque.png")]
-        out += [f"{RESULTS}/{study}/{s.name}/timeseries.png" for s in scenes]
-        if config["studies"][study].get("snapshots"):
-            out += [f"{RESULTS}/{study}/{s.name}/packing.png" for s in scenes]
-        if config["studies"][study].get("tradeoff_reference"):
-            out += [f"{RESULTS}/{study}/{name}" for name in
-                    ("tradeoff.csv", "tradeoff_profiles.csv", "pareto.png", "tradeoff_profiles.png")]
-        if config["studies"][study].get("stability_map"):
-            out.append(f"{RESULTS}/{study}/stability.png")
-        if config["studies"][study].get("shear_rate_curve"):
-            out += [f"{RESULTS}/{study}/{name}" for name in
-                    ("curves.csv", "fits.json", "shear_rate.png", "mu_I.png")]
+        spec, runs = config["studies"][study], [s.name for s in scenes]
+        per_study = [rules.study_table, rules.plot_study]
+        per_run = [rules.plot_timeseries]
+        if spec.get("snapshots"):
+            per_run.append(rules.plot_packing)
+        if spec.get("tradeoff_reference"):
+            per_study += [rules.tradeoff_table, rules.plot_tradeoff]
+        if spec.get("stability_map"):
+            per_study.append(rules.plot_stability)
+        if spec.get("shear_rate_curve"):
+            per_study += [rules.shear_rate_curves, rules.plot_curves]
+        out += [str(f) for r in per_study for f in expand(list(r.output), study=study)]
+        out += [str(f) for r in per_run for f in expand(list(r.output), study=study, run=runs)]
     return out
 
 
@@ -126,4 +278,4 @@ def write_status():
         folder = Path(RESULTS) / study
         if folder.exists():
             dirs = [str(folder / s.name) for s in scenes]
-            write_csv_atomic(run_status(dirs), folder / "status.csv")
+            write_csv_atomic(run_status(dirs), folder / layout.STATUS)

@@ -3,16 +3,16 @@
 
 rule render_deck:
     input:
-        # the deck template is part of the run's provenance: editing it re-renders
-        template=workflow.source_path("../../decks/lammps.in.j2"),
+        # the deck template of the run's engine is part of its provenance: editing it re-renders
+        template=deck_template,
     output:
-        deck=f"{RESULTS}/{{study}}/{{run}}/deck.lmp",
-        resume=f"{RESULTS}/{{study}}/{{run}}/resume.lmp",
-        data=f"{RESULTS}/{{study}}/{{run}}/atoms.data",
-        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+        deck=run_file(layout.DECK),
+        resume=run_file(layout.RESUME_DECK),
+        data=run_file(layout.DATA),
+        scene=run_file(layout.SCENE),
     params:
         scene=simulation_params,
     log:
-        f"{RESULTS}/{{study}}/{{run}}/logs/render_deck.log",
+        run_log("render_deck"),
     script:
         "../../scripts/render_deck.py"

@@ -3,139 +3,140 @@
 
 rule plot_study:
     input:
-        f"{RESULTS}/{{study}}/bins.csv",
+        rules.study_table.output.bins,
     output:
         deviatoric=report(
-            f"{RESULTS}/{{study}}/deviatoric_fraction.png",
+            study_file("deviatoric_fraction.png"),
             caption="../report/deviatoric_fraction.rst",
             category="{study}",
         ),
         trace=report(
-            f"{RESULTS}/{{study}}/sigma_T.png",
+            study_file("sigma_T.png"),
             caption="../report/sigma_T.rst",
             category="{study}",
         ),
         velocity=report(
-            f"{RESULTS}/{{study}}/velocity.png",
+            study_file("velocity.png"),
             caption="../report/velocity.rst",
             category="{study}",
         ),
         torque=report(
-            f"{RESULTS}/{{study}}/torque.png",
+            study_file("torque.png"),
             caption="../report/torque.rst",
             category="{study}",
         ),
     params:
-        subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
+        subtitle=study_subtitle,
         figures=thesis_figures,
-        groups=lambda wildcards: sc_config.replica_groups(config, wildcards.study),
+        groups=replica_groups,
     log:
-        f"{RESULTS}/{{study}}/logs/plot_study.log",
+        study_log("plot_study"),
     script:
         "../../scripts/plot_study.py"
 
 
 rule plot_timeseries:
     input:
-        timeseries=f"{RESULTS}/{{study}}/{{run}}/timeseries.csv",
-        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
-        summary=f"{RESULTS}/{{study}}/{{run}}/summary.json",
+        timeseries=rules.bin_run.output.timeseries,
+        scene=rules.render_deck.output.scene,
+        summary=rules.bin_run.output.summary,
     output:
         report(
-            f"{RESULTS}/{{study}}/{{run}}/timeseries.png",
+            run_file(layout.TIMESERIES_PNG),
             caption="../report/timeseries.rst",
             category="{study}",
         ),
     params:
         figures=thesis_figures,
-        subtitle=lambda wildcards: sc_config.describe([scene_of(wildcards)]),
+        subtitle=run_subtitle,
     log:
-        f"{RESULTS}/{{study}}/{{run}}/logs/plot_timeseries.log",
+        run_log("plot_timeseries"),
     script:
         "../../scripts/plot_timeseries.py"
 
 
 rule plot_stability:
     input:
-        f"{RESULTS}/{{study}}/summary.csv",
+        rules.study_table.output.summary,
     output:
         report(
-            f"{RESULTS}/{{study}}/stability.png",
+            study_file("stability.png"),
             caption="../report/stability.rst",
             category="{study}",
         ),
     params:
-        overrides=lambda wildcards: sc_config.overrides(config, wildcards.study),
-        run_parameters=lambda wildcards: {s.name: s.parameters() for s in STUDIES[wildcards.study]},
+        overrides=study_overrides,
+        run_parameters=run_parameters,
     log:
-        f"{RESULTS}/{{study}}/logs/plot_stability.log",
+        study_log("plot_stability"),
     script:
         "../../scripts/plot_stability.py"
 
 
 rule plot_curves:
     input:
-        curves=f"{RESULTS}/{{study}}/curves.csv",
-        fits=f"{RESULTS}/{{study}}/fits.json",
+        curves=rules.shear_rate_curves.output.curves,
+        fits=rules.shear_rate_curves.output.fits,
     output:
         shear_rate=report(
-            f"{RESULTS}/{{study}}/shear_rate.png",
+            study_file("shear_rate.png"),
             caption="../report/shear_rate.rst",
             category="{study}",
         ),
         mu=report(
-            f"{RESULTS}/{{study}}/mu_I.png",
+            study_file("mu_I.png"),
             caption="../report/mu_I.rst",
             category="{study}",
         ),
     params:
-        subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
+        subtitle=study_subtitle,
         figures=thesis_figures,
     log:
-        f"{RESULTS}/{{study}}/logs/plot_curves.log",
+        study_log("plot_curves"),
     script:
         "../../scripts/plot_curves.py"
 
 
 rule plot_packing:
     input:
+        # dumps from the run's own simulation, or from the run it shares
         unpack(simulation_files),
-        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+        scene=rules.render_deck.output.scene,
     output:
         report(
-            f"{RESULTS}/{{study}}/{{run}}/packing.png",
+            run_file(layout.PACKING_PNG),
             caption="../report/packing.rst",
             category="{study}",
         ),
     params:
         analysis=analysis_params,
         figures=thesis_figures,
-        subtitle=lambda wildcards: sc_config.describe([scene_of(wildcards)]),
+        subtitle=run_subtitle,
     log:
-        f"{RESULTS}/{{study}}/{{run}}/logs/plot_packing.log",
+        run_log("plot_packing"),
     script:
         "../../scripts/plot_packing.py"
 
 
 rule plot_tradeoff:
     input:
-        table=f"{RESULTS}/{{study}}/tradeoff.csv",
-        profiles=f"{RESULTS}/{{study}}/tradeoff_profiles.csv",
+        table=rules.tradeoff_table.output.table,
+        profiles=rules.tradeoff_table.output.profiles,
     output:
         pareto=report(
-            f"{RESULTS}/{{study}}/pareto.png",
+            study_file("pareto.png"),
             caption="../report/pareto.rst",
             category="{study}",
         ),
         profiles=report(
-            f"{RESULTS}/{{study}}/tradeoff_profiles.png",
+            study_file("tradeoff_profiles.png"),
             caption="../report/tradeoff_profiles.rst",
             category="{study}",
         ),
     params:
-        subtitle=lambda wildcards: sc_config.describe(STUDIES[wildcards.study]),
+        subtitle=study_subtitle,
         reference=tradeoff_reference,
     log:
-        f"{RESULTS}/{{study}}/logs/plot_tradeoff.log",
+        study_log("plot_tradeoff"),
     script:
         "../../scripts/plot_tradeoff.py"

@@ -5,25 +5,25 @@
 
 rule simulate:
     input:
-        deck=f"{RESULTS}/{{study}}/{{run}}/deck.lmp",
-        resume=f"{RESULTS}/{{study}}/{{run}}/resume.lmp",
-        data=f"{RESULTS}/{{study}}/{{run}}/atoms.data",
-        scene=f"{RESULTS}/{{study}}/{{run}}/scene.json",
+        deck=rules.render_deck.output.deck,
+        resume=rules.render_deck.output.resume,
+        data=rules.render_deck.output.data,
+        scene=rules.render_deck.output.scene,
     output:
-        atoms=f"{RESULTS}/{{study}}/{{run}}/atoms.dump",
-        contacts=f"{RESULTS}/{{study}}/{{run}}/contacts.dump",
-        engine_log=f"{RESULTS}/{{study}}/{{run}}/log.lammps",
-        meta=f"{RESULTS}/{{study}}/{{run}}/run.json",
+        atoms=run_file(layout.ATOMS_DUMP),
+        contacts=run_file(layout.CONTACTS_DUMP),
+        engine_log=run_file(layout.ENGINE_LOG),
+        meta=run_file(layout.META),
     params:
-        engine=lambda wildcards: scene_of(wildcards).engine,
+        engine=scene_engine,
     resources:
         mpi="",
         tasks=1,
         # minutes: the run's atom-steps at a pessimistic 1e6 atom-steps/s, twice, + 5
-        runtime=lambda wildcards: estimated_minutes(scene_of(wildcards)),
-        mem_mb=lambda wildcards: 500 + scene_of(wildcards).n_steps // 10**6,
+        runtime=runtime_minutes,
+        mem_mb=memory_mb,
     log:
-        f"{RESULTS}/{{study}}/{{run}}/logs/simulate.log",
+        run_log("simulate"),
     script:
         "../../scripts/simulate.py"
 
@@ -32,14 +32,14 @@ rule simulate:
 # simulation: shared.json names it, and the analysis reads its dumps.
 rule share_run:
     input:
-        meta=lambda wildcards: f"{simulation_dir(wildcards)}/run.json",
-        scene=lambda wildcards: f"{simulation_dir(wildcards)}/scene.json",
+        # meta, scene: run.json and scene.json of the run it shares
+        unpack(source_files),
     output:
-        f"{RESULTS}/{{study}}/{{run}}/shared.json",
+        run_file(layout.SHARED),
     params:
-        hash=lambda wildcards: scene_of(wildcards).hash,
-        source=lambda wildcards: "/".join(CANONICAL[(wildcards.study, wildcards.run)]),
+        hash=scene_hash,
+        source=shared_source,
     log:
-        f"{RESULTS}/{{study}}/{{run}}/logs/share_run.log",
+        run_log("share_run"),
     script:
         "../../scripts/share_run.py"
