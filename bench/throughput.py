@@ -35,7 +35,7 @@ from shearcell.decks import OUTPUTS, write_run_inputs
 from shearcell.engines import run as run_engine
 from shearcell.runs import Run
 from shearcell.scene import Scene
-from shearcell.tables import analyse
+from shearcell.analysis import analyse
 
 
 def scene_for(time_s: float, alpha: float, engine: str, scale: float = 1.0) -> Scene:

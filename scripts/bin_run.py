@@ -5,14 +5,14 @@ from pathlib import Path
 from shearcell import atomic
 from shearcell.runs import Run
 from shearcell.smk import logged
-from shearcell.tables import analyse, write_csv_atomic
+from shearcell.analysis import analyse
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "bin_run") as log:
     run = Run(Path(smk.input.scene).parent, analysis=dict(smk.params.analysis))
     bins, ts, summary = analyse(run)
-    write_csv_atomic(ts, smk.output.timeseries)
-    write_csv_atomic(bins, smk.output.bins)
+    atomic.write_csv(smk.output.timeseries, ts)
+    atomic.write_csv(smk.output.bins, bins)
     atomic.write_json(smk.output.summary, summary)
     tb = summary["torque_balance"]
     # None where nothing was averaged (an unstable run)

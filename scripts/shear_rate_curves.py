@@ -4,14 +4,13 @@ import pandas as pd
 
 from shearcell import atomic, curves
 from shearcell.smk import logged
-from shearcell.tables import write_csv_atomic
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "shear_rate_curves") as log:
     table = curves.curve_table(pd.read_csv(smk.input[0]), smk.params.diameter, smk.params.density,
                                smk.params.gravity)
     result = curves.fits(table)
-    write_csv_atomic(table, smk.output.curves)
+    atomic.write_csv(smk.output.curves, table)
     atomic.write_json(smk.output.fits, result)
     log.info("%d runs; slopes %s", len(table), [(f["solid_fraction"], f["shear_rate"], round(f["n"], 3))
                                                 for f in result["slopes"]])

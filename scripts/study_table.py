@@ -1,12 +1,13 @@
 """Snakemake entry point: every run's tables -> the study's long bin table and run summary."""
 
+from shearcell import atomic
 from shearcell.smk import logged
-from shearcell.tables import study_summary, study_table, write_csv_atomic
+from shearcell.study.tables import study_summary, study_table
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "study_table") as log:
     run_dirs = list(smk.params.run_dirs)
     table = study_table(run_dirs)
-    write_csv_atomic(study_summary(run_dirs), smk.output.summary)
-    write_csv_atomic(table, smk.output.bins)
+    atomic.write_csv(smk.output.summary, study_summary(run_dirs))
+    atomic.write_csv(smk.output.bins, table)
     log.info("%d rows from %d runs", len(table), len(run_dirs))

@@ -5,8 +5,8 @@ import pandas as pd
 from numpy.testing import assert_allclose
 
 from shearcell import binning, stats
-from shearcell.tables import (bin_sums, kinetic_stress, local_shear_rate, shear_band_width,
-                              torque_balance, gap_torque)
+from shearcell.analysis.fields import bin_sums, kinetic_stress, local_shear_rate, shear_band_width
+from shearcell.analysis.torque import gap_torque, torque_balance
 
 from conftest import make_scene
 

@@ -14,8 +14,8 @@ import pytest
 from shearcell import contact, engines, load_run
 from shearcell.decks import render_data, write_run_inputs
 from shearcell.packing import Packing
-from shearcell.runs import snapshot_table
-from shearcell.tables import analyse
+from shearcell.analysis import snapshot_table
+from shearcell.analysis import analyse
 
 from conftest import TINY, make_scene
 

@@ -11,8 +11,8 @@ from numpy.testing import assert_allclose
 from shearcell import contact, engines, load_run
 from shearcell.decks import write_run_inputs
 from shearcell.engines.dumps import DumpError, read_frames
-from shearcell.runs import SNAPSHOT_COLUMNS, snapshot_table
-from shearcell.tables import analyse
+from shearcell.analysis import SNAPSHOT_COLUMNS, snapshot_table
+from shearcell.analysis import analyse
 
 from conftest import TINY, TINY_ANALYSIS, make_scene
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from shearcell import load_run
-from shearcell.runs import snapshot_table
-from shearcell.tables import analyse
+from shearcell.analysis import snapshot_table
+from shearcell.analysis import analyse
 
 from conftest import TINY, make_scene, run_scene
 

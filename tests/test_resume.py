@@ -14,7 +14,7 @@ import pytest
 from shearcell import engines, load_run, resume
 from shearcell.decks import write_run_inputs
 from shearcell.engines.dumps import read_frames
-from shearcell.tables import analyse
+from shearcell.analysis import analyse
 
 from conftest import TINY, analysis_of, make_scene
 

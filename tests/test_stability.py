@@ -6,7 +6,7 @@ import pytest
 from shearcell import engines, load_run, stability
 from shearcell.decks import write_run_inputs
 from shearcell.engines import Frame
-from shearcell.tables import BIN_COLUMNS, analyse
+from shearcell.analysis import BIN_COLUMNS, analyse
 
 from conftest import TINY, TINY_ANALYSIS, analysis_of, make_scene
 

@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from shearcell import stress
-from shearcell.tables import bin_stress
+from shearcell.analysis.fields import bin_stress
 
 
 def _frames(x, y, radius, pairs, forces):

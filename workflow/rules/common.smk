@@ -271,11 +271,12 @@ def all_targets():
 
 
 def write_status():
-    """Write results/<study>/status.csv for every study (see shearcell.tables.run_status)."""
-    from shearcell.tables import run_status, write_csv_atomic
+    """Write results/<study>/status.csv for every study (see shearcell.study.status.run_status)."""
+    from shearcell import atomic
+    from shearcell.study.status import run_status
 
     for study, scenes in STUDIES.items():
         folder = Path(RESULTS) / study
         if folder.exists():
             dirs = [str(folder / s.name) for s in scenes]
-            write_csv_atomic(run_status(dirs), folder / layout.STATUS)
+            atomic.write_csv(folder / layout.STATUS, run_status(dirs))

@@ -1,10 +1,10 @@
 """shearcell: stresses in a granular Couette shear cell with real DEM engines.
 
-The data path, one module per stage::
+The data path, one room per stage (docs/architecture.md)::
 
-    config -> scene -> packing -> decks -> engines (run, dumps) -> runs.load_run
-           -> stress (force moments) -> binning (weights) -> tables (bins, time series)
-           -> plots
+    config -> scene -> packing -> decks -> engines (adapters, runner, readers)
+           -> runs.load_run -> analysis (snapshots -> bins, time series, summary)
+           -> study (tables, status, curves, trade-off) -> plots
 """
 
 __version__ = "0.4.1"

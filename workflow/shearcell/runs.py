@@ -24,56 +24,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from . import layout
+from .config import scene_defaults
 from .engines import Frame, read_ring_torques
 from .engines import frames as read_frames
-from .config import scene_defaults
-from .resume import TORQUE_FILE
 from .scene import ANALYSIS_KEYS, Scene
-from .stress import engine_moments, force_moments
-
-SNAPSHOT_COLUMNS = ["id", "radius", "x", "y", "vx", "vy", "omega", "mxx", "mxy", "myx", "myy"]
-
-
-ENGINE_ROUTE_COLUMNS = {"sxx", "syy", "sxy", "tqz"}
-
-
-def snapshot_table(frame: Frame, route: str = "auto") -> pd.DataFrame:
-    """The atoms of a frame with their force moments ``mxx, mxy, myx, myy`` [N m].
-
-    Parameters
-    ----------
-    frame : Frame
-        One snapshot.
-    route : {"auto", "engine", "contacts"}
-        ``engine``: the engine's per-atom virial and torque plus the ring
-        contacts (:func:`~shearcell.stress.engine_moments`; the forces that
-        moved the particles in that step); ``contacts``: sums over the dumped
-        pair contacts (:func:`~shearcell.stress.force_moments`); ``auto``:
-        engine where the dump has its columns and all radii are equal, else
-        contacts. The engine's virial splits each pair's lever half-way
-        between the centres while its torque uses the contact point; the two
-        agree only for equal radii, so a bimodal mix takes the contact sums
-        (eq 2.9 with contact-point levers).
-    """
-    if route == "auto":
-        equal = np.ptp(frame.atoms["radius"].to_numpy()) <= 1e-12 * frame.atoms["radius"].max()
-        route = "engine" if equal and ENGINE_ROUTE_COLUMNS <= set(frame.atoms.columns) else "contacts"
-    if route == "engine":
-        m = engine_moments(frame.atoms, frame.walls)
-    elif route == "contacts":
-        m = force_moments(frame.atoms, frame.contacts, frame.walls)
-    else:
-        raise ValueError(f"route {route!r} is not allowed; allowed: auto, engine, contacts")
-    df = frame.atoms.copy()
-    df["mxx"], df["mxy"], df["myx"], df["myy"] = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
-    extra = [c for c in df.columns if c not in SNAPSHOT_COLUMNS]
-    return df[SNAPSHOT_COLUMNS + extra]
-
 
 def simulation_path(run_dir: str | Path) -> Path:
     """Where a run directory's simulation lives: itself, or the source named in its shared.json."""
     run_dir = Path(run_dir)
-    shared = run_dir / "shared.json"
+    shared = run_dir / layout.SHARED
     if shared.exists():
         return run_dir.parent.parent / json.loads(shared.read_text())["source"]
     return run_dir
@@ -92,13 +52,13 @@ class Run:
 
     def __init__(self, path: str | Path, analysis: dict[str, Any] | None = None):
         self.path = Path(path)
-        scene_file = self.path / "scene.json"
+        scene_file = self.path / layout.SCENE
         if not scene_file.exists():
             raise FileNotFoundError(f"{self.path} is not a shearcell run directory (no scene.json)")
         self.record: dict[str, Any] = json.loads(scene_file.read_text())
         defaults = scene_defaults()
         if analysis is None:
-            summary = self.path / "summary.json"
+            summary = self.path / layout.SUMMARY
             analysis = json.loads(summary.read_text())["analysis"] if summary.exists() else {}
         # analysis keys added after a run was analysed take their defaults
         analysis = {**{k: defaults[k] for k in ANALYSIS_KEYS}, **analysis}
@@ -110,7 +70,7 @@ class Run:
     @cached_property
     def meta(self) -> dict[str, Any]:
         """Engine metadata from ``run.json`` (version, wall time, atom-steps/s, ...)."""
-        return json.loads((self.data_path / "run.json").read_text())
+        return json.loads((self.data_path / layout.META).read_text())
 
     def frames(self) -> Iterator[Frame]:
         """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format.
@@ -141,7 +101,7 @@ class Run:
             (NaN for the first); None for a run without ``ring_torque.dat``
             (decks before shearcell 0.3.0, or without stress output).
         """
-        table = read_ring_torques(self.data_path / TORQUE_FILE, self.scene.timestep)
+        table = read_ring_torques(self.data_path / layout.TORQUE, self.scene.timestep)
         if table is None:
             return None
         times = np.asarray(times, float)
@@ -164,26 +124,28 @@ class Run:
         The frame has the columns ``id, radius [m], x, y [m], vx, vy [m/s],
         omega [rad/s], mxx, mxy, myx, myy`` — the force moment
         ``M^p_ab = sum_c f_a l_b`` over pair and ring contacts [N m], by the
-        ``route`` of :func:`snapshot_table` — plus ``type``, ``mass`` and, where
+        ``route`` of :func:`shearcell.analysis.snapshot.snapshot_table` — plus ``type``, ``mass`` and, where
         dumped, the engine's pair stress x area ``sxx, syy, sxy`` and torque ``tqz`` [N m].
         """
+        from .analysis.snapshot import snapshot_table  # analysis builds on runs, not the reverse
+
         for frame in self.frames():
             yield frame.time, snapshot_table(frame, route)
 
     @cached_property
     def bins(self) -> pd.DataFrame:
-        """The radial bin table ``bins.csv`` (see :func:`shearcell.tables.bins_table`)."""
-        return pd.read_csv(self.path / "bins.csv")
+        """The radial bin table ``bins.csv`` (columns: :data:`shearcell.columns.BINS`)."""
+        return pd.read_csv(self.path / layout.BINS)
 
     @cached_property
     def timeseries(self) -> pd.DataFrame:
         """Domain averages per snapshot ``timeseries.csv``."""
-        return pd.read_csv(self.path / "timeseries.csv")
+        return pd.read_csv(self.path / layout.TIMESERIES)
 
     @cached_property
     def summary(self) -> dict[str, Any]:
         """Per-run figures ``summary.json``: steady state, torque balance, spikes, shear band."""
-        return json.loads((self.path / "summary.json").read_text())
+        return json.loads((self.path / layout.SUMMARY).read_text())
 
 
 def load_run(run_dir: str | Path, analysis: dict[str, Any] | None = None) -> Run:

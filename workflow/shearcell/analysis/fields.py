@@ -1,0 +1,163 @@
+"""Per-bin fields of a snapshot and the formulas that turn bin sums into stresses, velocities and rates.
+
+Bin stress (eq 3.5 with V^p sigma^p = M^p): ``sigma_b = -(1 / (A_b h)) sum_p w_p M^p``
+in each particle's polar frame, h the cell thickness (default d), time-averaged
+component by component; the invariants are those of the time-averaged tensor,
+their errors by the delta method on the per-snapshot series
+(:func:`linearised_errors`). Each output column is defined in :mod:`shearcell.columns`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .. import binning, stats, stress
+from ..scene import Scene
+
+#: Inertia factor I / (m r^2).
+INERTIA_FACTOR = {"sphere": 0.4, "disc": 0.5}
+
+
+def bin_sums(df: pd.DataFrame, scene: Scene, edges: np.ndarray) -> dict[str, np.ndarray]:
+    """Weighted per-bin sums of one snapshot.
+
+    Parameters
+    ----------
+    df : DataFrame
+        A snapshot from :meth:`Run.snapshots` (needs ``radius, mass, x, y, vx, vy, mxx..myy``).
+    scene : Scene
+        For the weight method.
+    edges : numpy.ndarray
+        Bin edges [m].
+
+    Returns
+    -------
+    dict
+        ``m`` (n_bins, 2, 2) sum of w M^p in polar components [N m]; ``area``
+        sum of w A^p [m^2]; ``w`` sum of weights; ``wu`` sum of w u_theta [m/s];
+        ``kin`` (n_bins, 6) sums of w m times (1, v_r, v_t, v_r^2, v_r v_t, v_t^2);
+        ``base`` sum of w times the z torque of floor and lid on the particle
+        (column ``tz_base`` of the snapshot, if any) [N m].
+    """
+    x, y = df["x"].to_numpy(), df["y"].to_numpy()
+    a = df["radius"].to_numpy()
+    r = np.hypot(x, y)
+    w = binning.weights(r, a, edges, scene.weights)
+    m = df[["mxx", "mxy", "myx", "myy"]].to_numpy().reshape(-1, 2, 2)
+    mp = stress.to_polar(m, x, y).reshape(-1, 4)
+    vx, vy = df["vx"].to_numpy(), df["vy"].to_numpy()
+    v_r = (x * vx + y * vy) / r
+    v_t = (x * vy - y * vx) / r
+    mass = df["mass"].to_numpy()
+    kin = np.stack([mass, mass * v_r, mass * v_t, mass * v_r**2, mass * v_r * v_t, mass * v_t**2], 1)
+    base = df["tz_base"].to_numpy() if "tz_base" in df else np.zeros(r.size)
+    return {"m": (w.T @ mp).reshape(-1, 2, 2), "area": w.T @ (np.pi * a**2),
+            "w": w.sum(axis=0), "wu": w.T @ v_t, "kin": w.T @ kin, "base": w.T @ base}
+
+
+def bin_stress(m_sum: np.ndarray, areas: np.ndarray, thickness: float) -> dict[str, np.ndarray]:
+    """Polar stress components and invariants from per-bin moment sums.
+
+    Parameters
+    ----------
+    m_sum : numpy.ndarray
+        ``(..., n_bins, 2, 2)`` sums of w M^p in polar components [N m].
+    areas : numpy.ndarray
+        Bin areas [m^2].
+    thickness : float
+        Cell thickness [m].
+    """
+    s_rr = stress.from_moments(m_sum[..., 0, 0], areas, thickness)
+    s_tt = stress.from_moments(m_sum[..., 1, 1], areas, thickness)
+    s_rt = stress.from_moments(0.5 * (m_sum[..., 0, 1] + m_sum[..., 1, 0]), areas, thickness)
+    s_t = stress.trace(s_rr, s_tt)
+    s_d = stress.deviatoric(s_rr, s_tt, s_rt)
+    s_d3 = stress.deviatoric_3d(s_rr, s_tt, s_rt)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return {"sigma_rr": s_rr, "sigma_tt": s_tt, "sigma_rt": s_rt, "sigma_T": s_t, "sigma_D": s_d,
+                "deviatoric_fraction": s_d / s_t, "sigma_D_3d": s_d3, "deviatoric_fraction_3d": s_d3 / s_t}
+
+
+def kinetic_energy(atoms: pd.DataFrame, inertia: str) -> float:
+    """Translational plus rotational kinetic energy of a snapshot [J] (z parts where dumped)."""
+    v2 = atoms["vx"] ** 2 + atoms["vy"] ** 2
+    w2 = atoms["omega"] ** 2
+    if "vz" in atoms:
+        v2 = v2 + atoms["vz"] ** 2
+        w2 = w2 + atoms["omega_x"] ** 2 + atoms["omega_y"] ** 2
+    moment = INERTIA_FACTOR[inertia] * atoms["mass"] * atoms["radius"] ** 2
+    return float(0.5 * (atoms["mass"] * v2 + moment * w2).sum())
+
+
+def moving_average(t: np.ndarray, v: np.ndarray, window: float) -> np.ndarray:
+    """Trailing moving average of v over the samples with ``t - window < t' <= t``."""
+    c = np.concatenate([[0.0], np.cumsum(v)])
+    lo = np.searchsorted(t, t - window, side="right")
+    hi = np.arange(1, t.size + 1)
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def kinetic_stress(kin: np.ndarray, areas: np.ndarray, thickness: float) -> dict[str, np.ndarray]:
+    """Kinetic (streaming) stress per snapshot and bin, compression positive [Pa].
+
+    ``sigma^k = sum_p w m v' (x) v' / (A_b h)`` in polar components, with
+    ``v' = v - u(r) e_theta`` and u(r) the mass-weighted mean azimuthal
+    velocity of the bin over all the given snapshots.
+
+    Parameters
+    ----------
+    kin : numpy.ndarray
+        ``(n_snapshots, n_bins, 6)`` weighted sums of m (1, v_r, v_t, v_r^2,
+        v_r v_t, v_t^2) from :func:`bin_sums`.
+    areas : numpy.ndarray
+        Bin areas [m^2].
+    thickness : float
+        Cell thickness [m].
+
+    Returns
+    -------
+    dict
+        ``rr, tt, rt``: arrays ``(n_snapshots, n_bins)``.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.nan_to_num(kin[..., 2].sum(axis=0) / kin[..., 0].sum(axis=0))
+    v = areas * thickness
+    return {"rr": kin[..., 3] / v,
+            "rt": (kin[..., 4] - u * kin[..., 1]) / v,
+            "tt": (kin[..., 5] - 2 * u * kin[..., 2] + u**2 * kin[..., 0]) / v}
+
+
+def local_shear_rate(r: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Eq 2.15 in the plane: ``|du/dr - u/r| / 2`` from a velocity profile u(r) [1/s].
+
+    Zero for a rigid rotation u = omega r.
+    """
+    if r.size < 2:
+        return np.full(r.shape, np.nan)
+    return 0.5 * np.abs(np.gradient(u, r) - u / r)
+
+
+def shear_band_width(x: np.ndarray, u_norm: np.ndarray, floor: float = 0.01) -> float:
+    """e-folding length of u_theta / (Omega R) away from the inner ring, in diameters.
+
+    Fits ``ln u = ln A - x / w`` over the bins from the ring outwards while
+    ``u > floor``; NaN when fewer than two bins qualify or u does not decay.
+    """
+    ok = np.isfinite(u_norm) & (u_norm > floor)
+    n = len(ok) if ok.all() else int(np.argmin(ok))
+    if n < 2:
+        return float("nan")
+    slope = np.polyfit(x[:n], np.log(u_norm[:n]), 1)[0]
+    return float(-1.0 / slope) if slope < 0 else float("nan")
+
+
+def linearised_errors(snap: dict[str, np.ndarray], inv: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Standard errors of sigma_D and sigma_D/sigma_T of the mean tensor (delta method)."""
+    a_t = 0.5 * (snap["sigma_rr"] - snap["sigma_tt"])
+    a_m = 0.5 * (inv["sigma_rr"] - inv["sigma_tt"])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d_lin = (a_m * a_t + inv["sigma_rt"] * snap["sigma_rt"]) / inv["sigma_D"]
+        f_lin = d_lin / inv["sigma_T"] - inv["sigma_D"] * snap["sigma_T"] / inv["sigma_T"] ** 2
+    return {"sigma_D": stats.block_mean(d_lin).error,
+            "deviatoric_fraction": stats.block_mean(f_lin).error}

@@ -1,0 +1,299 @@
+"""The analysis of one run: snapshots -> bin table, time series and summary.
+
+:class:`RunAnalysis` reads every selected snapshot through its reducers
+(:mod:`.reducers`), then concludes in steps: the per-snapshot stresses and the
+time series, the steady-state window, the spikes, the time means with their
+errors, the kinetic stress, the torque profile and balance, and the tables.
+Each output column is defined in :mod:`shearcell.columns`.
+
+A run marked unstable by the engine runner, or whose snapshots show numerical
+trouble (:class:`shearcell.stability.Monitor`), is not averaged: its tables
+hold NaN and its summary ``status: unstable`` with the reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from .. import binning, columns, layout, stats
+from .base import Progress, SnapshotAnalysis
+from .fields import (bin_stress, kinetic_stress, linearised_errors, local_shear_rate, moving_average,
+                     shear_band_width)
+from .reducers import DomainSeries, LatzelBins, StabilityWatch
+from .snapshot import Snapshot
+from .summary import RunSummary
+from .torque import LATE_START_FRACTION, gap_torque, torque_balance
+
+if TYPE_CHECKING:
+    from ..runs import Run
+
+#: Window of the moving average in the time-development plot (thesis fig 4.1) [s].
+MOVING_AVERAGE_WINDOW = 0.4
+#: MSER batch size (MSER-5).
+MSER_BATCH = 5
+#: Sign that makes the torque profile positive when it carries the inner ring's drive.
+TORQUE_SIGN = 1.0
+#: Columns of bins.csv and timeseries.csv, in order.
+BIN_COLUMNS = columns.names(columns.BINS)
+BIN_VALUE_COLUMNS = columns.names(columns.BIN_VALUES)
+TIMESERIES_COLUMNS = columns.names(columns.TIMESERIES)
+
+
+@dataclass(frozen=True)
+class Window:
+    """The steady-state window: which snapshots are averaged, and how it was found.
+
+    Attributes
+    ----------
+    idx : numpy.ndarray
+        Indices of the averaged snapshots.
+    i_steady, i_steady_ke : int
+        MSER-5 start on sigma_D and on the kinetic energy (after the first snapshot).
+    t_steady, t_cut : float
+        Time of the MSER start, and of the cut used (MSER's, or the fixed transient) [s].
+    """
+
+    idx: np.ndarray
+    i_steady: int
+    i_steady_ke: int
+    t_steady: float
+    t_cut: float
+
+
+class RunAnalysis(SnapshotAnalysis):
+    """Bin table, time series and summary of a run.
+
+    Examples
+    --------
+    >>> a = RunAnalysis(load_run("results/smoke/alpha0.8")).run()   # doctest: +SKIP
+    >>> a.bins[["x_over_d", "sigma_T"]], a.summary.torque_balance     # doctest: +SKIP
+    """
+
+    def __init__(self, run: "Run"):
+        super().__init__(run)
+        s = self.scene
+        self.edges = binning.bin_edges(s.inner_radius, s.outer_radius, s.n_bins)
+        self.areas = binning.bin_areas(self.edges)
+        self.r_mid = 0.5 * (self.edges[:-1] + self.edges[1:])
+        self.h = s.cell_thickness
+        self.watch = StabilityWatch(s)
+        self.latzel = LatzelBins(s, self.edges)
+        self.series = DomainSeries(s)
+        #: The reducers every snapshot passes through, in order.
+        self.reducers = [self.watch, self.latzel, self.series]
+        self._bins: pd.DataFrame | None = None
+        self._timeseries: pd.DataFrame | None = None
+        self._summary: RunSummary | None = None
+
+    # ---- results -----------------------------------------------------------------
+    @property
+    def bins(self) -> pd.DataFrame:
+        """The radial bin table (bins.csv)."""
+        self._require("bins")
+        return self._bins
+
+    @property
+    def timeseries(self) -> pd.DataFrame:
+        """Domain averages per snapshot (timeseries.csv)."""
+        self._require("timeseries")
+        return self._timeseries
+
+    @property
+    def summary(self) -> RunSummary:
+        """The run summary (summary.json)."""
+        self._require("summary")
+        return self._summary
+
+    # ---- the loop ------------------------------------------------------------------
+    def run(self, progress: Progress | None = None) -> "RunAnalysis":
+        """Analyse the run; one the engine runner marked unstable is not read."""
+        meta = self.run_dir.meta if (self.run_dir.data_path / layout.META).exists() else {}
+        if meta.get("status") == "unstable":
+            self._set_unstable(meta.get("reason") or "marked unstable by the engine run")
+            self._done = True
+            return self
+        super().run(progress)
+        return self
+
+    def _single_snapshot(self, snapshot: Snapshot) -> None:
+        for reducer in self.reducers:
+            reducer.accumulate(snapshot)
+
+    def _conclude(self) -> None:
+        if self.watch.reasons():
+            self._set_unstable("; ".join(self.watch.reasons()))
+            return
+        n = len(self.series.rows)
+        if n < 2:
+            raise ValueError(f"{self.run_dir.path}: {n} snapshot(s); at least 2 are needed")
+        m_all = self.latzel.stack("m")
+        snap = bin_stress(m_all, self.areas, self.h)
+        ts, sampled = self._series(snap)
+        window = self._window(ts)
+        spike_list = self._spikes(ts, window, snap)
+        bins, profile = self._bin_table(m_all, snap, ts, window)
+        self._timeseries = ts[list(TIMESERIES_COLUMNS)]
+        self._bins = bins[list(BIN_COLUMNS)]
+        self._summary = self._summarise(bins, ts, window, spike_list, sampled, profile)
+
+    # ---- the steps of the conclusion ---------------------------------------------------
+    def _series(self, snap: dict[str, np.ndarray]) -> tuple[pd.DataFrame, bool]:
+        """The time series, with the sampled ring torques where the run wrote them; and whether it did."""
+        ts = pd.DataFrame(self.series.rows)
+        t = ts["time"].to_numpy()
+        # the ring torques sampled once per collision time (ring_torque.dat) where
+        # the deck wrote them: the snapshots' own are a rare-event sample next to a dilute layer
+        sampled = self.run_dir.ring_torques(t)
+        if sampled is not None:
+            ts[["torque_inner", "torque_outer", "torque_base"]] = sampled.to_numpy()
+        areas = self.areas
+        ts.insert(1, "sigma_D", snap["sigma_D"] @ areas / areas.sum())
+        ts.insert(2, "sigma_T", snap["sigma_T"] @ areas / areas.sum())
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ts.insert(3, "deviatoric_fraction", ts["sigma_D"] / ts["sigma_T"])
+        ts.insert(4, "sigma_D_ma", moving_average(t, ts["sigma_D"].to_numpy(), MOVING_AVERAGE_WINDOW))
+        ts.insert(5, "sigma_T_ma", moving_average(t, ts["sigma_T"].to_numpy(), MOVING_AVERAGE_WINDOW))
+        return ts, sampled is not None
+
+    def _window(self, ts: pd.DataFrame) -> Window:
+        """The averaged snapshots, after MSER's start or the fixed transient; marks ``ts.steady``.
+
+        MSER-5 on sigma_D after the first snapshot (the contact-free packing, never
+        part of a steady state); the same rule on the kinetic energy is reported beside it.
+        """
+        s, t = self.scene, ts["time"].to_numpy()
+        i_steady = 1 + stats.mser_start(ts["sigma_D"].to_numpy()[1:], batch=MSER_BATCH)
+        i_steady_ke = 1 + stats.mser_start(ts["kinetic_energy"].to_numpy()[1:], batch=MSER_BATCH)
+        t_steady = float(t[i_steady])
+        t_cut = t_steady if s.transient_method == "mser" else s.transient
+        use = t >= t_cut - 1e-9 * s.timestep
+        if use.sum() < 2:
+            raise ValueError(f"{self.run_dir.path}: fewer than 2 snapshots after the cut at {t_cut:g} s")
+        ts["steady"] = use.astype(int)
+        return Window(np.flatnonzero(use), i_steady, i_steady_ke, t_steady, float(t_cut))
+
+    def _spikes(self, ts: pd.DataFrame, window: Window, snap: dict[str, np.ndarray]) -> list[dict[str, float]]:
+        """Flag the spikes among the averaged snapshots (``ts.spike``) and describe each."""
+        t, idx = ts["time"].to_numpy(), window.idx
+        spike = np.zeros(t.size, dtype=bool)
+        spike[idx] = stats.spikes(ts["sigma_D"].to_numpy()[idx])
+        ts["spike"] = spike.astype(int)
+        sd = ts["sigma_D"].to_numpy()[idx]
+        med = float(np.median(sd))
+        mad = float(np.median(np.abs(sd - med)) * stats.MAD_TO_SIGMA)
+        where = (self.r_mid - self.scene.inner_radius) / self.scene.diameter
+        return [{"time": float(t[i]), "sigma_D": float(ts["sigma_D"].iloc[i]),
+                 "robust_z": float((ts["sigma_D"].iloc[i] - med) / mad) if mad else float("inf"),
+                 "x_over_d": float(where[np.nanargmax(snap["sigma_D"][i])])}
+                for i in np.flatnonzero(spike)]
+
+    def _stress_means(self, m_all: np.ndarray, snap: dict[str, np.ndarray], quiet: np.ndarray,
+                      idx: np.ndarray) -> dict[str, Any]:
+        """Time means of the stress tensor's components and invariants, their errors, and the spike-free ones."""
+        inv = bin_stress(m_all[idx].mean(axis=0), self.areas, self.h)
+        steady = {k: v[idx] for k, v in snap.items()}
+        errors = {k: stats.block_mean(steady[k]).error for k in ("sigma_rr", "sigma_tt", "sigma_rt")}
+        trace_stats = stats.block_mean(steady["sigma_T"])
+        errors["sigma_T"] = trace_stats.error
+        errors.update(linearised_errors(steady, inv))
+        no_spike = bin_stress(m_all[quiet].mean(axis=0), self.areas, self.h) if quiet.size else inv
+        return {"inv": inv, "steady": steady, "errors": errors, "trace": trace_stats, "no_spike": no_spike}
+
+    def _torque_profile(self, sigma_rt: np.ndarray, k_rt: np.ndarray, idx: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, stats.MeanError]:
+        """The torque carried across each bin's middle radius, per steady snapshot, and its time mean.
+
+        Angular momentum crosses a circle by contacts and by streaming particles,
+        and the floor and lid take their share on the way out (monolayer mode).
+        """
+        base_b = self.latzel.stack("base", idx)
+        base_inside = -(np.cumsum(base_b, axis=1) - 0.5 * base_b)
+        profile_snap = TORQUE_SIGN * 2 * np.pi * self.r_mid**2 * self.h * (sigma_rt + k_rt) + base_inside
+        return base_inside, profile_snap, stats.block_mean(profile_snap)
+
+    def _bin_table(self, m_all: np.ndarray, snap: dict[str, np.ndarray], ts: pd.DataFrame,
+                   window: Window) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError]]:
+        """The bin table (columns in any order), and the torque profile per snapshot and its mean."""
+        s, idx, areas = self.scene, window.idx, self.areas
+        quiet = np.setdiff1d(idx, np.flatnonzero(ts["spike"].to_numpy()))
+        st = self._stress_means(m_all, snap, quiet, idx)
+        inv = st["inv"]
+        phi = stats.block_mean(self.latzel.stack("area", idx) / areas)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = stats.block_mean(self.latzel.stack("wu", idx) / self.latzel.stack("w", idx))
+        kinetic = kinetic_stress(self.latzel.stack("kin", idx), areas, self.h)
+        k_rr, k_tt, k_rt = (kinetic[k].mean(axis=0) for k in ("rr", "tt", "rt"))
+        base_inside, profile_snap, profile = self._torque_profile(st["steady"]["sigma_rt"], kinetic["rt"], idx)
+        gamma_local = local_shear_rate(self.r_mid, u.mean)
+        x_over_d = (self.r_mid - s.inner_radius) / s.diameter
+        bins = pd.DataFrame({
+            "bin": np.arange(s.n_bins), "r_lo": self.edges[:-1], "r_hi": self.edges[1:], "r_mid": self.r_mid,
+            "x_over_d": x_over_d, "area": areas,
+            "solid_fraction": phi.mean, "solid_fraction_err": phi.error,
+            **{k: inv[k] for k in ("sigma_rr", "sigma_tt", "sigma_rt", "sigma_T", "sigma_D",
+                                   "deviatoric_fraction", "sigma_D_3d", "deviatoric_fraction_3d")},
+            **{f"{k}_err": v for k, v in st["errors"].items()},
+            "u_theta": u.mean, "u_theta_err": u.error,
+            "u_theta_norm": u.mean / s.ring_speed, "u_theta_norm_err": u.error / s.ring_speed,
+            "n_eff": st["trace"].n_eff,
+            "sigma_k_rr": k_rr, "sigma_k_tt": k_tt, "sigma_k_rt": k_rt, "sigma_k_T": k_rr + k_tt,
+            "torque_base_inside": base_inside.mean(axis=0),
+            "torque_profile": profile.mean, "torque_profile_err": profile.error,
+            "shear_rate_local": gamma_local,
+            **{f"{k}_no_spikes": st["no_spike"][k] for k in ("sigma_T", "sigma_D", "deviatoric_fraction")},
+            "n_snapshots": idx.size, "t_from": float(ts["time"].iloc[idx[0]]),
+        })
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bins["kinetic_fraction"] = bins["sigma_k_T"] / (bins["sigma_T"] + bins["sigma_k_T"])
+        return bins, (profile_snap, profile)
+
+    def _summarise(self, bins: pd.DataFrame, ts: pd.DataFrame, window: Window,
+                   spike_list: list[dict[str, float]], sampled: bool,
+                   profile: tuple[np.ndarray, stats.MeanError]) -> RunSummary:
+        """The run summary: steady state, balance, spikes, shear band, area means."""
+        s, idx, areas = self.scene, window.idx, self.areas
+        t = ts["time"].to_numpy()
+        profile_snap, profile_mean = profile
+        rings = idx[np.isfinite(ts["torque_inner"].to_numpy()[idx])]  # the first snapshot has no interval mean
+        inner, outer = (stats.block_mean(ts[c].to_numpy()[rings]) for c in ("torque_inner", "torque_outer"))
+        base = stats.block_mean(ts["torque_base"].to_numpy()[rings]) if s.monolayer else None
+        late = window.i_steady >= LATE_START_FRACTION * t.size
+        out = RunSummary.start(s)
+        out.n_snapshots, out.n_steady = int(t.size), int(idx.size)
+        out.steady_state_start, out.steady_state_start_ke = window.t_steady, float(t[window.i_steady_ke])
+        out.cut = window.t_cut
+        out.n_eff_median = float(np.nanmedian(bins["n_eff"].to_numpy()))
+        out.torque_balance = {**torque_balance(profile_mean, inner, outer, late, base,
+                                                 gap_torque(profile_snap, profile_mean)),
+                              "ring_torques_from": layout.TORQUE if sampled else "snapshots"}
+        out.spikes = spike_list
+        out.shear_band_width_d = shear_band_width(bins["x_over_d"].to_numpy(), bins["u_theta_norm"].to_numpy())
+        gamma = bins["shear_rate_local"].to_numpy()
+        out.shear_rate_local_mean = float(np.nansum(gamma * areas) / areas.sum())
+        out.sigma_T_mean = float(np.sum(bins["sigma_T"].to_numpy() * areas) / areas.sum())
+        out.sigma_D_mean = float(np.sum(bins["sigma_D"].to_numpy() * areas) / areas.sum())
+        out.kinetic_fraction_max = float(np.nanmax(bins["kinetic_fraction"]))
+        return out
+
+    def _set_unstable(self, reason: str) -> None:
+        """Tables of a run that went bad: geometry only, every average NaN, and the reason."""
+        s = self.scene
+        bins = pd.DataFrame({"bin": np.arange(s.n_bins), "r_lo": self.edges[:-1], "r_hi": self.edges[1:],
+                             "r_mid": self.r_mid, "x_over_d": (self.r_mid - s.inner_radius) / s.diameter,
+                             "area": self.areas})
+        for col in BIN_VALUE_COLUMNS + ("t_from",):
+            bins[col] = np.nan
+        bins["n_snapshots"] = 0
+        self._bins = bins[list(BIN_COLUMNS)]
+        self._timeseries = pd.DataFrame({c: [] for c in TIMESERIES_COLUMNS})
+        self._summary = RunSummary.unstable(s, reason)
+
+
+def analyse(run: "Run", progress: Progress | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:
+    """Bin table, time series and summary record of a run (:class:`RunAnalysis`)."""
+    a = RunAnalysis(run).run(progress)
+    return a.bins, a.timeseries, a.summary.to_json()

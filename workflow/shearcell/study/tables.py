@@ -1,0 +1,68 @@
+"""A study's tables: every run's bins in one long table, and one summary row per run.
+
+Column meanings: :data:`shearcell.columns.STUDY_BINS` and :data:`shearcell.columns.STUDY_SUMMARY`.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from ..runs import Run
+
+
+def study_table(run_dirs: list[str]) -> pd.DataFrame:
+    """All runs' bin tables in one long table, with the study, run, hash and key parameters."""
+    parts = []
+    for d in run_dirs:
+        run = Run(d)
+        b = run.bins.copy()
+        p = run.scene.parameters()
+        front = {"study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
+                 "target_solid_fraction": p["solid_fraction"],
+                 "packing_solid_fraction": run.record.get("packing", {}).get("solid_fraction"),
+                 "omega": p["omega"], "friction": p["friction"], "packing": p["packing"]}
+        for i, (k, v) in enumerate(front.items()):
+            b.insert(i, k, v)
+        parts.append(b)
+    return pd.concat(parts, ignore_index=True)
+
+
+def study_summary(run_dirs: list[str]) -> pd.DataFrame:
+    """One row per run: parameters, steady state, headline numbers, balance, cost.
+
+    Columns: ``study, run, hash, status`` (ok or unstable), ``reason``,
+    ``solid_fraction`` (target), ``packing_solid_fraction``,
+    ``omega [rad/s], friction, packing, size_distribution, mode, confine, n_particles,
+    steady_state_start [s], cut [s], n_steady,
+    n_eff_median, sigma_T_mean, sigma_D_mean [Pa]`` (area-weighted over the gap),
+    ``torque_inner, torque_outer, torque_profile [N m], torque_balance, reasons,
+    n_spikes, shear_band_width_d, shear_rate_tardos, shear_rate_local_mean [1/s],
+    kinetic_fraction_max, wall_time_s, atom_steps_per_s`` (of the engine run) and
+    ``shared_with`` (``study/run`` whose simulation a shared run reuses; its
+    wall time is not spent again).
+    """
+    rows = []
+    for d in run_dirs:
+        run = Run(d)
+        s, p, tb = run.summary, run.scene.parameters(), run.summary["torque_balance"]
+        rows.append({
+            "study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
+            "status": s["status"], "reason": s["reason"],
+            "solid_fraction": p["solid_fraction"],
+            "packing_solid_fraction": run.record.get("packing", {}).get("solid_fraction"),
+            "omega": p["omega"], "friction": p["friction"], "packing": p["packing"],
+            "size_distribution": p["size_distribution"], "mode": p["mode"], "confine": p["confine"],
+            "n_particles": run.record.get("packing", {}).get("n_particles"),
+            "steady_state_start": s["steady_state_start"], "cut": s["cut"], "n_steady": s["n_steady"],
+            "n_eff_median": s["n_eff_median"], "sigma_T_mean": s["sigma_T_mean"],
+            "sigma_D_mean": s["sigma_D_mean"], "torque_inner": tb.get("torque_inner"),
+            "torque_outer": tb.get("torque_outer"), "torque_profile": tb.get("profile_mean"),
+            "torque_balance": tb["balance"], "reasons": "; ".join(tb["reasons"]),
+            "n_spikes": len(s["spikes"]), "shear_band_width_d": s["shear_band_width_d"],
+            "shear_rate_tardos": s["shear_rate_tardos"], "shear_rate_local_mean": s["shear_rate_local_mean"],
+            "kinetic_fraction_max": s["kinetic_fraction_max"],
+            "wall_time_s": run.meta["wall_time_s"], "atom_steps_per_s": run.meta["atom_steps_per_s"],
+            "shared_with": (None if run.data_path == run.path
+                            else f"{run.data_path.parent.name}/{run.data_path.name}"),
+        })
+    return pd.DataFrame(rows)
