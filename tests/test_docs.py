@@ -77,12 +77,21 @@ def test_columns_are_those_the_analysis_writes(analysed):
 
 
 def test_columns_match_the_analysis_constants():
-    """While tables.py defines its own column order it must be this one."""
-    tables = pytest.importorskip("shearcell.tables")
-    if hasattr(tables, "BIN_COLUMNS"):
-        assert tuple(tables.BIN_COLUMNS) == columns.names(columns.BINS)
-    if hasattr(tables, "TIMESERIES_COLUMNS"):
-        assert tuple(tables.TIMESERIES_COLUMNS) == columns.names(columns.TIMESERIES)
+    """Where the analysis keeps its own column-order constants they must be these."""
+    checked = 0
+    for module in ("shearcell.analysis", "shearcell.tables"):
+        try:
+            mod = importlib.import_module(module)
+        except ImportError:  # moved or removed by the restructuring
+            continue
+        if hasattr(mod, "BIN_COLUMNS"):
+            assert tuple(mod.BIN_COLUMNS) == columns.names(columns.BINS), module
+            checked += 1
+        if hasattr(mod, "TIMESERIES_COLUMNS"):
+            assert tuple(mod.TIMESERIES_COLUMNS) == columns.names(columns.TIMESERIES), module
+            checked += 1
+    if not checked:
+        pytest.skip("no column constants left in the analysis (the tiny_run test covers the written order)")
 
 
 def test_column_names_are_unique_and_described():
