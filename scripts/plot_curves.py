@@ -13,6 +13,7 @@ with logged(smk.log[0], "plot_curves"):
     table = pd.read_csv(smk.input.curves)
     fits = json.loads(Path(smk.input.fits).read_text())
     study, sub, fig = smk.wildcards.study, smk.params.subtitle, dict(smk.params.figures)
-    plots.shear_rate(table, fits, plots.title(study, "shear stress vs shear rate", fig.get("shear_rate"), sub),
-                     smk.output.shear_rate)
-    plots.mu_of_i(table, fits, plots.title(study, "effective friction", fig.get("mu_I"), sub), smk.output.mu)
+    plots.save(plots.shear_rate(table, fits, plots.title(study, "shear stress vs shear rate", fig.get("shear_rate"),
+                                                         sub)), smk.output.shear_rate)
+    plots.save(plots.mu_of_i(table, fits, plots.title(study, "effective friction", fig.get("mu_I"), sub)),
+               smk.output.mu)

@@ -16,4 +16,4 @@ with logged(smk.log[0], "plot_packing"):
     s = run.scene
     title = plots.title(f"{s.study}/{s.name}", "initial and final packing",
                         dict(smk.params.figures).get("packing"), smk.params.subtitle)
-    plots.packing(first, last, s.inner_radius, s.outer_radius, s.cell_thickness, title, smk.output[0])
+    plots.save(plots.packing(first, last, s.inner_radius, s.outer_radius, s.cell_thickness, title), smk.output[0])

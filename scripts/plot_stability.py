@@ -2,10 +2,12 @@
 
 import pandas as pd
 
-from shearcell import plots
+from shearcell import config, plots
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_stability"):
-    plots.stability_map(pd.read_csv(smk.input[0]), dict(smk.params.overrides), dict(smk.params.run_parameters),
-                        f"{smk.wildcards.study}: stability map", smk.output[0])
+    axes = plots.stability_map(pd.read_csv(smk.input[0]), dict(smk.params.overrides), dict(smk.params.run_parameters),
+                               f"{smk.wildcards.study}: stability map",
+                               units=plots.units_from_schema(config.load_schema()))
+    plots.save(axes, smk.output[0])

@@ -18,9 +18,9 @@ with logged(smk.log[0], "plot_study"):
     def title(what, kind):
         return plots.title(study, what, fig.get(kind), sub)
 
-    plots.profile(table, "deviatoric_fraction", r"deviatoric fraction $\sigma_D/\sigma_T$ [-]",
-                  title("deviatoric fraction", "deviatoric_fraction"), smk.output.deviatoric)
-    plots.profile(table, "sigma_T", r"trace $\sigma_T$ [Pa]", title("trace of the stress", "sigma_T"),
-                  smk.output.trace, log=True)
-    plots.velocity(table, title("velocity profile", "velocity"), smk.output.velocity)
-    plots.torque(table, title("torque balance", "torque"), smk.output.torque)
+    plots.save(plots.profile(table, "deviatoric_fraction", r"deviatoric fraction $\sigma_D/\sigma_T$ [-]",
+                             title("deviatoric fraction", "deviatoric_fraction")), smk.output.deviatoric)
+    plots.save(plots.profile(table, "sigma_T", r"trace $\sigma_T$ [Pa]", title("trace of the stress", "sigma_T"),
+                             log=True), smk.output.trace)
+    plots.save(plots.velocity(table, title("velocity profile", "velocity")), smk.output.velocity)
+    plots.save(plots.torque(table, title("torque balance", "torque")), smk.output.torque)

@@ -15,4 +15,4 @@ with logged(smk.log[0], "plot_timeseries"):
     ts = pd.read_csv(smk.input.timeseries)
     title = plots.title(f"{record['study']}/{record['name']}", "time development",
                         dict(smk.params.figures).get("timeseries"), smk.params.subtitle)
-    plots.time_development(ts, summary, title, smk.output[0])
+    plots.save(plots.time_development(ts, summary, title), smk.output[0])

@@ -9,8 +9,8 @@ from shearcell.smk import logged
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_tradeoff"):
     study, subtitle = smk.wildcards.study, smk.params.subtitle
-    plots.tradeoff(pd.read_csv(smk.input.table), plots.title(study, "speed against accuracy", None, subtitle),
-                   smk.output.pareto)
-    plots.tradeoff_profiles(pd.read_csv(smk.input.profiles), smk.params.reference,
-                            plots.title(study, "profiles against the reference", None, subtitle),
-                            smk.output.profiles)
+    plots.save(plots.tradeoff(pd.read_csv(smk.input.table), plots.title(study, "speed against accuracy", None,
+                                                                         subtitle)), smk.output.pareto)
+    plots.save(plots.tradeoff_profiles(pd.read_csv(smk.input.profiles), smk.params.reference,
+                                       plots.title(study, "profiles against the reference", None, subtitle)),
+               smk.output.profiles)

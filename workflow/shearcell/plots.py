@@ -1,20 +1,32 @@
-"""Figures, one function per figure kind (PNG, labelled axes with units)."""
+"""Figures, one function per figure kind: labelled axes with units on every panel.
+
+Each function draws into the matplotlib ``Axes`` it is given (an array of them
+for a multi-panel figure, shaped as the function documents) or into a new
+figure when none is given, and returns what it drew into; :func:`save` writes
+the figure to a PNG. Drawing and saving apart let a notebook place a panel in
+a figure of its own and let the tests read the labels and series back.
+"""
 
 from __future__ import annotations
 
+import re
 import textwrap
-
 from pathlib import Path
 from typing import Any
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 
 from . import stress  # noqa: E402
+
+#: The x axis of every radial profile.
+X_OVER_D = "distance from inner ring x / d [-]"
 
 
 def _finite(value: Any) -> bool:
@@ -28,14 +40,30 @@ def title(study: str, what: str, figure: str | None = None, subtitle: str = "") 
     return head + (f"\n{subtitle}" if subtitle else "")
 
 
-def _save(fig, path: str | Path) -> None:
-    fig.tight_layout()
+def _axes(ax: Axes | None, figsize: tuple[float, float]) -> Axes:
+    """The given Axes, or the Axes of a new figure."""
+    return ax if ax is not None else plt.subplots(figsize=figsize)[1]
+
+
+def _grid(axes: np.ndarray | None, shape: tuple[int, int], figsize: tuple[float, float],
+          **kw: Any) -> np.ndarray:
+    """The given Axes as an array of ``shape``, or those of a new figure."""
+    if axes is None:
+        axes = plt.subplots(*shape, figsize=figsize, squeeze=False, **kw)[1]
+    return np.asarray(axes, dtype=object).reshape(shape)
+
+
+def save(drawn: Axes | np.ndarray, path: str | Path) -> None:
+    """Write the figure of ``drawn`` (what a plot function returned) to ``path`` (PNG, 150 dpi) and close it."""
+    fig = np.ravel(np.asarray(drawn, dtype=object))[0].figure
+    if fig.get_layout_engine() is None:  # figures made with a layout engine (constrained) lay out themselves
+        fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
 
 
-def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, path: str | Path,
-            log: bool = False) -> None:
+def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, ax: Axes | None = None,
+            log: bool = False) -> Axes:
     """One curve per run of ``column`` against x/d, with error bars where the table has them.
 
     Parameters
@@ -43,26 +71,29 @@ def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, path: str
     table : DataFrame
         The study's long bin table (columns ``run, x_over_d``, ``column`` and
         optionally ``column + "_err"``, the standard error).
+    ylabel : str
+        The y-axis label, with its unit.
+    ax : Axes, optional
+        Where to draw; default a new figure.
     """
-    fig, ax = plt.subplots(figsize=(6, 4))
+    ax = _axes(ax, (6, 4))
     err = f"{column}_err"
     for run, part in table.groupby("run", sort=False):
         yerr = part[err] if err in part else None
-        ax.errorbar(part["x_over_d"], part[column], yerr=yerr, marker="o", ms=4, capsize=2,
-                    label=str(run))
-    ax.set_xlabel("distance from inner ring x / d [-]")
+        ax.errorbar(part["x_over_d"], part[column], yerr=yerr, marker="o", ms=4, capsize=2, label=str(run))
+    ax.set_xlabel(X_OVER_D)
     ax.set_ylabel(ylabel)
     if log:
         ax.set_yscale("log")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
-    _save(fig, path)
+    return ax
 
 
-def time_development(ts: pd.DataFrame, summary: dict[str, Any], title: str, path: str | Path) -> None:
+def time_development(ts: pd.DataFrame, summary: dict[str, Any], title: str, ax: Axes | None = None) -> Axes:
     """Domain-averaged sigma_D per snapshot, its 0.4 s moving average, the cut and the spikes (fig 4.1)."""
-    fig, ax = plt.subplots(figsize=(6, 4))
+    ax = _axes(ax, (6, 4))
     ax.plot(ts["time"], ts["sigma_D"], color="0.7", lw=0.8, label=r"$\sigma_D$ snapshot")
     ax.plot(ts["time"], ts["sigma_D_ma"], color="C0", lw=1.8, label=r"$\sigma_D$, 0.4 s moving average")
     if summary.get("status", "ok") != "ok":
@@ -81,23 +112,42 @@ def time_development(ts: pd.DataFrame, summary: dict[str, Any], title: str, path
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    _save(fig, path)
+    return ax
 
 
-def velocity(table: pd.DataFrame, title: str, path: str | Path) -> None:
+def velocity(table: pd.DataFrame, title: str, ax: Axes | None = None) -> Axes:
     """u_theta / (Omega R) against x/d on a log scale, one curve per run, with error bars."""
-    profile(table, "u_theta_norm", r"$u_\theta / (\Omega R)$ [-]", title, path, log=True)
+    return profile(table, "u_theta_norm", r"$u_\theta / (\Omega R)$ [-]", title, ax, log=True)
 
 
-def torque(table: pd.DataFrame, title: str, path: str | Path) -> None:
+def torque(table: pd.DataFrame, title: str, ax: Axes | None = None) -> Axes:
     """Torque carried across each radius (contacts + streaming) per run: flat when balanced."""
-    profile(table, "torque_profile", r"$2\pi r^2 h\,(\sigma_{r\theta}+\sigma^k_{r\theta})$ [N m]",
-            title, path, log=True)
+    return profile(table, "torque_profile", r"$2\pi r^2 h\,(\sigma_{r\theta}+\sigma^k_{r\theta})$ [N m]",
+                   title, ax, log=True)
 
 
-def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]],
-                  values: dict[str, dict[str, Any]], title: str, path: str | Path) -> None:
-    """Each run placed at the value of the parameter it changes, green if ok, red if unstable.
+def units_from_schema(schema: dict[str, Any]) -> dict[str, str]:
+    """Scene parameter -> its unit: the first ``[...]`` of its schema description, ``-`` for a bare number.
+
+    Parameters
+    ----------
+    schema : dict
+        The config schema (:func:`shearcell.config.load_schema`).
+    """
+    units = {}
+    for key, sub in schema["properties"]["scene"]["properties"].items():
+        found = re.search(r"\[([^\]]+)\]", str(sub.get("description", "")))
+        types = np.atleast_1d(sub.get("type", []))
+        if found:
+            units[key] = found.group(1)
+        elif {"number", "integer"} & set(types):  # counts and ratios: the schema states no unit for them
+            units[key] = "-"
+    return units
+
+
+def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]], values: dict[str, dict[str, Any]],
+                  title: str, axes: np.ndarray | None = None, units: dict[str, str] | None = None) -> np.ndarray:
+    """Each run placed at the value of the parameter it changes: ok (green, top row) or unstable (red X, bottom).
 
     Parameters
     ----------
@@ -108,24 +158,36 @@ def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]],
         run setting none is the reference and appears on every panel.
     values : dict
         Run name -> all its parameters (to place the reference runs).
+    axes : array of Axes, optional
+        One per changed parameter (sorted by name); default a new figure.
+    units : dict, optional
+        Parameter -> unit for the x labels (:func:`units_from_schema`).
+
+    Returns
+    -------
+    numpy.ndarray
+        The Axes, shape ``(n_parameters, 1)``.
     """
-    keys = sorted({k for over in overrides.values() for k in over})
+    keys = sorted({k for over in overrides.values() for k in over}) or ["(none)"]
     status = dict(zip(summary["run"], summary["status"]))
-    fig, axes = plt.subplots(len(keys) or 1, 1, figsize=(6, 1.1 + 0.9 * max(len(keys), 1)), squeeze=False)
-    for ax, key in zip(axes[:, 0], keys or ["(none)"]):
+    axes = _grid(axes, (len(keys), 1), (6, 1.4 + 1.1 * len(keys)))
+    for ax, key in zip(axes[:, 0], keys):
         points = [(over[key], run) for run, over in overrides.items() if key in over]
-        points += [(values[run][key], run) for run, over in overrides.items() if not over]
+        points += [(values[run][key], run) for run, over in overrides.items() if not over and key in values[run]]
         numbers = [v for v, _ in points if isinstance(v, (int, float))]
         for value, run in points:
             ok = status.get(run) == "ok"
-            ax.plot(value, 0, "o" if ok else "X", ms=9, color="C2" if ok else "C3")
-            ax.annotate(run, (value, 0), textcoords="offset points", xytext=(0, 8), ha="center", fontsize=7)
+            ax.plot(value, int(ok), "o" if ok else "X", ms=9, color="C2" if ok else "C3")
+            ax.annotate(run, (value, int(ok)), textcoords="offset points", xytext=(0, 8), ha="center", fontsize=7)
         if numbers and min(numbers) > 0 and max(numbers) / min(numbers) > 20:
             ax.set_xscale("log")
-        ax.set_yticks([])
-        ax.set_xlabel(key, fontsize=8)
-    fig.suptitle(title + "  (green: ok, red X: unstable)", fontsize=9)
-    _save(fig, path)
+        ax.set_yticks([0, 1], ["unstable", "ok"], fontsize=7)
+        ax.set_ylim(-0.6, 1.8)
+        ax.set_ylabel("outcome", fontsize=8)
+        unit = (units or {}).get(key)
+        ax.set_xlabel(f"{key} [{unit}]" if unit else key, fontsize=8)
+    axes[0, 0].figure.suptitle(title + "  (green: ok, red X: unstable)", fontsize=9)
+    return axes
 
 
 def _regime_guides(ax, x: pd.Series, y: pd.Series) -> None:
@@ -153,7 +215,7 @@ def lifted(atoms: pd.DataFrame) -> np.ndarray:
 
 
 def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame], inner: float, outer: float,
-            thickness: float, title: str, path: str | Path, lid: float | None = None) -> None:
+            thickness: float, title: str, axes: np.ndarray | None = None, lid: float | None = None) -> np.ndarray:
     """Particles of the first and last snapshot, coloured by their stress trace (thesis figs 4.8, 4.11, cover).
 
     The particle stress trace is ``-(M_xx + M_yy) / (pi r^2 h)`` [Pa] (compression
@@ -161,6 +223,11 @@ def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame],
     In the monolayer mode, particles lifted off the floor by more than
     :data:`LIFT_FRACTION` of their diameter (climbing a neighbour, thesis fig 4.11a) are outlined in red
     and counted.
+
+    Returns
+    -------
+    numpy.ndarray
+        The two Axes (first, last snapshot), shape ``(2,)``.
     """
     from matplotlib.collections import EllipseCollection
     from matplotlib.colors import LogNorm
@@ -172,7 +239,9 @@ def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame],
     positive = np.concatenate([t[t > 0] for t in traces])
     hi = np.percentile(positive, 99.5) if positive.size else 1.0
     norm = LogNorm(vmin=hi / 1e3, vmax=hi)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 5.2))
+    # constrained layout: the shared colour bar and the equal-aspect panels fit without cropping
+    axes = _grid(axes, (1, 2), (10, 5.2), layout="constrained")[0]
+    fig = axes[0].figure
     for ax, (t, df), trace in zip(axes, frames, traces):
         xy = df[["x", "y"]].to_numpy()
         d = 2 * df["radius"].to_numpy()
@@ -195,18 +264,24 @@ def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame],
         ax.set_ylim(-outer * 1.02, outer * 1.02)
         ax.set_aspect("equal")
         ax.set_title(label, fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.tick_params(labelsize=7)
     sm = plt.cm.ScalarMappable(norm=norm, cmap="inferno")
-    fig.colorbar(sm, ax=axes, shrink=0.8, label=r"particle stress trace $\sigma^p_T$ [Pa]")
+    fig.colorbar(sm, ax=list(axes), shrink=0.8, label=r"particle stress trace $\sigma^p_T$ [Pa]")
     fig.suptitle(title, fontsize=9)
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    plt.close(fig)
+    return axes
 
 
-def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | Path) -> None:
-    """System shear stress against shear rate, both definitions, slope fits per solid fraction (fig 4.14)."""
-    fig, axes = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
+def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.ndarray | None = None) -> np.ndarray:
+    """System shear stress against shear rate, both definitions, slope fits per solid fraction (fig 4.14).
+
+    Returns
+    -------
+    numpy.ndarray
+        The two Axes (Tardos rate, local rate), shape ``(2,)``.
+    """
+    axes = _grid(axes, (1, 2), (9, 4), sharey=True)[0]
     slopes = {(f["solid_fraction"], f["shear_rate"]): f for f in fits["slopes"] if f.get("range", "all") == "all"}
     for ax, rate, label in ((axes[0], "tardos", r"$\Omega R/H$ (eq 2.16)"),
                             (axes[1], "local", "local, eq 2.15 (area mean)")):
@@ -224,16 +299,16 @@ def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(f"shear rate {label} [1/s]")
+        ax.set_ylabel(r"system mean shear stress $\sigma_D$ [Pa]")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    axes[0].set_ylabel(r"system mean shear stress $\sigma_D$ [Pa]")
-    fig.suptitle(title + " (n = log-log slope, 95 % interval)", fontsize=9)
-    _save(fig, path)
+    axes[0].figure.suptitle(title + " (n = log-log slope, 95 % interval)", fontsize=9)
+    return axes
 
 
-def mu_of_i(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | Path) -> None:
+def mu_of_i(curves: pd.DataFrame, fits: dict[str, Any], title: str, ax: Axes | None = None) -> Axes:
     """Effective friction tau/P against the inertial number, with the mu(I) fit where there is one."""
-    fig, ax = plt.subplots(figsize=(6, 4))
+    ax = _axes(ax, (6, 4))
     for k, (alpha, part) in enumerate(curves.groupby("solid_fraction")):
         ax.plot(part["inertial_number_tardos"], part["mu_eff"], "o", color=f"C{k}", label=f"alpha={alpha:g}")
     fit = fits.get("mu_of_I")
@@ -243,85 +318,122 @@ def mu_of_i(curves: pd.DataFrame, fits: dict[str, Any], title: str, path: str | 
         ax.plot(i_num, fit["mu_s"] + (fit["mu_2"] - fit["mu_s"]) / (fit["I_0"] / i_num + 1), "k-", lw=1,
                 label=f"mu_s={fit['mu_s']:.3f}, mu_2={fit['mu_2']:.3f}, I_0={fit['I_0']:.3g}")
     ax.set_xscale("log")
-    ax.set_xlabel(r"inertial number $I = \dot\gamma d \sqrt{\rho/P}$ ($\dot\gamma = \Omega R/H$)")
+    ax.set_xlabel(r"inertial number $I = \dot\gamma d \sqrt{\rho/P}$ ($\dot\gamma = \Omega R/H$) [-]")
     ax.set_ylabel(r"$\mu_{eff} = \sigma_D / P$ [-]")
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    _save(fig, path)
+    return ax
 
 
 #: Highest relative error the Pareto panels show; larger ones are named at the top edge.
 CAP = 0.6
 
+#: Marker of each cost basis in the Pareto panels (colour C0, C1, C2 in this order).
+COST_MARKERS = {"measured": "o", "until": "s", "shared": "^"}
 
-def tradeoff(table: pd.DataFrame, title: str, path: str | Path) -> None:
+
+def _number_labels(ax: Axes, x: np.ndarray, y: np.ndarray, numbers: np.ndarray) -> None:
+    """Each point's setting number next to it; points that would print on top of each other share one label.
+
+    Points closer than 4 % of the axes (in its own, possibly log, coordinates)
+    are one group, labelled "3,5,8" once, so a cluster of settings near the
+    reference stays legible.
+    """
+    ax.get_xlim(), ax.get_ylim()  # settle any pending autoscaling before reading the transforms
+    to_axes = ax.transAxes.inverted()
+    pos = to_axes.transform(ax.transData.transform(np.column_stack([x, y])))
+    left = list(np.argsort(pos[:, 0]))
+    while left:
+        i = left.pop(0)
+        near = [j for j in left if np.hypot(*(pos[j] - pos[i])) < 0.04]
+        left = [j for j in left if j not in near]
+        ax.annotate(",".join(str(numbers[k]) for k in [i, *near]), (x[i], y[i]), fontsize=7,
+                    textcoords="offset points", xytext=(4, 3))
+
+
+def _pareto_panel(ax: Axes, ok: pd.DataFrame, measure: Any, numbers: np.ndarray) -> None:
+    """One measure's error against the speed-up; filled: resolved, open: inside the noise."""
+    from .tradeoff import pareto_front  # lazily: the other figures need no run reading
+
+    x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[measure.value].to_numpy()), ok[measure.noise].to_numpy()
+    resolved = (ok[measure.resolved].astype(bool).to_numpy() if measure.resolved in ok
+                else np.ones(len(ok), dtype=bool))
+    for i, (basis, marker) in enumerate(COST_MARKERS.items()):
+        m = (ok["cost_basis"] == basis).to_numpy()
+        label = f"cost {basis}"  # once per basis, on whichever of its two series is drawn first
+        for sel, face in ((m & resolved, f"C{i}"), (m & ~resolved, "none")):
+            if sel.any():
+                ax.errorbar(x[sel], y[sel], yerr=e[sel], fmt=marker, ms=5, capsize=2, color=f"C{i}", mfc=face,
+                            label=label)
+                label = None
+    front = pareto_front(1 / x, y)
+    order = np.argsort(x[front])
+    ax.plot(x[front][order], y[front][order], "-", color="C3", lw=1, alpha=0.6, label="Pareto front")
+    ax.axhline(0.05, color="0.5", ls=":", lw=1)
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))  # 2, not 2 x 10^0
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    # an outlier (a changed cell) must not flatten the rest: cap the axis, name what lies above
+    top = min(float(np.nanmax(y + np.nan_to_num(e))) * 1.1, CAP)
+    ax.set_ylim(min(0.0, float(np.nanmin(y - np.nan_to_num(e)))) - 0.02, top)
+    above = y > top
+    _number_labels(ax, x[~above], y[~above], numbers[~above])
+    if above.any():  # marked at the edge, numbered and valued in one note
+        ax.plot(x[above], np.full(above.sum(), top), "^", color="C3", ms=6, clip_on=False)
+        names = ", ".join(f"{n}: {yi:.3g}" for n, yi in zip(numbers[above], y[above]))
+        ax.text(0.02, 0.97, textwrap.fill(f"above the axis: {names}", 60), transform=ax.transAxes,
+                fontsize=6, color="C3", va="top", bbox={"fc": "white", "ec": "none", "alpha": 0.8})
+    ax.set_xlabel("speed-up over the reference (atom-steps) [-]")
+    ax.set_ylabel(measure.label)
+    ax.grid(alpha=0.3, which="both")
+
+
+def tradeoff(table: pd.DataFrame, title: str, axes: np.ndarray | None = None) -> np.ndarray:
     """Error against speed-up per setting (Pareto plot), error bars = the noise of each error.
 
-    Six panels, every error of the trade-off table: the L2 errors of the
-    sigma_D/sigma_T and u_theta/(Omega R) profiles, the relative errors of
-    sigma_T raw and stiffness-scaled, of the inner-ring torque (from ``ring_torque.dat``
-    where the runs wrote it) and of the torque carried across
-    the gap, against the speed-up in atom-steps. The settings on the Pareto
-    front (none faster and more accurate) are joined.
-    """
-    from .tradeoff import MEASURES, pareto_front
+    One panel per measure of the trade-off table
+    (:data:`shearcell.tradeoff.MEASURES`: the L2 errors of the sigma_D/sigma_T
+    and u_theta/(Omega R) profiles, the relative errors of sigma_T raw and
+    stiffness-scaled, of the inner-ring torque and of the torque carried
+    across the gap) against the speed-up in atom-steps. The settings on the
+    Pareto front (none faster and more accurate) are joined. Points carry
+    their setting's number; the key beside the panels maps numbers to
+    settings and what they change.
 
-    ok = table[table["status"] == "ok"]
+    Returns
+    -------
+    numpy.ndarray
+        The Axes, shape ``(2, 3)``, in the order of the measures.
+    """
+    from .tradeoff import MEASURES
+
+    ok = table[table["status"] == "ok"].reset_index(drop=True)
+    numbers = np.arange(1, len(ok) + 1)
     ring = ("ring_torque.dat" if "torque_from" in ok and (ok["torque_from"] == "ring_torque.dat").all()
             else "snapshots")
-    panels = (("l2_profile", "l2_profile_noise", r"L2 error of $\sigma_D/\sigma_T$ profile"),
-              ("l2_velocity", "l2_velocity_noise", r"L2 error of $u_\theta/\Omega R$ profile"),
-              ("sigma_T_rel", "sigma_T_rel_err", r"|error| of $\sigma_T$"),
-              ("sigma_T_scaled_rel", "sigma_T_scaled_rel_err", r"|error| of $\sigma_T / E$ (stiffness-scaled)"),
-              ("torque_rel", "torque_rel_err", f"|error| of the inner-ring torque ({ring})"),
-              ("torque_gap_rel", "torque_gap_rel_err", "|error| of the torque across the gap"))
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8))
-    for ax, (col, noise, label) in zip(axes.flat, panels):
-        x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[col].to_numpy()), ok[noise].to_numpy()
-        resolved_col = next(m.resolved for m in MEASURES if m.value == col)
-        resolved = (ok[resolved_col].astype(bool).to_numpy() if resolved_col in ok
-                    else np.ones(len(ok), dtype=bool))
-        for i, (basis, marker) in enumerate((("measured", "o"), ("until", "s"), ("shared", "^"))):
-            m = (ok["cost_basis"] == basis).to_numpy()
-            if not m.any():
-                continue
-            # filled: the difference from the reference is resolved; open: inside the noise
-            label = f"cost {basis}"
-            for sel, face in ((m & resolved, f"C{i}"), (m & ~resolved, "none")):
-                if sel.any():
-                    ax.errorbar(x[sel], y[sel], yerr=e[sel], fmt=marker, ms=5, capsize=2, color=f"C{i}",
-                                mfc=face, label=label)
-                    label = None
-        front = pareto_front(1 / x, y)
-        order = np.argsort(x[front])
-        ax.plot(x[front][order], y[front][order], "-", color="C3", lw=1, alpha=0.6, label="Pareto front")
-        ax.axhline(0.05, color="0.5", ls=":", lw=1)
-        ax.set_xscale("log")
-        # an outlier (a changed cell) must not flatten the rest: cap the axis, name what lies above
-        top = min(float(np.nanmax(y + np.nan_to_num(e))) * 1.1, CAP)
-        ax.set_ylim(min(0.0, float(np.nanmin(y - np.nan_to_num(e)))) - 0.02, top)
-        above = y > top
-        for xi, yi, run in zip(x[~above], y[~above], ok["run"][~above]):
-            ax.annotate(run, (xi, yi), fontsize=6, textcoords="offset points", xytext=(3, 3))
-        if above.any():  # marked at the edge, named and valued in one note
-            ax.plot(x[above], np.full(above.sum(), top), "^", color="C3", ms=6, clip_on=False)
-            names = ", ".join(f"{run} {yi:.3g}" for run, yi in zip(ok["run"][above], y[above]))
-            ax.text(0.02, 0.97, textwrap.fill(f"above the axis: {names}", 70), transform=ax.transAxes,
-                    fontsize=6, color="C3", va="top", bbox={"fc": "white", "ec": "none", "alpha": 0.8})
-        ax.set_xlabel("speed-up over the reference (atom-steps) [-]")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3, which="both")
+    axes = _grid(axes, (2, 3), (17, 8), layout="constrained")
+    for ax, measure in zip(axes.flat, MEASURES):
+        _pareto_panel(ax, ok, measure, numbers)
+        ax.set_title(measure.title.format(torque_from=ring), fontsize=9)
     axes.flat[0].legend(fontsize=7)
+    fig = axes.flat[0].figure
+    changed = ok["changed"] if "changed" in ok else pd.Series("", index=ok.index)
+    key = [f"{n}  {run}: {what}" for n, run, what in zip(numbers, ok["run"], changed)]
+    handles = [plt.Line2D([], [], linestyle="none") for _ in key]
+    outside = fig.get_layout_engine() is not None  # 'outside' needs a layout engine to make room
+    fig.legend(handles, key, loc="outside right upper" if outside else "center right", fontsize=7,
+               title="settings", title_fontsize=8, handlelength=0, handletextpad=0, frameon=False)
     n = sorted(set(ok["n_replicas"])) if "n_replicas" in ok else [1]
     reps = (f"{n[0]} replica{'s' if n[0] > 1 else ''} per setting" if len(n) == 1
             else f"{n[0]}-{n[-1]} replicas per setting")
     fig.suptitle(title + f"\n({reps}; error bars: noise of each error; filled: resolved, open: inside the noise;"
                  " dotted: 5 %)", fontsize=9)
-    _save(fig, path)
+    return axes
 
 
-def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str, path: str | Path) -> None:
+def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str,
+                      axes: np.ndarray | None = None) -> np.ndarray:
     """Where each setting's profiles differ from the reference's: means on top, differences below.
 
     Two columns, sigma_D/sigma_T and u_theta/(Omega R) (log scale) against
@@ -336,10 +448,17 @@ def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str, path: 
         ``tradeoff_profiles.csv`` (:func:`shearcell.tradeoff.tradeoff_profiles`).
     reference : str
         The reference setting's name.
+    axes : array of Axes, optional
+        Shape ``(2, 2)``; default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray
+        The Axes, shape ``(2, 2)``: rows means and differences, columns the two profiles.
     """
     # (column, label, log scale on top: the velocity falls by orders of magnitude across the gap)
     panels = (("deviatoric_fraction", r"$\sigma_D/\sigma_T$", False), ("u_theta_norm", r"$u_\theta/\Omega R$", True))
-    fig, axes = plt.subplots(2, 2, figsize=(12, 8), sharex=True)
+    axes = _grid(axes, (2, 2), (12, 8), sharex=True)
     settings = list(dict.fromkeys(profiles["setting"]))
     colours = plt.get_cmap("tab20")
     for j, (col, label, log) in enumerate(panels):
@@ -361,12 +480,14 @@ def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str, path: 
             bottom.errorbar(x, part["d_" + col], yerr=part["d_" + col + "_err"], fmt="-o", color=colour, ms=3,
                             lw=1, capsize=2)
         bottom.axhline(0.0, color="k", lw=1)
-        top.set_ylabel(label)
-        bottom.set_ylabel(f"{label} − reference")
-        bottom.set_xlabel("distance from inner ring x / d [-]")
+        top.set_ylabel(f"{label} [-]")
+        bottom.set_ylabel(f"{label} − reference [-]")
         for ax in (top, bottom):
+            ax.set_xlabel(X_OVER_D)
+            ax.xaxis.set_tick_params(labelbottom=True)  # shared x: the top row keeps its own tick labels
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7, ncol=2)
     axes[1, 0].legend(fontsize=7, loc="best")
-    fig.suptitle(title + "\n(error bars: replica scatter / √n, or the noise of each difference)", fontsize=9)
-    _save(fig, path)
+    axes[0, 0].figure.suptitle(title + "\n(error bars: replica scatter / √n, or the noise of each difference)",
+                               fontsize=9)
+    return axes

@@ -1,0 +1,203 @@
+"""Figures read back: every panel's axis labels (with units), titles and the number of series drawn."""
+
+import re
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.container import ErrorbarContainer
+
+from shearcell import plots
+from shearcell.tradeoff import MEASURES
+
+UNIT = re.compile(r"\[[^\]]+\]")
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt.close("all")
+
+
+def _labelled(ax, x_unit=True, y_unit=True):
+    """Both axis labels present, each with a unit in brackets where the quantity has one."""
+    for label, unit in ((ax.get_xlabel(), x_unit), (ax.get_ylabel(), y_unit)):
+        assert label.strip(), "empty axis label"
+        assert not unit or UNIT.search(label), f"no unit in {label!r}"
+
+
+def _errorbars(ax):
+    return [c for c in ax.containers if isinstance(c, ErrorbarContainer)]
+
+
+def _bins(runs=("a", "b", "c"), n=5):
+    x = np.linspace(0.5, 9.5, n)
+    return pd.concat([pd.DataFrame({"run": r, "x_over_d": x, "deviatoric_fraction": 0.2 + 0.01 * k + 0 * x,
+                                    "deviatoric_fraction_err": 0.01, "u_theta_norm": np.exp(-x / (k + 2)),
+                                    "u_theta_norm_err": 0.001, "torque_profile": 1.0 + 0 * x})
+                      for k, r in enumerate(runs)], ignore_index=True)
+
+
+def test_profile_velocity_and_torque_one_series_per_run(tmp_path):
+    table = _bins()
+    ax = plots.profile(table, "deviatoric_fraction", r"$\sigma_D/\sigma_T$ [-]", "study: deviatoric fraction")
+    _labelled(ax)
+    assert ax.get_title() == "study: deviatoric fraction"
+    assert len(_errorbars(ax)) == 3 and [t.get_text() for t in ax.get_legend().get_texts()] == ["a", "b", "c"]
+    for fig_kind in (plots.velocity, plots.torque):
+        ax = fig_kind(table, "t")
+        _labelled(ax)
+        assert ax.get_yscale() == "log" and len(_errorbars(ax)) == 3
+    # drawn into a given Axes, saved separately
+    fig, given = plt.subplots()
+    assert plots.profile(table, "deviatoric_fraction", "f [-]", "t", ax=given) is given
+    plots.save(given, tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 0 and not plt.fignum_exists(fig.number)
+
+
+def _timeseries():
+    t = np.linspace(0, 1, 50)
+    ts = pd.DataFrame({"time": t, "sigma_D": 10 + np.sin(9 * t), "sigma_D_ma": 10.0, "spike": 0})
+    ts.loc[20, "spike"] = 1
+    return ts
+
+
+def test_time_development_lines_cut_and_spikes():
+    ax = plots.time_development(_timeseries(), {"status": "ok", "steady_state_start": 0.2, "cut": 0.3}, "run: t")
+    _labelled(ax)
+    assert ax.get_title() == "run: t"
+    assert len(ax.lines) == 5  # snapshots, moving average, steady start, cut, spikes
+    unstable = plots.time_development(_timeseries(), {"status": "unstable", "reason": "lost atoms"}, "run: t")
+    assert len(unstable.lines) == 3 and "lost atoms" in unstable.texts[0].get_text()
+
+
+def test_stability_map_panel_per_parameter_with_units():
+    summary = pd.DataFrame({"run": ["ref", "soft", "stiff", "fast"], "status": ["ok", "ok", "unstable", "ok"]})
+    overrides = {"ref": {}, "soft": {"youngs_modulus": 6e6}, "stiff": {"youngs_modulus": 6e10},
+                 "fast": {"omega": 20.0}}
+    values = {"ref": {"youngs_modulus": 6e8, "omega": 5.0}}
+    units = plots.units_from_schema({"properties": {"scene": {"properties": {
+        "youngs_modulus": {"type": "number", "description": "Young's modulus E [Pa]."},
+        "omega": {"type": "number", "description": "Angular velocity Omega [rad/s]."},
+        "n_res": {"type": "number", "description": "steps per collision"},
+        "packing": {"type": "string", "description": "lattice or random"}}}}})
+    assert units == {"youngs_modulus": "Pa", "omega": "rad/s", "n_res": "-"}
+    axes = plots.stability_map(summary, overrides, values, "stability", units=units)
+    assert axes.shape == (2, 1)
+    omega, modulus = axes[:, 0]
+    assert omega.get_xlabel() == "omega [rad/s]" and modulus.get_xlabel() == "youngs_modulus [Pa]"
+    for ax in axes[:, 0]:
+        _labelled(ax, y_unit=False)  # the y axis is the outcome: ok or unstable
+    assert len(modulus.lines) == 3 and len(omega.lines) == 2  # the reference run appears on every panel
+    assert [p.get_ydata()[0] for p in modulus.lines] == [1, 0, 1]  # soft ok, stiff unstable, ref ok
+    assert modulus.get_xscale() == "log"
+    assert axes[0, 0].figure.get_suptitle().startswith("stability")
+
+
+def _snapshot(n, seed):
+    rng = np.random.default_rng(seed)
+    r = rng.uniform(0.01, 0.03, n)
+    ang = rng.uniform(0, 2 * np.pi, n)
+    return pd.DataFrame({"x": 0.1 * np.cos(ang) * r * 10, "y": 0.1 * np.sin(ang) * r * 10, "radius": 0.002,
+                         "mxx": -rng.uniform(0, 1e-3, n), "myy": -rng.uniform(0, 1e-3, n)})
+
+
+def test_packing_two_panels_of_particles_in_metres():
+    axes = plots.packing((0.0, _snapshot(30, 1)), (1.0, _snapshot(30, 2)), 0.05, 0.11, 0.004, "run: packing")
+    assert axes.shape == (2,)
+    for ax, t in zip(axes, ("t = 0 s", "t = 1 s")):
+        _labelled(ax)
+        assert ax.get_xlabel() == "x [m]" and ax.get_title().startswith(t)
+        assert len(ax.collections) == 2 and len(ax.patches) == 2  # grey and coloured particles; the two rings
+    colourbar = axes[0].figure.axes[-1]
+    assert "[Pa]" in colourbar.get_ylabel()
+
+
+def _curves():
+    omega = np.array([1.0, 3.0, 10.0, 30.0])
+    rows = [pd.DataFrame({"solid_fraction": alpha, "omega": omega, "shear_rate_tardos": omega * 0.7,
+                          "shear_rate_local": omega * 0.5, "tau": 10 * alpha * omega**1.5,
+                          "inertial_number_tardos": 1e-3 * omega * alpha, "mu_eff": 0.3 + 0.01 * omega})
+            for alpha in (0.78, 0.82)]
+    return pd.concat(rows, ignore_index=True)
+
+
+def test_shear_rate_and_mu_of_i():
+    from shearcell import curves
+
+    table = _curves()
+    fits = curves.fits(table)
+    axes = plots.shear_rate(table, fits, "study: shear")
+    assert axes.shape == (2,)
+    for ax in axes:
+        _labelled(ax)
+        # per solid fraction: the points and the fitted line; then three regime guides
+        assert len(ax.lines) == 2 * 2 + 3
+        assert len(ax.get_legend().get_texts()) == 2
+    ax = plots.mu_of_i(table, fits, "study: mu(I)")
+    _labelled(ax)
+    assert ax.get_title() == "study: mu(I)"
+    assert len(ax.lines) == 2 + (fits["mu_of_I"] is not None)
+
+
+def _tradeoff_table():
+    """Five ok settings (three cost bases) and one unstable one, each measure's columns filled."""
+    rng = np.random.default_rng(3)
+    runs = ["ref", "coarse", "soft", "every2", "half", "bad"]
+    table = pd.DataFrame({"run": runs, "changed": ["(study scene)", "n_res=12", "youngs_modulus=6e+06",
+                                                   "snapshot_stride=2", "average_until=0.1", "time_step=1"],
+                          "n_replicas": 3, "status": ["ok"] * 5 + ["unstable"],
+                          "cost_basis": ["measured", "measured", "measured", "shared", "until", np.nan],
+                          "speedup_steps": [1.0, 2.0, 6.3, 1.0, 2.0, np.nan], "torque_from": "ring_torque.dat"})
+    for m in MEASURES:
+        table[m.value] = np.r_[0.0, rng.uniform(0.01, 0.2, 4), np.nan]
+        table[m.noise] = 0.02
+        table[m.resolved] = [False, True, True, False, False, False]
+    table.loc[2, "torque_gap_rel"] = 3.0  # far above the capped axis: noted, not plotted at its value
+    return table
+
+
+def test_pareto_plot_labels_every_panel_and_numbers_the_settings():
+    axes = plots.tradeoff(_tradeoff_table(), "study: speed against accuracy")
+    assert axes.shape == (2, 3)
+    for ax, m in zip(axes.flat, MEASURES):
+        _labelled(ax)
+        assert ax.get_ylabel() == m.label and "error" in ax.get_ylabel()  # not the legend's label
+        assert ax.get_title() == m.title.format(torque_from="ring_torque.dat")
+        # measured: resolved (coarse, soft) and not (ref); shared and until: one series each
+        assert len(_errorbars(ax)) == 4
+        numbers = {n for t in ax.texts for n in t.get_text().split(",") if n.isdigit()}
+        capped = m.key == "torque_gap"
+        assert numbers == ({"1", "2", "4", "5"} if capped else {"1", "2", "3", "4", "5"})
+    assert "3: 3" in axes.flat[5].texts[-1].get_text()  # the capped one, numbered and valued
+    key = [t.get_text() for t in axes.flat[0].figure.legends[0].get_texts()]
+    assert key == ["1  ref: (study scene)", "2  coarse: n_res=12", "3  soft: youngs_modulus=6e+06",
+                   "4  every2: snapshot_stride=2", "5  half: average_until=0.1"]
+
+
+def test_pareto_numbers_of_coincident_points_share_one_label():
+    table = _tradeoff_table()
+    table.loc[[3, 4], "speedup_steps"] = 1.0
+    for m in MEASURES:
+        table.loc[[0, 3, 4], m.value] = 0.0  # three settings on one spot: one label "1,4,5", not three on top
+    ax = plots.tradeoff(table, "t")[0, 0]
+    labels = [t.get_text() for t in ax.texts]
+    assert sorted(labels) == sorted(["1,4,5", "2", "3"])
+
+
+def test_tradeoff_profiles_means_and_differences():
+    x = np.linspace(0.5, 9.5, 5)
+    frames = [pd.DataFrame({"setting": s, "bin": range(5), "x_over_d": x, "deviatoric_fraction": 0.2 + k * 0.01,
+                            "deviatoric_fraction_err": 0.01, "d_deviatoric_fraction": k * 0.01,
+                            "d_deviatoric_fraction_err": 0.01, "u_theta_norm": np.exp(-x) * (1 + k / 10),
+                            "u_theta_norm_err": 1e-3, "d_u_theta_norm": k * 1e-3, "d_u_theta_norm_err": 1e-3})
+              for k, s in enumerate(("ref", "coarse", "soft"))]
+    axes = plots.tradeoff_profiles(pd.concat(frames, ignore_index=True), "ref", "study: profiles")
+    assert axes.shape == (2, 2)
+    for ax in axes.flat:
+        _labelled(ax)
+    assert all(len(_errorbars(ax)) == 3 for ax in axes[0])  # every setting's mean, the reference's included
+    assert all(len(_errorbars(ax)) == 2 and len(ax.collections) >= 1 for ax in axes[1])  # differences, band
+    assert "reference" in axes[1, 0].get_ylabel() and axes[0, 1].get_yscale() == "log"
+    assert axes[0, 0].figure.get_suptitle().startswith("study: profiles")
