@@ -1,5 +1,5 @@
 # shearcell default study: the thesis's solid-fraction study (figs 4.4-4.5).
-# Every key is described in workflow/schemas/config.schema.yaml and in the README.
+# Every key is described in docs/configuration.md (generated from workflow/schemas/config.schema.yaml).
 engine: lammps
 results: results
 

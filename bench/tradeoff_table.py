@@ -1,4 +1,4 @@
-"""The trade-off table of docs/tradeoff.md, from a finished trade-off study.
+"""The trade-off table of docs/tradeoff-results.md, from a finished trade-off study.
 
 Usage::
 
@@ -19,7 +19,7 @@ import pandas as pd
 
 from shearcell.tradeoff import MEASURE_BY_KEY, SIGNIFICANCE, Measure
 
-#: (measure, header, signed, decimals): the measures docs/tradeoff.md shows (its columns from the registry)
+#: (measure, header, signed, decimals): the measures docs/tradeoff-results.md shows (its columns from the registry)
 COLUMNS = ((MEASURE_BY_KEY["profile"], "L2 of σ_D/σ_T profile", False, 0),
            (MEASURE_BY_KEY["velocity"], "L2 of u_θ/ΩR", False, 1),
            (MEASURE_BY_KEY["sigma_T"], "σ_T", True, 0),

@@ -1,5 +1,5 @@
 # Does a longer run average the sigma_D/sigma_T profile shape, or only more seeds?
-# (issue 6; docs/tradeoff.md, "How the noise falls with the averaging time").
+# (issue 6; docs/tradeoff-results.md, "How the noise falls with the averaging time").
 #   snakemake --cores 2 --configfile studies/averaging_time.yaml
 # -> results/averaging_time{,_stiff}/summary.csv and each run's bins.csv, and
 #    results/long_{stiffness,resolution}/ (trade-off tables and figures, below)
@@ -13,7 +13,7 @@
 # E/100 for 60 s 0.41 core-hours, 20 min 34 s; E for 40 s 1.23 core-hours,
 # 44 min 43 s (beside a CI run for part of it).
 # long_stiffness, long_resolution, long_sampling (the shape at 5 %,
-# docs/tradeoff.md, "Long runs"): build them alone with their targets,
+# docs/tradeoff-results.md, "Long runs"): build them alone with their targets,
 #   snakemake --cores 2 --configfile studies/averaging_time.yaml \
 #       results/long_{stiffness,resolution,sampling}/tradeoff_profiles.png
 # 17 Dec 2026, same machine, from a fresh clone: 2.74 core-hours for 42

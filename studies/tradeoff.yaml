@@ -1,7 +1,7 @@
 # Speed against accuracy (issue 6): the costly knobs varied one at a time and in
 # the combinations users pick, each run against the finest setting (ref).
 #   snakemake --cores 2 --configfile studies/tradeoff.yaml
-# -> results/tradeoff/{tradeoff.csv, pareto.png, tradeoff_profiles.csv/.png}; numbers and advice in docs/tradeoff.md.
+# -> results/tradeoff/{tradeoff.csv, pareto.png, tradeoff_profiles.csv/.png}; numbers in docs/tradeoff-results.md, advice in docs/tradeoff.md.
 # The standard cell at alpha = 0.77, 10 s per run, ten seeds per setting (their
 # scatter is the error bar), every run averaged over the same window, 5-10 s:
 # sigma_T relaxes slowly over the first seconds and an automatic (MSER) cut that

@@ -291,7 +291,7 @@ def test_an_atom_straying_into_a_ring_band_stops_the_run_as_unstable(tmp_path):
 
     meta = _run_edited(scene, tmp_path / "run", alarm_beyond_band)
     assert meta["status"] == "unstable"
-    assert "ring band" in meta["reason"] and f"step {engines.get("lammps").band_every(scene)} " in meta["reason"]
+    assert "ring band" in meta["reason"] and f"step {engines.get('lammps').band_every(scene)} " in meta["reason"]
 
 
 def test_a_dump_with_both_ring_force_forms_counts_each_ring_contact_once(tmp_path):

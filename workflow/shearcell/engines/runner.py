@@ -144,6 +144,46 @@ def _failed(seg: _Segment) -> bool:
     return seg.rc != 0 or any(e.startswith("ERROR") for e in seg.errors)
 
 
+def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | Path, n_steps: int, label: str,
+                        mpi: str, tasks: int, resume_deck: str | None) -> tuple[_Segment, list[str], int]:
+    """Run from the newest usable restart file (or from the start) until a segment ends; its step 0 or restart."""
+    adapter = get(engine)
+    attempts: list[tuple[int, Path] | None] = list(resume.candidates(run_dir, deck)) if resume_deck else []
+    if not resume_deck:
+        resume.clear(run_dir)
+    attempts.append(None)  # finally: from the start
+    for attempt in attempts:
+        if attempt is None:
+            start = 0
+            resume.prepare_resume(run_dir, 0)
+            cmd = command(engine, deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part0")
+        else:
+            start, restart_file = attempt
+            resume.prepare_resume(run_dir, start)
+            cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part{start}",
+                          variables={"restart_file": restart_file.name})
+        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line)
+        if not _failed(seg) or adapter.numerical_reason(seg.errors):
+            return seg, cmd, start
+        if attempt is not None and not seg.started:
+            with open(log_path, "a") as log:
+                log.write(f"shearcell: cannot resume from {attempt[1].name}; trying an older restart\n")
+            attempt[1].unlink()
+            continue
+        detail = "; ".join(seg.errors) if seg.errors else f"exit status {seg.rc}, no ERROR line (see {log_path})"
+        raise EngineError(f"{engine} run in {run_dir} failed: {detail}")
+    raise AssertionError("unreachable: the last attempt starts from step 0 and returns or raises")
+
+
+def _unstable_reason(adapter: Engine, seg: _Segment, run_dir: Path) -> str | None:
+    """Why a finished run is numerically unstable (its error line, or a non-finite thermo line), or None."""
+    reason = adapter.numerical_reason(seg.errors) if _failed(seg) else None
+    log_file = run_dir / layout.ENGINE_LOG
+    if reason is None and log_file.exists():
+        reason = stability.thermo_reason(log_file.read_text())
+    return reason
+
+
 def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_steps: int,
         n_atoms: int, label: str = "", mpi: str = "", tasks: int = 1,
         meta_path: str | Path | None = None, resume_deck: str | None = None) -> dict[str, Any]:
@@ -167,38 +207,11 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         any other reason; the message carries the engine's error line.
     """
     run_dir = Path(run_dir)
-    adapter = get(engine)
-    attempts: list[tuple[int, Path] | None] = list(resume.candidates(run_dir, deck)) if resume_deck else []
-    if not resume_deck:
-        resume.clear(run_dir)
-    attempts.append(None)  # finally: from the start
     t0 = _time.time()
-    for attempt in attempts:
-        if attempt is None:
-            start = 0
-            resume.prepare_resume(run_dir, 0)
-            cmd = command(engine, deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part0")
-        else:
-            start, restart_file = attempt
-            resume.prepare_resume(run_dir, start)
-            cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part{start}",
-                          variables={"restart_file": restart_file.name})
-        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line)
-        if not _failed(seg) or adapter.numerical_reason(seg.errors):
-            break
-        if attempt is not None and not seg.started:
-            with open(log_path, "a") as log:
-                log.write(f"shearcell: cannot resume from {attempt[1].name}; trying an older restart\n")
-            attempt[1].unlink()
-            continue
-        detail = "; ".join(seg.errors) if seg.errors else f"exit status {seg.rc}, no ERROR line (see {log_path})"
-        raise EngineError(f"{engine} run in {run_dir} failed: {detail}")
+    seg, cmd, start = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks, resume_deck)
     wall = _time.time() - t0
     resume.finish(run_dir)
-    reason = adapter.numerical_reason(seg.errors) if _failed(seg) else None
-    log_file = run_dir / layout.ENGINE_LOG
-    if reason is None and log_file.exists():
-        reason = stability.thermo_reason(log_file.read_text())
+    reason = _unstable_reason(get(engine), seg, run_dir)
     if reason is not None:
         # numerical trouble is a result, not a failure: the run is marked and
         # left out of averages, and the rest of the study goes on
