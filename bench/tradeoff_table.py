@@ -17,7 +17,7 @@ import sys
 
 import pandas as pd
 
-from shearcell.tradeoff import MEASURE_BY_KEY, SIGNIFICANCE, Measure
+from shearcell.study.tradeoff import MEASURE_BY_KEY, SIGNIFICANCE, Measure
 
 #: (measure, header, signed, decimals): the measures docs/tradeoff-results.md shows (its columns from the registry)
 COLUMNS = ((MEASURE_BY_KEY["profile"], "L2 of σ_D/σ_T profile", False, 0),

@@ -2,7 +2,8 @@
 
 import pandas as pd
 
-from shearcell import atomic, curves
+from shearcell import atomic
+from shearcell.study import curves
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)

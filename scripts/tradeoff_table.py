@@ -3,7 +3,7 @@ and tradeoff_profiles.csv (each setting's profiles and their differences from th
 
 from shearcell import atomic
 from shearcell.smk import logged
-from shearcell.tradeoff import StudyRuns, tradeoff_profiles, tradeoff_table
+from shearcell.study.tradeoff import StudyRuns, tradeoff_profiles, tradeoff_table
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "tradeoff_table") as log:

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 from numpy.testing import assert_allclose
 
-from shearcell import curves
+from shearcell.study import curves
 
 
 def test_t_quantiles_match_tables():

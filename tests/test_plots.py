@@ -9,7 +9,7 @@ import pytest
 from matplotlib.container import ErrorbarContainer
 
 from shearcell import plots
-from shearcell.tradeoff import MEASURES
+from shearcell.study.tradeoff import MEASURES
 
 UNIT = re.compile(r"\[[^\]]+\]")
 
@@ -124,7 +124,7 @@ def _curves():
 
 
 def test_shear_rate_and_mu_of_i():
-    from shearcell import curves
+    from shearcell.study import curves
 
     table = _curves()
     fits = curves.fits(table)

@@ -9,7 +9,7 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from shearcell.tradeoff import (MEASURES, Setting, StudyRuns, _changed, difference_pvalues, paired_difference,
+from shearcell.study.tradeoff import (MEASURES, Setting, StudyRuns, _changed, difference_pvalues, paired_difference,
                                 paired_l2, paired_ratio, pareto_front, profile_l2, ratio_error, tradeoff_table)
 
 from conftest import ROOT

@@ -174,7 +174,7 @@ STUDY_FOLDER = (
      "with `shear_rate_curve`: stress against shear rate, slope fits, μ(I) ([curves.md](curves.md))"),
     ("tradeoff.csv, pareto.png, tradeoff_profiles.csv, tradeoff_profiles.png",
      "with `tradeoff_reference`: cost and errors of every setting against the reference "
-     "(columns in `shearcell.tradeoff`; [tradeoff.md](tradeoff.md))"),
+     "(columns in `shearcell.study.tradeoff`; [tradeoff.md](tradeoff.md))"),
     ("stability.png", "with `stability_map`: parameter space coloured ok / unstable ([stability.md](stability.md))"),
 )
 RUN_FOLDER = (

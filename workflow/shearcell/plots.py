@@ -354,7 +354,7 @@ def _number_labels(ax: Axes, x: np.ndarray, y: np.ndarray, numbers: np.ndarray) 
 
 def _pareto_panel(ax: Axes, ok: pd.DataFrame, measure: Any, numbers: np.ndarray) -> None:
     """One measure's error against the speed-up; filled: resolved, open: inside the noise."""
-    from .tradeoff import pareto_front  # lazily: the other figures need no run reading
+    from .study.tradeoff import pareto_front  # lazily: the other figures need no run reading
 
     x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[measure.value].to_numpy()), ok[measure.noise].to_numpy()
     resolved = (ok[measure.resolved].astype(bool).to_numpy() if measure.resolved in ok
@@ -393,7 +393,7 @@ def tradeoff(table: pd.DataFrame, title: str, axes: np.ndarray | None = None) ->
     """Error against speed-up per setting (Pareto plot), error bars = the noise of each error.
 
     One panel per measure of the trade-off table
-    (:data:`shearcell.tradeoff.MEASURES`: the L2 errors of the sigma_D/sigma_T
+    (:data:`shearcell.study.tradeoff.MEASURES`: the L2 errors of the sigma_D/sigma_T
     and u_theta/(Omega R) profiles, the relative errors of sigma_T raw and
     stiffness-scaled, of the inner-ring torque and of the torque carried
     across the gap) against the speed-up in atom-steps. The settings on the
@@ -406,7 +406,7 @@ def tradeoff(table: pd.DataFrame, title: str, axes: np.ndarray | None = None) ->
     numpy.ndarray
         The Axes, shape ``(2, 3)``, in the order of the measures.
     """
-    from .tradeoff import MEASURES
+    from .study.tradeoff import MEASURES
 
     ok = table[table["status"] == "ok"].reset_index(drop=True)
     numbers = np.arange(1, len(ok) + 1)
@@ -445,7 +445,7 @@ def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str,
     Parameters
     ----------
     profiles : DataFrame
-        ``tradeoff_profiles.csv`` (:func:`shearcell.tradeoff.tradeoff_profiles`).
+        ``tradeoff_profiles.csv`` (:func:`shearcell.study.tradeoff.tradeoff_profiles`).
     reference : str
         The reference setting's name.
     axes : array of Axes, optional

@@ -86,8 +86,8 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from . import stats
-from .runs import Run
+from .. import stats
+from ..runs import Run
 
 #: A difference counts as resolved when its permutation test gives a p-value below this.
 SIGNIFICANCE = 0.05
