@@ -37,8 +37,8 @@ rule shear_rate_curves:
     input:
         rules.study_table.output.summary,
     output:
-        curves=study_file("curves.csv"),
-        fits=study_file("fits.json"),
+        curves=study_file(layout.CURVES),
+        fits=study_file(layout.FITS),
     params:
         diameter=study_diameter,
         density=study_density,
@@ -55,8 +55,8 @@ rule tradeoff_table:
         unpack(tradeoff_inputs),
         summary=rules.study_table.output.summary,
     output:
-        table=study_file("tradeoff.csv"),
-        profiles=study_file("tradeoff_profiles.csv"),
+        table=study_file(layout.TRADEOFF),
+        profiles=study_file(layout.TRADEOFF_PROFILES),
     params:
         run_dirs=run_dirs,
         reference=tradeoff_reference,

@@ -133,10 +133,10 @@ def source_files(wildcards):
 
 
 def simulation_files(wildcards):
-    """The dumps and metadata a run is binned from (plus shared.json for a shared run)."""
+    """The dumps, ring torques and metadata a run is binned from (plus shared.json for a shared run)."""
     d = simulation_dir(wildcards)
     files = {"atoms": f"{d}/{layout.ATOMS_DUMP}", "contacts": f"{d}/{layout.CONTACTS_DUMP}",
-             "meta": f"{d}/{layout.META}"}
+             "meta": f"{d}/{layout.META}", "torques": f"{d}/{layout.TORQUE}"}
     if (wildcards.study, wildcards.run) in SHARED:
         files["shared"] = run_path(wildcards.study, wildcards.run, layout.SHARED)
     return files

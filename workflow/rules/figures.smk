@@ -6,22 +6,22 @@ rule plot_study:
         rules.study_table.output.bins,
     output:
         deviatoric=report(
-            study_file("deviatoric_fraction.png"),
+            study_file(layout.DEVIATORIC_PNG),
             caption="../report/deviatoric_fraction.rst",
             category="{study}",
         ),
         trace=report(
-            study_file("sigma_T.png"),
+            study_file(layout.SIGMA_T_PNG),
             caption="../report/sigma_T.rst",
             category="{study}",
         ),
         velocity=report(
-            study_file("velocity.png"),
+            study_file(layout.VELOCITY_PNG),
             caption="../report/velocity.rst",
             category="{study}",
         ),
         torque=report(
-            study_file("torque.png"),
+            study_file(layout.TORQUE_PNG),
             caption="../report/torque.rst",
             category="{study}",
         ),
@@ -60,7 +60,7 @@ rule plot_stability:
         rules.study_table.output.summary,
     output:
         report(
-            study_file("stability.png"),
+            study_file(layout.STABILITY_PNG),
             caption="../report/stability.rst",
             category="{study}",
         ),
@@ -79,12 +79,12 @@ rule plot_curves:
         fits=rules.shear_rate_curves.output.fits,
     output:
         shear_rate=report(
-            study_file("shear_rate.png"),
+            study_file(layout.SHEAR_RATE_PNG),
             caption="../report/shear_rate.rst",
             category="{study}",
         ),
         mu=report(
-            study_file("mu_I.png"),
+            study_file(layout.MU_I_PNG),
             caption="../report/mu_I.rst",
             category="{study}",
         ),
@@ -124,12 +124,12 @@ rule plot_tradeoff:
         profiles=rules.tradeoff_table.output.profiles,
     output:
         pareto=report(
-            study_file("pareto.png"),
+            study_file(layout.PARETO_PNG),
             caption="../report/pareto.rst",
             category="{study}",
         ),
         profiles=report(
-            study_file("tradeoff_profiles.png"),
+            study_file(layout.TRADEOFF_PROFILES_PNG),
             caption="../report/tradeoff_profiles.rst",
             category="{study}",
         ),

@@ -14,6 +14,7 @@ rule simulate:
         contacts=run_file(layout.CONTACTS_DUMP),
         engine_log=run_file(layout.ENGINE_LOG),
         meta=run_file(layout.META),
+        torques=run_file(layout.TORQUE),
     params:
         engine=scene_engine,
     resources:

@@ -51,11 +51,26 @@ DUMPS = (ATOMS_DUMP, CONTACTS_DUMP)
 STUDY_BINS = "bins.csv"
 STUDY_SUMMARY = "summary.csv"
 STATUS = "status.csv"
+#: With ``shear_rate_curve``: stress against shear rate, and the fits.
+CURVES = "curves.csv"
+FITS = "fits.json"
+#: With ``tradeoff_reference``: cost and errors against the reference, and the profiles.
+TRADEOFF = "tradeoff.csv"
+TRADEOFF_PROFILES = "tradeoff_profiles.csv"
+#: The study's figures.
+DEVIATORIC_PNG = "deviatoric_fraction.png"
+SIGMA_T_PNG = "sigma_T.png"
+VELOCITY_PNG = "velocity.png"
+TORQUE_PNG = "torque.png"
+SHEAR_RATE_PNG = "shear_rate.png"
+MU_I_PNG = "mu_I.png"
+PARETO_PNG = "pareto.png"
+TRADEOFF_PROFILES_PNG = "tradeoff_profiles.png"
+STABILITY_PNG = "stability.png"
 #: Names a run may not take: they would collide with the study's own files and folders.
-STUDY_FILES = (STUDY_BINS, STUDY_SUMMARY, STATUS, LOGS, "curves.csv", "fits.json", "tradeoff.csv",
-               "tradeoff_profiles.csv", "deviatoric_fraction.png", "sigma_T.png", "velocity.png",
-               "torque.png", "shear_rate.png", "mu_I.png", "pareto.png", "tradeoff_profiles.png",
-               "stability.png")
+STUDY_FILES = (STUDY_BINS, STUDY_SUMMARY, STATUS, LOGS, CURVES, FITS, TRADEOFF, TRADEOFF_PROFILES,
+               DEVIATORIC_PNG, SIGMA_T_PNG, VELOCITY_PNG, TORQUE_PNG, SHEAR_RATE_PNG, MU_I_PNG, PARETO_PNG,
+               TRADEOFF_PROFILES_PNG, STABILITY_PNG)
 
 
 def log_file(run_dir: str | Path, rule: str) -> Path:

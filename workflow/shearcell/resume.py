@@ -20,23 +20,24 @@ import hashlib
 import re
 from pathlib import Path
 
-from . import atomic
+from . import atomic, layout
 
-DUMPS = ("atoms.dump", "contacts.dump")
+#: The dumps the engine writes as parts (names from :mod:`shearcell.layout`).
+DUMPS = layout.DUMPS
 PART = ".part"
 #: Ring torques, one row per snapshot interval (fix ave/time).
-TORQUE_FILE = "ring_torque.dat"
+TORQUE_FILE = layout.TORQUE
 #: Suffix (before PART) of the torque file a resumed segment writes.
 RESUMED = ".resumed"
 DIGEST_FILE = "restart.deck.sha256"
 _RESTART = re.compile(r"^restart\.(\d+)\.bin$")
-_SEGMENT = re.compile(r"^log\.lammps\.part(\d+)$")
+_SEGMENT = re.compile(rf"^{re.escape(layout.ENGINE_LOG)}\.part(\d+)$")
 
 
 def deck_digest(run_dir: Path, deck: str) -> str:
     """SHA-256 of the deck and its data file: what a restart file belongs to."""
     h = hashlib.sha256()
-    for name in (deck, "atoms.data"):
+    for name in (deck, layout.DATA):
         path = Path(run_dir) / name
         if path.exists():
             h.update(path.read_bytes())
@@ -137,7 +138,7 @@ def finish(run_dir: Path) -> None:
             part.replace(run_dir / name)
     segments = _segments(run_dir)
     if segments:
-        atomic.write_text(run_dir / "log.lammps", "".join(p.read_text() for _, p in segments))
+        atomic.write_text(run_dir / layout.ENGINE_LOG, "".join(p.read_text() for _, p in segments))
         for _, p in segments:
             p.unlink()
     for _, p in restart_files(run_dir):

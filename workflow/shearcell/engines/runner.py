@@ -215,7 +215,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
     if reason is not None:
         # numerical trouble is a result, not a failure: the run is marked and
         # left out of averages, and the rest of the study goes on
-        for name in layout.DUMPS + (layout.ENGINE_LOG,):
+        for name in layout.DUMPS + (layout.TORQUE, layout.ENGINE_LOG):
             (run_dir / name).touch()
         sys.stderr.write(f"[{label}] unstable: {reason}\n")
     meta = {
