@@ -1,9 +1,17 @@
-"""Snakemake entry point: run the engine on a rendered deck."""
+"""Snakemake entry point: run the engine on a rendered deck.
+
+The runner holds the run directory's lock for the whole run (a second
+invocation on the same folder stops with one line naming the first), refuses a
+deck, resume deck or data file that differs from the SHA-256 recorded in
+scene.json at render time, and resumes only from a restart its partial
+outputs reach.
+"""
 
 import json
 from pathlib import Path
 
 from shearcell import engines
+from shearcell.engines.runner import recorded_inputs
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
@@ -15,6 +23,7 @@ with logged(smk.log[0], "simulate") as log:
         n_steps=record["derived"]["n_steps"], n_atoms=record["packing"]["n_particles"],
         label=f"{record['study']}/{record['name']}", mpi=smk.resources.get("mpi", ""),
         tasks=int(smk.resources.get("tasks", 1)), meta_path=smk.output.meta,
-        resume_deck=Path(smk.input.resume).name)
+        resume_deck=Path(smk.input.resume).name, sample_every=record["derived"]["sample_every"],
+        rendered=recorded_inputs(smk.input.scene))
     log.info("%s %s: %.1f s wall, %.3g atom-steps/s", meta["engine"], meta["engine_version"],
              meta["wall_time_s"], meta["atom_steps_per_s"])

@@ -9,6 +9,7 @@ adapter (:mod:`shearcell.engines`).
 
 from __future__ import annotations
 
+import hashlib
 import math
 from pathlib import Path
 from typing import Any
@@ -151,6 +152,9 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
                      outputs: str = "stress", resume_path: Path | None = None) -> Packing:
     """Pack the scene and write its deck, data file and ``scene.json`` (each atomically).
 
+    ``scene.json`` records the SHA-256 of each file written under ``rendered``
+    (by file name), which the runner checks before the engine starts.
+
     ``outputs`` is passed to :func:`render_deck`; with ``resume_path`` the
     deck that resumes the run from a restart file is written there too.
 
@@ -171,5 +175,9 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
     atomic.write_text(deck_path, render_deck(scene, outputs))
     if resume_path is not None:
         atomic.write_text(resume_path, render_deck(scene, outputs, resume=True))
+    # the files as written, so that the runner can refuse one edited since
+    # (scene.json comes last: a render killed halfway leaves no record to trust)
+    record["rendered"] = {Path(p).name: hashlib.sha256(Path(p).read_bytes()).hexdigest()
+                          for p in (deck_path, resume_path, data_path) if p is not None}
     atomic.write_json(scene_path, record)
     return packing

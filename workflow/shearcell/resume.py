@@ -4,10 +4,14 @@ While a run goes, the engine writes its dumps to ``*.part`` files, its log to
 ``log.lammps.part<step>`` (one per segment) and a restart file
 ``restart.<step>.bin`` every 10 % of the run. None of these is a declared
 Snakemake output, so a killed job leaves them in place. When the job runs
-again with the same deck, the runner truncates the partial dumps to the frames
-before the newest restart and resumes from it; when it ends well the parts are
-renamed to their final names, the log segments joined into ``log.lammps`` and
-the restart files removed. The ring-torque table (``ring_torque.dat``, which
+again with the same deck, the runner resumes from the newest restart file whose
+step the partial files reach (:func:`usable`: complete, contiguous frames at
+exactly the planned snapshot steps before it, and the torque rows up to it),
+cuts the partial dumps to those frames and resumes; a restart the parts do not
+reach is passed over for an older one, and with none the run starts over. A
+run that has ended must hold every planned frame and row (:func:`missing`)
+before the parts are renamed to their final names, the log segments joined
+into ``log.lammps`` and the restart files removed. The ring-torque table (``ring_torque.dat``, which
 LIGGGHTS's fix ave/time cannot append to) goes to a separate file in a resumed
 segment, ``ring_torque.dat.resumed.part``, joined to the first at the next
 resume or at the end. A different deck (any parameter changed) discards the
@@ -19,6 +23,8 @@ from __future__ import annotations
 import hashlib
 import re
 from pathlib import Path
+
+import numpy as np
 
 from . import atomic, layout
 
@@ -81,29 +87,207 @@ def candidates(run_dir: Path, deck: str) -> list[tuple[int, Path]]:
     return []
 
 
+def _is_int(text: str) -> bool:
+    return text.isascii() and text.isdigit()
+
+
+def dump_frames(path: Path) -> list[tuple[int, int]]:
+    """The leading complete frames of a text dump: ``(step, end offset)`` each, in file order.
+
+    A frame is complete when its header is whole (``ITEM: TIMESTEP``, the step,
+    ``ITEM: NUMBER OF ...`` and its count, the box, ``ITEM: ATOMS`` or
+    ``ITEM: ENTRIES``) and it holds exactly that many rows, each ending in a
+    newline with one number per column. The scan stops at the first frame that
+    is not: a kill lands in the middle of a frame (or of a number) as often as
+    between two, and nothing after a damaged frame can be trusted to follow it.
+    """
+    path = Path(path)
+    if not path.exists():
+        return []
+    text = path.read_text(errors="replace")
+    frames: list[tuple[int, int]] = []
+    pos, end = 0, len(text)
+    while pos < end:
+        lines: list[str] = []
+        cur = pos
+        for _ in range(9):  # the header: 9 lines
+            nl = text.find("\n", cur)
+            if nl < 0:
+                return frames
+            lines.append(text[cur:nl])
+            cur = nl + 1
+        if (lines[0] != "ITEM: TIMESTEP" or not _is_int(lines[1]) or not lines[2].startswith("ITEM: NUMBER OF ")
+                or not _is_int(lines[3]) or not lines[4].startswith("ITEM: BOX BOUNDS")
+                or not lines[8].startswith(("ITEM: ATOMS", "ITEM: ENTRIES"))):
+            return frames
+        n, n_cols = int(lines[3]), len(lines[8].split()) - 2
+        body_start = cur
+        for _ in range(n):
+            nl = text.find("\n", cur)
+            if nl < 0:
+                return frames
+            cur = nl + 1
+        rows = text[body_start:cur].splitlines()
+        if any(len(r.split()) != n_cols for r in rows):
+            return frames
+        try:
+            np.array(text[body_start:cur].split(), dtype=float)
+        except ValueError:
+            return frames
+        frames.append((int(lines[1]), cur))
+        pos = cur
+    return frames
+
+
+def _table(text: str) -> tuple[str, list[tuple[int, str]]]:
+    """The comment lines of a fix ave/time table and its leading complete rows ``(step, line)``.
+
+    A row is complete when it ends in a newline and holds the step and one number
+    per column of the header (or of the first row, without a header).
+    """
+    lines = text.splitlines(keepends=True)
+    head = "".join(line for line in lines if line.startswith("#"))
+    names = [line for line in lines if line.startswith("# TimeStep")]
+    n_fields = len(names[0].split()) - 1 if names else None
+    rows: list[tuple[int, str]] = []
+    for line in lines:
+        if line.startswith("#"):
+            continue
+        fields = line.split()
+        n_fields = n_fields or len(fields)
+        if not line.endswith("\n") or len(fields) != n_fields or not _is_int(fields[0]):
+            break
+        try:
+            [float(f) for f in fields[1:]]
+        except ValueError:
+            break
+        rows.append((int(fields[0]), line))
+    return head, rows
+
+
+def _read(path: Path) -> str:
+    return path.read_text(errors="replace") if path.exists() else ""
+
+
+def torque_rows(run_dir: Path) -> list[int]:
+    """Steps of the leading complete rows of the ring-torque parts (the run's, then a resumed segment's)."""
+    run_dir = Path(run_dir)
+    _, rows = _table(_read(run_dir / (TORQUE_FILE + PART)))
+    _, more = _table(_read(run_dir / (TORQUE_FILE + RESUMED + PART)))
+    return _after_zero([s for s, _ in rows + more])
+
+
+def _after_zero(steps: list[int]) -> list[int]:
+    """Torque-table steps without a leading row at step 0 (fix ave/time writes one when it averages one sample)."""
+    return steps[1:] if steps[:1] == [0] else steps
+
+
+def written_by(run_dir: Path, deck: str) -> tuple[str, ...]:
+    """The files of :data:`DUMPS` and the torque table that ``deck`` writes (as parts)."""
+    text = _read(Path(run_dir) / deck)
+    return tuple(name for name in DUMPS + (TORQUE_FILE,) if name + PART in text)
+
+
+def _planned(first: int, last: int, every: int) -> list[int]:
+    return list(range(first, last + 1, every))
+
+
+def _lead(have: list[int], want: list[int]) -> int:
+    """How many of the planned steps ``want`` ``have`` holds in order from the first."""
+    n = 0
+    for h, w in zip(have, want):
+        if h != w:
+            break
+        n += 1
+    return n
+
+
+def usable(run_dir: Path, step: int, sample_every: int, names: tuple[str, ...]) -> str | None:
+    """Why a run cannot resume from its restart file of ``step`` (None: it can).
+
+    It can when each dump of ``names`` holds complete frames at exactly the
+    planned snapshot steps 0, n, 2n, ... before ``step`` (n = ``sample_every``;
+    the resumed run writes the frame at ``step`` again) and the torque table its
+    rows at n, 2n, ... up to ``step``. Frames or rows after those are cut.
+    """
+    run_dir = Path(run_dir)
+    if step % sample_every:
+        return f"step {step} is not a snapshot step (every {sample_every})"
+    for name in names:
+        if name == TORQUE_FILE:
+            want, have, what = _planned(sample_every, step, sample_every), torque_rows(run_dir), "rows"
+        else:
+            want = _planned(0, step - sample_every, sample_every)
+            have, what = [s for s, _ in dump_frames(run_dir / (name + PART))], "frames"
+        if (n := _lead(have, want)) < len(want):
+            return f"{name + PART} holds {n} of the {len(want)} planned {what} up to step {step}"
+    return None
+
+
+def missing(run_dir: Path, n_steps: int, sample_every: int, names: tuple[str, ...]) -> str | None:
+    """What a run that has ended lacks against its plan (None: nothing).
+
+    The plan: frames at 0, n, ..., ``n_steps`` in each dump, torque rows at n,
+    ..., ``n_steps`` (n = ``sample_every``; and one at 0 where the table
+    averages a single sample), complete, in order, and nothing
+    else. Reads the parts (or the final files, once renamed).
+    """
+    run_dir = Path(run_dir)
+    for name in names:
+        path = run_dir / (name + PART)
+        path = path if path.exists() else run_dir / name
+        text = _read(path)
+        if name == TORQUE_FILE:
+            want, what = _planned(sample_every, n_steps, sample_every), "rows"
+            _, rows = _table(text)
+            have = _after_zero([s for s, _ in rows])
+            rest = len([line for line in text.splitlines() if line.strip() and not line.startswith("#")]) > len(rows)
+        else:
+            want, what = _planned(0, n_steps, sample_every), "frames"
+            frames = dump_frames(path)
+            have = [s for s, _ in frames]
+            rest = (frames[-1][1] if frames else 0) < len(text)
+        if have != want or rest:
+            return (f"{path.name} holds {len(have)} complete {what}{' and a damaged rest' if rest else ''}, "
+                    f"planned {len(want)} (steps {want[0]} to {want[-1]} every {sample_every})")
+    return None
+
+
 def truncate_dump(path: Path, step: int) -> None:
-    """Keep the frames of a dump with a time step below ``step`` (the engine writes it again)."""
+    """Keep the leading complete frames of a dump with a time step below ``step`` (the engine writes it again).
+
+    Only frames in file order are kept: a damaged frame ends what is kept, so
+    nothing after it can be spliced into the resumed dump.
+    """
     path = Path(path)
     if not path.exists():
         return
-    chunks = path.read_text().split("ITEM: TIMESTEP\n")
-    keep = [c for c in chunks[1:] if c.split("\n", 1)[0].strip().isdigit() and int(c.split("\n", 1)[0]) < step]
-    atomic.write_text(path, "".join("ITEM: TIMESTEP\n" + c for c in keep))
+    frames = dump_frames(path)
+    cut = 0
+    for s, end in frames:
+        if s >= step:
+            break
+        cut = end
+    atomic.write_text(path, path.read_text(errors="replace")[:cut])
 
 
 def _join_torques(run_dir: Path) -> None:
-    """Append the rows of a resumed segment's torque file to the run's, and remove it."""
+    """Append the complete rows of a resumed segment's torque file to the run's, and remove it."""
     resumed = run_dir / (TORQUE_FILE + RESUMED + PART)
     if not resumed.exists():
         return
     part = run_dir / (TORQUE_FILE + PART)
-    rows = [line for line in resumed.read_text().splitlines(keepends=True) if not line.startswith("#")]
-    atomic.write_text(part, (part.read_text() if part.exists() else "") + "".join(rows))
+    head, rows = _table(_read(part))
+    _, more = _table(resumed.read_text(errors="replace"))
+    atomic.write_text(part, head + "".join(line for _, line in rows + more))
     resumed.unlink()
 
 
+join_torques = _join_torques
+
+
 def truncate_table(path: Path, step: int) -> None:
-    """Keep the comment lines of a fix ave/time table and its rows up to ``step``.
+    """Keep the comment lines of a fix ave/time table and its leading complete rows up to ``step``.
 
     A row at step s averages the steps before it, which the restart file of step
     s has seen; the resumed run writes the next row at s + n_sample.
@@ -111,9 +295,13 @@ def truncate_table(path: Path, step: int) -> None:
     path = Path(path)
     if not path.exists():
         return
-    keep = [line for line in path.read_text().splitlines(keepends=True)
-            if line.startswith("#") or (line.split() and line.split()[0].isdigit() and int(line.split()[0]) <= step)]
-    atomic.write_text(path, "".join(keep))
+    head, rows = _table(_read(path))
+    keep = []
+    for s, line in rows:
+        if s > step:
+            break
+        keep.append(line)
+    atomic.write_text(path, head + "".join(keep))
 
 
 def prepare_resume(run_dir: Path, step: int) -> None:
@@ -126,6 +314,16 @@ def prepare_resume(run_dir: Path, step: int) -> None:
     for start, p in _segments(run_dir):
         if start >= step:
             p.unlink()
+
+
+def engine_log(run_dir: Path) -> str | None:
+    """The engine's log of a run: its segments joined (as :func:`finish` will), else ``log.lammps``; None if neither."""
+    run_dir = Path(run_dir)
+    segments = _segments(run_dir)
+    if segments:
+        return "".join(p.read_text(errors="replace") for _, p in segments)
+    log = run_dir / layout.ENGINE_LOG
+    return log.read_text(errors="replace") if log.exists() else None
 
 
 def finish(run_dir: Path) -> None:

@@ -5,6 +5,8 @@ Everything engine-specific comes from the engine's adapter (:func:`shearcell.eng
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import platform
 import re
@@ -16,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from .. import __version__, atomic, layout, resume, stability
+from .. import __version__, atomic, layout, lock, resume, stability
 from .base import Engine, EngineError
 from .lammps import Lammps
 from .liggghts import Liggghts
@@ -145,12 +147,29 @@ def _failed(seg: _Segment) -> bool:
 
 
 def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | Path, n_steps: int, label: str,
-                        mpi: str, tasks: int, resume_deck: str | None) -> tuple[_Segment, list[str], int]:
-    """Run from the newest usable restart file (or from the start) until a segment ends; its step 0 or restart."""
+                        mpi: str, tasks: int, resume_deck: str | None,
+                        sample_every: int | None) -> tuple[_Segment, list[str], int]:
+    """Run from the newest usable restart file (or from the start) until a segment ends; its step 0 or restart.
+
+    With ``sample_every`` a restart file is used only when the partial dumps and
+    torque table reach it (:func:`shearcell.resume.usable`); the others are
+    passed over with a line in the log.
+    """
     adapter = get(engine)
     attempts: list[tuple[int, Path] | None] = list(resume.candidates(run_dir, deck)) if resume_deck else []
     if not resume_deck:
         resume.clear(run_dir)
+    if sample_every and attempts:
+        names = resume.written_by(run_dir, deck)
+        kept: list[tuple[int, Path] | None] = []
+        for step, restart_file in attempts:  # type: ignore[misc]
+            why = resume.usable(run_dir, step, sample_every, names)
+            if why is None:
+                kept.append((step, restart_file))
+                continue
+            with open(log_path, "a") as log:
+                log.write(f"shearcell: cannot resume from {restart_file.name}: {why}; trying an older restart\n")
+        attempts = kept
     attempts.append(None)  # finally: from the start
     for attempt in attempts:
         if attempt is None:
@@ -175,43 +194,153 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
     raise AssertionError("unreachable: the last attempt starts from step 0 and returns or raises")
 
 
+def sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def recorded_inputs(scene_path: str | Path) -> dict[str, str]:
+    """The SHA-256 of the rendered deck, resume deck and data file, by file name, as ``scene.json`` records them.
+
+    Raises
+    ------
+    EngineError
+        If ``scene.json`` records none (rendered by shearcell before 0.4.2, or
+        written by hand): one line asking to render the run again.
+    """
+    scene_path = Path(scene_path)
+    try:
+        record = json.loads(scene_path.read_text())
+    except (OSError, ValueError) as exc:
+        raise EngineError(f"{scene_path}: cannot read it ({exc}); render the run again") from None
+    rendered = record.get("rendered") if isinstance(record, dict) else None
+    if not isinstance(rendered, dict) or not all(isinstance(v, str) for v in rendered.values()) or \
+            layout.DECK not in rendered:
+        raise EngineError(f"{scene_path}: records no hash of its rendered deck (rendered by an older shearcell "
+                          f"or by hand); delete {layout.DECK} and render the run again")
+    return dict(rendered)
+
+
+def check_inputs(run_dir: Path, rendered: dict[str, str], names: tuple[str, ...]) -> None:
+    """Refuse inputs that are not the ones rendered: each of ``names`` must have the recorded SHA-256.
+
+    Raises
+    ------
+    EngineError
+        One line naming the first file that is missing, unrecorded or edited.
+    """
+    for name in names:
+        path = run_dir / name
+        if not path.exists():
+            raise EngineError(f"{path}: missing; render the run again")
+        if name not in rendered:
+            raise EngineError(f"{path}: {layout.SCENE} records no hash of it; render the run again")
+        if (digest := sha256(path)) != rendered[name]:
+            raise EngineError(f"{path}: edited after rendering (sha256 {digest[:12]}, {layout.SCENE} records "
+                              f"{rendered[name][:12]}); change the config, not the rendered files: delete "
+                              f"{name} and render the run again")
+
+
+def _plan_from_scene(run_dir: Path) -> int | None:
+    """The snapshot interval in steps from the run directory's ``scene.json`` (None without one)."""
+    try:
+        value = json.loads((run_dir / layout.SCENE).read_text())["derived"]["sample_every"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return value if isinstance(value, int) and value > 0 else None
+
+
 def _unstable_reason(adapter: Engine, seg: _Segment, run_dir: Path) -> str | None:
     """Why a finished run is numerically unstable (its error line, or a non-finite thermo line), or None."""
     reason = adapter.numerical_reason(seg.errors) if _failed(seg) else None
-    log_file = run_dir / layout.ENGINE_LOG
-    if reason is None and log_file.exists():
-        reason = stability.thermo_reason(log_file.read_text())
+    if reason is None:
+        # the log segments, before resume.finish joins them into log.lammps
+        text = resume.engine_log(run_dir)
+        if text is not None:
+            reason = stability.thermo_reason(text)
     return reason
 
 
 def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_steps: int,
         n_atoms: int, label: str = "", mpi: str = "", tasks: int = 1,
-        meta_path: str | Path | None = None, resume_deck: str | None = None) -> dict[str, Any]:
+        meta_path: str | Path | None = None, resume_deck: str | None = None,
+        sample_every: int | None = None, rendered: dict[str, str] | None = None,
+        wait: bool = False) -> dict[str, Any]:
     """Run a rendered deck in ``run_dir``; stream the engine's output to ``log_path``.
 
     Progress (percentage, simulated time, kinetic energy, time left) is written
     to stderr every 10 %. With ``resume_deck``, a run that was killed resumes
-    from its newest restart file (see :mod:`shearcell.resume`); a restart file
-    the engine cannot read is skipped for the one before it. On success the
-    run's metadata (engine version, command, wall time, atom-steps/s, resumed
-    segments, package version, git commit) is written to ``meta_path`` and returned.
+    from its newest restart file that its partial dumps and torque table reach
+    (see :mod:`shearcell.resume`); a restart file the engine cannot read is
+    skipped for the one before it. On success the run's metadata (engine
+    version, command, wall time, atom-steps/s, resumed segments, the SHA-256 of
+    the deck and data file run, package version, git commit) is written to
+    ``meta_path`` and returned.
+
+    The whole run holds the run directory's lock (:mod:`shearcell.lock`): a
+    second run of the same directory stops at once with one line naming the
+    first (or, with ``wait``, waits for it).
 
     A run that stops on numerical trouble (lost atoms, non-finite output; see
     :mod:`shearcell.stability`) is not an error: its metadata says
     ``status: unstable`` with the engine's line as ``reason``.
 
+    Parameters
+    ----------
+    sample_every : int, optional
+        Steps between snapshots; by default from the run directory's
+        ``scene.json``. With it, a restart is used only when the parts reach it,
+        and a run that has ended must hold every planned frame and torque row.
+        Without either (an ad-hoc deck) neither is checked.
+    rendered : dict, optional
+        The SHA-256 of the rendered files by name (``scene.json``'s
+        ``rendered``, :func:`recorded_inputs`): the deck, the resume deck and
+        the data file must match before the engine starts.
+
     Raises
     ------
     EngineError
         If the engine is missing, or exits non-zero or prints an ERROR line for
-        any other reason; the message carries the engine's error line.
+        any other reason (the message carries the engine's error line); if
+        another process runs the same directory; if a rendered file was
+        edited; if the ended run lacks planned frames or rows.
     """
     run_dir = Path(run_dir)
+    try:
+        with lock.run_lock(run_dir, wait=wait):
+            return _run_locked(engine, run_dir, deck, log_path, n_steps=n_steps, n_atoms=n_atoms, label=label,
+                               mpi=mpi, tasks=tasks, meta_path=meta_path, resume_deck=resume_deck,
+                               sample_every=sample_every, rendered=rendered)
+    except lock.RunLocked as exc:
+        raise EngineError(str(exc)) from None
+
+
+def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, n_steps: int,
+                n_atoms: int, label: str, mpi: str, tasks: int, meta_path: str | Path | None,
+                resume_deck: str | None, sample_every: int | None,
+                rendered: dict[str, str] | None) -> dict[str, Any]:
+    inputs = (deck,) + ((resume_deck,) if resume_deck else ()) + ((layout.DATA,) if (run_dir / layout.DATA).exists()
+                                                                 or rendered else ())
+    if rendered is not None:
+        # before anything is touched: an edited deck must not run, nor clear a resumable run's parts
+        check_inputs(run_dir, rendered, inputs)
+    digests = {name: sha256(run_dir / name) for name in inputs if (run_dir / name).exists()}
+    sample_every = sample_every or _plan_from_scene(run_dir)
     t0 = _time.time()
-    seg, cmd, start = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks, resume_deck)
+    seg, cmd, start = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks, resume_deck,
+                                          sample_every)
     wall = _time.time() - t0
-    resume.finish(run_dir)
     reason = _unstable_reason(get(engine), seg, run_dir)
+    if reason is None and sample_every:
+        resume.join_torques(run_dir)
+        if (lack := resume.missing(run_dir, n_steps, sample_every, resume.written_by(run_dir, deck))):
+            # the parts and restart files stay: the next attempt resumes from what they hold
+            raise EngineError(f"{engine} run in {run_dir} ended without its planned output: {lack}")
+    resume.finish(run_dir)
     if reason is not None:
         # numerical trouble is a result, not a failure: the run is marked and
         # left out of averages, and the rest of the study goes on
@@ -228,6 +357,9 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         "n_atoms": n_atoms,
         "n_steps": n_steps,
         "resumed_from_step": start,
+        "deck_sha256": digests.get(deck),
+        "data_sha256": digests.get(layout.DATA),
+        "resume_deck_sha256": digests.get(resume_deck) if start and resume_deck else None,
         "wall_time_s": wall,
         "atom_steps_per_s": n_atoms * (n_steps - start) / wall if wall > 0 else None,
         "shearcell_version": __version__,
@@ -239,5 +371,3 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
     if meta_path is not None:
         atomic.write_json(meta_path, meta)
     return meta
-
-
