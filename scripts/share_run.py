@@ -1,15 +1,18 @@
 """Snakemake entry point: reuse another run's simulation (shared.json names it)."""
 
-import json
 from pathlib import Path
 
 from shearcell import atomic
+from shearcell.errors import RunDirError, exit_quietly
+from shearcell.runs import read_scene_record
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
-with logged(smk.log[0], "share_run") as log:
-    theirs = json.loads(Path(smk.input.scene).read_text())
+with exit_quietly(), logged(smk.log[0], "share_run") as log:
+    scene_path = Path(smk.input.scene)
+    theirs = read_scene_record(scene_path)
     if theirs["hash"] != smk.params.hash:
-        raise ValueError(f"{smk.params.source} has scene hash {theirs['hash']}, this run needs {smk.params.hash}")
+        raise RunDirError(f"{scene_path}: scene hash {theirs['hash']}, this run needs {smk.params.hash}; "
+                          f"{smk.params.source} is not an identical run")
     atomic.write_json(smk.output[0], {"source": smk.params.source, "hash": smk.params.hash})
     log.info("reuses the simulation of %s (scene hash %s)", smk.params.source, smk.params.hash)

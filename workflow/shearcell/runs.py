@@ -10,33 +10,204 @@ Layout of a run directory (written by the workflow)::
     bins.csv        radial bin table;  timeseries.csv  domain averages per snapshot
     summary.json    analysis parameters, steady-state start, torque balance, spikes
     shared.json     only in a run that reuses an identical run's simulation:
-                    {"source": "<study>/<run>"}; dumps, log and run.json are read there
+                    {"source": "<study>/<run>", "hash": ...}, a run of the same results
+                    folder with the same scene hash; dumps, log and run.json are read there
+
+Every file is checked as it is read: a missing, damaged or inconsistent one
+raises one :class:`~shearcell.errors.RunDirError` (or, for the engine's outputs,
+:class:`~shearcell.errors.DumpError`), both :class:`~shearcell.errors.ShearcellError`
+and so ``ValueError``, whose message is one line naming the file and what is wrong.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
+import re
+import types
+import typing
 from collections.abc import Iterator
-from functools import cached_property
+from functools import cache, cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from . import layout
+from . import columns, layout
 from .config import scene_defaults
 from .engines import Frame, read_ring_torques
 from .engines import frames as read_frames
+from .errors import DumpError, RunDirError, one_line
 from .scene import ANALYSIS_KEYS, Scene
 
+#: The statuses run.json and summary.json may record.
+STATUSES = ("ok", "unstable")
+#: Keys every scene.json holds (``packing`` too, once the packing is placed).
+SCENE_RECORD_KEYS = ("study", "name", "hash", "parameters", "derived")
+#: Keys of summary.json's ``torque_balance`` that only a monolayer run has.
+_OPTIONAL_TORQUE_KEYS = ("torque_base", "torque_base_err")
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    """A JSON object from a run directory, or :class:`RunDirError` naming the file and what is wrong.
+
+    Parameters
+    ----------
+    path : Path
+        A JSON file the workflow wrote (scene.json, run.json, summary.json, shared.json).
+
+    Returns
+    -------
+    dict
+        The object.
+    """
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise RunDirError(f"{path}: missing") from None
+    except OSError as exc:
+        raise RunDirError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        record = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise RunDirError(f"{path}: not a text file (byte at offset {exc.start}); expected a JSON object") from None
+    except json.JSONDecodeError as exc:
+        what = "empty" if not raw.strip() else f"not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
+        raise RunDirError(f"{path}: {what}; expected a JSON object") from None
+    if not isinstance(record, dict):
+        raise RunDirError(f"{path}: holds a JSON {type(record).__name__}; expected a JSON object")
+    return record
+
+
+@cache
+def _scene_types() -> dict[str, Any]:
+    """Scene field -> its type (the dataclass annotations, evaluated)."""
+    hints = typing.get_type_hints(Scene)
+    return {f.name: hints[f.name] for f in dataclasses.fields(Scene) if f.name not in ("study", "name")}
+
+
+def _type_name(hint: Any) -> str:
+    args = typing.get_args(hint) if isinstance(hint, types.UnionType) else (hint,)
+    words = {float: "a finite number", int: "an integer", str: "a string", bool: "true or false",
+             type(None): "null"}
+    return " or ".join(words.get(a, getattr(a, "__name__", str(a))) for a in args)
+
+
+def _type_ok(value: Any, hint: Any) -> bool:
+    """Whether a JSON value fits a Scene annotation (float, int, str, bool, or a union with None)."""
+    if isinstance(hint, types.UnionType):
+        return any(_type_ok(value, a) for a in typing.get_args(hint))
+    if hint is type(None):
+        return value is None
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if hint is str:
+        return isinstance(value, str)
+    return True
+
+
+def check_parameters(path: Path, params: dict[str, Any], keys: str) -> None:
+    """Refuse parameters that the :class:`Scene` does not have, or whose value does not fit its field.
+
+    Parameters
+    ----------
+    path : Path
+        The file the parameters come from (named in the message).
+    params : dict
+        ``scene.json["parameters"]`` or ``summary.json["analysis"]``.
+    keys : {"simulation", "analysis"}
+        Which of the Scene's fields the mapping holds: all that are not analysis
+        keys (each one required unless the field has a default), or analysis
+        keys only (any subset; missing ones take their defaults).
+    """
+    types_ = _scene_types()
+    allowed = ([k for k in types_ if k not in ANALYSIS_KEYS] if keys == "simulation" else list(ANALYSIS_KEYS))
+    where = "parameters" if keys == "simulation" else "analysis"
+    foreign = [k for k in params if k not in allowed]
+    if foreign:
+        raise RunDirError(f"{path}: unknown {where} key(s) {', '.join(map(repr, foreign))}; "
+                          f"expected the scene's {keys} keys ({', '.join(allowed)})")
+    if keys == "simulation":
+        defaults = {f.name for f in dataclasses.fields(Scene) if f.default is not dataclasses.MISSING}
+        missing = [k for k in allowed if k not in params and k not in defaults]
+        if missing:
+            raise RunDirError(f"{path}: {where} key(s) {', '.join(missing)} missing; expected every simulation key "
+                              "of the scene")
+    for k, v in params.items():
+        if not _type_ok(v, types_[k]):
+            raise RunDirError(f"{path}: {where}.{k} is {one_line(json.dumps(v))[:60]}; "
+                              f"expected {_type_name(types_[k])}")
+
+
+def read_scene_record(path: Path) -> dict[str, Any]:
+    """A checked ``scene.json``: an object with study, name, hash, parameters (the Scene's keys), derived."""
+    record = read_json(path)
+    missing = [k for k in SCENE_RECORD_KEYS if k not in record]
+    if missing:
+        raise RunDirError(f"{path}: key(s) {', '.join(missing)} missing; expected {', '.join(SCENE_RECORD_KEYS)}")
+    for k in ("study", "name", "hash"):
+        if not isinstance(record[k], str) or not record[k]:
+            raise RunDirError(f"{path}: {k} is {one_line(json.dumps(record[k]))[:60]}; expected a non-empty string")
+    for k in ("parameters", "derived", "packing"):
+        if k in record and not isinstance(record[k], dict):
+            raise RunDirError(f"{path}: {k} is a JSON {type(record[k]).__name__}; expected a JSON object")
+    check_parameters(path, record["parameters"], "simulation")
+    return record
+
+#: What the parts of a shared.json source may be (the workflow's study and run wildcards).
+_STUDY_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
+_RUN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
 def simulation_path(run_dir: str | Path) -> Path:
-    """Where a run directory's simulation lives: itself, or the source named in its shared.json."""
+    """Where a run directory's simulation lives: itself, or the run its shared.json names.
+
+    The source is ``<study>/<run>`` in the same results folder (``run_dir/../..``):
+    the workflow shares the simulation of the first identical run, which may
+    be in another study. Both parts are plain names (the workflow's study and
+    run patterns: no ``..``, no ``/``, no absolute path), so a shared.json can
+    never lead out of the results folder.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        The run directory.
+
+    Raises
+    ------
+    RunDirError
+        If ``shared.json`` is damaged, or its source is not another run of the
+        results folder that exists, holds a scene.json and shares no
+        simulation itself.
+    """
     run_dir = Path(run_dir)
     shared = run_dir / layout.SHARED
-    if shared.exists():
-        return run_dir.parent.parent / json.loads(shared.read_text())["source"]
-    return run_dir
+    if not shared.exists():
+        return run_dir
+    record = read_json(shared)
+    source = record.get("source")
+    expect = "expected {\"source\": \"<study>/<run>\"} naming another run of this results folder"
+    if not isinstance(source, str):
+        raise RunDirError(f"{shared}: source is {one_line(json.dumps(source))[:60]}; {expect}")
+    parts = source.split("/")
+    if (len(parts) != 2 or not _STUDY_NAME.fullmatch(parts[0]) or not _RUN_NAME.fullmatch(parts[1])
+            or parts[1] in (".", "..") or ".." in parts[1]):
+        raise RunDirError(f"{shared}: source {source!r} is not of the form <study>/<run> (plain names); {expect}")
+    target = run_dir.parent.parent / parts[0] / parts[1]
+    if target == run_dir or (target.exists() and run_dir.exists() and target.samefile(run_dir)):
+        raise RunDirError(f"{shared}: source {source!r} is this run itself; {expect}")
+    if not (target / layout.SCENE).is_file():
+        raise RunDirError(f"{shared}: source {source!r} has no {target / layout.SCENE}; {expect}")
+    if (target / layout.SHARED).exists():
+        raise RunDirError(f"{shared}: source {source!r} shares another run's simulation itself; "
+                          "expected the run that holds the simulation")
+    return target
 
 
 class Run:
@@ -54,35 +225,84 @@ class Run:
         self.path = Path(path)
         scene_file = self.path / layout.SCENE
         if not scene_file.exists():
-            raise FileNotFoundError(f"{self.path} is not a shearcell run directory (no scene.json)")
-        self.record: dict[str, Any] = json.loads(scene_file.read_text())
+            raise RunDirError(f"{scene_file}: missing; {self.path} is not a shearcell run directory")
+        self.record: dict[str, Any] = read_scene_record(scene_file)
         defaults = scene_defaults()
         if analysis is None:
-            summary = self.path / layout.SUMMARY
-            analysis = json.loads(summary.read_text())["analysis"] if summary.exists() else {}
+            analysis = self.summary["analysis"] if (self.path / layout.SUMMARY).exists() else {}
         # analysis keys added after a run was analysed take their defaults
         analysis = {**{k: defaults[k] for k in ANALYSIS_KEYS}, **analysis}
-        self.scene = Scene.from_json(self.record, analysis)
+        try:
+            self.scene = Scene.from_json(self.record, analysis)
+        except (TypeError, ValueError) as exc:
+            raise RunDirError(f"{scene_file}: not a valid scene ({one_line(exc)})") from None
+        if self.scene.hash != self.record["hash"]:
+            raise RunDirError(f"{scene_file}: hash {self.record['hash']} does not match its parameters "
+                              f"(hash {self.scene.hash}); the parameters were edited after the run was rendered")
         #: Folder holding the simulation (dumps, engine log, run.json): the run's
         #: own, or that of the identical run it shares (shared.json).
         self.data_path = simulation_path(self.path)
+        if self.data_path != self.path:
+            self._check_shared()
+        if (self.data_path / layout.META).exists():
+            self.meta  # noqa: B018 (read now: a damaged run.json is refused when the run is opened)
+
+    def _check_shared(self) -> None:
+        """The shared simulation must be of this very scene (what share_run checked when it wrote shared.json)."""
+        shared = self.path / layout.SHARED
+        theirs = read_scene_record(self.data_path / layout.SCENE)["hash"]
+        recorded = read_json(shared).get("hash", self.scene.hash)
+        if theirs != self.scene.hash or recorded != self.scene.hash:
+            raise RunDirError(f"{shared}: source {self.data_path.name} has scene hash {theirs}, this run "
+                              f"{self.scene.hash} (shared.json says {recorded}); expected the same scene")
 
     @cached_property
     def meta(self) -> dict[str, Any]:
         """Engine metadata from ``run.json`` (version, wall time, atom-steps/s, ...)."""
-        return json.loads((self.data_path / layout.META).read_text())
+        path = self.data_path / layout.META
+        meta = read_json(path)
+        if meta.get("status") not in STATUSES:
+            raise RunDirError(f"{path}: status is {one_line(json.dumps(meta.get('status')))[:40]}; "
+                              f"expected {' or '.join(STATUSES)}")
+        return meta
 
     def frames(self) -> Iterator[Frame]:
         """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format.
 
         Only every ``snapshot_stride``-th snapshot up to ``average_until`` (analysis keys).
+
+        Raises
+        ------
+        DumpError
+            If a dump is damaged (see :func:`shearcell.engines.dumps.read_frames`),
+            or its frames are not the run's plan: one every ``sample_every``
+            steps from step 0 and, when run.json says the run finished, up to
+            its last step (a dump cut by whole frames).
         """
         stride, until = self.scene.snapshot_stride, self.scene.average_until
+        every, dt = self.scene.sample_every, self.scene.timestep
+        atoms = self.data_path / layout.ATOMS_DUMP
+        step = None
         for k, frame in enumerate(read_frames(self.scene, self.data_path)):
+            step = round(frame.time / dt)
+            if step != k * every:
+                raise DumpError(f"{atoms}: frame {k} is at step {step}; expected step {k * every} "
+                                f"(one frame every {every} steps from 0: frames missing or out of place)")
             if until is not None and frame.time > until * (1 + 1e-9):
                 return
             if k % stride == 0:
                 yield frame
+        n_steps = self._planned_steps()
+        if n_steps is not None and (step is None or step < n_steps - n_steps % every):
+            raise DumpError(f"{atoms}: ends at step {step}; run.json says the run finished {n_steps} steps, "
+                            f"so frames up to step {n_steps - n_steps % every} were expected (the dump lost its end)")
+
+    def _planned_steps(self) -> int | None:
+        """The steps of a run that run.json says finished ok (None: no run.json, or not ok)."""
+        if not (self.data_path / layout.META).exists() or self.meta["status"] != "ok":
+            return None
+        n = self.meta.get("n_steps", self.scene.n_steps)
+        return n if isinstance(n, int) and not isinstance(n, bool) else self.scene.n_steps
 
     def ring_torques(self, times: np.ndarray) -> pd.DataFrame | None:
         """Mean ring torques over the interval up to each analysed snapshot (``ring_torque.dat``).
@@ -101,10 +321,18 @@ class Run:
             (NaN for the first); None for a run without ``ring_torque.dat``
             (decks before shearcell 0.3.0, or without stress output).
         """
-        table = read_ring_torques(self.data_path / layout.TORQUE, self.scene.timestep)
+        path = self.data_path / layout.TORQUE
+        table = read_ring_torques(path, self.scene.timestep)
         if table is None:
             return None
         times = np.asarray(times, float)
+        if table.empty and self._planned_steps() is not None:
+            # an empty table is what an unstable run leaves; after a good run it is damage
+            raise DumpError(f"{path}: empty, but run.json says the run finished ok; "
+                            "expected one row per snapshot interval")
+        if times.size and not table.empty and table["time"].iloc[-1] < times[-1] - 1e-6 * self.scene.timestep:
+            raise DumpError(f"{path}: ends at step {table['step'].iloc[-1]}, before the last snapshot at step "
+                            f"{round(times[-1] / self.scene.timestep)}; expected rows up to the last snapshot")
         t = table["time"].to_numpy()
         tol = 1e-6 * self.scene.timestep
         # row k of the table belongs to the first snapshot at or after it
@@ -134,18 +362,113 @@ class Run:
 
     @cached_property
     def bins(self) -> pd.DataFrame:
-        """The radial bin table ``bins.csv`` (columns: :data:`shearcell.columns.BINS`)."""
-        return pd.read_csv(self.path / layout.BINS)
+        """The radial bin table ``bins.csv`` (columns: :data:`shearcell.columns.BINS`).
+
+        Raises
+        ------
+        RunDirError
+            If the table is unreadable, its columns are not exactly those of
+            :data:`shearcell.columns.BINS` or a column is not numeric, or it
+            does not hold one row per bin (``n_bins``, bins 0, 1, ...).
+        """
+        path = self.path / layout.BINS
+        table = read_table(path, columns.names(columns.BINS))
+        n = self.scene.n_bins
+        if len(table) != n or not (table["bin"].to_numpy() == np.arange(len(table))).all():
+            raise RunDirError(f"{path}: holds {len(table)} rows (bins {', '.join(map(str, table['bin'][:8]))}); "
+                              f"expected one row per bin, 0 to {n - 1} (n_bins = {n})")
+        return table
 
     @cached_property
     def timeseries(self) -> pd.DataFrame:
-        """Domain averages per snapshot ``timeseries.csv``."""
-        return pd.read_csv(self.path / layout.TIMESERIES)
+        """Domain averages per snapshot ``timeseries.csv`` (columns: :data:`shearcell.columns.TIMESERIES`)."""
+        return read_table(self.path / layout.TIMESERIES, columns.names(columns.TIMESERIES))
 
     @cached_property
     def summary(self) -> dict[str, Any]:
-        """Per-run figures ``summary.json``: steady state, torque balance, spikes, shear band."""
-        return json.loads((self.path / layout.SUMMARY).read_text())
+        """Per-run figures ``summary.json``: steady state, torque balance, spikes, shear band.
+
+        Raises
+        ------
+        RunDirError
+            If it is not a JSON object with exactly the keys of
+            :data:`shearcell.columns.SUMMARY_JSON`, a status of ok or unstable,
+            analysis parameters the scene knows and a torque balance object.
+        """
+        path = self.path / layout.SUMMARY
+        summary = read_json(path)
+        expected = columns.names(columns.SUMMARY_JSON)
+        _check_keys(path, summary, expected, "")
+        if summary["status"] not in STATUSES:
+            raise RunDirError(f"{path}: status is {one_line(json.dumps(summary['status']))[:40]}; "
+                              f"expected {' or '.join(STATUSES)}")
+        for key, kind in (("analysis", dict), ("torque_balance", dict), ("spikes", list)):
+            if not isinstance(summary[key], kind):
+                raise RunDirError(f"{path}: {key} is a JSON {type(summary[key]).__name__}; "
+                                  f"expected a JSON {'object' if kind is dict else 'array'}")
+        check_parameters(path, summary["analysis"], "analysis")
+        tb = summary["torque_balance"]
+        names = columns.names(columns.TORQUE_BALANCE)
+        _check_keys(path, tb, names, "torque_balance.", optional=_OPTIONAL_TORQUE_KEYS)
+        if not (isinstance(tb["reasons"], list) and all(isinstance(r, str) for r in tb["reasons"])):
+            raise RunDirError(f"{path}: torque_balance.reasons is {one_line(json.dumps(tb['reasons']))[:40]}; "
+                              "expected a JSON array of strings")
+        return summary
+
+
+def _check_keys(path: Path, record: dict[str, Any], expected: tuple[str, ...], prefix: str,
+                optional: tuple[str, ...] = ()) -> None:
+    """Refuse a JSON object with keys missing (besides ``optional``) or foreign to ``expected``."""
+    missing = [k for k in expected if k not in record and k not in optional]
+    foreign = [k for k in record if k not in expected]
+    if missing or foreign:
+        what = "; ".join(part for part in (
+            f"key(s) {', '.join(prefix + k for k in missing)} missing" if missing else "",
+            f"unknown key(s) {', '.join(repr(prefix + k) for k in foreign)}" if foreign else "") if part)
+        raise RunDirError(f"{path}: {what}; expected the keys of shearcell.columns "
+                          f"({', '.join(prefix + k for k in expected)})")
+
+
+def read_table(path: Path, names: tuple[str, ...]) -> pd.DataFrame:
+    """A run table (CSV) whose columns are exactly ``names``, all numeric, in that order.
+
+    Parameters
+    ----------
+    path : Path
+        bins.csv or timeseries.csv of a run.
+    names : tuple of str
+        The columns it must have (:mod:`shearcell.columns`).
+
+    Raises
+    ------
+    RunDirError
+        One line naming the file: missing, unreadable, not CSV, missing or
+        foreign columns, or a non-numeric value.
+    """
+    try:
+        table = pd.read_csv(path)
+    except FileNotFoundError:
+        raise RunDirError(f"{path}: missing; the run has not been analysed") from None
+    except UnicodeDecodeError as exc:
+        raise RunDirError(f"{path}: not a text file (byte at offset {exc.start}); expected a CSV table") from None
+    except pd.errors.EmptyDataError:
+        raise RunDirError(f"{path}: empty; expected a CSV table with columns {', '.join(names)}") from None
+    except (pd.errors.ParserError, ValueError, OSError) as exc:
+        raise RunDirError(f"{path}: not a CSV table ({one_line(exc)[:120]})") from None
+    missing = [c for c in names if c not in table.columns]
+    foreign = [str(c) for c in table.columns if c not in names]
+    if missing or foreign:
+        what = "; ".join(part for part in (
+            f"column(s) {', '.join(missing)} missing" if missing else "",
+            f"unknown column(s) {', '.join(map(repr, foreign))}" if foreign else "") if part)
+        raise RunDirError(f"{path}: {what}; expected the columns of shearcell.columns ({', '.join(names)})")
+    for c in names:
+        # booleans (timeseries' steady, spike) are numbers too; an empty column reads as float NaN
+        if not (pd.api.types.is_numeric_dtype(table[c]) or pd.api.types.is_bool_dtype(table[c])):
+            bad = table[c][pd.to_numeric(table[c], errors="coerce").isna() & table[c].notna()]
+            raise RunDirError(f"{path}: column {c} holds a non-numeric value "
+                              f"({one_line(bad.iloc[0] if len(bad) else table[c].iloc[0])[:40]!r}); expected numbers")
+    return table[list(names)]
 
 
 def load_run(run_dir: str | Path, analysis: dict[str, Any] | None = None) -> Run:

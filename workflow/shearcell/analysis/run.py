@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from .. import binning, columns, layout, stats
+from ..errors import DumpError
 from .base import Progress, SnapshotAnalysis
 from .fields import (bin_stress, kinetic_stress, linearised_errors, local_shear_rate, moving_average,
                      shear_band_width)
@@ -129,7 +130,8 @@ class RunAnalysis(SnapshotAnalysis):
             return
         n = len(self.series.rows)
         if n < 2:
-            raise ValueError(f"{self.run_dir.path}: {n} snapshot(s); at least 2 are needed")
+            raise DumpError(f"{self.run_dir.data_path / layout.ATOMS_DUMP}: {n} snapshot(s) to analyse; "
+                            "at least 2 are needed (a longer run, or a later average_until)")
         m_all = self.latzel.stack("m")
         snap = bin_stress(m_all, self.areas, self.h)
         ts, sampled = self._series(snap)
@@ -172,7 +174,8 @@ class RunAnalysis(SnapshotAnalysis):
         t_cut = t_steady if s.transient_method == "mser" else s.transient
         use = t >= t_cut - 1e-9 * s.timestep
         if use.sum() < 2:
-            raise ValueError(f"{self.run_dir.path}: fewer than 2 snapshots after the cut at {t_cut:g} s")
+            raise DumpError(f"{self.run_dir.data_path / layout.ATOMS_DUMP}: fewer than 2 snapshots after the cut "
+                            f"at {t_cut:g} s; expected a transient shorter than the run")
         ts["steady"] = use.astype(int)
         return Window(np.flatnonzero(use), i_steady, i_steady_ke, t_steady, float(t_cut))
 

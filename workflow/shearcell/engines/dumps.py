@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import DumpError
 
-class DumpError(ValueError):
-    """A dump file that cannot be read as complete frames."""
+__all__ = ["DumpError", "read_frames"]
 
 
 def read_frames(path: str | Path) -> Iterator[tuple[int, list[str], np.ndarray]]:
@@ -36,34 +36,60 @@ def read_frames(path: str | Path) -> Iterator[tuple[int, list[str], np.ndarray]]
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as exc:
         raise DumpError(f"{path}: cannot read dump ({exc.strerror})") from None
+    try:
+        text = raw.decode("ascii")
+    except UnicodeDecodeError as exc:
+        # the engines write plain ASCII: anything else is a binary or damaged file
+        raise DumpError(f"{path}: not a text file (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+                        "expected a LAMMPS text dump") from None
+    del raw
+    if not text:
+        raise DumpError(f"{path}: empty; expected LAMMPS dump frames")
     chunks = text.split("ITEM: TIMESTEP\n")
     if chunks[0].strip():
         raise DumpError(f"{path}: does not start with 'ITEM: TIMESTEP'; not a LAMMPS dump")
     if len(chunks) < 2:
         raise DumpError(f"{path}: holds no frame")
+    # a file cut inside a number still splits into the right count of values:
+    # only the missing final newline shows that the last value is incomplete
+    cut = not text.endswith("\n")
+    last = len(chunks) - 2
+    previous: int | None = None
     for k, chunk in enumerate(chunks[1:]):
         lines = chunk.split("\n", 8)
+        where = f"frame {k}" + ("" if previous is None else f" (after step {previous})")
         try:
             step = int(lines[0])
+        except ValueError:
+            raise DumpError(f"{path}: {where} has no valid step ({lines[0][:40]!r}); "
+                            "expected an integer after 'ITEM: TIMESTEP'") from None
+        where = f"frame at step {step}"
+        if len(lines) < 9:
+            raise DumpError(f"{path}: {where} is cut in its header; expected 9 header lines")
+        try:
             if not lines[1].startswith("ITEM: NUMBER OF"):
                 raise ValueError("no 'ITEM: NUMBER OF' line")
             n = int(lines[2])
             header = lines[7]
             if not (header.startswith("ITEM: ATOMS") or header.startswith("ITEM: ENTRIES")):
                 raise ValueError("no 'ITEM: ATOMS' or 'ITEM: ENTRIES' line")
-        except (ValueError, IndexError) as exc:
-            raise DumpError(f"{path}: frame {k} has a corrupt header ({exc})") from None
+        except ValueError as exc:
+            raise DumpError(f"{path}: {where} has a corrupt header ({exc})") from None
+        if previous is not None and step <= previous:
+            raise DumpError(f"{path}: {where} follows step {previous}; expected increasing steps")
+        previous = step
         columns = header.split()[2:]
-        body = lines[8] if len(lines) > 8 else ""
+        body = lines[8]
         try:
             values = np.array(body.split(), dtype=float)
         except ValueError:
-            raise DumpError(f"{path}: frame at step {step} holds a non-numeric value") from None
-        if values.size != n * len(columns):
+            raise DumpError(f"{path}: {where} holds a non-numeric value") from None
+        if values.size != n * len(columns) or (cut and k == last):
             raise DumpError(
-                f"{path}: frame at step {step} is truncated or corrupt "
-                f"(expected {n} rows x {len(columns)} columns, found {values.size} values)")
+                f"{path}: {where} is truncated or corrupt "
+                f"(expected {n} rows x {len(columns)} columns, found {values.size} values"
+                f"{'' if values.size != n * len(columns) else ', the last one cut'})")
         yield step, columns, values.reshape(n, len(columns))

@@ -6,6 +6,7 @@ contact row) are the adapters' (:mod:`.lammps`, :mod:`.liggghts`).
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .. import layout
+from ..errors import one_line
 from .base import Frame
 from .dumps import DumpError, read_frames
 
@@ -48,12 +50,20 @@ def read(run_dir: str | Path, timestep: float, walls_of: WallsOf, contacts_of: C
          contact_columns: tuple[int, ...]) -> Iterator[Frame]:
     """The frame loop both engines share: atoms, then the engine's ring and pair contacts.
 
-    ``contact_columns`` are the widths a contact frame may have.
+    ``contact_columns`` are the widths a contact frame may have. The contact
+    dump must hold one frame per atom frame, at the same steps: a stress deck
+    always writes it (a run without contacts has frames with no entries), so an
+    empty or missing ``contacts.dump`` beside an ``atoms.dump`` with stress
+    columns is damage, never "no contacts", and raises :class:`DumpError`.
+    Only a ``motion`` deck (no stress columns) has no contact dump.
     """
     run_dir = Path(run_dir)
     atoms_path, contacts_path = run_dir / layout.ATOMS_DUMP, run_dir / layout.CONTACTS_DUMP
-    contact_frames = read_frames(contacts_path) if contacts_path.exists() and contacts_path.stat().st_size else None
+    contact_frames = None
+    step = None
     for step, columns, values in read_frames(atoms_path):
+        if contact_frames is None:
+            contact_frames = _contact_frames(contacts_path, atoms_path, columns, step)
         keep = [c for c in columns if c in ATOM_COLUMNS]
         atoms = pd.DataFrame(values[:, [columns.index(c) for c in keep]],
                              columns=[ATOM_COLUMNS[c] for c in keep])
@@ -61,18 +71,42 @@ def read(run_dir: str | Path, timestep: float, walls_of: WallsOf, contacts_of: C
         walls = walls_of(columns, values, atoms, atoms_path)
         walls_df = pd.concat(walls, ignore_index=True) if walls else empty(WALL_COLUMNS)
         contacts = empty(CONTACT_COLUMNS)
-        if contact_frames is not None:
+        if contact_frames:
             try:
                 cstep, _, cv = next(contact_frames)
             except StopIteration:
-                raise DumpError(f"{contacts_path}: ends before step {step} of {atoms_path}") from None
+                raise DumpError(f"{contacts_path}: ends before step {step} of {atoms_path}; "
+                                "expected one contact frame per atom frame") from None
             if cstep != step:
-                raise DumpError(f"{contacts_path}: step {cstep} where {atoms_path} has step {step}")
+                raise DumpError(f"{contacts_path}: step {cstep} where {atoms_path} has step {step}; "
+                                "expected one contact frame per atom frame, at the same steps")
             if cv.shape[1] not in contact_columns:
-                raise DumpError(f"{contacts_path}: expected {' or '.join(map(str, contact_columns))} "
-                                f"columns, found {cv.shape[1]}")
+                raise DumpError(f"{contacts_path}: frame at step {cstep} has {cv.shape[1]} columns; "
+                                f"expected {' or '.join(map(str, contact_columns))}")
             contacts = contacts_of(cv)
         yield Frame(time=step * timestep, atoms=atoms, contacts=contacts, walls=walls_df)
+    if contact_frames:
+        # frames left over mean the atom dump lost its end (cut by whole frames)
+        extra = next(contact_frames, None)
+        if extra is not None:
+            raise DumpError(f"{atoms_path}: ends at step {step} but {contacts_path} goes on to step {extra[0]}; "
+                            "the atom dump lost its last frames")
+
+
+def _contact_frames(contacts_path: Path, atoms_path: Path, columns: list[str],
+                    step: int) -> Iterator[tuple[int, list[str], np.ndarray]] | tuple[()]:
+    """The contact frames beside an atom dump whose first frame has ``columns`` (``()``: none expected)."""
+    stress = any(c.startswith("c_stress") for c in columns)
+    if not contacts_path.exists():
+        if stress:
+            raise DumpError(f"{contacts_path}: missing beside {atoms_path} (which has stress columns); "
+                            "a stress deck always writes the contact dump")
+        return ()
+    if contacts_path.stat().st_size == 0:
+        # an unstable run leaves empty placeholders, but then atoms.dump is empty too
+        raise DumpError(f"{contacts_path}: empty while {atoms_path} has frames from step {step}; "
+                        "expected one contact frame per atom frame")
+    return read_frames(contacts_path)
 
 
 def ring_contacts(atoms: pd.DataFrame, force: np.ndarray, code: int, ring: float) -> pd.DataFrame:
@@ -108,13 +142,27 @@ def read_ring_torques(path: str | Path, timestep: float) -> pd.DataFrame | None:
     if not path.exists():
         return None
     try:
-        v = np.loadtxt(path, comments="#", ndmin=2)
+        text = path.read_bytes().decode("ascii")
+    except UnicodeDecodeError as exc:
+        raise DumpError(f"{path}: not a text file (byte at offset {exc.start}); "
+                        "expected a ring-torque table (fix ave/time)") from None
+    if text and not text.endswith("\n"):
+        raise DumpError(f"{path}: last line cut ({one_line(text.rsplit(chr(10), 1)[-1])[:40]!r}); "
+                        "the table was cut while being written")
+    try:
+        v = np.loadtxt(io.StringIO(text), comments="#", ndmin=2)
     except ValueError as exc:
-        raise DumpError(f"{path}: not a ring-torque table ({exc})") from None
+        raise DumpError(f"{path}: not a ring-torque table ({one_line(exc)}); "
+                        "expected rows of step, inner, outer[, base]") from None
     if v.size == 0:
         v = np.zeros((0, 3))
     if v.shape[1] not in (3, 4):
         raise DumpError(f"{path}: expected 3 or 4 columns (step, inner, outer[, base]), found {v.shape[1]}")
+    if not np.isfinite(v[:, 0]).all() or (v[:, 0] != np.round(v[:, 0])).any():
+        raise DumpError(f"{path}: a step is not an integer; expected rows of step, inner, outer[, base]")
     steps = v[:, 0].astype(np.int64)
+    if (np.diff(steps) <= 0).any():
+        k = int(np.argmax(np.diff(steps) <= 0))
+        raise DumpError(f"{path}: step {steps[k + 1]} follows step {steps[k]}; expected increasing steps")
     return pd.DataFrame({"step": steps, "time": steps * timestep, "torque_inner": v[:, 1],
                          "torque_outer": v[:, 2], "torque_base": v[:, 3] if v.shape[1] == 4 else 0.0})

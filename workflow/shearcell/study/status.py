@@ -1,40 +1,167 @@
-"""Where every run of a study stands (``status.csv``), readable even when some runs failed."""
+"""Where every run of a study stands (``status.csv``), from the files as they are now.
+
+Readable even when some runs failed or their files are damaged: a run's row
+never raises, it says what is wrong.
+"""
 
 from __future__ import annotations
 
-import json
+import re
 from pathlib import Path
 
 import pandas as pd
 
 from .. import layout
-from ..runs import simulation_path
+from ..errors import ShearcellError
+from ..runs import Run, read_json, simulation_path
+
+#: A record written by :func:`shearcell.smk.logged` (``asctime LEVEL message``).
+_RECORD = re.compile(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d+ (INFO|WARNING|ERROR|CRITICAL) ")
+#: The last line of a logged traceback: ``SomeError: message``.
+_EXCEPTION = re.compile(r"^(?:[A-Za-z_][\w.]*\.)?([A-Za-z_]\w*(?:Error|Exception)): (.*)$")
+#: What the engine's own output lines of a file look like when they are errors.
+_ENGINE_ERROR = re.compile(r"^ERROR")
+#: The simulation's outputs: summary.json older than any of them describes another simulation.
+_SIMULATION_OUTPUTS = (layout.ATOMS_DUMP, layout.CONTACTS_DUMP, layout.TORQUE)
+
+
+def last_failure(log_path: Path) -> str | None:
+    """The error that ended the newest attempt in a simulate log, or None if it did not end in one.
+
+    An attempt starts at the runner's command line (``$ lmp ...``). It ended
+    in an error when, after that line, the last record of
+    :func:`shearcell.smk.logged` is an ERROR (its traceback's final line is the
+    reason, an :class:`~shearcell.engines.EngineError` quoting the engine's
+    ERROR line), or, without any record, the engine printed an ERROR line (a
+    runner called outside Snakemake). A success record (INFO) after the
+    command line means the attempt finished.
+
+    Parameters
+    ----------
+    log_path : Path
+        ``logs/simulate.log`` of the run's simulation folder.
+
+    Returns
+    -------
+    str or None
+        The error line.
+    """
+    try:
+        lines = log_path.read_text(errors="replace").splitlines()
+    except OSError:
+        return None
+    # a failure before the engine starts (a refused deck, a lock) comes after the
+    # previous attempt's command line: look at the records after the last one
+    start = max((i for i, line in enumerate(lines) if line.startswith("$ ")), default=-1)
+    tail = lines[start + 1:]
+    records = [(i, m.group(1)) for i, line in enumerate(tail) if (m := _RECORD.match(line))]
+    if records:
+        i, level = records[-1]
+        if level not in ("ERROR", "CRITICAL"):
+            return None
+        after = [m.group(2).strip() for line in tail[i:] if (m := _EXCEPTION.match(line))]
+        if after:
+            return after[-1]
+        return _RECORD.sub("", tail[i]).strip() or "the simulate rule failed (see its log)"
+    errors = [line.strip() for line in tail if _ENGINE_ERROR.match(line)]
+    return errors[-1] if errors else None
+
+
+def _mtime(path: Path) -> float | None:
+    try:
+        return path.stat().st_mtime
+    except OSError:
+        return None
+
+
+def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
+    """The status and reason of one run, from its files as they are now.
+
+    The rule, in order (S = the run's summary.json, M = run.json, D = the
+    simulation's outputs atoms.dump, contacts.dump, ring_torque.dat, L =
+    logs/simulate.log; M, D and L in the simulation folder, which is the
+    shared run's for a run with shared.json; "newer" compares modification times):
+
+    1. ``damaged``: shared.json, run.json or S cannot be read or is
+       inconsistent (the reason is the file's one-line error).
+    2. ``failed``: L's newest attempt ended in an error (:func:`last_failure`)
+       and M is missing or older than L. The reason is the error line. An old
+       summary.json does not hide it.
+    3. With S:
+
+       - ``stale``: M is missing (the simulation S was made from is gone:
+         a rerun is pending, running or was killed), or a file of D is newer
+         than both S and M (the dumps changed after the engine finished, or a
+         run is writing them); S no longer describes the simulation.
+       - ``simulated``: M is newer than S (simulated again, not analysed yet).
+       - else S's status (``ok`` or ``unstable``) and reason.
+    4. Without S: ``simulated`` with M (``unstable`` runs too, until analysed),
+       else ``pending``.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        The run directory.
+
+    Returns
+    -------
+    status : str
+        ``ok``, ``unstable``, ``simulated``, ``stale``, ``failed``, ``damaged`` or ``pending``.
+    reason : str or None
+        Why, where there is something to say.
+    """
+    run_dir = Path(run_dir)
+    try:
+        d = simulation_path(run_dir)
+    except ShearcellError as exc:
+        return "damaged", str(exc)
+    summary_path, meta_path = run_dir / layout.SUMMARY, d / layout.META
+    t_summary, t_meta = _mtime(summary_path), _mtime(meta_path)
+    log = layout.log_file(d, "simulate")
+    failure = last_failure(log) if log.exists() else None
+    if failure is not None and (t_meta is None or t_meta < (_mtime(log) or 0.0)):
+        return "failed", failure
+    if t_meta is not None:
+        try:
+            meta = read_json(meta_path)
+            if meta.get("status") not in ("ok", "unstable"):
+                return "damaged", f"{meta_path}: status is {meta.get('status')!r}; expected ok or unstable"
+        except ShearcellError as exc:
+            return "damaged", str(exc)
+    if t_summary is None:
+        return ("simulated", None) if t_meta is not None else ("pending", None)
+    if t_meta is None:
+        return "stale", (f"{summary_path} is from an earlier simulation: {meta_path} is missing "
+                         "(simulation pending, running or interrupted)")
+    newer = [name for name in _SIMULATION_OUTPUTS
+             if (t := _mtime(d / name)) is not None and t > t_summary and t > t_meta]
+    if newer:
+        return "stale", (f"{d / newer[0]} is newer than {summary_path} and {meta_path} "
+                         "(changed after the engine finished, or being written)")
+    if t_meta > t_summary:
+        return "simulated", f"{meta_path} is newer than {summary_path}: simulated again, not analysed yet"
+    try:
+        summary = Run(run_dir).summary
+    except ShearcellError as exc:
+        return "damaged", str(exc)
+    return summary["status"], summary["reason"]
 
 
 def run_status(run_dirs: list[str]) -> pd.DataFrame:
     """Where every run of a study stands, readable even when some runs failed.
 
-    Columns: ``run``, ``status`` (``ok`` or ``unstable`` once analysed,
-    ``simulated`` before the analysis, ``failed`` when the engine stopped with
-    an error, ``pending`` when not run yet) and ``reason`` (the engine's error
-    line, or the instability). A run that shares another's simulation
-    (shared.json) reports that simulation's engine state until it is analysed.
+    Columns: ``run``, ``status`` and ``reason``, by the rule of
+    :func:`one_run_status`: ``ok`` or ``unstable`` once analysed (and the
+    analysis is of the simulation that is there now), ``simulated`` before the
+    analysis, ``stale`` when summary.json describes a simulation that is gone
+    or changed, ``failed`` when the newest engine attempt stopped with an
+    error (the engine's error line), ``damaged`` when a run file cannot be
+    read (its one-line error), ``pending`` when not run yet. A run that shares
+    another's simulation (shared.json) reports that simulation's engine state
+    until it is analysed.
     """
     rows = []
     for run_dir in map(Path, run_dirs):
-        status, reason = "pending", None
-        d = simulation_path(run_dir)
-        if (run_dir / layout.SUMMARY).exists():
-            summary = json.loads((run_dir / layout.SUMMARY).read_text())
-            status, reason = summary["status"], summary["reason"]
-        elif (d / layout.META).exists():
-            status = "simulated"
-        elif layout.log_file(d, "simulate").exists():
-            # the engine's own ERROR lines, or the runner's EngineError (which quotes them)
-            errors = [line.split("EngineError: ", 1)[-1].strip()
-                      for line in layout.log_file(d, "simulate").read_text().splitlines()
-                      if line.startswith("ERROR") or "EngineError: " in line]
-            if errors:
-                status, reason = "failed", errors[-1]
+        status, reason = one_run_status(run_dir)
         rows.append({"run": run_dir.name, "status": status, "reason": reason})
     return pd.DataFrame(rows, columns=["run", "status", "reason"])

@@ -1,17 +1,50 @@
 """A study's tables: every run's bins in one long table, and one summary row per run.
 
 Column meanings: :data:`shearcell.columns.STUDY_BINS` and :data:`shearcell.columns.STUDY_SUMMARY`.
+Each run's tables are checked as they are read (:attr:`shearcell.runs.Run.bins`,
+:attr:`~shearcell.runs.Run.summary`): a run table with missing or foreign
+columns, or a damaged summary.json or run.json, stops the study table with one
+line naming the file, instead of being merged.
 """
 
 from __future__ import annotations
 
+import json
+import math
+from typing import Any
+
 import pandas as pd
 
+from .. import layout
+from ..errors import RunDirError, one_line
 from ..runs import Run
+
+#: What the summary row takes from run.json.
+META_KEYS = ("wall_time_s", "atom_steps_per_s")
+
+
+def _meta(run: Run) -> dict[str, Any]:
+    """The run.json values of a summary row: numbers (or null), else one line naming the file."""
+    path = run.data_path / layout.META
+    out = {}
+    for k in META_KEYS:
+        v = run.meta.get(k, "missing")
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+            raise RunDirError(f"{path}: {k} is {one_line(json.dumps(v))[:40]}; expected a finite number or null")
+        out[k] = v
+    return out
 
 
 def study_table(run_dirs: list[str]) -> pd.DataFrame:
-    """All runs' bin tables in one long table, with the study, run, hash and key parameters."""
+    """All runs' bin tables in one long table, with the study, run, hash and key parameters.
+
+    Raises
+    ------
+    RunDirError
+        If a run's bins.csv has missing or foreign columns (against
+        :data:`shearcell.columns.BINS`), a non-numeric value or not one row per
+        bin, or its scene.json or summary.json is damaged.
+    """
     parts = []
     for d in run_dirs:
         run = Run(d)
@@ -45,6 +78,7 @@ def study_summary(run_dirs: list[str]) -> pd.DataFrame:
     for d in run_dirs:
         run = Run(d)
         s, p, tb = run.summary, run.scene.parameters(), run.summary["torque_balance"]
+        meta = _meta(run)
         rows.append({
             "study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
             "status": s["status"], "reason": s["reason"],
@@ -61,7 +95,7 @@ def study_summary(run_dirs: list[str]) -> pd.DataFrame:
             "n_spikes": len(s["spikes"]), "shear_band_width_d": s["shear_band_width_d"],
             "shear_rate_tardos": s["shear_rate_tardos"], "shear_rate_local_mean": s["shear_rate_local_mean"],
             "kinetic_fraction_max": s["kinetic_fraction_max"],
-            "wall_time_s": run.meta["wall_time_s"], "atom_steps_per_s": run.meta["atom_steps_per_s"],
+            "wall_time_s": meta["wall_time_s"], "atom_steps_per_s": meta["atom_steps_per_s"],
             "shared_with": (None if run.data_path == run.path
                             else f"{run.data_path.parent.name}/{run.data_path.name}"),
         })

@@ -1,0 +1,51 @@
+"""The errors shearcell raises for input it refuses: one line naming the file (or key) and what is wrong.
+
+Every one derives from :class:`ShearcellError`, itself a :class:`ValueError`,
+so that callers that already catch ``ValueError`` keep working, and the
+Snakemake entry points can tell an expected refusal (one line on stderr) from a
+bug (a traceback). Messages read ``"<file>: <what is wrong>; <what is expected>"``.
+
+::
+
+    ShearcellError
+    ├── RunDirError   a run directory's file is missing, damaged or inconsistent (scene.json, run.json, ...)
+    └── DumpError     an engine output (atoms.dump, contacts.dump, ring_torque.dat) cannot be read as complete frames
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from collections.abc import Iterator
+
+
+class ShearcellError(ValueError):
+    """A refused input: the message is one line naming the file or key and what is wrong."""
+
+
+class RunDirError(ShearcellError):
+    """A run directory's file (scene.json, run.json, summary.json, shared.json, a run table) is missing or damaged."""
+
+
+class DumpError(ShearcellError):
+    """An engine output (a dump or the ring-torque table) that cannot be read as complete frames."""
+
+
+def one_line(text: object) -> str:
+    """``text`` on one line (newlines and runs of blanks become single spaces), for quoting in a message."""
+    return " ".join(str(text).split())
+
+
+@contextlib.contextmanager
+def exit_quietly() -> Iterator[None]:
+    """Turn a :class:`ShearcellError` into exit status 1 without a traceback.
+
+    Wrap a script entry point's :func:`shearcell.smk.logged` block in it:
+    ``logged`` has then already written the traceback to the rule's log and
+    the one line to stderr, and the rule still fails (Snakemake removes its
+    outputs). Any other exception (a bug) keeps its traceback.
+    """
+    try:
+        yield
+    except ShearcellError:
+        sys.exit(1)
