@@ -19,6 +19,8 @@ try:
     sc_config.check(config)
     validate(config, "../schemas/config.schema.yaml", set_default=True)
     STUDIES = sc_config.expand(config)
+    # results stay inside the working directory (or an explicit absolute folder), never in the project's own
+    sc_config.results_folder(config["results"], Path.cwd(), workflow.basedir)
 except sc_config.ConfigError as err:
     raise WorkflowError(f"invalid config: {err}") from None
 try:

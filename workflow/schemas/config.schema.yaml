@@ -22,18 +22,21 @@ properties:
     description: The base scene; every study starts from it. Defaults reproduce the thesis standard case (table 4.1).
     properties:
       diameter:
+        maximum: 1
+        minimum: 1.0e-5
         type: number
-        exclusiveMinimum: 0
         default: 0.01
         description: Particle diameter d [m] (thesis 10 mm).
       density:
+        maximum: 1.0e+5
+        minimum: 1
         type: number
-        exclusiveMinimum: 0
         default: 964
         description: Particle material density [kg/m^3]; particles carry the mass of a sphere of this density.
       youngs_modulus:
+        maximum: 1.0e+13
+        minimum: 1.0e+3
         type: number
-        exclusiveMinimum: 0
         default: 6.0e+8
         description: Young's modulus E of particles and rings [Pa] (thesis 600 MPa).
       poisson_ratio:
@@ -69,23 +72,26 @@ properties:
           Tsuji viscous damping scale alpha of thesis table 2.1 [-]; mapped once, in
           shearcell.contact, to the restitution coefficient the engine takes (0.12 -> e = 0.79).
       inner_radius:
+        maximum: 100
+        minimum: 1.0e-4
         type: number
-        exclusiveMinimum: 0
         default: 0.1
         description: Radius R of the rotating inner ring [m] (10 d; the thesis does not state it).
       gap:
+        maximum: 100
+        minimum: 1.0e-4
         type: number
-        exclusiveMinimum: 0
         default: 0.15
         description: Gap width H between inner and outer ring [m] (thesis ~15 d); must hold at least 3 diameters.
       omega:
+        maximum: 1.0e+4
+        minimum: 1.0e-3
         type: number
-        exclusiveMinimum: 0
         default: 10
         description: Angular velocity Omega of the inner ring [rad/s], counter-clockwise.
       solid_fraction:
+        minimum: 0.05
         type: number
-        exclusiveMinimum: 0
         exclusiveMaximum: 0.9069
         default: 0.81
         description: Target global solid fraction alpha (eq 2.14); the packing reports the value it reaches.
@@ -106,8 +112,8 @@ properties:
           and small (size_ratio d) particles in the number fraction small_fraction; bimodal needs
           packing random.
       size_ratio:
+        minimum: 0.1
         type: number
-        exclusiveMinimum: 0
         exclusiveMaximum: 1
         default: 0.8
         description: Diameter of the small particles / d, for size_distribution bimodal [-].
@@ -127,8 +133,9 @@ properties:
           below a lid, both with friction floor_friction; only this mode renders gravity, floor,
           lid and the optional confining force.
       gravity:
+        maximum: 1000
+        minimum: 1.0e-3
         type: number
-        exclusiveMinimum: 0
         default: 9.81
         description: Gravitational acceleration pulling particles onto the floor [m/s^2], mode monolayer only.
       floor_friction:
@@ -138,8 +145,9 @@ properties:
         default: 0.1
         description: Particle-floor and particle-lid friction coefficient [-] (thesis table 4.1, bottom/top 0.1), mode monolayer only.
       lid_height:
+        maximum: 10
+        minimum: 1.0e-6
         type: [number, "null"]
-        exclusiveMinimum: 0
         default: null
         description: >
           Height of the lid above the floor [m], mode monolayer only; null means 2 d, room for
@@ -152,6 +160,7 @@ properties:
           every particle centre is held at its resting height on the floor (the z force is
           cancelled, so no particle climbs), the floor load stays that of gravity.
       agitation:
+        maximum: 100
         type: number
         minimum: 0
         default: 0.1
@@ -163,16 +172,19 @@ properties:
         default: 1
         description: Random seed of the initial velocities; the same scene, engine build and rank count reproduce the same run.
       n_res:
+        maximum: 1000
+        minimum: 0.1
         type: number
-        exclusiveMinimum: 0
         default: 12
         description: Collision resolution - time steps per Hertz collision time at the ring speed (eq 3.1).
       time:
+        maximum: 1.0e+5
+        minimum: 1.0e-4
         type: number
-        exclusiveMinimum: 0
         default: 10
         description: Simulated time [s].
       transient:
+        maximum: 1.0e+5
         type: number
         minimum: 0
         default: 2
@@ -183,8 +195,9 @@ properties:
         default: mser
         description: How the start of the steady state is chosen - mser (detected by MSER-5 on the domain sigma_D series after the first snapshot) or fixed (the transient key).
       sample_interval:
+        maximum: 1.0e+4
+        minimum: 1.0e-6
         type: number
-        exclusiveMinimum: 0
         default: 0.05
         description: >
           Simulated time between snapshots (atom and contact dumps) [s]. In steps it is a
@@ -202,11 +215,13 @@ properties:
         default: exact
         description: Lätzel bin weights - exact circle-annulus intersection area, or the thesis's straight-chord approximation (eq 3.4).
       thickness:
+        maximum: 10
+        minimum: 1.0e-6
         type: [number, "null"]
-        exclusiveMinimum: 0
         default: null
         description: Cell thickness h [m] that turns 2D stresses [N/m] into Pa; null means one particle diameter (a monolayer).
       snapshot_stride:
+        maximum: 1000000
         type: integer
         minimum: 1
         default: 1
@@ -214,8 +229,9 @@ properties:
           Analyse every k-th snapshot only - the accuracy of a k times longer sample_interval,
           measured without rerunning the engine (analysis only).
       average_until:
+        maximum: 1.0e+5
+        minimum: 1.0e-4
         type: [number, "null"]
-        exclusiveMinimum: 0
         default: null
         description: >
           Analyse the snapshots up to this simulated time only [s] - the accuracy of a shorter run,

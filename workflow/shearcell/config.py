@@ -12,14 +12,16 @@ from __future__ import annotations
 
 import copy
 import itertools
+import math
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
 import jsonschema
 import yaml
 
-from . import engines, resources
+from . import engines, layout, resources
 from .scene import Scene
 
 #: The schema file, shipped with the package (:mod:`shearcell.resources`).
@@ -28,15 +30,131 @@ SCHEMA = "config.schema.yaml"
 #: Short prefixes for run names built from varied keys (``alpha0.81``).
 NAME_PREFIX = {"solid_fraction": "alpha", "friction": "mu", "omega": "omega", "packing": "",
                "size_distribution": "", "mode": ""}
-RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+RUN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")  # used with fullmatch
 #: The narrowest gap, in particle diameters, that still makes a shear cell.
 MIN_GAP_DIAMETERS = 3.0
 #: Steps one engine run can take (a 32-bit step count in the run command).
 MAX_STEPS = 2**31 - 1
 
 
+#: Largest magnitude of a config number: every scene key has a far smaller bound in the schema,
+#: and below this no product or square of two config numbers overflows a double.
+MAX_MAGNITUDE = 1e150
+#: Control characters: a trailing newline passes a ``$`` pattern, and none belongs in a name.
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+#: Free-text keys, never rendered into a deck, where YAML block scalars put newlines and tabs.
+FREE_TEXT_KEYS = ("description",)
+#: Folders a results folder may never be in, nor be: the system's.
+SYSTEM_FOLDERS = ("/bin", "/boot", "/dev", "/etc", "/lib", "/lib32", "/lib64", "/libx32", "/proc", "/run",
+                  "/sbin", "/snap", "/sys", "/usr", "/var")
+#: The project's own folders (beside the Snakefile), which results may never be in.
+SOURCE_FOLDERS = (".ci", ".git", ".snakemake", "bench", "decks", "docs", "profiles", "scripts", "studies",
+                  "tests", "workflow")
+
+
 class ConfigError(ValueError):
     """A configuration problem, described in one line naming the key."""
+
+
+def _bad(path: tuple[Any, ...], value: Any, allowed: str) -> ConfigError:
+    shown = repr(value)
+    shown = shown if len(shown) <= 40 else f"{shown[:20]}...({len(shown)} characters)"
+    return ConfigError(f"config key {_key(path)}: {shown} is not allowed; allowed: {allowed}")
+
+
+def check_values(obj: Any, path: tuple[Any, ...] = ()) -> None:
+    """Refuse what no schema comparison catches, anywhere in a config.
+
+    Non-finite numbers (JSON-schema bounds are comparisons NaN always passes),
+    subnormal floats (engines cannot parse them back), magnitudes above
+    :data:`MAX_MAGNITUDE`, mapping keys that are not strings (YAML reads ``on``,
+    ``null`` and ``1`` as a boolean, None and a number), control characters in
+    names and values, and values of types a config has no use for (YAML dates).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the key.
+    """
+    if isinstance(obj, dict):
+        for key, value in obj.items():
+            if not isinstance(key, str):
+                raise ConfigError(
+                    f"config key {_key(path)}: name {key!r} is a {type(key).__name__}, not a string (YAML reads "
+                    "on, off, yes, no, null and bare numbers so); allowed: names in quotes")
+            if _CONTROL.search(key):
+                raise ConfigError(f"config key {_key(path)}: name {key!r} holds a control character; "
+                                  "allowed: printable names")
+            check_values(value, path + (key,))
+    elif isinstance(obj, list):
+        for i, value in enumerate(obj):
+            check_values(value, path + (i,))
+    elif isinstance(obj, str):
+        text = obj.replace("\n", "").replace("\t", "") if path and path[-1] in FREE_TEXT_KEYS else obj
+        if _CONTROL.search(text):
+            raise _bad(path, obj, "text without control characters (no newline, tab or escape)")
+    elif isinstance(obj, bool) or obj is None:
+        return
+    elif isinstance(obj, int):
+        if abs(obj) > MAX_MAGNITUDE:
+            raise _bad(path, obj, f"numbers of magnitude <= {MAX_MAGNITUDE:g}")
+    elif isinstance(obj, float):
+        if not math.isfinite(obj):
+            raise _bad(path, obj, "finite numbers")
+        if obj != 0.0 and abs(obj) < sys.float_info.min:
+            raise _bad(path, obj, f"0 or numbers of magnitude >= {sys.float_info.min:g} (not subnormal)")
+        if abs(obj) > MAX_MAGNITUDE:
+            raise _bad(path, obj, f"numbers of magnitude <= {MAX_MAGNITUDE:g}")
+    else:
+        raise _bad(path, obj, "numbers, strings, booleans, null, lists and mappings")
+
+
+def results_folder(results: str, workdir: str | Path, project: str | Path) -> Path:
+    """Check the ``results`` key and return the folder it names.
+
+    A relative folder must stay inside the working directory (no ``..`` that
+    climbs out of it); an absolute one must not be ``/`` or a system folder.
+    Neither may be the project's folder or lie inside its source folders.
+
+    Raises
+    ------
+    ConfigError
+        One line naming ``results`` and what is allowed.
+    """
+    workdir, project = Path(workdir).resolve(), Path(project).resolve()
+    given = Path(results)
+    folder = (given if given.is_absolute() else workdir / given).resolve()
+    if not given.is_absolute() and not folder.is_relative_to(workdir):
+        raise _bad(("results",), results, f"a folder inside the working directory {workdir} (no '..' out of it), "
+                                          "or an absolute path")
+    if folder == Path("/") or any(folder.is_relative_to(s) for s in SYSTEM_FOLDERS):
+        raise _bad(("results",), results, "a folder that is not / or inside a system folder "
+                                          f"({', '.join(SYSTEM_FOLDERS)})")
+    if folder == workdir:
+        raise _bad(("results",), results, "a sub-folder of the working directory (study folders would mix with "
+                                          "what is there)")
+    if folder == project or any(folder.is_relative_to(project / s) for s in SOURCE_FOLDERS):
+        raise _bad(("results",), results, f"a folder outside the project's own folders ({project} and its "
+                                          f"{', '.join(SOURCE_FOLDERS)})")
+    return folder
+
+
+def _integral(value: Any, schema: dict[str, Any]) -> Any:
+    """An integral float as an int where the schema asks for an integer; -0.0 as 0.0."""
+    types = schema.get("type")
+    types = types if isinstance(types, list) else [types]
+    if isinstance(value, float) and not isinstance(value, bool):
+        if "integer" in types and value.is_integer():
+            return int(value)
+        if value == 0.0:
+            return 0.0
+    return value
+
+
+def normalise(params: dict[str, Any], scene_schema: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Scene parameters with integral floats as ints where the schema asks for integers (``seed: 2.0``)."""
+    props = (scene_schema or load_schema()["properties"]["scene"])["properties"]
+    return {k: _integral(v, props.get(k, {})) for k, v in params.items()}
 
 
 def load_schema() -> dict[str, Any]:
@@ -121,6 +239,7 @@ def check(config: dict[str, Any], schema: dict[str, Any] | None = None) -> None:
     schema = schema or load_schema()
     if not isinstance(config, dict):
         raise ConfigError("config: expected a mapping with keys " + ", ".join(schema["properties"]))
+    check_values(config)
     _validate(config, schema)
     scene_schema = schema["properties"]["scene"]
     for study, spec in config["studies"].items():
@@ -132,7 +251,7 @@ def check(config: dict[str, Any], schema: dict[str, Any] | None = None) -> None:
         for i, run in enumerate(spec.get("runs", [])):
             run = dict(run)
             name = run.pop("name", None)
-            if name is not None and not (isinstance(name, str) and RUN_NAME.match(name)):
+            if name is not None and not (isinstance(name, str) and RUN_NAME.fullmatch(name)):
                 raise ConfigError(
                     f"config key {_key(base + ('runs', i, 'name'))}: {name!r} is not allowed; "
                     f"allowed: names matching {RUN_NAME.pattern}")
@@ -296,10 +415,13 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
                 raise ConfigError(f"config key studies.{study}: run name {name!r} appears twice; "
                                   "allowed: unique names (set 'name' in runs)")
             seen.add(name)
-            if not RUN_NAME.match(name):
+            if not RUN_NAME.fullmatch(name):
                 raise ConfigError(f"config key studies.{study}: run name {name!r} is not allowed; "
                                   f"allowed: names matching {RUN_NAME.pattern} (set 'name' in runs)")
-            params = {**config["scene"], **spec.get("scene", {}), **over}
+            if name in layout.STUDY_FILES:
+                raise ConfigError(f"config key studies.{study}: run name {name!r} is a file or folder of the study "
+                                  f"itself; allowed: any other name (not {', '.join(layout.STUDY_FILES)})")
+            params = normalise({**config["scene"], **spec.get("scene", {}), **over})
             if params["seed"] > MAX_SEED:
                 raise ConfigError(
                     f"config key studies.{study}.replicas = {spec.get('replicas', 1)}: run {name} would need seed "
@@ -307,8 +429,18 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
             scene = Scene(study=study, name=name, engine=spec.get("engine", config["engine"]), **params)
             _physics_checks(scene, f"config key studies.{study} run {name}: ")
             scenes.append(scene)
+        _check_reference(config, study)
         studies[study] = scenes
     return studies
+
+
+def _check_reference(config: dict[str, Any], study: str) -> None:
+    """A trade-off study's ``tradeoff_reference`` must name one of its settings."""
+    ref = config["studies"][study].get("tradeoff_reference")
+    settings = list(replica_groups(config, study))
+    if ref is not None and ref not in settings:
+        raise ConfigError(f"config key studies.{study}.tradeoff_reference: {ref!r} names no run of the study; "
+                          f"allowed: one of {', '.join(settings)}")
 
 
 def canonical_runs(studies: dict[str, list[Scene]]) -> dict[tuple[str, str], tuple[str, str]]:
@@ -350,7 +482,23 @@ def describe(scenes: list[Scene]) -> str:
     return ", ".join(parts)
 
 
+def read(path: str | Path) -> dict[str, Any]:
+    """A config file (YAML, or JSON) as a mapping; :class:`ConfigError` naming the file otherwise.
+
+    YAML is read with the safe loader: tags such as ``!!python/object`` are refused, never run.
+    """
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"config file {path}: cannot be read ({err.__class__.__name__}: {err})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        first = " ".join(str(err).split())[:200]
+        raise ConfigError(f"config file {path}: not valid YAML ({first}); allowed: plain YAML or JSON, "
+                          "no tags") from None
+
+
 def load(path: str | Path) -> dict[str, list[Scene]]:
-    """Read a YAML config file and expand it (see :func:`expand`)."""
-    with open(path) as fh:
-        return expand(yaml.safe_load(fh))
+    """Read a config file and expand it (see :func:`read` and :func:`expand`)."""
+    return expand(read(path))

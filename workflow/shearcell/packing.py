@@ -105,12 +105,23 @@ def max_solid_fraction(scene: Scene) -> float:
 
 
 def check_reachable(scene: Scene) -> None:
-    """Raise ValueError, naming ``scene.solid_fraction``, if the pattern cannot reach the target."""
+    """Raise ValueError, naming ``scene.solid_fraction``, if the pattern cannot place the target.
+
+    A lattice cannot be spread wider than twice its touching spacing (the scan's
+    end), so below its loosest placement it would give a denser packing than
+    asked for, and a random packing cannot be denser than :data:`RANDOM_MAX`.
+    """
     best = max_solid_fraction(scene)
     if scene.solid_fraction > best + ALPHA_TOLERANCE:
         raise ValueError(
             f"scene.solid_fraction = {scene.solid_fraction:g} is above what a {scene.packing} "
             f"packing reaches in this cell; allowed: solid_fraction <= {best:.3f}")
+    if scene.packing != "random":
+        loosest = min(_scan(scene)[1])
+        if scene.solid_fraction < loosest - ALPHA_TOLERANCE:
+            raise ValueError(
+                f"scene.solid_fraction = {scene.solid_fraction:g} is below the loosest {scene.packing} "
+                f"packing of this cell; allowed: solid_fraction >= {loosest:.3f}, or packing random")
 
 
 def _scan(scene: Scene) -> tuple[np.ndarray, tuple[float, ...]]:

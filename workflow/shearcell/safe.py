@@ -12,7 +12,7 @@ import numbers
 import re
 from typing import Any
 
-_IDENT = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+_IDENT = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")  # used with fullmatch: no trailing newline
 
 
 class DeckError(ValueError):
@@ -32,7 +32,7 @@ def number(value: Any, key: str) -> str:
 
 def identifier(value: Any, key: str) -> str:
     """Check a name for a deck comment: letters, digits, '.', '_' and '-' only."""
-    if not isinstance(value, str) or not _IDENT.match(value):
+    if not isinstance(value, str) or not _IDENT.fullmatch(value):
         raise DeckError(f"deck value {key}: {value!r} is not allowed; allowed: names matching {_IDENT.pattern}")
     return value
 
