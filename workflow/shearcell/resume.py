@@ -256,18 +256,19 @@ def missing(run_dir: Path, n_steps: int, sample_every: int, names: tuple[str, ..
 def truncate_dump(path: Path, step: int) -> None:
     """Keep the leading complete frames of a dump with a time step below ``step`` (the engine writes it again).
 
-    Only frames in file order are kept: a damaged frame ends what is kept, so
-    nothing after it can be spliced into the resumed dump.
+    Only leading frames in increasing step order are kept: a damaged, repeated
+    or older frame ends what is kept, so nothing after it can be spliced into
+    the resumed dump.
     """
     path = Path(path)
     if not path.exists():
         return
     frames = dump_frames(path)
-    cut = 0
+    cut, last = 0, -1
     for s, end in frames:
-        if s >= step:
+        if s >= step or s <= last:  # a repeated or older frame ends what is kept, as a damaged one does
             break
-        cut = end
+        cut, last = end, s
     atomic.write_text(path, path.read_text(errors="replace")[:cut])
 
 
@@ -296,11 +297,12 @@ def truncate_table(path: Path, step: int) -> None:
     if not path.exists():
         return
     head, rows = _table(_read(path))
-    keep = []
+    keep, last = [], -1
     for s, line in rows:
-        if s > step:
+        if s > step or s <= last:
             break
         keep.append(line)
+        last = s
     atomic.write_text(path, head + "".join(keep))
 
 
