@@ -9,7 +9,7 @@ bug (a traceback). Messages read ``"<file>: <what is wrong>; <what is expected>"
 
     ShearcellError
     ├── RunDirError   a run directory's file is missing, damaged or inconsistent (scene.json, run.json, ...)
-    └── DumpError     an engine output (atoms.dump, contacts.dump, ring_torque.dat) cannot be read as complete frames
+    └── DumpError     an engine output (atoms.dump, contacts.dump, ring_torque.dat) is not complete frames
 """
 
 from __future__ import annotations

@@ -46,8 +46,18 @@ from .scene import ANALYSIS_KEYS, Scene
 STATUSES = ("ok", "unstable")
 #: Keys every scene.json holds (``packing`` too, once the packing is placed).
 SCENE_RECORD_KEYS = ("study", "name", "hash", "parameters", "derived")
-#: Keys of summary.json's ``torque_balance`` that only a monolayer run has.
-_OPTIONAL_TORQUE_KEYS = ("torque_base", "torque_base_err")
+#: Keys of summary.json's ``torque_balance`` that every summary has (the others only where computed:
+#: the profile fit with two bins holding an error bar, the base torque in monolayer mode, ...).
+_REQUIRED_TORQUE_KEYS = ("balance", "reasons")
+
+
+def json_kind(value: Any) -> str:
+    """What a JSON value is, in JSON's words (object, array, string, number, true/false, null)."""
+    for kind, name in ((dict, "object"), (list, "array"), (str, "string"), (bool, "true/false"),
+                       ((int, float), "number")):
+        if isinstance(value, kind):
+            return name
+    return "null" if value is None else type(value).__name__
 
 
 def read_json(path: Path) -> dict[str, Any]:
@@ -77,7 +87,7 @@ def read_json(path: Path) -> dict[str, Any]:
         what = "empty" if not raw.strip() else f"not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
         raise RunDirError(f"{path}: {what}; expected a JSON object") from None
     if not isinstance(record, dict):
-        raise RunDirError(f"{path}: holds a JSON {type(record).__name__}; expected a JSON object")
+        raise RunDirError(f"{path}: holds a JSON {json_kind(record)}; expected a JSON object")
     return record
 
 
@@ -156,7 +166,7 @@ def read_scene_record(path: Path) -> dict[str, Any]:
             raise RunDirError(f"{path}: {k} is {one_line(json.dumps(record[k]))[:60]}; expected a non-empty string")
     for k in ("parameters", "derived", "packing"):
         if k in record and not isinstance(record[k], dict):
-            raise RunDirError(f"{path}: {k} is a JSON {type(record[k]).__name__}; expected a JSON object")
+            raise RunDirError(f"{path}: {k} is a JSON {json_kind(record[k])}; expected a JSON object")
     check_parameters(path, record["parameters"], "simulation")
     return record
 
@@ -404,12 +414,13 @@ class Run:
                               f"expected {' or '.join(STATUSES)}")
         for key, kind in (("analysis", dict), ("torque_balance", dict), ("spikes", list)):
             if not isinstance(summary[key], kind):
-                raise RunDirError(f"{path}: {key} is a JSON {type(summary[key]).__name__}; "
+                raise RunDirError(f"{path}: {key} is a JSON {json_kind(summary[key])}; "
                                   f"expected a JSON {'object' if kind is dict else 'array'}")
         check_parameters(path, summary["analysis"], "analysis")
         tb = summary["torque_balance"]
         names = columns.names(columns.TORQUE_BALANCE)
-        _check_keys(path, tb, names, "torque_balance.", optional=_OPTIONAL_TORQUE_KEYS)
+        optional = tuple(k for k in names if k not in _REQUIRED_TORQUE_KEYS)
+        _check_keys(path, tb, names, "torque_balance.", optional=optional)
         if not (isinstance(tb["reasons"], list) and all(isinstance(r, str) for r in tb["reasons"])):
             raise RunDirError(f"{path}: torque_balance.reasons is {one_line(json.dumps(tb['reasons']))[:40]}; "
                               "expected a JSON array of strings")
@@ -462,6 +473,9 @@ def read_table(path: Path, names: tuple[str, ...]) -> pd.DataFrame:
             f"column(s) {', '.join(missing)} missing" if missing else "",
             f"unknown column(s) {', '.join(map(repr, foreign))}" if foreign else "") if part)
         raise RunDirError(f"{path}: {what}; expected the columns of shearcell.columns ({', '.join(names)})")
+    if table.empty:
+        raise RunDirError(f"{path}: a header and no rows; expected one row per "
+                          f"{'bin' if 'bin' in names else 'snapshot'}")
     for c in names:
         # booleans (timeseries' steady, spike) are numbers too; an empty column reads as float NaN
         if not (pd.api.types.is_numeric_dtype(table[c]) or pd.api.types.is_bool_dtype(table[c])):

@@ -150,7 +150,9 @@ def read_ring_torques(path: str | Path, timestep: float) -> pd.DataFrame | None:
         raise DumpError(f"{path}: last line cut ({one_line(text.rsplit(chr(10), 1)[-1])[:40]!r}); "
                         "the table was cut while being written")
     try:
-        v = np.loadtxt(io.StringIO(text), comments="#", ndmin=2)
+        # numpy warns on a table without rows (what an unstable run leaves): no rows is an answer here
+        rows = any(line.strip() and not line.lstrip().startswith("#") for line in text.splitlines())
+        v = np.loadtxt(io.StringIO(text), comments="#", ndmin=2) if rows else np.zeros((0, 3))
     except ValueError as exc:
         raise DumpError(f"{path}: not a ring-torque table ({one_line(exc)}); "
                         "expected rows of step, inner, outer[, base]") from None
