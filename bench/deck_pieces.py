@@ -48,6 +48,7 @@ from throughput import scene_for
 
 from shearcell.decks import render_deck, write_run_inputs
 from shearcell.packing import Packing
+from shearcell import engines
 from shearcell.engines import command
 
 #: (pattern, replacement) edits per engine and step, applied cumulatively to the
@@ -124,8 +125,9 @@ def timed_decks(scene, inputs: Path, steps: int, seconds: float) -> tuple[Packin
     and both decks continue from the restart; otherwise they start from the
     packing. Returns the packing, the start step and the two decks.
     """
-    if scene.engine == "lammps" and steps % scene.band_every:
-        raise SystemExit(f"bench: --steps must be a multiple of {scene.band_every} (the ring-band segment)")
+    segment = engines.get(scene.engine).run_segment(scene)
+    if steps % segment:
+        raise SystemExit(f"bench: --steps must be a multiple of {segment} (the deck's run segment)")
     packing = write_run_inputs(scene, inputs / "deck.lmp", inputs / "atoms.data", inputs / "scene.json")
     if seconds > 0:
         start = settle(scene, inputs, seconds)

@@ -41,6 +41,7 @@ from pathlib import Path
 from deck_pieces import timed_decks, variants
 from throughput import scene_for
 
+from shearcell import engines
 from shearcell.engines import engine_environment
 
 #: callgrind counts only inside this function (and what it calls): the time-step loop
@@ -49,15 +50,10 @@ LOOP_FUNCTION = "*Verlet::run*"
 
 def engine_binary(engine: str) -> tuple[list[str], dict[str, str]]:
     """The engine's native executable and its environment (valgrind cannot follow the ``lmp`` Python wrapper)."""
-    env = engine_environment()
-    if engine == "liggghts":
-        found = shutil.which("liggghts")
-        if not found:
-            raise SystemExit("bench: liggghts not found (apt-get install liggghts)")
-        return [found], env
-    import lammps
-
-    return [str(Path(lammps.__file__).parent / "lmp")], env
+    try:
+        return engines.get(engine).native_executable(), engine_environment()
+    except engines.EngineError as err:
+        raise SystemExit(f"bench: {err}") from None
 
 
 def count(deck: str, data: bytes, work: Path, engine: str) -> tuple[int, dict[str, int]]:

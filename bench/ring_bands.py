@@ -5,7 +5,7 @@ Usage::
     python bench/ring_bands.py [--steps 18000] [--repeats 3] [--solid-fraction 0.81] [--settle 0]
 
 The LAMMPS deck hands each ring's ``fix wall/gran/region`` only the atoms
-within ``Scene.band_width`` of it, regrouped every ``Scene.band_every`` steps
+within ``Lammps.band_width(scene)`` of it, regrouped every ``Lammps.band_every(scene)`` steps
 (docs/engines.md). This renders the standard case (as ``bench/deck_pieces.py``)
 with the pipeline's outputs and bare, derives from each the deck of shearcell
 0.3 (both walls over ``all`` atoms, one unsegmented ``run``), runs the four
@@ -34,6 +34,8 @@ from pathlib import Path
 
 from deck_pieces import time_decks, timed_decks
 from throughput import scene_for
+
+from shearcell import engines
 
 
 def every_atom(deck: str) -> str:
@@ -78,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         same = {k: _first_progress(Path(tmp), k) for k in decks}
     med = {k: statistics.median(v) for k, v in loop.items()}
     print(f"lammps: {packing.n} particles, {args.steps} steps from step {start}, bands regrouped every "
-          f"{scene.band_every} steps, {args.repeats} repeats (median loop time)")
+          f"{engines.get('lammps').band_every(scene)} steps, {args.repeats} repeats (median loop time)")
     print(f"{'deck':<13} {'loop s':>8} {'atom-steps/s':>13}   first progress line (step time KE)")
     for k in decks:
         print(f"{k:<13} {med[k]:8.2f} {packing.n * args.steps / med[k]:13.4g}   {same[k]}")

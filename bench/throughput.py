@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 
 from shearcell import config as sc_config
+from shearcell import engines
 from shearcell.decks import OUTPUTS, write_run_inputs
 from shearcell.engines import run as run_engine
 from shearcell.runs import Run
@@ -42,7 +43,7 @@ def scene_for(time_s: float, alpha: float, engine: str, scale: float = 1.0) -> S
     base = sc_config.scene_defaults()
     return sc_config.scene_from("bench", "standard", {
         "time": time_s, "transient": 0.0, "transient_method": "fixed", "solid_fraction": alpha,
-        "engine": engine, "inertia": "disc" if engine == "liggghts" else "sphere",
+        "engine": engine, "inertia": engines.get(engine).planar_inertias[0],
         "inner_radius": scale * base["inner_radius"], "gap": scale * base["gap"]})
 
 

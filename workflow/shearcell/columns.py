@@ -224,7 +224,7 @@ TORQUE_BALANCE: tuple[Column, ...] = (
     Column("balance", "-", "`ok`, `fails`, or `not computed` (unstable run)"),
     Column("reasons", "-", "why it fails: a profile not constant (χ²/dof above 1 + 3√(2/dof)); ring "
                            "(and base) torques not cancelling within 3 standard errors; fewer than 10 "
-                           "independent samples; a steady state that starts after 45 % of the snapshots"),
+                           "independent samples; a steady state that starts at or after 45 % of the snapshots"),
     Column("ring_torques_from", "-", "`ring_torque.dat` or `snapshots` (runs from decks before shearcell 0.3.0)"),
 )
 

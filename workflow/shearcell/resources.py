@@ -33,7 +33,3 @@ def read_text(kind: str, name: str) -> str:
     """The text of one shipped file, e.g. ``read_text("templates", "lammps.in.j2")``."""
     return folder(kind).joinpath(name).read_text()
 
-
-def checkout_path(kind: str, name: str) -> Path:
-    """Where a shipped file lives in the checkout (for the workflow's rule inputs)."""
-    return _CHECKOUT[kind] / name

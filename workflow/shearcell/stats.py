@@ -159,7 +159,10 @@ def mser_start(x: np.ndarray, batch: int = 1) -> int:
 
 def robust_sigma(x: np.ndarray) -> float:
     """Robust standard deviation: the median absolute deviation scaled to a normal's sigma (NaN ignored)."""
-    return float(scipy.stats.median_abs_deviation(np.asarray(x, float), scale="normal", nan_policy="omit"))
+    # scale=1 times the constant, not scale="normal" (which divides by Phi^-1(3/4)): the two differ
+    # in the last bit, and the spike tables of earlier versions are reproduced to the digit
+    mad = scipy.stats.median_abs_deviation(np.asarray(x, float), scale=1.0, nan_policy="omit")
+    return float(mad * MAD_TO_SIGMA)
 
 
 def spikes(x: np.ndarray, k: float = SPIKE_SIGMAS) -> np.ndarray:

@@ -187,7 +187,7 @@ class RunAnalysis(SnapshotAnalysis):
         ts["spike"] = spike.astype(int)
         sd = ts["sigma_D"].to_numpy()[idx]
         med = float(np.median(sd))
-        mad = float(np.median(np.abs(sd - med)) * stats.MAD_TO_SIGMA)
+        mad = stats.robust_sigma(sd)
         where = (self.r_mid - self.scene.inner_radius) / self.scene.diameter
         return [{"time": float(t[i]), "sigma_D": float(ts["sigma_D"].iloc[i]),
                  "robust_z": float((ts["sigma_D"].iloc[i] - med) / mad) if mad else float("inf"),

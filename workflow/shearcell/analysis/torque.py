@@ -58,7 +58,7 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     The balance ``fails`` with reasons when the profile is not flat within
     :data:`BALANCE_SIGMAS`, the ring (and base) torques do not cancel, there
     are fewer than :data:`MIN_EFFECTIVE_SAMPLES` independent samples, or
-    ``late_start`` (the steady state starts after :data:`LATE_START_FRACTION`
+    ``late_start`` (the steady state starts at or after :data:`LATE_START_FRACTION`
     of the snapshots).
 
     ``base`` is the torque of floor and lid on the particles (monolayer mode):
@@ -97,8 +97,8 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     if n_eff < MIN_EFFECTIVE_SAMPLES:
         reasons.append(f"too few independent samples (n_eff = {n_eff:.1f})")
     if late_start:
-        reasons.append(f"not yet steady (the detected steady state starts after {100 * LATE_START_FRACTION:g} % "
-                       "of the snapshots)")
+        reasons.append(f"not yet steady (the detected steady state starts at or after "
+                       f"{100 * LATE_START_FRACTION:g} % of the snapshots)")
     out["balance"] = "ok" if not reasons else "fails"
     out["reasons"] = reasons
     return out

@@ -83,8 +83,10 @@ class Engine:
     install_hint: ClassVar[str]
     #: Deck template in the package's ``templates`` folder.
     template: ClassVar[str]
-    #: The version line the engine prints first.
-    version_line: ClassVar[re.Pattern[str]] = re.compile(r"^(?:LAMMPS|LIGGGHTS) \((?:Version )?(.+?)(?:,.*)?\)")
+    #: The version line the engine prints first (group 1: the version).
+    version_line: ClassVar[re.Pattern[str]]
+    #: Rotational inertias its planar (2D) integrator has; the first is what benchmarks use.
+    planar_inertias: ClassVar[tuple[str, ...]] = ("sphere", "disc")
 
     # ---- start-up -----------------------------------------------------------
     def refuse(self, scene: "Scene") -> str | None:
@@ -98,6 +100,10 @@ class Engine:
         if not found:
             raise EngineError(f"{self.name} executable '{name}' not found; install it with: {self.install_hint}")
         return found
+
+    def native_executable(self) -> list[str]:
+        """The engine binary itself (for profilers that cannot follow a wrapper script)."""
+        return [self.executable()]
 
     def launcher(self, mpi: str) -> list[str]:
         """The MPI launcher command (``mpi`` split, its program resolved on PATH)."""
@@ -127,6 +133,10 @@ class Engine:
         return {}
 
     # ---- runs -----------------------------------------------------------------
+    def run_segment(self, scene: "Scene") -> int:
+        """Steps the deck's run loop is cut into: a run's step count is a multiple of it."""
+        return 1
+
     def numerical_reason(self, errors: list[str]) -> str | None:
         """The engine error line that marks numerical trouble (an unstable run), or None."""
         from .. import stability  # stability reads Frames: import it only when a run ends

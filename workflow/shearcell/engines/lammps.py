@@ -6,6 +6,7 @@ Facts measured on this engine are in docs/engines.md.
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import sys
 from collections.abc import Iterator
@@ -42,6 +43,13 @@ class Lammps(Engine):
     executable_name = "lmp"
     install_hint = "pip install 'lammps[mpi]'"
     template = "lammps.in.j2"
+    version_line = re.compile(r"^LAMMPS \((.+?)(?:,.*)?\)")
+
+    def native_executable(self) -> list[str]:
+        """The ``lmp`` binary inside the ``lammps`` package (the console script is a Python wrapper)."""
+        import lammps
+
+        return [str(Path(lammps.__file__).parent / "lmp")]
 
     def launcher(self, mpi: str) -> list[str]:
         """The launcher, preferring the venv's own.
@@ -92,6 +100,10 @@ class Lammps(Engine):
         limit = int((cls.band_width(scene) - 0.5 * scene.diameter) / (BAND_SPEED_FACTOR * speed * scene.timestep))
         divisors = {d for k in range(1, math.isqrt(n) + 1) if n % k == 0 for d in (k, n // k)}
         return max([d for d in divisors if d <= limit], default=1)
+
+    def run_segment(self, scene: "Scene") -> int:
+        """The deck runs in segments of one band regrouping."""
+        return self.band_every(scene)
 
     def derived(self, scene: "Scene") -> dict[str, float | int]:
         """The ring bands, recorded in scene.json."""

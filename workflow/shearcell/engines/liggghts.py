@@ -5,6 +5,7 @@ Facts measured on this engine are in docs/engines.md.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -32,12 +33,15 @@ class Liggghts(Engine):
     executable_name = "liggghts"
     install_hint = "apt-get install liggghts"
     template = "liggghts.in.j2"
+    version_line = re.compile(r"^LIGGGHTS \((?:Version )?(.+?)(?:,.*)?\)")
+    #: Its 2D ``nve/sphere`` integrates discs.
+    planar_inertias = ("disc",)
 
     def refuse(self, scene: "Scene") -> str | None:
         """Its 2D ``nve/sphere`` integrates discs: a planar scene must have ``inertia: disc``."""
-        if scene.inertia != "disc" and not scene.monolayer:
+        if scene.inertia not in self.planar_inertias and not scene.monolayer:
             return (f"scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
-                    "nve/sphere integrates discs); allowed: disc")
+                    f"nve/sphere integrates discs); allowed: {', '.join(self.planar_inertias)}")
         return None
 
     def restitution(self, damping: float) -> float:
