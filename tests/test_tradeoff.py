@@ -13,6 +13,8 @@ from shearcell.study.tradeoff import (MEASURES, Setting, StudyRuns, _changed, di
                                 paired_l2, paired_ratio, pareto_front, profile_l2, ratio_error, tradeoff_table)
 
 from conftest import ROOT
+from shearcell.columns import names
+from shearcell.study.tradeoff import table_columns
 from test_workflow import _smk
 
 
@@ -259,6 +261,7 @@ def test_constructed_study_table_columns_and_tests():
     study, overrides = _fake_study()
     table = tradeoff_table(study, "ref", overrides).set_index("run", drop=False)
     assert list(table.columns) == TABLE_COLUMNS
+    assert list(names(table_columns())) == TABLE_COLUMNS  # the specification docs/outputs.md is made from
     assert [m.key for m in MEASURES] == ["profile", "velocity", "sigma_T", "sigma_T_scaled", "torque", "torque_gap"]
     assert table.loc["every2", "noise_basis"] == "paired (4 seeds)" and table.loc["few", "noise_basis"] == "mixed"
     assert table.loc["broken", "status"] == "unstable (1 of 3)" and np.isnan(table.loc["broken", "p_profile"])

@@ -19,6 +19,7 @@ from typing import Any
 
 from . import columns as col
 from .config import load_schema
+from .study.tradeoff import table_columns
 
 #: The generated pages, relative to the repository root.
 CONFIGURATION_MD = Path("docs") / "configuration.md"
@@ -174,7 +175,7 @@ STUDY_FOLDER = (
      "with `shear_rate_curve`: stress against shear rate, slope fits, μ(I) ([curves.md](curves.md))"),
     ("tradeoff.csv, pareto.png, tradeoff_profiles.csv, tradeoff_profiles.png",
      "with `tradeoff_reference`: cost and errors of every setting against the reference "
-     "(columns in `shearcell.study.tradeoff`; [tradeoff.md](tradeoff.md))"),
+     "(columns below; [tradeoff.md](tradeoff.md))"),
     ("stability.png", "with `stability_map`: parameter space coloured ok / unstable ([stability.md](stability.md))"),
 )
 RUN_FOLDER = (
@@ -270,6 +271,13 @@ def outputs_md() -> str:
         "## The study's `status.csv`",
         "",
         *_columns_table(col.STATUS),
+        "",
+        "## The study's `tradeoff.csv` (with `tradeoff_reference`)",
+        "",
+        "One row per setting, the reference included; every value is the average over the setting's "
+        "replicas. The `p_*` columns are absent when no setting has enough seeds.",
+        "",
+        *_columns_table(table_columns()),
         "",
         "## Reading a run from Python",
         "",

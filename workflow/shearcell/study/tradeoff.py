@@ -5,69 +5,10 @@ times with independent seeds and every value below is the replica average.
 Its errors: with 3 or more seeds the standard error of the replica means (the
 honest one: on the trade-off study the replicas scatter 1.5-3x more than each
 run's block errors say, see docs/tradeoff.md), with fewer the block errors
-propagated. ``tradeoff.csv`` holds one row per setting, the reference included:
-
-==============================  =====  =====================================================
-column                          unit   meaning
-==============================  =====  =====================================================
-run, changed                    -      setting (run) name; the parameters it sets on top
-                                       of the study ("(study scene)" for none)
-n_replicas                      -      runs averaged (independent seeds)
-status                          -      ok, or the status of its first failed replica
-                                       ("unstable (k of n)"): no errors then
-noise_basis                     -      how the noise columns were found: ``replica
-                                       scatter (n seeds)`` or ``block errors`` (the two
-                                       settings' standard errors combined), ``mixed``
-                                       (one of each), or ``paired (n seeds)`` (see below)
-cost_s                          s      wall time of the simulation one run stands for
-                                       (median over the replicas)
-cost_basis                      -      ``measured`` (its own engine run), ``until`` (the
-                                       reference run's wall time scaled to the shorter
-                                       time analysed), ``shared`` (the reference's
-                                       simulation, re-analysed: bins, snapshot stride)
-speedup                         -      reference cost_s / cost_s (measured wall times: noisy
-                                       on a shared machine)
-atom_steps, speedup_steps       -      particles x time steps of the simulation this run
-                                       stands for (scaled like cost_s), and the reference's
-                                       over it: the machine-independent cost
-atom_steps_per_s                1/s    engine throughput of the simulation used
-l2_profile, l2_profile_noise    -      relative L2 distance of the sigma_D/sigma_T profile
-                                       from the reference's, sqrt(mean (f - f_ref)^2) /
-                                       rms(f_ref), on the run's bins (reference
-                                       interpolated); the noise is the same norm of the
-                                       two settings' errors, the value pure noise gives
-l2_velocity, l2_velocity_noise  -      the same for u_theta / (Omega R)
-sigma_T_rel, sigma_T_rel_err    -      relative error of the area-mean sigma_T, and its
-                                       standard error (block averages of both settings)
-sigma_T_err_block,              -      the setting's own relative standard error of
-sigma_T_err_scatter                    sigma_T: from the block averages propagated, and
-                                       from the spread of its replicas (NaN for one);
-                                       they agree when the block errors are honest
-sigma_T_scaled_rel(_err)        -      the same for sigma_T / E (stiffness-scaled: under
-                                       volume control stresses scale with the stiffness)
-torque_rel, torque_rel_err      -      relative error of the inner-ring torque: its mean
-                                       from ``ring_torque.dat`` (sampled once per collision
-                                       time) where the runs wrote it, else from the snapshots' ring contacts
-                                       (a rare-event sample: few snapshots catch one)
-torque_from                     -      ``ring_torque.dat`` or ``snapshots``: which of the two
-torque_gap_rel(_err)            -      relative error of the torque carried across the
-                                       gap (summary's profile_mean: the weighted mean of
-                                       the torque profile, equal to the ring torque in a
-                                       steady state, from every contact in the gap)
-p_profile, ...                  -      p-value of a permutation test that the setting
-                                       and the reference differ in that measure (the
-                                       statistic is the measure itself; relabelling within
-                                       each seed for paired settings): NaN with fewer than
-                                       MIN_REPLICAS seeds on either side
-resolved_profile, ...           -      whether the difference is resolved: p < 0.05, or
-                                       without a p-value |error| > 2 x its noise (a
-                                       difference inside the noise is not a result)
-q_profile, ...                  -      Benjamini-Hochberg q-value of p_* over every
-                                       p-value of the table (the reference's row left
-                                       out): the cells with q < 0.05 hold, in expectation,
-                                       under 5 % false alarms, where p < 0.05 flags 1 in
-                                       20 null cells (NaN where p_* is)
-==============================  =====  =====================================================
+propagated. ``tradeoff.csv`` holds one row per setting, the reference included;
+its columns, in order, are :func:`table_columns` (front columns, then each
+measure of :data:`MEASURES` with its noise and extra columns, then the
+``p_*``, ``resolved_*`` and ``q_*`` of each measure), listed in docs/outputs.md.
 
 Settings re-analysed from the reference's own simulations (``shared``, ``until``)
 share their noise. With at least :data:`MIN_REPLICAS` replicas their noise columns
@@ -87,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from .. import stats
+from ..columns import Column, names
 from ..runs import Run
 
 #: A difference counts as resolved when its permutation test gives a p-value below this.
@@ -236,9 +178,13 @@ class Measure:
     title, label : str
         The Pareto plot's panel title (``{torque_from}`` is filled in with
         where the torques came from) and y-axis label, with its unit.
+    meaning : str
+        What the error is, for the column specification.
     extra : callable, optional
         ``extra(setting)`` -> further columns written right after this
         measure's own (the setting's own errors, the torque's source).
+    extra_columns : tuple of Column
+        The specification of those further columns.
     """
 
     key: str
@@ -248,8 +194,10 @@ class Measure:
     profile: bool
     title: str
     label: str
+    meaning: str = ""
     scaled: bool = False
     extra: Callable[[Setting], dict[str, Any]] | None = None
+    extra_columns: tuple[Column, ...] = ()
 
     @property
     def p(self) -> str:
@@ -281,6 +229,23 @@ class Measure:
         (m, e), (m_ref, e_ref) = st.mean_error[q], ref.mean_error[q]
         return ratio_error(m * scale, e * scale, m_ref, e_ref)
 
+    def specification(self) -> tuple[Column, ...]:
+        """This measure's columns in tradeoff.csv, after the front columns: error, noise, extras."""
+        return (Column(self.value, "-", self.meaning),
+                Column(self.noise, "-", f"noise of `{self.value}`: the value pure noise gives (the two settings' "
+                                        "errors combined, or the scatter of the per-seed differences when paired)"),
+                *self.extra_columns)
+
+    def tests(self) -> tuple[Column, ...]:
+        """This measure's p-value, verdict and q-value columns."""
+        return (Column(self.p, "-", f"permutation-test p-value that the setting and the reference differ in "
+                                    f"`{self.value}` (relabelling within each seed when paired); NaN with fewer "
+                                    "than MIN_REPLICAS seeds"),
+                Column(self.resolved, "-", f"difference in `{self.value}` resolved: p < 0.05, or without a "
+                                           "p-value |error| > 2 x its noise"),
+                Column(self.q, "-", f"Benjamini-Hochberg q-value of `{self.p}` over every p-value of the table "
+                                    "(the reference's row left out)"))
+
     def columns(self, st: Setting, ref: Setting, stiffness_ratio: float, paired: bool) -> dict[str, Any]:
         """This measure's columns of a setting's row: error, noise, and its extra columns."""
         value, noise = self.error(st, ref, stiffness_ratio, paired)
@@ -302,18 +267,32 @@ def _own_trace_errors(st: Setting) -> dict[str, float]:
 #: The table's error measures, in the order of their columns (and of the Pareto plot's panels).
 MEASURES = (
     Measure("profile", "l2_profile", "l2_profile_noise", "deviatoric_fraction", True,
-            r"$\sigma_D/\sigma_T$ profile", r"L2 error of the $\sigma_D/\sigma_T$ profile [-]"),
+            r"$\sigma_D/\sigma_T$ profile", r"L2 error of the $\sigma_D/\sigma_T$ profile [-]",
+            meaning="relative L2 distance of the σ_D/σ_T profile from the reference's, √(mean (f − f_ref)²) / "
+                    "rms(f_ref), on the setting's bins (reference interpolated)"),
     Measure("velocity", "l2_velocity", "l2_velocity_noise", "u_theta_norm", True,
-            r"$u_\theta/\Omega R$ profile", r"L2 error of the $u_\theta/\Omega R$ profile [-]"),
+            r"$u_\theta/\Omega R$ profile", r"L2 error of the $u_\theta/\Omega R$ profile [-]",
+            meaning="the same relative L2 distance for u_θ / (ΩR)"),
     Measure("sigma_T", "sigma_T_rel", "sigma_T_rel_err", "trace", False,
-            r"area-mean $\sigma_T$", r"|relative error| of $\sigma_T$ [-]", extra=_own_trace_errors),
+            r"area-mean $\sigma_T$", r"|relative error| of $\sigma_T$ [-]", extra=_own_trace_errors,
+            meaning="relative error of the area-mean σ_T",
+            extra_columns=(Column("sigma_T_err_block", "-", "the setting's own relative standard error of σ_T "
+                                                            "from its block averages, propagated"),
+                           Column("sigma_T_err_scatter", "-", "the same from the scatter of its replicas (NaN for "
+                                                              "one); the two agree when block errors are honest"))),
     Measure("sigma_T_scaled", "sigma_T_scaled_rel", "sigma_T_scaled_rel_err", "trace", False,
-            r"$\sigma_T / E$ (stiffness-scaled)", r"|relative error| of $\sigma_T / E$ [-]", scaled=True),
+            r"$\sigma_T / E$ (stiffness-scaled)", r"|relative error| of $\sigma_T / E$ [-]", scaled=True,
+            meaning="relative error of σ_T / E (under volume control stresses scale with the stiffness)"),
     Measure("torque", "torque_rel", "torque_rel_err", "torque", False,
             "inner-ring torque (from {torque_from})", "|relative error| of the inner-ring torque [-]",
-            extra=lambda st: {"torque_from": st.torque_from}),
+            extra=lambda st: {"torque_from": st.torque_from},
+            meaning="relative error of the inner-ring torque",
+            extra_columns=(Column("torque_from", "-", "`ring_torque.dat` (sampled once per collision time) or "
+                                                      "`snapshots` (the snapshots' ring contacts, a rare-event "
+                                                      "sample): where the ring torques came from"),)),
     Measure("torque_gap", "torque_gap_rel", "torque_gap_rel_err", "gap", False,
-            "torque across the gap", "|relative error| of the torque across the gap [-]"),
+            "torque across the gap", "|relative error| of the torque across the gap [-]",
+            meaning="relative error of the torque carried across the gap (summary's `profile_mean`)"),
 )
 
 #: Each measure by its key.
@@ -453,6 +432,32 @@ def _study(run_dirs: list[str] | StudyRuns, groups: dict[str, list[str]] | None)
     return run_dirs if isinstance(run_dirs, StudyRuns) else StudyRuns(run_dirs, groups)
 
 
+#: The columns of tradeoff.csv before the measures'.
+FRONT_COLUMNS = (
+    Column("run", "-", "setting (run) name"),
+    Column("changed", "-", "the parameters it sets on top of the study (\"(study scene)\" for none)"),
+    Column("n_replicas", "-", "runs averaged (independent seeds)"),
+    Column("status", "-", "ok, or the status of its first failed replica (\"unstable (k of n)\"): no errors then"),
+    Column("noise_basis", "-", "how the noise columns were found: `replica scatter (n seeds)`, `block errors`, "
+                               "`mixed` (one of each) or `paired (n seeds)`"),
+    Column("cost_s", "s", "wall time of the simulation one run stands for (median over the replicas)"),
+    Column("cost_basis", "-", "`measured` (its own engine run), `until` (the reference's wall time scaled to the "
+                              "shorter time analysed) or `shared` (the reference's simulation, re-analysed)"),
+    Column("speedup", "-", "reference cost_s / cost_s (measured wall times: noisy on a shared machine)"),
+    Column("atom_steps", "-", "particles × time steps of the simulation this run stands for (scaled like cost_s)"),
+    Column("speedup_steps", "-", "the reference's atom_steps over this one's: the machine-independent cost"),
+    Column("atom_steps_per_s", "1/s", "engine throughput of the simulation used (median over the replicas)"),
+    Column("n_particles", "-", "particles in the cell"),
+    Column("n_steady", "-", "steady snapshots averaged, summed over the replicas"),
+)
+
+
+def table_columns() -> tuple[Column, ...]:
+    """Every column of tradeoff.csv, in order (p-values absent from a table without enough seeds)."""
+    return (FRONT_COLUMNS + tuple(c for m in MEASURES for c in m.specification())
+            + tuple(c for kind in range(3) for m in MEASURES for c in (m.tests()[kind],)))
+
+
 def tradeoff_table(run_dirs: list[str] | StudyRuns, reference: str, overrides: dict[str, dict[str, Any]],
                    groups: dict[str, list[str]] | None = None) -> pd.DataFrame:
     """The trade-off table of a study (see the module docstring): one row per setting.
@@ -493,7 +498,11 @@ def tradeoff_table(run_dirs: list[str] | StudyRuns, reference: str, overrides: d
     out = pd.DataFrame(rows)
     _add_resolved(out, reference)
     _add_qvalues(out, reference)
-    return out
+    order = [c for c in names(table_columns()) if c in out]
+    unspecified = sorted(set(out) - set(order))
+    if unspecified:  # a column added to the table but not to table_columns()
+        raise RuntimeError(f"tradeoff.csv columns without a specification: {', '.join(unspecified)}")
+    return out[order]
 
 
 def _noise_basis(st: Setting, ref: Setting, paired: bool) -> str:
