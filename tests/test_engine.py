@@ -304,7 +304,7 @@ def test_a_dump_with_both_ring_force_forms_counts_each_ring_contact_once(tmp_pat
     (tmp_path / "atoms.dump").write_text("ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n2\n"
                                          "ITEM: BOX BOUNDS pp pp pp\n-1 1\n-1 1\n-1 1\n"
                                          f"ITEM: ATOMS {cols}\n" + "\n".join(rows) + "\n")
-    (frame,) = list(engines.read_lammps(tmp_path, 1e-5, (0.1, 0.25)))
+    (frame,) = list(engines.get("lammps").read_frames(tmp_path, 1e-5, (0.1, 0.25)))
     walls = frame.walls.sort_values("id")
     assert list(walls["id"]) == [1, 2] and list(walls["wall"]) == [0, 1]
     assert_allclose(walls[["fx", "fy", "cx", "cy"]].to_numpy(), [[1.5, -0.5, 0.1, 0.0], [0.25, -2.0, 0.0, 0.25]])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -44,7 +45,14 @@ CHECK = textwrap.dedent("""
 def wheel(tmp_path_factory) -> Path:
     """A wheel of this checkout, built the way pip builds one."""
     out = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(ROOT)],
+    # from a copy of what the wheel is made of: setuptools leaves build/ in the source tree,
+    # and a stale build/lib (a module since removed) would end up in later wheels
+    src = tmp_path_factory.mktemp("source")
+    skip = shutil.ignore_patterns("__pycache__", "*.egg-info", "build")
+    for name in ("pyproject.toml", "README.md", "decks", "workflow"):
+        copy = shutil.copytree if (ROOT / name).is_dir() else shutil.copy2
+        copy(ROOT / name, src / name, **({"ignore": skip} if (ROOT / name).is_dir() else {}))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(src)],
                    check=True, capture_output=True, text=True)
     (found,) = out.glob("shearcell-*.whl")
     return found

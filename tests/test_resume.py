@@ -11,7 +11,7 @@ import numpy as np
 from numpy.testing import assert_array_equal
 import pytest
 
-from shearcell import engines, load_run, resume
+from shearcell import engines, layout, load_run, resume
 from shearcell.decks import write_run_inputs
 from shearcell.engines.dumps import read_frames
 from shearcell.analysis import analyse
@@ -81,7 +81,7 @@ def test_resumed_run_continues_from_its_restart(killed_and_resumed):
     assert not resume.restart_files(killed) and not (killed / "atoms.dump.part").exists()
     # the ring-torque table: one row per snapshot interval, none lost or repeated,
     # those before the restart as in the uninterrupted run
-    t_whole, t_killed = (np.loadtxt(d / resume.TORQUE_FILE, ndmin=2) for d in (whole, killed))
+    t_whole, t_killed = (np.loadtxt(d / layout.TORQUE, ndmin=2) for d in (whole, killed))
     assert_array_equal(t_killed[:, 0], t_whole[:, 0])
     assert_array_equal(t_whole[:, 0], steps[1:])
     before = t_whole[:, 0] <= meta["resumed_from_step"]
@@ -134,8 +134,8 @@ def test_unreadable_restart_falls_back(tmp_path):
 def test_torque_table_of_a_resumed_segment_is_joined_and_cut(tmp_path):
     """Rows up to the restart step stay; a resumed segment's rows are appended, its header dropped."""
     head = "# Time-averaged data for fix ring_torque\n# TimeStep c_ring_torque[1] c_ring_torque[2]\n"
-    part = tmp_path / (resume.TORQUE_FILE + resume.PART)
-    resumed = tmp_path / (resume.TORQUE_FILE + resume.RESUMED + resume.PART)
+    part = tmp_path / (layout.TORQUE + resume.PART)
+    resumed = tmp_path / (layout.TORQUE + resume.RESUMED + resume.PART)
     part.write_text(head + "10 1 -1\n20 2 -2\n30 3 -3\n")
     resumed.write_text(head + "40 4 -4\n50 5 -5\n")
     resume.prepare_resume(tmp_path, 40)  # a second kill: resume again from step 40
@@ -143,5 +143,5 @@ def test_torque_table_of_a_resumed_segment_is_joined_and_cut(tmp_path):
     assert part.read_text() == head + "10 1 -1\n20 2 -2\n30 3 -3\n40 4 -4\n"
     resumed.write_text(head + "50 5 -5\n")
     resume.finish(tmp_path)
-    assert (tmp_path / resume.TORQUE_FILE).read_text() == head + "".join(f"{k}0 {k} -{k}\n" for k in range(1, 6))
+    assert (tmp_path / layout.TORQUE).read_text() == head + "".join(f"{k}0 {k} -{k}\n" for k in range(1, 6))
     assert not part.exists() and not resumed.exists()

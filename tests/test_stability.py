@@ -4,6 +4,7 @@ import pandas as pd
 import pytest
 
 from shearcell import engines, load_run, stability
+from shearcell.engines import alarms
 from shearcell.decks import write_run_inputs
 from shearcell.engines import Frame
 from shearcell.analysis import BIN_COLUMNS, analyse
@@ -68,7 +69,7 @@ def test_kinetic_energy_blow_up_and_lost_atoms():
 
 
 def test_engine_and_thermo_reasons():
-    assert stability.engine_reason(["ERROR: Lost atoms: original 288 current 23 (src/thermo.cpp:494)"])
-    assert stability.engine_reason(["ERROR: Unknown command: frobnicate"]) is None
-    assert stability.thermo_reason("100 0.001 nan 5\n") is not None
-    assert stability.thermo_reason("100 0.001 0.5 5\n") is None
+    assert alarms.engine_reason(["ERROR: Lost atoms: original 288 current 23 (src/thermo.cpp:494)"])
+    assert alarms.engine_reason(["ERROR: Unknown command: frobnicate"]) is None
+    assert alarms.thermo_reason("100 0.001 nan 5\n") is not None
+    assert alarms.thermo_reason("100 0.001 0.5 5\n") is None

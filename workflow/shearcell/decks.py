@@ -20,7 +20,8 @@ import numpy as np
 from . import __version__, atomic, contact, engines
 from .packing import Packing, initial_velocities, pack
 from .resources import read_text
-from .resume import PART, RESUMED, TORQUE_FILE
+from .layout import TORQUE
+from .resume import PART, RESUMED
 from .safe import DeckError, choice, identifier, number  # noqa: F401 (DeckError: part of this API)
 from .scene import Scene
 
@@ -86,27 +87,26 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     if values["monolayer"]:
         values.update({k: number(v, k) for k, v in (("floor_friction", scene.floor_friction),
                                                       ("lid", scene.lid), ("gravity", scene.gravity))})
-    adapter = engines.get(choice(scene.engine, "engine", tuple(engines.ENGINES)))
-    values.update(adapter.deck_values(scene, values["monolayer"]))
+    values.update(_adapter(scene).deck_values(scene, values["monolayer"]))
     # the sampled ring torques: inner, outer and (monolayer) floor and lid
     # together as one "wall_base" column; the file a resumed run writes is kept
     # apart until shearcell.resume joins them
     values["torque_walls"] = ["wall_in", "wall_out"] + (["wall_base"] if values["monolayer"] else [])
-    values["torque_file"] = TORQUE_FILE + (RESUMED if resume else "") + PART
+    values["torque_file"] = TORQUE + (RESUMED if resume else "") + PART
     return values
 
 
 def render_deck(scene: Scene, outputs: str = "stress", resume: bool = False) -> str:
     """The deck text for ``scene`` on its engine."""
-    adapter = engines.get(choice(scene.engine, "engine", tuple(engines.ENGINES)))
+    adapter = _adapter(scene)
     env = jinja2.Environment(undefined=jinja2.StrictUndefined, keep_trailing_newline=True, autoescape=False)
     template = env.from_string(read_text("templates", adapter.template))
     return template.render(**deck_values(scene, outputs, resume))
 
 
-def data_density(scene: Scene, radius: float) -> float:
-    """Density to list in the data file so that the engine gives a particle the sphere's mass."""
-    return engines.get(scene.engine).data_density(scene, radius)
+def _adapter(scene: Scene) -> engines.Engine:
+    """The scene's engine adapter (an engine name outside the allowed set is a DeckError)."""
+    return engines.get(choice(scene.engine, "engine", tuple(engines.ENGINES)))
 
 
 def resting_heights(scene: Scene, radius: np.ndarray) -> np.ndarray:
@@ -129,7 +129,7 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
         f"solid fraction {number(packing.solid_fraction, 'solid_fraction')}",
         "",
         f"{packing.n} atoms",
-        f"{engines.get(choice(scene.engine, 'engine', tuple(engines.ENGINES))).atom_types(scene)} atom types",
+        f"{_adapter(scene).atom_types(scene)} atom types",
         f"{number(-half, 'xlo')} {number(half, 'xhi')} xlo xhi",
         f"{number(-half, 'ylo')} {number(half, 'yhi')} ylo yhi",
         (f"{number(-0.5 * scene.diameter, 'zlo')} {number(scene.lid + 0.5 * scene.diameter, 'zhi')} zlo zhi"
@@ -139,8 +139,9 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
         "",
     ]
     z = resting_heights(scene, packing.radius)
+    adapter = _adapter(scene)
     for i, (x, y, r, zi) in enumerate(zip(packing.x, packing.y, packing.radius, z), start=1):
-        rho = number(data_density(scene, float(r)), "density")
+        rho = number(adapter.data_density(scene, float(r)), "density")
         lines.append(f"{i} 1 {number(2.0 * r, 'diameter')} {rho} {number(x, 'x')} {number(y, 'y')} {number(zi, 'z')}")
     lines += ["", "Velocities", ""]
     for i, (vx, vy) in enumerate(velocities, start=1):

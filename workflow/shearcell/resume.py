@@ -28,11 +28,7 @@ import numpy as np
 
 from . import atomic, layout
 
-#: The dumps the engine writes as parts (names from :mod:`shearcell.layout`).
-DUMPS = layout.DUMPS
 PART = ".part"
-#: Ring torques, one row per snapshot interval (fix ave/time).
-TORQUE_FILE = layout.TORQUE
 #: Suffix (before PART) of the torque file a resumed segment writes.
 RESUMED = ".resumed"
 DIGEST_FILE = "restart.deck.sha256"
@@ -65,7 +61,7 @@ def clear(run_dir: Path) -> None:
     run_dir = Path(run_dir)
     for _, p in restart_files(run_dir) + _segments(run_dir):
         p.unlink()
-    for name in DUMPS + (TORQUE_FILE, TORQUE_FILE + RESUMED):
+    for name in layout.DUMPS + (layout.TORQUE, layout.TORQUE + RESUMED):
         (run_dir / (name + PART)).unlink(missing_ok=True)
     (run_dir / DIGEST_FILE).unlink(missing_ok=True)
 
@@ -172,8 +168,8 @@ def _read(path: Path) -> str:
 def torque_rows(run_dir: Path) -> list[int]:
     """Steps of the leading complete rows of the ring-torque parts (the run's, then a resumed segment's)."""
     run_dir = Path(run_dir)
-    _, rows = _table(_read(run_dir / (TORQUE_FILE + PART)))
-    _, more = _table(_read(run_dir / (TORQUE_FILE + RESUMED + PART)))
+    _, rows = _table(_read(run_dir / (layout.TORQUE + PART)))
+    _, more = _table(_read(run_dir / (layout.TORQUE + RESUMED + PART)))
     return _after_zero([s for s, _ in rows + more])
 
 
@@ -183,9 +179,9 @@ def _after_zero(steps: list[int]) -> list[int]:
 
 
 def written_by(run_dir: Path, deck: str) -> tuple[str, ...]:
-    """The files of :data:`DUMPS` and the torque table that ``deck`` writes (as parts)."""
+    """The files of :data:`shearcell.layout.DUMPS` and the torque table that ``deck`` writes (as parts)."""
     text = _read(Path(run_dir) / deck)
-    return tuple(name for name in DUMPS + (TORQUE_FILE,) if name + PART in text)
+    return tuple(name for name in layout.DUMPS + (layout.TORQUE,) if name + PART in text)
 
 
 def _planned(first: int, last: int, every: int) -> list[int]:
@@ -214,7 +210,7 @@ def usable(run_dir: Path, step: int, sample_every: int, names: tuple[str, ...]) 
     if step % sample_every:
         return f"step {step} is not a snapshot step (every {sample_every})"
     for name in names:
-        if name == TORQUE_FILE:
+        if name == layout.TORQUE:
             want, have, what = _planned(sample_every, step, sample_every), torque_rows(run_dir), "rows"
         else:
             want = _planned(0, step - sample_every, sample_every)
@@ -237,7 +233,7 @@ def missing(run_dir: Path, n_steps: int, sample_every: int, names: tuple[str, ..
         path = run_dir / (name + PART)
         path = path if path.exists() else run_dir / name
         text = _read(path)
-        if name == TORQUE_FILE:
+        if name == layout.TORQUE:
             want, what = _planned(sample_every, n_steps, sample_every), "rows"
             _, rows = _table(text)
             have = _after_zero([s for s, _ in rows])
@@ -274,10 +270,10 @@ def truncate_dump(path: Path, step: int) -> None:
 
 def _join_torques(run_dir: Path) -> None:
     """Append the complete rows of a resumed segment's torque file to the run's, and remove it."""
-    resumed = run_dir / (TORQUE_FILE + RESUMED + PART)
+    resumed = run_dir / (layout.TORQUE + RESUMED + PART)
     if not resumed.exists():
         return
-    part = run_dir / (TORQUE_FILE + PART)
+    part = run_dir / (layout.TORQUE + PART)
     head, rows = _table(_read(part))
     _, more = _table(resumed.read_text(errors="replace"))
     atomic.write_text(part, head + "".join(line for _, line in rows + more))
@@ -309,10 +305,10 @@ def truncate_table(path: Path, step: int) -> None:
 def prepare_resume(run_dir: Path, step: int) -> None:
     """Cut the partial dumps, the torque table and log segments back to ``step`` before resuming from it."""
     run_dir = Path(run_dir)
-    for name in DUMPS:
+    for name in layout.DUMPS:
         truncate_dump(run_dir / (name + PART), step)
     _join_torques(run_dir)
-    truncate_table(run_dir / (TORQUE_FILE + PART), step)
+    truncate_table(run_dir / (layout.TORQUE + PART), step)
     for start, p in _segments(run_dir):
         if start >= step:
             p.unlink()
@@ -332,7 +328,7 @@ def finish(run_dir: Path) -> None:
     """Rename the parts to their final names, join the log segments, drop the restart files."""
     run_dir = Path(run_dir)
     _join_torques(run_dir)
-    for name in DUMPS + (TORQUE_FILE,):
+    for name in layout.DUMPS + (layout.TORQUE,):
         part = run_dir / (name + PART)
         if part.exists():
             part.replace(run_dir / name)

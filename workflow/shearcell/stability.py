@@ -1,12 +1,10 @@
-"""Numerical trouble, detected during and after a run.
+"""Numerical trouble in a run's snapshots (the engine's own alarms are :mod:`shearcell.engines.alarms`).
 
 A run is ``unstable`` (and its snapshots are not averaged) when any of these holds:
 
 * the engine stopped on a numerical error (lost atoms, atoms out of range, a
-  neighbour-list overflow) or printed a non-finite thermo value;
-* an engine's own alarm fired (LAMMPS: an atom outside a ring band came half
-  way to its ring between two regroupings of the bands; see
-  :meth:`shearcell.engines.lammps.Lammps.band_every`);
+  neighbour-list overflow), printed a non-finite thermo value, or its adapter's
+  own alarm fired (:mod:`shearcell.engines.alarms`);
 * a snapshot holds a non-finite position, velocity or force moment;
 * a pair or ring overlap exceeds ``MAX_OVERLAP`` = 5 % of the particle
   diameter (a head-on Hertz collision at the standard case's ring speed,
@@ -23,7 +21,6 @@ A run is ``unstable`` (and its snapshots are not averaged) when any of these hol
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 
@@ -33,32 +30,6 @@ from .engines.base import Wall
 MAX_OVERLAP = 0.05
 KE_LIMIT = 10.0
 MIN_STEPS_PER_COLLISION = 3.0
-#: Engine errors that mean the integration went bad rather than a broken deck.
-NUMERICAL_ERRORS = re.compile(r"Lost atoms|Out of range atoms|Neighbor list overflow|"
-                              r"Too many neighbor bins|Non-numeric|[Nn]a[Nn]\b|inf\b")
-
-
-def engine_reason(errors: list[str]) -> str | None:
-    """The engine error line that marks numerical trouble, or None (adapters add their own alarms)."""
-    for line in errors:
-        if line.startswith("ERROR") and NUMERICAL_ERRORS.search(line):
-            return line
-    return None
-
-
-def thermo_reason(log_text: str) -> str | None:
-    """A thermo line with a non-finite value, or None."""
-    for line in log_text.splitlines():
-        parts = line.split()
-        if len(parts) == 4 and parts[0].isdigit():
-            for p in parts[1:3]:
-                try:
-                    if not math.isfinite(float(p)):
-                        return f"non-finite thermo output at step {parts[0]}: {line.strip()}"
-                except ValueError:
-                    break
-    return None
-
 
 class Monitor:
     """Watches the snapshots of a run for numerical trouble (see the module docstring).

@@ -33,15 +33,5 @@ def frames(scene: "Scene", run_dir: str | Path) -> Iterator[Frame]:
     return get(scene.engine).read_frames(run_dir, scene.timestep, (scene.inner_radius, scene.outer_radius))
 
 
-def read_lammps(run_dir: str | Path, timestep: float, ring_radii: tuple[float, float]) -> Iterator[Frame]:
-    """Frames of a LAMMPS run (see :meth:`shearcell.engines.lammps.Lammps.read_frames`)."""
-    return ENGINES["lammps"].read_frames(run_dir, timestep, ring_radii)
-
-
-def read_liggghts(run_dir: str | Path, timestep: float, ring_radii: tuple[float, float]) -> Iterator[Frame]:
-    """Frames of a LIGGGHTS run (see :meth:`shearcell.engines.liggghts.Liggghts.read_frames`)."""
-    return ENGINES["liggghts"].read_frames(run_dir, timestep, ring_radii)
-
-
 __all__ = ["ENGINES", "DumpError", "Engine", "EngineError", "Frame", "Wall", "command", "engine_environment",
-           "executable", "frames", "get", "read_lammps", "read_liggghts", "read_ring_torques", "run"]
+           "executable", "frames", "get", "read_ring_torques", "run"]

@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import pandas as pd
 
+from . import alarms
+
 if TYPE_CHECKING:  # the scene is only passed through; engines never build one
     from ..scene import Scene
 
@@ -139,9 +141,7 @@ class Engine:
 
     def numerical_reason(self, errors: list[str]) -> str | None:
         """The engine error line that marks numerical trouble (an unstable run), or None."""
-        from .. import stability  # stability reads Frames: import it only when a run ends
-
-        return stability.engine_reason(errors)
+        return alarms.engine_reason(errors)
 
     def read_frames(self, run_dir: str | Path, timestep: float,
                     ring_radii: tuple[float, float]) -> Iterator[Frame]:

@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from .. import contact, stability
+from .. import contact
+from . import alarms
 from ..safe import number
 from .base import Engine, Frame, Wall
 from .readers import column, read, ring_contacts
@@ -132,7 +133,7 @@ class Lammps(Engine):
             if line.startswith("ERROR") and BAND_HALT in line:
                 return ("an atom outside a ring band came half way to its ring between regroupings "
                         f"(faster than {BAND_SPEED_FACTOR / 2:g} x the impact speed): {line}")
-            if stability.engine_reason([line]):
+            if alarms.engine_reason([line]):
                 return line
         return None
 

@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from .. import __version__, atomic, layout, lock, resume, stability
+from .. import __version__, atomic, layout, lock, resume
+from . import alarms
 from .base import Engine, EngineError
 from .lammps import Lammps
 from .liggghts import Liggghts
@@ -261,7 +262,7 @@ def _unstable_reason(adapter: Engine, seg: _Segment, run_dir: Path) -> str | Non
         # the log segments, before resume.finish joins them into log.lammps
         text = resume.engine_log(run_dir)
         if text is not None:
-            reason = stability.thermo_reason(text)
+            reason = alarms.thermo_reason(text)
     return reason
 
 
@@ -286,7 +287,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
     first (or, with ``wait``, waits for it).
 
     A run that stops on numerical trouble (lost atoms, non-finite output; see
-    :mod:`shearcell.stability`) is not an error: its metadata says
+    :mod:`shearcell.engines.alarms`) is not an error: its metadata says
     ``status: unstable`` with the engine's line as ``reason``.
 
     Parameters
