@@ -4,12 +4,11 @@ from pathlib import Path
 
 from shearcell import atomic
 from shearcell.runs import Run
-from shearcell.errors import exit_quietly
 from shearcell.smk import logged
 from shearcell.analysis import analyse
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
-with exit_quietly(), logged(smk.log[0], "bin_run") as log:
+with logged(smk.log[0], "bin_run") as log:
     run = Run(Path(smk.input.scene).parent, analysis=dict(smk.params.analysis))
     bins, ts, summary = analyse(run)
     atomic.write_csv(smk.output.timeseries, ts)

@@ -3,12 +3,12 @@
 from pathlib import Path
 
 from shearcell import atomic
-from shearcell.errors import RunDirError, exit_quietly
+from shearcell.errors import RunDirError
 from shearcell.runs import read_scene_record
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
-with exit_quietly(), logged(smk.log[0], "share_run") as log:
+with logged(smk.log[0], "share_run") as log:
     scene_path = Path(smk.input.scene)
     theirs = read_scene_record(scene_path)
     if theirs["hash"] != smk.params.hash:

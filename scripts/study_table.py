@@ -1,12 +1,11 @@
 """Snakemake entry point: every run's tables -> the study's long bin table and run summary."""
 
 from shearcell import atomic
-from shearcell.errors import exit_quietly
 from shearcell.smk import logged
 from shearcell.study.tables import study_summary, study_table
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
-with exit_quietly(), logged(smk.log[0], "study_table") as log:
+with logged(smk.log[0], "study_table") as log:
     run_dirs = list(smk.params.run_dirs)
     table = study_table(run_dirs)
     atomic.write_csv(smk.output.summary, study_summary(run_dirs))

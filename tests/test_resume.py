@@ -1,5 +1,6 @@
 """A run killed with SIGKILL resumes from its latest restart file and ends as an uninterrupted one."""
 
+import json
 import os
 import shutil
 import signal
@@ -90,6 +91,19 @@ def test_resumed_run_continues_from_its_restart(killed_and_resumed):
     banners = [l for l in (killed / "log.lammps").read_text().splitlines()
                if l.startswith(("LAMMPS (", "LIGGGHTS ("))]
     assert len(banners) >= 2  # one per segment
+
+
+def test_the_restart_frame_is_left_out_of_the_analysis(killed_and_resumed):
+    """The frame a resumed segment writes first is not reproduced (docs/engines.md): run.json names it,
+    and the analysis reads every other frame."""
+    whole, killed, _, meta, scene = killed_and_resumed
+    start = meta["resumed_from_step"]
+    assert meta["restart_frames"] == [start]
+    assert json.loads((whole / "run.json").read_text())["restart_frames"] == []
+    dt = scene.timestep
+    steps = [round(f.time / dt) for f in load_run(killed, analysis_of(scene)).frames()]
+    every = [round(f.time / dt) for f in load_run(whole, analysis_of(scene)).frames()]
+    assert start in every and steps == [s for s in every if s != start]
 
 
 def test_frames_before_the_restart_are_identical(killed_and_resumed):

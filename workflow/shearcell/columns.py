@@ -200,9 +200,12 @@ STUDY_SUMMARY: tuple[Column, ...] = (
 #: Columns of the study's status.csv, written after every invocation, also a failed one.
 STATUS: tuple[Column, ...] = (
     Column("run", "-", "run name"),
-    Column("status", "-", "`ok` or `unstable` once analysed, `simulated` before the analysis, `failed` "
-                          "when the engine stopped with an error, `pending` when not run yet"),
-    Column("reason", "-", "the engine's error line, or the instability"),
+    Column("status", "-", "`ok` or `unstable` once analysed, `simulated` before the analysis (or simulated "
+                          "again since), `stale` when the simulation changed or vanished after the analysis, "
+                          "`failed` when the newest attempt stopped with an error, `damaged` when a file of the "
+                          "run cannot be read, `pending` when not run yet (the rule: "
+                          "`shearcell.study.status.one_run_status`)"),
+    Column("reason", "-", "the engine's error line, the instability, or the damaged file's one-line error"),
 )
 
 # ---- summary.json of one run -------------------------------------------------------

@@ -22,6 +22,7 @@ import jsonschema
 import yaml
 
 from . import engines, layout, resources
+from .errors import ShearcellError
 from .scene import Scene
 
 #: The schema file, shipped with the package (:mod:`shearcell.resources`).
@@ -52,7 +53,7 @@ SOURCE_FOLDERS = (".ci", ".git", ".snakemake", "bench", "decks", "docs", "profil
                   "tests", "workflow")
 
 
-class ConfigError(ValueError):
+class ConfigError(ShearcellError):
     """A configuration problem, described in one line naming the key."""
 
 

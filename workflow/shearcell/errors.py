@@ -8,15 +8,14 @@ bug (a traceback). Messages read ``"<file>: <what is wrong>; <what is expected>"
 ::
 
     ShearcellError
+    ├── ConfigError   a config value (shearcell.config)
+    ├── DeckError     a value that cannot be rendered into a deck (shearcell.safe)
     ├── RunDirError   a run directory's file is missing, damaged or inconsistent (scene.json, run.json, ...)
     └── DumpError     an engine output (atoms.dump, contacts.dump, ring_torque.dat) is not complete frames
 """
 
 from __future__ import annotations
 
-import contextlib
-import sys
-from collections.abc import Iterator
 
 
 class ShearcellError(ValueError):
@@ -34,18 +33,3 @@ class DumpError(ShearcellError):
 def one_line(text: object) -> str:
     """``text`` on one line (newlines and runs of blanks become single spaces), for quoting in a message."""
     return " ".join(str(text).split())
-
-
-@contextlib.contextmanager
-def exit_quietly() -> Iterator[None]:
-    """Turn a :class:`ShearcellError` into exit status 1 without a traceback.
-
-    Wrap a script entry point's :func:`shearcell.smk.logged` block in it:
-    ``logged`` has then already written the traceback to the rule's log and
-    the one line to stderr, and the rule still fails (Snakemake removes its
-    outputs). Any other exception (a bug) keeps its traceback.
-    """
-    try:
-        yield
-    except ShearcellError:
-        sys.exit(1)

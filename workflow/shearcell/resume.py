@@ -324,8 +324,16 @@ def engine_log(run_dir: Path) -> str | None:
     return log.read_text(errors="replace") if log.exists() else None
 
 
-def finish(run_dir: Path) -> None:
-    """Rename the parts to their final names, join the log segments, drop the restart files."""
+def finish(run_dir: Path) -> list[int]:
+    """Rename the parts to their final names, join the log segments, drop the restart files.
+
+    Returns
+    -------
+    list of int
+        The steps the final trajectory was resumed at (the starts of its log
+        segments after the first): the frames written there do not reproduce
+        an uninterrupted run's ring forces and torques (docs/engines.md).
+    """
     run_dir = Path(run_dir)
     _join_torques(run_dir)
     for name in layout.DUMPS + (layout.TORQUE,):
@@ -340,3 +348,4 @@ def finish(run_dir: Path) -> None:
     for _, p in restart_files(run_dir):
         p.unlink()
     (run_dir / DIGEST_FILE).unlink(missing_ok=True)
+    return [start for start, _ in segments if start > 0]

@@ -279,7 +279,10 @@ class Run:
     def frames(self) -> Iterator[Frame]:
         """Snapshots in the engine-independent :class:`~shearcell.engines.Frame` format.
 
-        Only every ``snapshot_stride``-th snapshot up to ``average_until`` (analysis keys).
+        Only every ``snapshot_stride``-th snapshot up to ``average_until`` (analysis keys),
+        and never a frame run.json lists in ``restart_frames``: the one a resumed
+        segment writes as it starts holds ring forces and torques that an
+        uninterrupted run would not have (docs/engines.md, "The restart frame").
 
         Raises
         ------
@@ -292,7 +295,7 @@ class Run:
         stride, until = self.scene.snapshot_stride, self.scene.average_until
         every, dt = self.scene.sample_every, self.scene.timestep
         atoms = self.data_path / layout.ATOMS_DUMP
-        step = None
+        step, skip = None, self._restart_frames()
         for k, frame in enumerate(read_frames(self.scene, self.data_path)):
             step = round(frame.time / dt)
             if step != k * every:
@@ -300,12 +303,22 @@ class Run:
                                 f"(one frame every {every} steps from 0: frames missing or out of place)")
             if until is not None and frame.time > until * (1 + 1e-9):
                 return
-            if k % stride == 0:
+            if k % stride == 0 and step not in skip:
                 yield frame
         n_steps = self._planned_steps()
         if n_steps is not None and (step is None or step < n_steps - n_steps % every):
             raise DumpError(f"{atoms}: ends at step {step}; run.json says the run finished {n_steps} steps, "
                             f"so frames up to step {n_steps - n_steps % every} were expected (the dump lost its end)")
+
+    def _restart_frames(self) -> set[int]:
+        """Steps of the frames written as a resumed segment started (run.json ``restart_frames``)."""
+        if not (self.data_path / layout.META).exists():
+            return set()
+        steps = self.meta.get("restart_frames") or []
+        if not (isinstance(steps, list) and all(isinstance(v, int) and not isinstance(v, bool) for v in steps)):
+            raise RunDirError(f"{self.data_path / layout.META}: restart_frames is {one_line(steps)[:40]}; "
+                              "expected a list of time steps")
+        return set(steps)
 
     def _planned_steps(self) -> int | None:
         """The steps of a run that run.json says finished ok (None: no run.json, or not ok)."""

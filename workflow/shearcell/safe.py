@@ -12,10 +12,12 @@ import numbers
 import re
 from typing import Any
 
+from .errors import ShearcellError
+
 _IDENT = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")  # used with fullmatch: no trailing newline
 
 
-class DeckError(ValueError):
+class DeckError(ShearcellError):
     """A value that cannot be rendered safely into a deck."""
 
 

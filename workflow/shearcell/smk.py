@@ -9,12 +9,20 @@ import traceback
 from collections.abc import Iterator
 from pathlib import Path
 
+from .engines.base import EngineError
+from .errors import ShearcellError, one_line
+
+#: Refusals that carry their one-line message: the rule fails with that line on stderr and
+#: no traceback (the traceback goes to the rule's log); anything else is a bug and keeps it.
+EXPECTED = (ShearcellError, EngineError)
+
 
 @contextlib.contextmanager
 def logged(log_path: str | Path, name: str) -> Iterator[logging.Logger]:
     """Log to ``log_path``; on an exception, log its traceback and leave one line on stderr.
 
-    The exception is re-raised so that the rule fails (and Snakemake removes its outputs).
+    The rule fails (and Snakemake removes its outputs): with exit status 1 and
+    no traceback for an :data:`EXPECTED` refusal, else with the exception re-raised.
     """
     Path(log_path).parent.mkdir(parents=True, exist_ok=True)
     logger = logging.getLogger(f"shearcell.{name}")
@@ -26,7 +34,9 @@ def logged(log_path: str | Path, name: str) -> Iterator[logging.Logger]:
         yield logger
     except Exception as exc:
         logger.error("%s", traceback.format_exc())
-        sys.stderr.write(f"shearcell {name}: {exc}\n")
+        sys.stderr.write(f"shearcell {name}: {one_line(exc)}\n")
+        if isinstance(exc, EXPECTED):
+            raise SystemExit(1) from None
         raise
     finally:
         logger.removeHandler(handler)

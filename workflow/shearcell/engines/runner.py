@@ -341,7 +341,7 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         if (lack := resume.missing(run_dir, n_steps, sample_every, resume.written_by(run_dir, deck))):
             # the parts and restart files stay: the next attempt resumes from what they hold
             raise EngineError(f"{engine} run in {run_dir} ended without its planned output: {lack}")
-    resume.finish(run_dir)
+    restart_frames = resume.finish(run_dir)
     if reason is not None:
         # numerical trouble is a result, not a failure: the run is marked and
         # left out of averages, and the rest of the study goes on
@@ -358,6 +358,8 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         "n_atoms": n_atoms,
         "n_steps": n_steps,
         "resumed_from_step": start,
+        # frames the analysis leaves out: written as a resumed segment started (not reproduced)
+        "restart_frames": restart_frames,
         "deck_sha256": digests.get(deck),
         "data_sha256": digests.get(layout.DATA),
         "resume_deck_sha256": digests.get(resume_deck) if start and resume_deck else None,
