@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import layout
+from .. import columns, layout
 from ..errors import ShearcellError
 from ..runs import Run, read_json, simulation_path
 
@@ -164,4 +164,4 @@ def run_status(run_dirs: list[str]) -> pd.DataFrame:
     for run_dir in map(Path, run_dirs):
         status, reason = one_run_status(run_dir)
         rows.append({"run": run_dir.name, "status": status, "reason": reason})
-    return pd.DataFrame(rows, columns=["run", "status", "reason"])
+    return pd.DataFrame(rows, columns=list(columns.names(columns.STATUS)))

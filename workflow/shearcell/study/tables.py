@@ -15,7 +15,7 @@ from typing import Any
 
 import pandas as pd
 
-from .. import layout
+from .. import columns, layout
 from ..errors import RunDirError, one_line
 from ..runs import Run
 
@@ -54,32 +54,31 @@ def study_table(run_dirs: list[str]) -> pd.DataFrame:
                  "target_solid_fraction": p["solid_fraction"],
                  "packing_solid_fraction": run.record.get("packing", {}).get("solid_fraction"),
                  "omega": p["omega"], "friction": p["friction"], "packing": p["packing"]}
-        for i, (k, v) in enumerate(front.items()):
+        for i, (k, v) in enumerate(_as_specified(front, columns.STUDY_BINS_FRONT).items()):
             b.insert(i, k, v)
         parts.append(b)
     return pd.concat(parts, ignore_index=True)
 
 
+def _as_specified(row: dict[str, Any], spec: tuple[columns.Column, ...]) -> dict[str, Any]:
+    """A row with exactly the specified columns, in their order (a mismatch is a bug here, not bad input)."""
+    names = columns.names(spec)
+    if set(row) != set(names):
+        raise RuntimeError(f"row columns {sorted(set(row) ^ set(names))} differ from shearcell.columns")
+    return {k: row[k] for k in names}
+
+
 def study_summary(run_dirs: list[str]) -> pd.DataFrame:
     """One row per run: parameters, steady state, headline numbers, balance, cost.
 
-    Columns: ``study, run, hash, status`` (ok or unstable), ``reason``,
-    ``solid_fraction`` (target), ``packing_solid_fraction``,
-    ``omega [rad/s], friction, packing, size_distribution, mode, confine, n_particles,
-    steady_state_start [s], cut [s], n_steady,
-    n_eff_median, sigma_T_mean, sigma_D_mean [Pa]`` (area-weighted over the gap),
-    ``torque_inner, torque_outer, torque_profile [N m], torque_balance, reasons,
-    n_spikes, shear_band_width_d, shear_rate_tardos, shear_rate_local_mean [1/s],
-    kinetic_fraction_max, wall_time_s, atom_steps_per_s`` (of the engine run) and
-    ``shared_with`` (``study/run`` whose simulation a shared run reuses; its
-    wall time is not spent again).
+    The columns, in order, are :data:`shearcell.columns.STUDY_SUMMARY`.
     """
     rows = []
     for d in run_dirs:
         run = Run(d)
         s, p, tb = run.summary, run.scene.parameters(), run.summary["torque_balance"]
         meta = _meta(run)
-        rows.append({
+        rows.append(_as_specified({
             "study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
             "status": s["status"], "reason": s["reason"],
             "solid_fraction": p["solid_fraction"],
@@ -98,5 +97,5 @@ def study_summary(run_dirs: list[str]) -> pd.DataFrame:
             "wall_time_s": meta["wall_time_s"], "atom_steps_per_s": meta["atom_steps_per_s"],
             "shared_with": (None if run.data_path == run.path
                             else f"{run.data_path.parent.name}/{run.data_path.name}"),
-        })
-    return pd.DataFrame(rows)
+        }, columns.STUDY_SUMMARY))
+    return pd.DataFrame(rows, columns=list(columns.names(columns.STUDY_SUMMARY)))
