@@ -204,92 +204,53 @@ def _files_table(files: tuple[tuple[str, str], ...]) -> list[str]:
     return rows
 
 
+#: The sections of docs/outputs.md after the folder tables: (heading, introduction, columns).
+OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
+    ("## `bins.csv` of a run",
+     "One row per radial bin, averaged over the steady snapshots (NaN in an unstable run).", col.BINS),
+    ("## `timeseries.csv` of a run", "One row per analysed snapshot.", col.TIMESERIES),
+    ("## `summary.json` of a run", "", col.SUMMARY_JSON),
+    ("### `torque_balance`", "Keys of `torque_balance` (an unstable run has only `balance` and `reasons`).",
+     col.TORQUE_BALANCE),
+    ("### `spikes`", "Each entry of the `spikes` list:", col.SPIKE),
+    ("## The study's `bins.csv`", "Every run's `bins.csv`, one below the other, with these columns in front:",
+     col.STUDY_BINS_FRONT),
+    ("## The study's `summary.csv`", "", col.STUDY_SUMMARY),
+    ("## The study's `status.csv`", "", col.STATUS),
+    ("## The study's `tradeoff.csv` (with `tradeoff_reference`)",
+     "One row per setting, the reference included; every value is the average over the setting's "
+     "replicas. The `p_*` columns are absent when no setting has enough seeds.", table_columns()),
+)
+
+_OUTPUTS_INTRO = (
+    "Every study writes `results/<study>/` (the `results` key), with one folder per run. Units are "
+    "SI; 2D stresses (N/m) become Pa by dividing by the cell thickness h (scene key `thickness`, "
+    "default one diameter). Stresses are compression positive. Columns appear in the order listed. "
+    "What the error bars, the steady-state start, the torque balance and the spikes mean: "
+    "[statistics.md](statistics.md).")
+_OUTPUTS_PYTHON = (
+    "`shearcell.load_run(run_dir)` opens a run folder: `run.bins`, `run.timeseries`, `run.summary` "
+    "(the files above), `run.scene` and `run.meta` (scene.json, run.json), `run.snapshots()` "
+    "(time and a DataFrame of the particle state with its force moment M^p_ab = Σ_c f_a l_b, N·m; "
+    "`route=\"contacts\"` computes it from the dumped contacts instead of the engine's virial, see "
+    "[physics.md](physics.md)) and `run.frames()` (the raw frames: atoms, pair contacts, ring "
+    "contacts).")
+
+
 def outputs_md() -> str:
-    """The outputs reference, generated from :mod:`shearcell.columns`.
+    """The outputs reference, generated from :mod:`shearcell.columns` (and the trade-off table's columns).
 
     Returns
     -------
     str
         The markdown text of ``docs/outputs.md``.
     """
-    lines = [
-        _HEADER.format(source="workflow/shearcell/columns.py"),
-        "# Outputs reference",
-        "",
-        "Every study writes `results/<study>/` (the `results` key), with one folder per run. Units are "
-        "SI; 2D stresses (N/m) become Pa by dividing by the cell thickness h (scene key `thickness`, "
-        "default one diameter). Stresses are compression positive. Columns appear in the order listed. "
-        "What the error bars, the steady-state start, the torque balance and the spikes mean: "
-        "[statistics.md](statistics.md).",
-        "",
-        "## The study folder `results/<study>/`",
-        "",
-        *_files_table(STUDY_FOLDER),
-        "",
-        "## A run folder `results/<study>/<run>/`",
-        "",
-        *_files_table(RUN_FOLDER),
-        "",
-        "## `bins.csv` of a run",
-        "",
-        "One row per radial bin, averaged over the steady snapshots (NaN in an unstable run).",
-        "",
-        *_columns_table(col.BINS),
-        "",
-        "## `timeseries.csv` of a run",
-        "",
-        "One row per analysed snapshot.",
-        "",
-        *_columns_table(col.TIMESERIES),
-        "",
-        "## `summary.json` of a run",
-        "",
-        *_columns_table(col.SUMMARY_JSON),
-        "",
-        "### `torque_balance`",
-        "",
-        "Keys of `torque_balance` (an unstable run has only `balance` and `reasons`).",
-        "",
-        *_columns_table(col.TORQUE_BALANCE),
-        "",
-        "### `spikes`",
-        "",
-        "Each entry of the `spikes` list:",
-        "",
-        *_columns_table(col.SPIKE),
-        "",
-        "## The study's `bins.csv`",
-        "",
-        "Every run's `bins.csv`, one below the other, with these columns in front:",
-        "",
-        *_columns_table(col.STUDY_BINS_FRONT),
-        "",
-        "## The study's `summary.csv`",
-        "",
-        *_columns_table(col.STUDY_SUMMARY),
-        "",
-        "## The study's `status.csv`",
-        "",
-        *_columns_table(col.STATUS),
-        "",
-        "## The study's `tradeoff.csv` (with `tradeoff_reference`)",
-        "",
-        "One row per setting, the reference included; every value is the average over the setting's "
-        "replicas. The `p_*` columns are absent when no setting has enough seeds.",
-        "",
-        *_columns_table(table_columns()),
-        "",
-        "## Reading a run from Python",
-        "",
-        "`shearcell.load_run(run_dir)` opens a run folder: `run.bins`, `run.timeseries`, `run.summary` "
-        "(the files above), `run.scene` and `run.meta` (scene.json, run.json), `run.snapshots()` "
-        "(time and a DataFrame of the particle state with its force moment M^p_ab = Σ_c f_a l_b, N·m; "
-        "`route=\"contacts\"` computes it from the dumped contacts instead of the engine's virial, see "
-        "[physics.md](physics.md)) and `run.frames()` (the raw frames: atoms, pair contacts, ring "
-        "contacts).",
-        "",
-    ]
-    return "\n".join(lines)
+    lines = [_HEADER.format(source="workflow/shearcell/columns.py"), "# Outputs reference", "", _OUTPUTS_INTRO, "",
+             "## The study folder `results/<study>/`", "", *_files_table(STUDY_FOLDER), "",
+             "## A run folder `results/<study>/<run>/`", "", *_files_table(RUN_FOLDER), ""]
+    for heading, intro, columns in OUTPUT_SECTIONS:
+        lines += [heading, "", *([intro, ""] if intro else []), *_columns_table(columns), ""]
+    return "\n".join(lines + ["## Reading a run from Python", "", _OUTPUTS_PYTHON, ""])
 
 
 def pages() -> dict[Path, str]:

@@ -35,6 +35,16 @@ def read_frames(path: str | Path) -> Iterator[tuple[int, list[str], np.ndarray]]
         Shape ``(n_rows, n_columns)``.
     """
     path = Path(path)
+    chunks, cut = _frame_texts(path)
+    previous: int | None = None
+    for k, chunk in enumerate(chunks):
+        step, columns, values = _frame(path, chunk, k, previous, cut and k == len(chunks) - 1)
+        previous = step
+        yield step, columns, values
+
+
+def _frame_texts(path: Path) -> tuple[list[str], bool]:
+    """The text of each frame of a dump (after its ``ITEM: TIMESTEP`` line), and whether the file is cut."""
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -45,7 +55,6 @@ def read_frames(path: str | Path) -> Iterator[tuple[int, list[str], np.ndarray]]
         # the engines write plain ASCII: anything else is a binary or damaged file
         raise DumpError(f"{path}: not a text file (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
                         "expected a LAMMPS text dump") from None
-    del raw
     if not text:
         raise DumpError(f"{path}: empty; expected LAMMPS dump frames")
     chunks = text.split("ITEM: TIMESTEP\n")
@@ -55,41 +64,40 @@ def read_frames(path: str | Path) -> Iterator[tuple[int, list[str], np.ndarray]]
         raise DumpError(f"{path}: holds no frame")
     # a file cut inside a number still splits into the right count of values:
     # only the missing final newline shows that the last value is incomplete
-    cut = not text.endswith("\n")
-    last = len(chunks) - 2
-    previous: int | None = None
-    for k, chunk in enumerate(chunks[1:]):
-        lines = chunk.split("\n", 8)
-        where = f"frame {k}" + ("" if previous is None else f" (after step {previous})")
-        try:
-            step = int(lines[0])
-        except ValueError:
-            raise DumpError(f"{path}: {where} has no valid step ({lines[0][:40]!r}); "
-                            "expected an integer after 'ITEM: TIMESTEP'") from None
-        where = f"frame at step {step}"
-        if len(lines) < 9:
-            raise DumpError(f"{path}: {where} is cut in its header; expected 9 header lines")
-        try:
-            if not lines[1].startswith("ITEM: NUMBER OF"):
-                raise ValueError("no 'ITEM: NUMBER OF' line")
-            n = int(lines[2])
-            header = lines[7]
-            if not (header.startswith("ITEM: ATOMS") or header.startswith("ITEM: ENTRIES")):
-                raise ValueError("no 'ITEM: ATOMS' or 'ITEM: ENTRIES' line")
-        except ValueError as exc:
-            raise DumpError(f"{path}: {where} has a corrupt header ({exc})") from None
-        if previous is not None and step <= previous:
-            raise DumpError(f"{path}: {where} follows step {previous}; expected increasing steps")
-        previous = step
-        columns = header.split()[2:]
-        body = lines[8]
-        try:
-            values = np.array(body.split(), dtype=float)
-        except ValueError:
-            raise DumpError(f"{path}: {where} holds a non-numeric value") from None
-        if values.size != n * len(columns) or (cut and k == last):
-            raise DumpError(
-                f"{path}: {where} is truncated or corrupt "
-                f"(expected {n} rows x {len(columns)} columns, found {values.size} values"
-                f"{'' if values.size != n * len(columns) else ', the last one cut'})")
-        yield step, columns, values.reshape(n, len(columns))
+    return chunks[1:], not text.endswith("\n")
+
+
+def _frame(path: Path, chunk: str, k: int, previous: int | None, cut: bool) -> tuple[int, list[str], np.ndarray]:
+    """One frame's step, columns and values; ``cut``: the file ends inside it."""
+    lines = chunk.split("\n", 8)
+    where = f"frame {k}" + ("" if previous is None else f" (after step {previous})")
+    try:
+        step = int(lines[0])
+    except ValueError:
+        raise DumpError(f"{path}: {where} has no valid step ({lines[0][:40]!r}); "
+                        "expected an integer after 'ITEM: TIMESTEP'") from None
+    where = f"frame at step {step}"
+    if len(lines) < 9:
+        raise DumpError(f"{path}: {where} is cut in its header; expected 9 header lines")
+    try:
+        if not lines[1].startswith("ITEM: NUMBER OF"):
+            raise ValueError("no 'ITEM: NUMBER OF' line")
+        n = int(lines[2])
+        header = lines[7]
+        if not (header.startswith("ITEM: ATOMS") or header.startswith("ITEM: ENTRIES")):
+            raise ValueError("no 'ITEM: ATOMS' or 'ITEM: ENTRIES' line")
+    except ValueError as exc:
+        raise DumpError(f"{path}: {where} has a corrupt header ({exc})") from None
+    if previous is not None and step <= previous:
+        raise DumpError(f"{path}: {where} follows step {previous}; expected increasing steps")
+    columns = header.split()[2:]
+    try:
+        values = np.array(lines[8].split(), dtype=float)
+    except ValueError:
+        raise DumpError(f"{path}: {where} holds a non-numeric value") from None
+    if values.size != n * len(columns) or cut:
+        raise DumpError(
+            f"{path}: {where} is truncated or corrupt "
+            f"(expected {n} rows x {len(columns)} columns, found {values.size} values"
+            f"{'' if values.size != n * len(columns) else ', the last one cut'})")
+    return step, columns, values.reshape(n, len(columns))
