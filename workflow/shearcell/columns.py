@@ -104,6 +104,14 @@ BIN_VALUES: tuple[Column, ...] = (
                                     "across radius r_mid by contacts and streaming, plus what the floor and "
                                     "lid took on the way; in a steady state the inner-ring torque at every r"),
     _err("torque_profile", "N·m"),
+    Column("torque_circle", "N·m", "the exact torque through the circle r_mid (method of planes): the moments "
+                                   "(c × f)_z of the contact forces whose branch line crosses it (pair and "
+                                   "ring contacts, at the contact point c), plus the angular momentum flux "
+                                   "of the particles crossing it (streaming estimate), plus what the floor "
+                                   "and lid took from the particles inside; each sampled over the shell "
+                                   "|r − r_mid| < δ (δ = min(d/2, distance to the nearest ring)); sign "
+                                   "as `torque_profile`; in a steady state the inner-ring torque at every r"),
+    _err("torque_circle", "N·m"),
     Column("shear_rate_local", "1/s", "½ |∂u_θ/∂r − u_θ/r| (eq 2.15) from the velocity profile"),
     Column("sigma_T_no_spikes", "Pa", "σ_T without the snapshots flagged as spikes"),
     Column("sigma_D_no_spikes", "Pa", "σ_D without the spike snapshots"),
@@ -229,6 +237,11 @@ TORQUE_BALANCE: tuple[Column, ...] = (
                            "(and base) torques not cancelling within 3 standard errors; fewer than 10 "
                            "independent samples; a steady state that starts at or after 45 % of the snapshots"),
     Column("ring_torques_from", "-", "`ring_torque.dat` or `snapshots` (runs from decks before shearcell 0.3.0)"),
+    Column("circle_mean", "N·m", "torque carried across the gap by `torque_circle`: its error-weighted mean "
+                                 "over the bins, as `profile_mean` is of the torque profile"),
+    Column("circle_mean_err", "N·m", "its error, as `profile_mean_err`"),
+    Column("circle_chi2_dof", "-", "χ²/dof of `torque_circle` around circle_mean (the balance verdict is the "
+                                   "profile's)"),
 )
 
 #: Keys of each entry of ``summary.json["spikes"]``.

@@ -22,6 +22,7 @@ import pandas as pd
 from .. import binning, columns, layout, stats
 from ..errors import DumpError
 from .base import Progress, SnapshotAnalysis
+from .circle import CircleTorque
 from .fields import (bin_stress, kinetic_stress, linearised_errors, local_shear_rate, moving_average,
                      shear_band_width)
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
@@ -38,6 +39,8 @@ MOVING_AVERAGE_WINDOW = 0.4
 MSER_BATCH = 5
 #: Sign that makes the torque profile positive when it carries the inner ring's drive.
 TORQUE_SIGN = 1.0
+#: summary.json's torque_balance keys of the circle torque, from the profile keys of the same rule.
+CIRCLE_BALANCE_KEYS = {"mean": "profile_mean", "mean_err": "profile_mean_err", "chi2_dof": "chi2_dof"}
 #: Columns of bins.csv and timeseries.csv, in order.
 BIN_COLUMNS = columns.names(columns.BINS)
 BIN_VALUE_COLUMNS = columns.names(columns.BIN_VALUES)
@@ -84,8 +87,9 @@ class RunAnalysis(SnapshotAnalysis):
         self.watch = StabilityWatch(s)
         self.latzel = LatzelBins(s, self.edges)
         self.series = DomainSeries(s)
+        self.circle = CircleTorque(s, self.r_mid)
         #: The reducers every snapshot passes through, in order.
-        self.reducers = [self.watch, self.latzel, self.series]
+        self.reducers = [self.watch, self.latzel, self.series, self.circle]
         self._bins: pd.DataFrame | None = None
         self._timeseries: pd.DataFrame | None = None
         self._summary: RunSummary | None = None
@@ -138,9 +142,11 @@ class RunAnalysis(SnapshotAnalysis):
         window = self._window(ts)
         spike_list = self._spikes(ts, window, snap)
         bins, profile = self._bin_table(m_all, snap, ts, window)
+        circle = self._circle_torque(window.idx)
+        bins["torque_circle"], bins["torque_circle_err"] = circle[1].mean, circle[1].error
         self._timeseries = ts[list(TIMESERIES_COLUMNS)]
         self._bins = bins[list(BIN_COLUMNS)]
-        self._summary = self._summarise(bins, ts, window, spike_list, sampled, profile)
+        self._summary = self._summarise(bins, ts, window, spike_list, sampled, profile, circle)
 
     # ---- the steps of the conclusion ---------------------------------------------------
     def _series(self, snap: dict[str, np.ndarray]) -> tuple[pd.DataFrame, bool]:
@@ -218,6 +224,11 @@ class RunAnalysis(SnapshotAnalysis):
         profile_snap = TORQUE_SIGN * 2 * np.pi * self.r_mid**2 * self.h * (sigma_rt + k_rt) + base_inside
         return base_inside, profile_snap, stats.block_mean(profile_snap)
 
+    def _circle_torque(self, idx: np.ndarray) -> tuple[np.ndarray, stats.MeanError]:
+        """The torque through each bin's middle circle (:mod:`.circle`), per steady snapshot, and its time mean."""
+        circle_snap = self.circle.torque(idx)
+        return circle_snap, stats.block_mean(circle_snap)
+
     def _bin_table(self, m_all: np.ndarray, snap: dict[str, np.ndarray], ts: pd.DataFrame,
                    window: Window) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError]]:
         """The bin table (columns in any order), and the torque profile per snapshot and its mean."""
@@ -256,7 +267,8 @@ class RunAnalysis(SnapshotAnalysis):
 
     def _summarise(self, bins: pd.DataFrame, ts: pd.DataFrame, window: Window,
                    spike_list: list[dict[str, float]], sampled: bool,
-                   profile: tuple[np.ndarray, stats.MeanError]) -> RunSummary:
+                   profile: tuple[np.ndarray, stats.MeanError],
+                   circle: tuple[np.ndarray, stats.MeanError]) -> RunSummary:
         """The run summary: steady state, balance, spikes, shear band, area means."""
         s, idx, areas = self.scene, window.idx, self.areas
         t = ts["time"].to_numpy()
@@ -273,6 +285,10 @@ class RunAnalysis(SnapshotAnalysis):
         out.torque_balance = {**torque_balance(profile_mean, inner, outer, late, base,
                                                  gap_torque(profile_snap, profile_mean)),
                               "ring_torques_from": layout.TORQUE if sampled else "snapshots"}
+        # the circle torque's mean and flatness by the same rule as the profile's; the verdict stays the profile's
+        by_circle = torque_balance(circle[1], inner, outer, late, base, gap_torque(*circle))
+        out.torque_balance.update({f"circle_{k}": by_circle.get(key, float("nan"))
+                                   for k, key in CIRCLE_BALANCE_KEYS.items()})
         out.spikes = spike_list
         out.shear_band_width_d = shear_band_width(bins["x_over_d"].to_numpy(), bins["u_theta_norm"].to_numpy())
         gamma = bins["shear_rate_local"].to_numpy()
