@@ -249,6 +249,7 @@ def test_tiny_run_has_finite_circle_torques(tiny_run):
     # an error wherever the Lätzel profile has one (same steady window, same block rule)
     assert (np.isfinite(bins["torque_circle_err"]) == np.isfinite(bins["torque_profile_err"])).all()
     tb = summary["torque_balance"]
-    for key in ("circle_mean", "circle_mean_err", "circle_chi2_dof"):
-        assert key in tb
-    assert np.isfinite(tb["circle_mean"])
+    # the circle's mean and chi^2 where the profile's are computed (4 snapshots: too few blocks for errors)
+    for key in ("mean", "mean_err", "chi2_dof"):
+        assert (f"circle_{key}" in tb) == ("chi2_dof" in tb)
+        assert f"circle_{key}" not in tb or np.isfinite(tb[f"circle_{key}"])

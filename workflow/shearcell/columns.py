@@ -238,7 +238,8 @@ TORQUE_BALANCE: tuple[Column, ...] = (
                            "independent samples; a steady state that starts at or after 45 % of the snapshots"),
     Column("ring_torques_from", "-", "`ring_torque.dat` or `snapshots` (runs from decks before shearcell 0.3.0)"),
     Column("circle_mean", "N·m", "torque carried across the gap by `torque_circle`: its error-weighted mean "
-                                 "over the bins, as `profile_mean` is of the torque profile"),
+                                 "over the bins, as `profile_mean` is of the torque profile (this key and the "
+                                 "next two only where `profile_mean` is computed)"),
     Column("circle_mean_err", "N·m", "its error, as `profile_mean_err`"),
     Column("circle_chi2_dof", "-", "χ²/dof of `torque_circle` around circle_mean (the balance verdict is the "
                                    "profile's)"),

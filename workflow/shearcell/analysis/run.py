@@ -285,10 +285,11 @@ class RunAnalysis(SnapshotAnalysis):
         out.torque_balance = {**torque_balance(profile_mean, inner, outer, late, base,
                                                  gap_torque(profile_snap, profile_mean)),
                               "ring_torques_from": layout.TORQUE if sampled else "snapshots"}
-        # the circle torque's mean and flatness by the same rule as the profile's; the verdict stays the profile's
+        # the circle torque's mean and flatness by the same rule as the profile's, where that rule has
+        # them (two bins with an error bar); the verdict stays the profile's
         by_circle = torque_balance(circle[1], inner, outer, late, base, gap_torque(*circle))
-        out.torque_balance.update({f"circle_{k}": by_circle.get(key, float("nan"))
-                                   for k, key in CIRCLE_BALANCE_KEYS.items()})
+        out.torque_balance.update({f"circle_{k}": by_circle[key] for k, key in CIRCLE_BALANCE_KEYS.items()
+                                   if key in by_circle})
         out.spikes = spike_list
         out.shear_band_width_d = shear_band_width(bins["x_over_d"].to_numpy(), bins["u_theta_norm"].to_numpy())
         gamma = bins["shear_rate_local"].to_numpy()
