@@ -204,7 +204,8 @@ def _equilibrium_packing(seed: int = 3, drive: float = 0.05):
     for k, p in enumerate(inn):
         add(p, base + k, e_in[k], c_in[k])
         lever = c_in[k] - pts[p]
-        rhs[3 * p:3 * p + 3] -= drive * np.array([t_in[k, 0], t_in[k, 1], lever[0] * t_in[k, 1] - lever[1] * t_in[k, 0]])
+        moment = lever[0] * t_in[k, 1] - lever[1] * t_in[k, 0]
+        rhs[3 * p:3 * p + 3] -= drive * np.array([t_in[k, 0], t_in[k, 1], moment])
     sol = np.linalg.lstsq(A, rhs, rcond=None)[0]
     assert np.max(np.abs(A @ sol - rhs)) < 1e-12 * drive, "the constructed packing is not in equilibrium"
     f_pair = sol[:2 * len(i)].reshape(-1, 2)
