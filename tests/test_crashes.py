@@ -441,3 +441,18 @@ def test_the_lock_is_exclusive_and_dies_with_its_holder(tmp_path):
     with lock.run_lock(tmp_path):
         pass
     assert not path.exists()
+
+
+def test_a_run_being_simulated_is_not_re_rendered(tmp_path):
+    """Rendering takes the run directory's lock too: another invocation cannot rewrite the inputs of a
+    running simulation; the refusal is one line naming the run directory, and nothing is written."""
+    run_dir = tmp_path / "r"
+    _inputs(run_dir)
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+    with lock.run_lock(run_dir):  # as the runner holds it while the engine runs
+        with pytest.raises(lock.RunLocked, match=rf"^{re.escape(str(run_dir))} is being simulated by pid "
+                                                 rf"{os.getpid()} on ") as err:
+            write_run_inputs(SCENE, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json",
+                             resume_path=run_dir / "resume.lmp")
+        assert "\n" not in str(err.value)
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir()} == before

@@ -17,7 +17,7 @@ from typing import Any
 import jinja2
 import numpy as np
 
-from . import __version__, atomic, contact, engines
+from . import __version__, atomic, contact, engines, lock
 from .packing import Packing, initial_velocities, pack
 from .resources import read_text
 from .layout import TORQUE
@@ -159,15 +159,32 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
     ``outputs`` is passed to :func:`render_deck`; with ``resume_path`` the
     deck that resumes the run from a restart file is written there too.
 
+    The run directory's lock (:mod:`shearcell.lock`) is held while writing: a
+    run that another invocation is simulating is not re-rendered under it.
+
     Returns
     -------
     Packing
         The placement written, with its achieved solid fraction.
+
+    Raises
+    ------
+    shearcell.lock.RunLocked
+        If another process simulates (or renders) the run: one line naming it.
     """
     packing = pack(scene)
     velocities = initial_velocities(packing.n, scene.agitation, scene.seed)
     for p in (deck_path, data_path, scene_path):
         Path(p).parent.mkdir(parents=True, exist_ok=True)
+    # never under a simulation that is running on these inputs (another invocation's)
+    with lock.run_lock(Path(deck_path).parent):
+        _write_inputs(scene, packing, velocities, Path(deck_path), Path(data_path), Path(scene_path), outputs,
+                      resume_path)
+    return packing
+
+
+def _write_inputs(scene: Scene, packing: Packing, velocities: np.ndarray, deck_path: Path, data_path: Path,
+                  scene_path: Path, outputs: str, resume_path: Path | None) -> None:
     record = scene.to_json()
     record["packing"] = {"n_particles": packing.n,
                          "spacing": packing.spacing if math.isfinite(packing.spacing) else None,
@@ -181,4 +198,3 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
     record["rendered"] = {Path(p).name: hashlib.sha256(Path(p).read_bytes()).hexdigest()
                           for p in (deck_path, resume_path, data_path) if p is not None}
     atomic.write_json(scene_path, record)
-    return packing

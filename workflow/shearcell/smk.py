@@ -11,10 +11,11 @@ from pathlib import Path
 
 from .engines.base import EngineError
 from .errors import ShearcellError, one_line
+from .lock import RunLocked
 
 #: Refusals that carry their one-line message: the rule fails with that line on stderr and
 #: no traceback (the traceback goes to the rule's log); anything else is a bug and keeps it.
-EXPECTED = (ShearcellError, EngineError)
+EXPECTED = (ShearcellError, EngineError, RunLocked)
 
 
 @contextlib.contextmanager
