@@ -1,18 +1,20 @@
-"""Snakemake entry point: snapshots -> bins.csv, timeseries.csv and summary.json of one run."""
+"""Snakemake entry point: snapshots -> bins.csv, bins_cg.csv, timeseries.csv and summary.json of one run."""
 
 from pathlib import Path
 
 from shearcell import atomic
 from shearcell.runs import Run
 from shearcell.smk import logged
-from shearcell.analysis import analyse
+from shearcell.analysis import RunAnalysis
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "bin_run") as log:
     run = Run(Path(smk.input.scene).parent, analysis=dict(smk.params.analysis))
-    bins, ts, summary = analyse(run)
-    atomic.write_csv(smk.output.timeseries, ts)
-    atomic.write_csv(smk.output.bins, bins)
+    analysis = RunAnalysis(run).run()
+    summary = analysis.summary.to_json()
+    atomic.write_csv(smk.output.timeseries, analysis.timeseries)
+    atomic.write_csv(smk.output.bins_cg, analysis.bins_cg)
+    atomic.write_csv(smk.output.bins, analysis.bins)
     atomic.write_json(smk.output.summary, summary)
     tb = summary["torque_balance"]
     # None where nothing was averaged (an unstable run)

@@ -8,6 +8,8 @@ rule bin_run:
         scene=run_file(layout.SCENE),
     output:
         bins=run_file(layout.BINS),
+        # the kernel coarse-graining beside the Lätzel bins (shearcell.analysis.cg)
+        bins_cg=run_file(layout.BINS_CG),
         timeseries=run_file(layout.TIMESERIES),
         summary=run_file(layout.SUMMARY),
     params:

@@ -236,6 +236,22 @@ properties:
         description: >
           Analyse the snapshots up to this simulated time only [s] - the accuracy of a shorter run,
           measured without rerunning the engine (analysis only); null means the whole run.
+      cg_kernel:
+        type: string
+        enum: [gaussian, lucy]
+        default: lucy
+        description: >
+          Kernel of the second coarse-graining (bins_cg.csv, contact stress spread along the branch lines) -
+          Lucy (compact, width = its cut-off) or Gaussian (width = its standard deviation, cut at 3 widths)
+          (analysis only).
+      cg_width:
+        type: number
+        minimum: 0.1
+        maximum: 10
+        default: 1.0
+        description: >
+          Width of the coarse-graining kernel in particle diameters: the Lucy cut-off or the Gaussian
+          standard deviation (analysis only).
       inertia:
         type: string
         enum: [sphere, disc]

@@ -127,6 +127,57 @@ BIN_COUNTS: tuple[Column, ...] = (
 #: All columns of a run's bins.csv, in order.
 BINS: tuple[Column, ...] = BIN_GEOMETRY + BIN_VALUES + BIN_COUNTS
 
+# ---- bins_cg.csv of one run -----------------------------------------------------
+_CG = ("kernel coarse-graining (`cg_kernel`, `cg_width`) at r_mid: each contact's f ⊗ b spread along its branch "
+       "line, every field divided by 2π r_mid h N (N = `kernel_mass`)")
+
+#: Where each row of bins_cg.csv is evaluated: its first columns.
+BIN_CG_GEOMETRY: tuple[Column, ...] = (
+    Column("bin", "-", "index of the bin of bins.csv whose middle radius this row is evaluated at"),
+    Column("r_mid", "m", "radius R the fields are evaluated at (the bin's middle radius)"),
+    Column("x_over_d", "-", "(R − R_inner) / d"),
+    Column("kernel_mass", "-", "share of the kernel centred at R that lies inside the gap: the fields are "
+                               "renormalised by it, as the Lätzel weights are"),
+)
+
+#: The averaged values of bins_cg.csv (NaN in an unstable run), after the geometry.
+BIN_CG_VALUES: tuple[Column, ...] = (
+    Column("solid_fraction", "-", "Σ_p π a_p² w(r_p − R) / (2π R N): the kernel solid fraction"),
+    _err("solid_fraction", "-"),
+    Column("sigma_rr", "Pa", "radial normal stress Σ_c f_r b_r ∫ w ds / (2π R h N), compression positive; " + _CG),
+    Column("sigma_tt", "Pa", "azimuthal normal stress σ_θθ of the kernel coarse-graining"),
+    Column("sigma_rt", "Pa", "symmetric polar shear stress ½ (σ_rθ + σ_θr) of the kernel coarse-graining"),
+    Column("sigma_T", "Pa", "trace σ_rr + σ_θθ"),
+    Column("sigma_D", "Pa", "in-plane deviatoric stress of the time-averaged tensor"),
+    Column("deviatoric_fraction", "-", "σ_D / σ_T"),
+    Column("sigma_tr", "Pa", "σ_θr = Σ_c f_θ b_r ∫ w ds / (2π R h N): the azimuthal traction on the circle R "
+                             "(force index first), the component the torque profile takes"),
+    _err("sigma_rr", "Pa"),
+    _err("sigma_tt", "Pa"),
+    _err("sigma_rt", "Pa"),
+    _err("sigma_T", "Pa"),
+    _err("sigma_D", "Pa"),
+    _err("deviatoric_fraction", "-"),
+    Column("u_theta", "m/s", "kernel streaming velocity Σ m v_θ w / Σ m w"),
+    _err("u_theta", "m/s"),
+    Column("u_theta_norm", "-", "u_θ / (Ω R_inner)"),
+    _err("u_theta_norm", "-"),
+    Column("sigma_k_rr", "Pa", "kinetic stress Σ m v′_r v′_r w / (2π R h N), v′ relative to the kernel u_θ(R) "
+                               "over the steady snapshots"),
+    Column("sigma_k_tt", "Pa", "kinetic stress, θθ component"),
+    Column("sigma_k_rt", "Pa", "kinetic stress, rθ component"),
+    Column("sigma_k_T", "Pa", "trace of the kinetic stress"),
+    Column("torque_base_inside", "N·m", "torque the floor and lid take from the particles inside R, "
+                                        "kernel-averaged over the gap (monolayer mode; 0 in 2D)"),
+    Column("torque_profile", "N·m", "2π R² h (σ_θr + σ^k_rθ) + `torque_base_inside`: the kernel-CG torque "
+                                    "carried across R; in a steady state the inner-ring torque at every R"),
+    _err("torque_profile", "N·m"),
+    Column("kinetic_fraction", "-", "σ^k_T / (σ_T + σ^k_T)"),
+)
+
+#: All columns of a run's bins_cg.csv, in order.
+BINS_CG: tuple[Column, ...] = BIN_CG_GEOMETRY + BIN_CG_VALUES + BIN_COUNTS
+
 # ---- timeseries.csv of one run -------------------------------------------------
 _RING = ("each the mean over the interval since the previous snapshot, sampled once per collision "
          "time (every ~n_res steps) into `ring_torque.dat`; NaN at the first snapshot; from the "
@@ -261,7 +312,7 @@ SUMMARY_JSON: tuple[Column, ...] = (
     Column("status", "-", "`ok`, or `unstable` (then nothing is averaged and most values are null)"),
     Column("reason", "-", "why the run is unstable; null when ok"),
     Column("analysis", "-", "the analysis parameters used (transient, transient_method, n_bins, weights, "
-                            "thickness, snapshot_stride, average_until)"),
+                            "thickness, snapshot_stride, average_until, cg_kernel, cg_width)"),
     Column("n_snapshots", "-", "snapshots analysed"),
     Column("n_steady", "-", "snapshots averaged"),
     Column("steady_state_start", "s", "steady-state start by MSER-5 on the domain-mean σ_D series after "

@@ -31,6 +31,8 @@ META = "run.json"
 TORQUE = "ring_torque.dat"
 #: The analysis outputs of a run.
 BINS = "bins.csv"
+#: The kernel coarse-graining's table beside bins.csv (analysis.cg).
+BINS_CG = "bins_cg.csv"
 TIMESERIES = "timeseries.csv"
 SUMMARY = "summary.json"
 #: Only in a run that reuses an identical run's simulation: ``{"source": "<study>/<run>"}``.
@@ -43,7 +45,7 @@ PACKING_PNG = "packing.png"
 
 #: Every file name a run directory can hold (besides ``logs/`` and the resume parts).
 RUN_FILES = (SCENE, DECK, RESUME_DECK, DATA, ATOMS_DUMP, CONTACTS_DUMP, ENGINE_LOG, META, TORQUE,
-             BINS, TIMESERIES, SUMMARY, SHARED, TIMESERIES_PNG, PACKING_PNG)
+             BINS, BINS_CG, TIMESERIES, SUMMARY, SHARED, TIMESERIES_PNG, PACKING_PNG)
 #: The engine's outputs: what an unstable run leaves as empty placeholders.
 DUMPS = (ATOMS_DUMP, CONTACTS_DUMP)
 
@@ -67,10 +69,12 @@ MU_I_PNG = "mu_I.png"
 PARETO_PNG = "pareto.png"
 TRADEOFF_PROFILES_PNG = "tradeoff_profiles.png"
 STABILITY_PNG = "stability.png"
+#: The Lätzel, kernel-CG and circle torque profiles with the ring torques, one panel per run.
+TORQUE_CG_PNG = "torque_cg.png"
 #: Names a run may not take: they would collide with the study's own files and folders.
 STUDY_FILES = (STUDY_BINS, STUDY_SUMMARY, STATUS, LOGS, CURVES, FITS, TRADEOFF, TRADEOFF_PROFILES,
                DEVIATORIC_PNG, SIGMA_T_PNG, VELOCITY_PNG, TORQUE_PNG, SHEAR_RATE_PNG, MU_I_PNG, PARETO_PNG,
-               TRADEOFF_PROFILES_PNG, STABILITY_PNG)
+               TRADEOFF_PROFILES_PNG, STABILITY_PNG, TORQUE_CG_PNG)
 
 
 def log_file(run_dir: str | Path, rule: str) -> Path:

@@ -19,7 +19,7 @@ from . import contact, engines
 #: Keys that only change the analysis of a run, not the simulation: changing
 #: them re-bins the snapshots but never reruns the engine.
 ANALYSIS_KEYS = ("transient", "transient_method", "n_bins", "weights", "thickness", "snapshot_stride",
-                 "average_until")
+                 "average_until", "cg_kernel", "cg_width")
 
 @dataclass(frozen=True)
 class Scene:
@@ -62,6 +62,9 @@ class Scene:
     lid_height: float | None
     confine: bool
     engine: str = "lammps"
+    # analysis only (the kernel coarse-graining); defaulted so that scenes built before them still load
+    cg_kernel: str = "lucy"
+    cg_width: float = 1.0
 
     # ---- geometry -------------------------------------------------------
     @property

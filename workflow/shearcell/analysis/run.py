@@ -22,6 +22,7 @@ import pandas as pd
 from .. import binning, columns, layout, stats
 from ..errors import DumpError
 from .base import Progress, SnapshotAnalysis
+from .cg import KernelCG
 from .circle import CircleTorque
 from .fields import (bin_stress, kinetic_stress, linearised_errors, local_shear_rate, moving_average,
                      shear_band_width)
@@ -88,9 +89,11 @@ class RunAnalysis(SnapshotAnalysis):
         self.latzel = LatzelBins(s, self.edges)
         self.series = DomainSeries(s)
         self.circle = CircleTorque(s, self.r_mid)
+        self.cg = KernelCG(s, self.r_mid)
         #: The reducers every snapshot passes through, in order.
-        self.reducers = [self.watch, self.latzel, self.series, self.circle]
+        self.reducers = [self.watch, self.latzel, self.series, self.circle, self.cg]
         self._bins: pd.DataFrame | None = None
+        self._bins_cg: pd.DataFrame | None = None
         self._timeseries: pd.DataFrame | None = None
         self._summary: RunSummary | None = None
 
@@ -100,6 +103,12 @@ class RunAnalysis(SnapshotAnalysis):
         """The radial bin table (bins.csv)."""
         self._require("bins")
         return self._bins
+
+    @property
+    def bins_cg(self) -> pd.DataFrame:
+        """The kernel coarse-graining at the bins' middle radii (bins_cg.csv), over the same steady window."""
+        self._require("bins_cg")
+        return self._bins_cg
 
     @property
     def timeseries(self) -> pd.DataFrame:
@@ -146,6 +155,7 @@ class RunAnalysis(SnapshotAnalysis):
         bins["torque_circle"], bins["torque_circle_err"] = circle[1].mean, circle[1].error
         self._timeseries = ts[list(TIMESERIES_COLUMNS)]
         self._bins = bins[list(BIN_COLUMNS)]
+        self._bins_cg = self.cg.table(window.idx, float(ts["time"].iloc[window.idx[0]]))
         self._summary = self._summarise(bins, ts, window, spike_list, sampled, profile, circle)
 
     # ---- the steps of the conclusion ---------------------------------------------------
@@ -309,6 +319,7 @@ class RunAnalysis(SnapshotAnalysis):
             bins[col] = np.nan
         bins["n_snapshots"] = 0
         self._bins = bins[list(BIN_COLUMNS)]
+        self._bins_cg = self.cg.unstable_table()
         self._timeseries = pd.DataFrame({c: [] for c in TIMESERIES_COLUMNS})
         self._summary = RunSummary.unstable(s, reason)
 
