@@ -1,0 +1,200 @@
+"""Steady state and stopping (shearcell.steady) on synthetic series with known answers.
+
+The rates asserted here are the numbers in docs/statistics.md, "Steady state
+and stopping"; ``python tests/test_steady.py`` prints them (fixed seeds, 1000
+replicas each). Tolerances are about 3 binomial standard deviations.
+"""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.signal import lfilter
+
+from shearcell import stats, steady
+
+#: tau_int of sigma_T in the default study's alpha = 0.77 run (steady rows of timeseries.csv, main f28c063), snapshots.
+TAU_SIGMA_T = 0.73
+#: Its relative standard deviation per snapshot (4.98 Pa on a mean of 7.12 Pa).
+REL_SD_SIGMA_T = 0.70
+#: The issue's alpha = 0.77 seed-mean relaxation fitted as a + b exp(-t / T), per-second means 16.8 ... 7.2 Pa.
+RELAX = (6.03, 13.07, 2.34)  # Pa, Pa, s
+DT = 0.05  # s between snapshots
+REPLICAS = 1000
+
+
+def ar1(tau, n, replicas, seed):
+    """Stationary AR(1) with unit variance and integrated autocorrelation time tau (samples)."""
+    phi = (2 * tau - 1) / (2 * tau + 1)
+    e = np.random.default_rng(seed).normal(size=(n + 300, replicas)) * np.sqrt(1 - phi**2)
+    return lfilter([1.0], [1.0, -phi], e, axis=0)[300:]
+
+
+def relaxing(t_end, seed, replicas=REPLICAS):
+    """sigma_T of alpha = 0.77 relaxing from t = 0: the fitted exponential times (1 + 0.7 AR(1) noise)."""
+    t = np.arange(int(round(t_end / DT)) + 1) * DT
+    a, b, T = RELAX
+    return (a + b * np.exp(-t / T))[:, None] * (1 + REL_SD_SIGMA_T * ar1(TAU_SIGMA_T, t.size, replicas, seed))
+
+
+def false_alarm_rate(tau, n, seed):
+    return float(np.mean(~(np.abs(steady.drift_z(ar1(tau, n, REPLICAS, seed))) <= steady.DRIFT_Z)))
+
+
+def power(t0, t1, seed=5):
+    x = relaxing(t1, seed)[int(round(t0 / DT)):]
+    return float(np.mean(~(np.abs(steady.drift_z(x)) <= steady.DRIFT_Z)))
+
+
+def after_mser(seed=6):
+    """A 10 s run cut by MSER-5 on sigma_T (first snapshot skipped), then the drift test: flagged share, bias."""
+    x = relaxing(10.0, seed)
+    flagged, bias = [], []
+    for k in range(x.shape[1]):
+        start = 1 + stats.mser_start(x[1:, k], batch=5)
+        flagged.append(not steady.drift_test(x[start:, k]).passed)
+        bias.append(x[start:, k].mean() / RELAX[0] - 1)
+    flagged, bias = np.array(flagged), np.array(bias)
+    return float(flagged.mean()), float(np.mean(bias[~flagged])), float(np.mean(bias[flagged]))
+
+
+#: Coverage study: relative sd 0.5 per sample, target 5 % (n_eff about 100 at the stop), segments of 20 samples.
+COVERAGE_TAUS = (0.73, 2.0, 5.0)
+NAIVE = dict(min_blocks=2, min_eff=0, confirm=1)
+
+
+def coverage(tau, rule, seed=None):
+    mu, sd, target, seg = 10.0, 0.5, 0.05, 20
+    n_max = int(np.ceil(3 * (sd / target) ** 2 * 2 * tau / seg)) * seg
+    x = mu * (1 + sd * ar1(tau, n_max, REPLICAS, int(100 * tau) if seed is None else seed))
+    n, mean, err = steady.stopping_rule_batch(x, seg, target, **rule)
+    d = np.abs(mean - mu)
+    return np.mean(d <= err), np.mean(d <= 2 * err), np.mean(n == n_max), np.median(n) / (2 * tau * 100)
+
+
+# ---------------------------------------------------------------- estimators
+def test_vectorised_estimators_match_stats():
+    x = ar1(2.0, 300, 40, 1)
+    x[:, 0] = 1.0  # constant column
+    be = steady.block_errors(x)
+    ref = stats.block_mean(x)
+    assert_allclose(be.error[1:], ref.error[1:], rtol=1e-10)
+    assert_allclose(be.n_eff, ref.n_eff, rtol=1e-12)
+    assert (be.block == ref.block).all()
+    assert_allclose(steady.autocorrelation_times(x), [stats.autocorrelation_time(c) for c in x.T], rtol=1e-12)
+    assert steady.autocorrelation_times(np.ones(3)) == 0.5
+
+
+def test_tau_errors_cover_at_fixed_length_where_block_means_under_cover():
+    """tau_int = 5, n = 1000 (n_eff 100), 2000 replicas: 68.3 % expected."""
+    x = ar1(5.0, 1000, 2000, 7)
+    te, be = steady.tau_errors(x), steady.block_errors(x)
+    d = np.abs(x.mean(axis=0))
+    assert 0.65 <= np.mean(d <= te.error) <= 0.715
+    assert 0.93 <= np.mean(d <= 2 * te.error) <= 0.97
+    assert np.mean(d <= be.error) < np.mean(d <= te.error)  # 6 tau blocks: 7-9 % low on AR(1)
+    assert_allclose(np.sqrt(np.mean(te.error**2)), x.mean(axis=0).std(), rtol=0.06)
+    assert np.isnan(steady.tau_errors(np.arange(10.0)).error)  # too short for the corrections
+
+
+# ---------------------------------------------------------------- steady start
+def test_steady_start_is_the_latest_and_names_its_observable():
+    rng = np.random.default_rng(3)
+    n = 300
+    sd = 2 + 0.3 * rng.normal(size=n)
+    sd[:30] += 3
+    ke = 1 + 0.1 * rng.normal(size=n)
+    ke[:90] += 1
+    torque = np.r_[np.nan, 5 + rng.normal(size=n - 1)]
+    s = steady.steady_start({"sigma_D": sd, "kinetic_energy": ke, "torque_inner": torque}, skip=0)
+    assert s.observable == "kinetic_energy" and 85 <= s.index <= 95
+    assert 25 <= s.starts["sigma_D"] <= 45  # MSER-5 finds the step at 30 at 40
+    assert s.skipped == ("torque_inner",)
+    s1 = steady.steady_start({"sigma_D": sd, "torque_inner": torque}, skip=1)
+    assert s1.skipped == () and s1.index == max(s1.starts.values()) and s1.index >= 1
+    with pytest.raises(ValueError):
+        steady.steady_start({"a": sd, "b": ke[:10]})
+    with pytest.raises(ValueError):
+        steady.steady_start({})
+
+
+# ---------------------------------------------------------------- drift test
+def test_drift_test_reports_its_numbers():
+    x = np.linspace(2, 1, 300) + 0.3 * np.random.default_rng(0).normal(size=300)
+    d = steady.drift_test(x)
+    assert not d.passed and d.z > 10 and d.n_first == d.n_last == 100
+    assert d.tau_int < 1  # the trend is not taken for correlation
+    assert_allclose(d.mean_first, 1.83, atol=0.05)
+    assert_allclose(d.z, (d.mean_first - d.mean_last) / np.hypot(d.err_first, d.err_last))
+    assert_allclose(d.z, steady.drift_z(x))
+    assert not steady.drift_test(np.ones(50)).passed  # constant: NaN, cannot pass
+    assert not steady.drift_test(np.arange(8.0)).passed  # too short
+
+
+@pytest.mark.parametrize("tau, n, seed", [(TAU_SIGMA_T, 40, 11), (TAU_SIGMA_T, 180, 12), (2.0, 180, 13),
+                                          (5.0, 400, 16)])
+def test_drift_false_alarm_rate_on_stationary_ar1_is_nominal(tau, n, seed):
+    """|z| > 2 under a standard normal: 4.6 %; 1000 replicas, 3 sigma = 2.0 % (measured 6.2, 4.5, 5.7, 4.3 %)."""
+    assert 0.025 <= false_alarm_rate(tau, n, seed) <= 0.075
+
+
+def test_drift_false_alarms_rise_on_windows_short_against_tau():
+    """n = 36 tau_int: 14.9 % (the documented limit: windows of at least 80 tau_int)."""
+    assert 0.08 <= false_alarm_rate(5.0, 180, 14) <= 0.2
+
+
+def test_drift_power_on_the_alpha077_relaxation():
+    """A window kept from 1 s of a 10 s run is flagged in most replicas, one from 4 s rarely (the drift is small)."""
+    assert power(1.0, 10.0) >= 0.8  # measured 0.857
+    assert power(0.3, 6.0) >= 0.72  # 0.777
+    assert power(4.0, 10.0) <= 0.22  # 0.167: from 4 s on the drift is small against the noise
+    flagged, bias_passed, bias_flagged = after_mser()
+    assert 0.14 <= flagged <= 0.215  # 0.176
+    assert bias_flagged > bias_passed > 0  # flagged windows are the more biased ones; passing ones still are
+
+
+# ---------------------------------------------------------------- stopping rule
+def test_stopping_rule_decides_with_its_numbers():
+    x = 10 * (1 + 0.5 * ar1(0.73, 400, 1, 2)[:, 0])
+    early = steady.stopping_rule(x[:60], [20, 40, 60], 0.05)
+    assert not early.stop and early.reason == "too few blocks" and early.n == 60 and early.n_eff < steady.MIN_EFF
+    late = steady.stopping_rule(x, np.arange(20, 401, 20), 0.05)
+    assert late.stop and late.reason == "target met" and late.rel_error <= 0.05 and len(late.history) == 2
+    assert late.n_eff >= steady.MIN_EFF and late.n_blocks >= steady.MIN_BLOCKS
+    assert not steady.stopping_rule(x, np.arange(20, 401, 20), 0.01).stop
+
+
+def test_stopping_rule_agrees_with_its_batch_form():
+    x = 10 * (1 + 0.5 * ar1(2.0, 1200, 8, 9))
+    n, mean, err = steady.stopping_rule_batch(x, 20, 0.05)
+    for k in range(x.shape[1]):
+        ends = np.arange(20, n[k] + 1, 20)
+        first = next(e for e in ends if steady.stopping_rule(x[:e, k], ends[ends <= e], 0.05).stop)
+        assert first == n[k]
+        d = steady.stopping_rule(x[: n[k], k], ends, 0.05)
+        assert_allclose([d.mean, d.error], [mean[k], err[k]])
+
+
+def test_honest_stopping_covers_and_the_naive_rule_under_covers():
+    """68.3 % and 95.4 % nominal; 3000 replicas pooled over tau_int = 0.73, 2, 5 (3 sigma: 2.6 %, 1.2 %)."""
+    honest = np.array([coverage(t, {}) for t in COVERAGE_TAUS])
+    naive = np.array([coverage(t, NAIVE) for t in COVERAGE_TAUS])
+    assert (honest[:, 2] == 0).all()  # every replica stopped inside the budget
+    assert 0.655 <= honest[:, 0].mean() <= 0.71  # measured 0.668
+    assert 0.925 <= honest[:, 1].mean() <= 0.97  # 0.938
+    assert (np.abs(honest[:, 0] - 0.683) <= 0.045).all()  # each tau on its own (1000 replicas)
+    assert naive[:, 0].mean() <= honest[:, 0].mean() - 0.01  # 0.643
+    assert naive[:, 1].mean() <= honest[:, 1].mean() - 0.008  # 0.920
+    assert naive[2, 1] <= 0.925  # tau 5: 0.909
+
+
+if __name__ == "__main__":
+    for tau, n, seed in [(TAU_SIGMA_T, 40, 11), (TAU_SIGMA_T, 100, 15), (TAU_SIGMA_T, 180, 12), (2.0, 180, 13),
+                         (5.0, 180, 14), (5.0, 400, 16)]:
+        print(f"false alarms tau {tau} n {n}: {false_alarm_rate(tau, n, seed):.3f}")
+    for t0, t1 in [(0.3, 6), (1, 6), (2, 6), (0.3, 10), (1, 10), (2, 10), (3, 10), (4, 10)]:
+        print(f"power window {t0}-{t1} s: {power(t0, t1):.3f}")
+    print("after MSER-5 (flagged, bias passed, bias flagged): %.3f %.3f %.3f" % after_mser())
+    for name, rule in [("honest", {}), ("naive", NAIVE)]:
+        for t in COVERAGE_TAUS:
+            c1, c2, budget, length = coverage(t, rule)
+            print(f"{name} tau {t}: 1 sigma {c1:.3f} 2 sigma {c2:.3f} at budget {budget:.3f} median n/n_expected {length:.2f}")

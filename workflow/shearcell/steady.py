@@ -1,0 +1,558 @@
+"""Steady state and stopping: is a window steady, and is its error bar good enough to stop?
+
+The statistical foundation of accuracy on demand (issue 20; methods and their
+measured error rates in docs/statistics.md, "Steady state and stopping"):
+
+* :func:`steady_start` — MSER-5 (:func:`shearcell.stats.mser_start`) on several
+  observables (sigma_D, sigma_T, kinetic energy, ring torque); the steady
+  window starts at the latest of their starts, and the result says which
+  observable set it.
+* :func:`drift_test` — a Geweke-type z on the kept window: the mean of its
+  first third against the mean of its last third, each with the standard
+  error ``s_part sqrt(2 tau_int / n_part)`` (the part's own standard
+  deviation, corrected for its length, and the integrated autocorrelation
+  time of the whole window). The window passes when ``|z| <= DRIFT_Z``.
+* :func:`stopping_rule` — "run until the relative standard error of the mean
+  is below a target", with guards against the optional-stopping bias: at
+  least ``MIN_EFF`` effective samples (and ``MIN_BLOCKS`` blocks of 6
+  tau_int), and the target met at the last ``CONFIRM`` segment ends, not only
+  at the last one. Its errors come from :func:`tau_errors` (tau_int with
+  finite-sample corrections), which cover at the nominal rate where the
+  block means of :func:`shearcell.stats.block_mean` are 7-9 % low.
+  ``stopping_rule(..., min_blocks=2, min_eff=0, confirm=1)`` is the naive
+  rule (stop when the error first drops below the target), which
+  under-covers.
+
+Every function takes plain arrays and returns a small frozen dataclass with
+the numbers a log line needs; nothing here keeps state between calls, so a
+resumed run that sees the same series makes the same decisions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+import scipy.signal
+
+from .stats import BLOCK_TAUS, mser_start
+
+#: Threshold of the drift test: a window passes when |z| <= DRIFT_Z.
+DRIFT_Z = 2.0
+#: The drift test's parts: the first ``DRIFT_FIRST`` and the last ``DRIFT_LAST`` of the window (thirds; Geweke's
+#: 0.1 and 0.5 false-alarm at 20-36 % where the first tenth is short against tau_int, docs/statistics.md).
+DRIFT_FIRST = 1 / 3
+DRIFT_LAST = 1 / 3
+#: Batch of the MSER rule (MSER-5).
+MSER_BATCH = 5
+#: Stopping rule: fewest blocks of 6 tau_int, fewest effective samples, segment ends that must meet the target.
+MIN_BLOCKS = 20
+MIN_EFF = 100.0
+CONFIRM = 2
+
+
+# ---------------------------------------------------------------- vectorised estimators
+def autocorrelation_times(x: np.ndarray, window: float = 5.0) -> np.ndarray:
+    """:func:`shearcell.stats.autocorrelation_time` of every column of ``x`` at once.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Shape ``(n,)`` or ``(n, m)``, time along axis 0, finite.
+    window : float
+        Sokal's window: the sum runs to the first lag M >= window * tau_int.
+
+    Returns
+    -------
+    numpy.ndarray
+        tau_int in samples (>= 0.5), shape ``x.shape[1:]``.
+    """
+    a = np.asarray(x, dtype=float)
+    flat = a.reshape(a.shape[0], -1)
+    n, m = flat.shape
+    if n < 4:
+        return np.full(a.shape[1:], 0.5)
+    y = flat - flat.mean(axis=0)
+    var = np.einsum("ij,ij->j", y, y) / n
+    f = np.fft.rfft(y, 2 * n, axis=0)
+    acf = np.fft.irfft(f * np.conj(f), axis=0)[:n]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        acf = acf / (n * var)
+    tau = 0.5 + np.cumsum(acf[1:], axis=0)
+    lags = np.arange(1, n)[:, None]
+    hit = lags >= window * tau
+    first = np.argmax(hit, axis=0)
+    cols = np.arange(m)
+    out = np.where(hit.any(axis=0), tau[first, cols], tau[-1])
+    out = np.where(var > 0, np.maximum(0.5, out), 0.5)
+    return out.reshape(a.shape[1:])
+
+
+@dataclass(frozen=True)
+class BlockErrors:
+    """Block-averaged means and errors of many columns (as :func:`shearcell.stats.block_mean`).
+
+    Attributes
+    ----------
+    mean, error, n_eff, tau : numpy.ndarray
+        Per column: mean, standard error (NaN with fewer than two blocks),
+        effective samples ``min(n, n / (2 tau_int))`` and tau_int in samples.
+    block, n_blocks : numpy.ndarray
+        Block length (``ceil(6 tau_int)`` samples) and number of whole blocks.
+    """
+
+    mean: np.ndarray
+    error: np.ndarray
+    n_eff: np.ndarray
+    tau: np.ndarray
+    block: np.ndarray
+    n_blocks: np.ndarray
+
+
+def block_errors(x: np.ndarray) -> BlockErrors:
+    """Block-averaged mean and error of every column of ``x`` (time along axis 0), vectorised.
+
+    The same estimate as :func:`shearcell.stats.block_mean` (blocks of
+    ``ceil(6 tau_int)`` samples, the scatter of the block means over
+    sqrt(number of blocks)), computed for all columns at once, with tau_int
+    and the number of blocks returned as well.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Shape ``(n,)`` or ``(n, m)``, finite.
+
+    Returns
+    -------
+    BlockErrors
+        Arrays of shape ``x.shape[1:]``.
+    """
+    a = np.asarray(x, dtype=float)
+    flat = a.reshape(a.shape[0], -1)
+    n = flat.shape[0]
+    tau = autocorrelation_times(flat)
+    b = np.maximum(1, np.ceil(BLOCK_TAUS * tau)).astype(int)
+    nb = n // b
+    err = np.full(flat.shape[1], np.nan)
+    for size in np.unique(b[nb >= 2]):
+        cols = np.flatnonzero((b == size) & (nb >= 2))
+        k = n // size
+        means = flat[: k * size, cols].reshape(k, size, cols.size).mean(axis=1)
+        err[cols] = means.std(axis=0, ddof=1) / np.sqrt(k)
+    shape = a.shape[1:]
+    return BlockErrors(flat.mean(axis=0).reshape(shape), err.reshape(shape),
+                       np.minimum(n, n / (2 * tau)).reshape(shape), tau.reshape(shape),
+                       b.reshape(shape), nb.reshape(shape))
+
+
+@dataclass(frozen=True)
+class TauErrors:
+    """Means and standard errors from the integrated autocorrelation time (see :func:`tau_errors`).
+
+    Attributes
+    ----------
+    mean, error : numpy.ndarray
+        Per column: mean and standard error (NaN where the series is too short
+        for the corrections, ``n <= 2 (2 M + 1)``).
+    n_eff, tau : numpy.ndarray
+        Effective samples ``n / (2 tau)`` and the corrected tau_int, in samples.
+    n_blocks : numpy.ndarray
+        Whole blocks of ``ceil(6 tau)`` samples the series would hold (a guard
+        of the stopping rule, comparable with :func:`block_errors`).
+    """
+
+    mean: np.ndarray
+    error: np.ndarray
+    n_eff: np.ndarray
+    tau: np.ndarray
+    n_blocks: np.ndarray
+
+
+def tau_errors(x: np.ndarray) -> TauErrors:
+    """Standard error of the mean of every column from tau_int, with the finite-sample corrections.
+
+    ``error^2 = s^2 (n - 1) / (n - 2 tau) * 2 tau / n``, with
+    ``tau = tau_hat / (1 - (2 M + 1) / n)``: tau_hat is Sokal's estimate
+    (:func:`autocorrelation_times`), low by about ``(2 M + 1) / n`` because
+    every autocorrelation up to its window ``M = ceil(5 tau_hat)`` is
+    measured about the sample mean; ``s^2`` is low by ``(n - 2 tau) / (n - 1)``
+    for the same reason. Block means of ``6 tau_int`` samples
+    (:func:`shearcell.stats.block_mean`) are low by a bias of their own: on
+    AR(1) with tau_int = 2-5 samples their error is 7-9 % below the true
+    scatter of the mean at any length (neighbouring blocks correlate), and a
+    68 % interval covers 63-65 %; this estimate covers 67-68 % from
+    ``n_eff >= 100`` on (docs/statistics.md).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Shape ``(n,)`` or ``(n, m)``, time along axis 0, finite.
+
+    Returns
+    -------
+    TauErrors
+        Arrays of shape ``x.shape[1:]``.
+    """
+    a = np.asarray(x, dtype=float)
+    flat = a.reshape(a.shape[0], -1)
+    n = flat.shape[0]
+    t_hat = autocorrelation_times(flat)
+    window = 2 * np.ceil(5 * t_hat) + 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tau = np.where(n > 2 * window, np.maximum(0.5, t_hat / (1 - window / n)), np.nan)
+        s2 = flat.var(axis=0, ddof=1) if n > 1 else np.full(flat.shape[1], np.nan)
+        err = np.sqrt(s2 * (n - 1) / (n - 2 * tau) * 2 * tau / n)
+    b = np.maximum(1, np.ceil(BLOCK_TAUS * np.where(np.isfinite(tau), tau, t_hat))).astype(int)
+    shape = a.shape[1:]
+    return TauErrors(flat.mean(axis=0).reshape(shape), err.reshape(shape),
+                     np.where(np.isfinite(tau), n / (2 * tau), 0.0).reshape(shape),
+                     np.where(np.isfinite(tau), tau, t_hat).reshape(shape), (n // b).reshape(shape))
+
+
+# ---------------------------------------------------------------- steady-state start
+@dataclass(frozen=True)
+class SteadyStart:
+    """Where the steady window starts, by the latest of several MSER starts.
+
+    Attributes
+    ----------
+    index : int
+        First sample of the steady window (the latest of the observables' starts).
+    observable : str
+        The observable whose start it is (the first of them on a tie).
+    starts : dict
+        Each observable's own MSER start, in samples.
+    skipped : tuple of str
+        Observables left out because their series holds non-finite values.
+    """
+
+    index: int
+    observable: str
+    starts: dict = field(default_factory=dict)
+    skipped: tuple = ()
+
+
+def steady_start(series: Mapping[str, np.ndarray], batch: int = MSER_BATCH, skip: int = 0) -> SteadyStart:
+    """Latest MSER-``batch`` start over several observables of one run.
+
+    One observable can look steady while another still drifts: at α = 0.81
+    the default study's σ_D was steady from 0.3 s, its kinetic energy from
+    4.3 s. The window is steady only from where every observable is.
+
+    Parameters
+    ----------
+    series : mapping of str to numpy.ndarray
+        Observable name -> its series, all of the same length, e.g.
+        ``{"sigma_D": ..., "sigma_T": ..., "kinetic_energy": ..., "torque_inner": ...}``.
+    batch : int
+        MSER batch (5: MSER-5).
+    skip : int
+        Leading samples left out of every series (e.g. 1: the contact-free
+        first snapshot); the returned indices count them.
+
+    Returns
+    -------
+    SteadyStart
+
+    Raises
+    ------
+    ValueError
+        Without observables, with series of unequal length, or when none is finite.
+    """
+    if not series:
+        raise ValueError("steady_start needs at least one observable")
+    lengths = {len(v) for v in series.values()}
+    if len(lengths) != 1:
+        raise ValueError(f"observables of unequal length: { {k: len(v) for k, v in series.items()} }")
+    starts, skipped = {}, []
+    for name, x in series.items():
+        x = np.asarray(x, dtype=float)[skip:]
+        if not np.all(np.isfinite(x)):
+            skipped.append(name)
+            continue
+        starts[name] = skip + mser_start(x, batch=batch)
+    if not starts:
+        raise ValueError(f"no observable with a finite series: {sorted(series)}")
+    name = max(starts, key=lambda k: starts[k])  # max keeps the first of equal starts
+    return SteadyStart(int(starts[name]), name, starts, tuple(skipped))
+
+
+# ---------------------------------------------------------------- drift test
+@dataclass(frozen=True)
+class DriftTest:
+    """A Geweke-type drift test of one window.
+
+    Attributes
+    ----------
+    z : float
+        ``(mean_first - mean_last) / sqrt(err_first^2 + err_last^2)``; NaN
+        when the window is too short (fewer than 4 samples in a part) or constant.
+    passed : bool
+        ``|z| <= threshold`` (False for NaN z).
+    threshold : float
+        The threshold used.
+    mean_first, err_first, mean_last, err_last : float
+        The two parts' means and standard errors.
+    n_first, n_last : int
+        Samples in each part.
+    tau_int : float
+        Integrated autocorrelation time of the linearly detrended window, in samples.
+    """
+
+    z: float
+    passed: bool
+    threshold: float
+    mean_first: float
+    err_first: float
+    mean_last: float
+    err_last: float
+    n_first: int
+    n_last: int
+    tau_int: float
+
+
+def _part_variance(p: np.ndarray, two_tau: np.ndarray) -> np.ndarray:
+    """Variance of the mean of each column of a part: ``s^2 (k - 1) / (k - 2 tau) * 2 tau / k``.
+
+    ``s^2`` of k correlated samples is low by ``(k - 2 tau) / (k - 1)`` (its
+    expectation is ``sigma^2 - var(mean)``); NaN where the part is not longer
+    than ``4 tau`` (two independent samples).
+    """
+    k = p.shape[0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        v = p.var(axis=0, ddof=1) * (k - 1) / (k - two_tau) * two_tau / k
+    return np.where(k > 2 * two_tau, v, np.nan)
+
+
+def _detrended_tau(flat: np.ndarray) -> np.ndarray:
+    """tau_int of each column after a linear trend is taken out, corrected for what the fit removes.
+
+    Removing the mean and the slope lowers every autocorrelation up to the
+    window M by about ``2 / n`` each: ``tau = tau_hat / (1 - 2 (2 M + 1) / n)``
+    (NaN where that is not positive: too short).
+    """
+    n = flat.shape[0]
+    t_hat = autocorrelation_times(scipy.signal.detrend(flat, axis=0))
+    shrink = 1 - 2 * (2 * np.ceil(5 * t_hat) + 1) / n
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(shrink > 0, t_hat / shrink, np.nan)
+
+
+def drift_z(x: np.ndarray, first: float = DRIFT_FIRST, last: float = DRIFT_LAST) -> np.ndarray:
+    """Geweke z of every column of ``x`` (time along axis 0), vectorised; see :func:`drift_test`.
+
+    Returns
+    -------
+    numpy.ndarray
+        z per column, shape ``x.shape[1:]`` (NaN where a part has fewer than 4
+        samples or no variance).
+    """
+    a = np.asarray(x, dtype=float)
+    flat = a.reshape(a.shape[0], -1)
+    n = flat.shape[0]
+    na, nb = int(np.floor(first * n)), int(np.floor(last * n))
+    if na < 4 or nb < 4 or na + nb > n:
+        return np.full(a.shape[1:], np.nan)
+    two_tau = 2 * _detrended_tau(flat)
+    va = _part_variance(flat[:na], two_tau)
+    vb = _part_variance(flat[n - nb:], two_tau)
+    pa, pb = flat[:na], flat[n - nb:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = (pa.mean(axis=0) - pb.mean(axis=0)) / np.sqrt(va + vb)
+    z = np.where(va + vb > 0, z, np.nan)  # NaN variances stay NaN
+    return z.reshape(a.shape[1:])
+
+
+def drift_test(x: np.ndarray, first: float = DRIFT_FIRST, last: float = DRIFT_LAST,
+               threshold: float = DRIFT_Z) -> DriftTest:
+    """Does the kept window still drift? Its first part's mean against its last part's.
+
+    ``z = (m_a - m_b) / sqrt(e_a^2 + e_b^2)`` with the means ``m`` of the first
+    ``first`` and the last ``last`` share of the window and their standard
+    errors ``e^2 = s^2 (k - 1) / (k - 2 tau) * 2 tau / k`` over the k samples
+    of a part: ``s`` is the part's own standard deviation (a relaxing
+    observable's noise changes with its mean), corrected for the part's
+    length, tau the integrated autocorrelation time of the whole window
+    after a linear trend is taken out (a drift would otherwise count as
+    correlation and widen the errors it is tested against; the
+    parts are too short to estimate their own; a 10 % part of a 180-snapshot
+    window would give 3 blocks of 6 tau_int). A part of at most ``4 tau``
+    samples gives NaN: the window is too short to tell. Under a stationary window z is close
+    to a standard normal; the false-alarm rate and the power on the issue's
+    α = 0.77 relaxation are in docs/statistics.md.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The kept window of one observable, shape ``(n,)``, finite.
+    first, last : float
+        Shares of the window in the two parts (default the first and the last
+        third; Geweke's 0.1 and 0.5 need longer windows).
+    threshold : float
+        The window passes when ``|z| <= threshold``.
+
+    Returns
+    -------
+    DriftTest
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise ValueError(f"drift_test takes one series, got shape {x.shape}")
+    n = x.size
+    na, nb = int(np.floor(first * n)), int(np.floor(last * n))
+    z = float(drift_z(x, first, last))
+    tau = float(_detrended_tau(x[:, None])[0]) if n >= 4 else 0.5
+    if na >= 2 and nb >= 2 and na + nb <= n:
+        pa, pb = x[:na], x[n - nb:]
+        ea = float(np.sqrt(_part_variance(pa[:, None], np.array([2 * tau]))[0]))
+        eb = float(np.sqrt(_part_variance(pb[:, None], np.array([2 * tau]))[0]))
+        ma, mb = float(pa.mean()), float(pb.mean())
+    else:
+        ma = mb = ea = eb = float("nan")
+    return DriftTest(z, bool(np.isfinite(z) and abs(z) <= threshold), float(threshold),
+                     ma, ea, mb, eb, na, nb, tau)
+
+
+# ---------------------------------------------------------------- stopping rule
+@dataclass(frozen=True)
+class StopDecision:
+    """Stop or go on, with the numbers the decision used.
+
+    Attributes
+    ----------
+    stop : bool
+        True when the target is met under every guard.
+    reason : str
+        ``"target met"``, or why not: ``"too few blocks"``, ``"too few
+        effective samples"``, ``"above target"``, ``"target not yet confirmed"``
+        (met at the last segment end but not at the ``confirm - 1`` before).
+    mean, error, rel_error : float
+        The window's mean, its standard error (:func:`tau_errors`) and
+        ``error / |mean|`` (what to report when stopping).
+    n, n_blocks : int
+        Samples in the window and blocks of 6 tau_int it holds.
+    n_eff, tau_int : float
+        Effective samples and integrated autocorrelation time (samples).
+    history : tuple of float
+        Relative errors at the segment ends checked, oldest first (the last is ``rel_error``).
+    target : float
+        The target relative standard error.
+    """
+
+    stop: bool
+    reason: str
+    mean: float
+    error: float
+    rel_error: float
+    n: int
+    n_blocks: int
+    n_eff: float
+    tau_int: float
+    history: tuple
+    target: float
+
+
+def _rel_error(be: TauErrors) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return be.error / np.abs(be.mean)
+
+
+def stopping_rule(x: np.ndarray, segment_ends: np.ndarray, target: float, min_blocks: int = MIN_BLOCKS,
+                  min_eff: float = MIN_EFF, confirm: int = CONFIRM) -> StopDecision:
+    """Stop when the relative standard error of the mean is below ``target``, honestly.
+
+    Checking an error estimate after every segment and stopping the first
+    time it is below the target selects the segment ends where the estimate
+    happens to be low: the reported error is then too small, and with few
+    blocks (a noisy estimate) much too small. Three guards: the window must
+    hold at least ``min_eff`` effective samples and ``min_blocks`` blocks of
+    6 tau_int (the error estimate is then precise to about 15 %), and the
+    target must be met at each of the last ``confirm`` segment ends (each
+    re-estimated on the series up to that end), not only at the last. The
+    error is :func:`tau_errors`'.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The steady window so far, shape ``(n,)``, finite (segments appended
+        at the end).
+    segment_ends : array_like of int
+        Sample counts of the window at the end of each segment so far,
+        increasing; the last is ``len(x)`` (it is added if missing).
+    target : float
+        Target relative standard error, e.g. 0.05.
+    min_blocks, min_eff, confirm : int, float, int
+        The guards. ``min_blocks=2, min_eff=0, confirm=1`` is the naive rule.
+
+    Returns
+    -------
+    StopDecision
+        With the estimate at the last segment end.
+    """
+    x = np.asarray(x, dtype=float)
+    ends = [int(e) for e in np.asarray(segment_ends, dtype=int).ravel() if 0 < e < x.size] + [x.size]
+    checked = ends[-max(1, confirm):]
+    rel = [float(_rel_error(tau_errors(x[:e]))) for e in checked]
+    be = tau_errors(x)
+    mean, err = float(be.mean), float(be.error)
+    nb, neff = int(be.n_blocks), float(be.n_eff)
+    if nb < max(2, min_blocks):
+        reason = "too few blocks"
+    elif neff < min_eff:
+        reason = "too few effective samples"
+    elif not rel[-1] <= target:
+        reason = "above target"
+    elif len(rel) < confirm or not all(r <= target for r in rel):
+        reason = "target not yet confirmed"
+    else:
+        reason = "target met"
+    return StopDecision(reason == "target met", reason, mean, err, rel[-1], int(x.size), nb, neff,
+                        float(be.tau), tuple(rel), float(target))
+
+
+def stopping_rule_batch(x: np.ndarray, segment: int, target: float, min_blocks: int = MIN_BLOCKS,
+                        min_eff: float = MIN_EFF, confirm: int = CONFIRM) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`stopping_rule` applied to many replicas at once, segment by segment (for studies of the rule).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Shape ``(n_max, m)``: m replicas, each as long as the budget.
+    segment : int
+        Samples per segment; the rule is checked at ``segment, 2 segment, ...``.
+    target, min_blocks, min_eff, confirm
+        As in :func:`stopping_rule`.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(n_stop, mean, error)`` per replica: the sample count where the rule
+        stopped (``n_max`` rounded down to whole segments where it never did:
+        the budget), and the mean and error reported there.
+    """
+    x = np.asarray(x, dtype=float)
+    n_max, m = x.shape
+    ends = np.arange(segment, n_max + 1, segment)
+    n_stop = np.full(m, ends[-1])
+    mean, err = np.full(m, np.nan), np.full(m, np.nan)
+    open_ = np.ones(m, dtype=bool)
+    streak = np.zeros(m, dtype=int)
+    for e in ends:
+        cols = np.flatnonzero(open_)
+        if cols.size == 0:
+            break
+        be = tau_errors(x[:e, cols])
+        ok = (be.n_blocks >= max(2, min_blocks)) & (be.n_eff >= min_eff) & (_rel_error(be) <= target)
+        # the confirmation re-checks the earlier ends' estimates on their own data, which are those of
+        # the earlier loop steps: a streak of consecutive ends meeting the target (the guards included)
+        met = _rel_error(be) <= target
+        streak[cols] = np.where(met, streak[cols] + 1, 0)
+        stop = ok & (streak[cols] >= confirm)
+        last = e == ends[-1]
+        take = cols[stop | last]
+        sel = stop | last
+        n_stop[take] = e
+        mean[take], err[take] = be.mean[sel], be.error[sel]
+        open_[take] = False
+    return n_stop, mean, err
