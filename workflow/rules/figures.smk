@@ -140,3 +140,26 @@ rule plot_tradeoff:
         study_log("plot_tradeoff"),
     script:
         "../../scripts/plot_tradeoff.py"
+
+
+rule plot_torque_cg:
+    input:
+        # every run's Lätzel and kernel-CG tables and its ring torques
+        bins=study_bins,
+        bins_cg=lambda wc: study_run_files(wc, layout.BINS_CG),
+        summaries=lambda wc: study_run_files(wc, layout.SUMMARY),
+    output:
+        report(
+            study_file(layout.TORQUE_CG_PNG),
+            caption="../report/torque_cg.rst",
+            category="{study}",
+        ),
+    params:
+        runs=lambda wc: [s.name for s in study_scenes(wc)],
+        subtitle=study_subtitle,
+    log:
+        study_log("plot_torque_cg"),
+    # cheap: runs in the main Snakemake process, also with a cluster profile
+    localrule: True
+    script:
+        "../../scripts/plot_torque_cg.py"

@@ -171,6 +171,8 @@ STUDY_FOLDER = (
     ("status.csv", "where each run stands, written after every invocation, also a failed one"),
     ("deviatoric_fraction.png, sigma_T.png, velocity.png, torque.png",
      "σ_D/σ_T, σ_T (log scale), u_θ/(ΩR) and the torque profile against x/d, one curve per run"),
+    ("torque_cg.png", "one panel per run: the Lätzel, kernel-CG and circle torque profiles against x/d with the "
+                      "inner and outer ring torques"),
     ("curves.csv, fits.json, shear_rate.png, mu_I.png",
      "with `shear_rate_curve`: stress against shear rate, slope fits, μ(I) ([curves.md](curves.md))"),
     ("tradeoff.csv, pareto.png, tradeoff_profiles.csv, tradeoff_profiles.png",
@@ -190,7 +192,7 @@ RUN_FOLDER = (
     ("contacts.dump", "pair contacts per snapshot: ids, normal + tangential force, x_i − x_j"),
     ("ring_torque.dat", "z torque of each ring (and floor + lid) on the particles, mean over each snapshot "
                         "interval, sampled once per collision time"),
-    ("bins.csv, timeseries.csv, summary.json", "the analysis (below)"),
+    ("bins.csv, bins_cg.csv, timeseries.csv, summary.json", "the analysis (below)"),
     ("timeseries.png, packing.png", "time development of σ_D with its 0.4 s moving average, steady start "
                                     "and spikes; with `snapshots`: first and last snapshot coloured by stress"),
     ("shared.json", "only in a run identical to an earlier one: names the run whose simulation it reuses"),
@@ -208,6 +210,9 @@ def _files_table(files: tuple[tuple[str, str], ...]) -> list[str]:
 OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
     ("## `bins.csv` of a run",
      "One row per radial bin, averaged over the steady snapshots (NaN in an unstable run).", col.BINS),
+    ("## `bins_cg.csv` of a run",
+     "The kernel coarse-graining (`cg_kernel`, `cg_width`; [physics.md](physics.md)) at each bin's middle "
+     "radius, over the same steady snapshots as `bins.csv` (NaN in an unstable run).", col.BINS_CG),
     ("## `timeseries.csv` of a run", "One row per analysed snapshot.", col.TIMESERIES),
     ("## `summary.json` of a run", "", col.SUMMARY_JSON),
     ("### `torque_balance`", "Keys of `torque_balance` (an unstable run has only `balance` and `reasons`).",

@@ -126,6 +126,49 @@ def torque(table: pd.DataFrame, title: str, ax: Axes | None = None) -> Axes:
                    title, ax, log=True)
 
 
+def torque_cg(bins: pd.DataFrame, bins_cg: pd.DataFrame, balance: dict[str, Any], title: str,
+              ax: Axes | None = None) -> Axes:
+    """One run's torque through each radius by three routes, with the ring torques (issue 19).
+
+    Parameters
+    ----------
+    bins : DataFrame
+        The run's bins.csv (``x_over_d``, ``torque_profile``, ``torque_circle`` and their ``_err``).
+    bins_cg : DataFrame
+        Its bins_cg.csv (``x_over_d``, ``torque_profile``, ``torque_profile_err``).
+    balance : dict
+        ``summary.json["torque_balance"]``: ``torque_inner``, ``torque_outer`` and their errors
+        (absent in an unstable run: then only the profiles are drawn).
+    ax : Axes, optional
+        Where to draw; default a new figure.
+
+    Returns
+    -------
+    Axes
+        Three error-bar series (Lätzel, kernel CG, circle), the inner-ring torque as a line with
+        its error band, minus the outer-ring torque as a dashed line.
+    """
+    ax = _axes(ax, (6, 4))
+    for table, column, label, marker in ((bins, "torque_profile", "Lätzel bins", "o"),
+                                         (bins_cg, "torque_profile", "kernel CG", "s"),
+                                         (bins, "torque_circle", "circle (exact)", "^")):
+        ax.errorbar(table["x_over_d"], 1e3 * table[column], yerr=1e3 * table[f"{column}_err"], marker=marker,
+                    ms=4, capsize=2, label=label)
+    if _finite(balance.get("torque_inner")):
+        inner, err = 1e3 * balance["torque_inner"], 1e3 * balance.get("torque_inner_err", np.nan)
+        ax.axhline(inner, color="k", lw=1.2, label=f"inner ring {inner:.3g} mN m")
+        if np.isfinite(err):
+            ax.axhspan(inner - err, inner + err, color="k", alpha=0.12, lw=0)
+        outer = -1e3 * balance["torque_outer"]
+        ax.axhline(outer, color="0.4", ls="--", lw=1.2, label=f"outer ring (sign flipped) {outer:.3g} mN m")
+    ax.set_xlabel(X_OVER_D)
+    ax.set_ylabel("torque carried across r [mN m]")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    return ax
+
+
 def units_from_schema(schema: dict[str, Any]) -> dict[str, str]:
     """Scene parameter -> its unit: the first ``[...]`` of its schema description, ``-`` for a bare number.
 

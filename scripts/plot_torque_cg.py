@@ -1,0 +1,26 @@
+"""Snakemake entry point: each run's Lätzel, kernel-CG and circle torque profiles with the ring torques."""
+
+import json
+import math
+
+import matplotlib.pyplot as plt
+import pandas as pd
+
+from shearcell import plots
+from shearcell.smk import logged
+
+smk = snakemake  # noqa: F821 (provided by Snakemake)
+with logged(smk.log[0], "plot_torque_cg"):
+    runs = list(smk.params.runs)
+    n_cols = min(3, len(runs))
+    n_rows = math.ceil(len(runs) / n_cols)
+    axes = plt.subplots(n_rows, n_cols, figsize=(5 * n_cols, 3.8 * n_rows), squeeze=False)[1]
+    for ax, run, bins, cg, summary in zip(axes.ravel(), runs, smk.input.bins, smk.input.bins_cg, smk.input.summaries):
+        with open(summary) as fh:
+            balance = json.load(fh)["torque_balance"]
+        plots.torque_cg(pd.read_csv(bins), pd.read_csv(cg), balance,
+                        plots.title(smk.wildcards.study, f"{run}: torque through each radius", None,
+                                    smk.params.subtitle), ax=ax)
+    for ax in axes.ravel()[len(runs):]:
+        ax.set_visible(False)
+    plots.save(axes, smk.output[0])
