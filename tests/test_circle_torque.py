@@ -236,9 +236,9 @@ def test_static_packing_carries_the_ring_torque_through_every_circle():
 def test_shell_must_have_a_width():
     with pytest.raises(ValueError, match="half-width"):
         CircleTorque(SCENE, np.array([0.15]), 0.0)
-    # by default half a diameter, less where a circle is nearer a ring
-    assert CircleTorque(SCENE, np.array([0.15])).delta == pytest.approx(0.5 * SCENE.diameter)
-    assert CircleTorque(SCENE, np.array([0.102, 0.2])).delta == pytest.approx(0.002)
+    # by default half a diameter, less for a circle nearer a ring than that (each circle its own)
+    assert CircleTorque(SCENE, np.array([0.15])).delta == pytest.approx([0.5 * SCENE.diameter])
+    assert CircleTorque(SCENE, np.array([0.102, 0.2])).delta == pytest.approx([0.002, 0.5 * SCENE.diameter])
 
 
 # ---- a real run ---------------------------------------------------------------------------

@@ -458,10 +458,15 @@ STATUS_CASES: list[tuple[str, Damage, str, str | None]] = [
     ("failed-after-analysis", chain(delete("run.json"), append_log(FAILED_ATTEMPT)), "failed",
      "lammps run in r failed: ERROR: Lost atoms"),
     ("failed-old-run-json-left", append_log(FAILED_ATTEMPT), "failed", "lammps run in r failed"),
+    # another invocation held the run when this one tried: not a failure of the run (the other runs it)
+    ("refused-while-another-simulates", chain(delete("run.json"), append_log(
+        "2026-01-01 00:01:00,000 ERROR Traceback (most recent call last):\n"
+        "shearcell.engines.base.EngineError: r is being simulated by pid 7 on host; wait for it\n")),
+     "stale", "running"),
     ("failed-before-engine-start", chain(delete("run.json"), append_log(
         "2026-01-01 00:01:00,000 ERROR Traceback (most recent call last):\n"
-        "shearcell.lock.RunLockedError: r is being simulated by another snakemake\n")),
-     "failed", "r is being simulated by another snakemake"),
+        "shearcell.engines.base.EngineError: deck.lmp: sha256 differs from scene.json's; re-render\n")),
+     "failed", "deck.lmp: sha256 differs"),
     ("engine-error-without-record", chain(delete("run.json"), append_log("$ lmp -in deck.lmp\nERROR: bad deck\n")),
      "failed", "ERROR: bad deck"),
     ("failure-then-success", chain(append_log(FAILED_ATTEMPT + "$ lmp -in resume.lmp\n" + LOG_INFO),

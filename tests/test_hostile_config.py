@@ -241,3 +241,15 @@ def test_snakemake_refuses_at_start_up(tmp_path, case, text, word):
     assert len(lines) == 1 and word in lines[0], out.stdout + out.stderr
     assert "Traceback" not in out.stdout + out.stderr
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != ".snakemake") == ["bad.yaml"]
+
+
+def test_a_results_link_to_another_disk_is_allowed(tmp_path):
+    """The usual cluster setup: results/ is a link to a scratch disk; climbing is read from the path as written."""
+    project, scratch = tmp_path / "project", tmp_path / "scratch"
+    project.mkdir()
+    scratch.mkdir()
+    (project / "results").symlink_to(scratch)
+    assert sc_config.results_folder("results", project, project) == scratch
+    assert sc_config.results_folder("/var/tmp/shearcell", project, project) == Path("/var/tmp/shearcell").resolve()
+    with pytest.raises(ConfigError):
+        sc_config.results_folder("/var/lib/shearcell", project, project)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+import os
 import re
 import sys
 from pathlib import Path
@@ -47,7 +48,8 @@ _CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
 FREE_TEXT_KEYS = ("description",)
 #: Folders a results folder may never be in, nor be: the system's.
 SYSTEM_FOLDERS = ("/bin", "/boot", "/dev", "/etc", "/lib", "/lib32", "/lib64", "/libx32", "/proc", "/run",
-                  "/sbin", "/snap", "/sys", "/usr", "/var")
+                  "/sbin", "/snap", "/sys", "/usr", "/var/backups", "/var/cache", "/var/lib", "/var/local",
+                  "/var/lock", "/var/log", "/var/mail", "/var/opt", "/var/run", "/var/spool")
 #: The project's own folders (beside the Snakefile), which results may never be in.
 SOURCE_FOLDERS = (".ci", ".git", ".snakemake", "bench", "decks", "docs", "profiles", "scripts", "studies",
                   "tests", "workflow")
@@ -125,13 +127,14 @@ def results_folder(results: str, workdir: str | Path, project: str | Path) -> Pa
     workdir, project = Path(workdir).resolve(), Path(project).resolve()
     given = Path(results)
     folder = (given if given.is_absolute() else workdir / given).resolve()
-    if not given.is_absolute() and not folder.is_relative_to(workdir):
+    # climbing is read from the path as written: a results link to a scratch disk is fine
+    if not given.is_absolute() and os.path.normpath(given).split(os.sep)[0] == "..":
         raise _bad(("results",), results, f"a folder inside the working directory {workdir} (no '..' out of it), "
                                           "or an absolute path")
     if folder == Path("/") or any(folder.is_relative_to(s) for s in SYSTEM_FOLDERS):
         raise _bad(("results",), results, "a folder that is not / or inside a system folder "
                                           f"({', '.join(SYSTEM_FOLDERS)})")
-    if folder == workdir:
+    if os.path.normpath(given) == "." or folder == workdir:
         raise _bad(("results",), results, "a sub-folder of the working directory (study folders would mix with "
                                           "what is there)")
     if folder == project or any(folder.is_relative_to(project / s) for s in SOURCE_FOLDERS):

@@ -11,7 +11,9 @@ bug (a traceback). Messages read ``"<file>: <what is wrong>; <what is expected>"
     ├── ConfigError   a config value (shearcell.config)
     ├── DeckError     a value that cannot be rendered into a deck (shearcell.safe)
     ├── RunDirError   a run directory's file is missing, damaged or inconsistent (scene.json, run.json, ...)
-    └── DumpError     an engine output (atoms.dump, contacts.dump, ring_torque.dat) is not complete frames
+    ├── DumpError     an engine output (atoms.dump, contacts.dump, ring_torque.dat) is not complete frames
+    ├── EngineError   the engine is missing or a run ended with an error (also a RuntimeError)
+    └── RunLocked     another process simulates or renders the run directory (also a RuntimeError)
 """
 
 from __future__ import annotations

@@ -32,12 +32,16 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TextIO
 
+from .errors import ShearcellError
+
 #: The lock file in a run directory (hidden: not one of the run's results).
 LOCK_FILE = ".simulate.lock"
+#: The words of a refusal: another process holds the run (status.csv does not count it as a failure).
+BUSY = "is being simulated by"
 
 
-class RunLocked(RuntimeError):
-    """Another process simulates the same run directory."""
+class RunLocked(ShearcellError, RuntimeError):
+    """Another process simulates (or renders) the same run directory."""
 
 
 def _holder(path: Path) -> str:
@@ -66,7 +70,7 @@ def _open_locked(path: Path, wait: bool, err: TextIO) -> int:
                     raise
                 holder = _holder(path) or "another process"
                 if not wait:
-                    raise RunLocked(f"{path.parent} is being simulated by {holder}; wait for it to end "
+                    raise RunLocked(f"{path.parent} {BUSY} {holder}; wait for it to end "
                                     f"(or stop it), then run again") from None
                 if not announced:
                     err.write(f"shearcell: {path.parent} is being simulated by {holder}; waiting for it\n")

@@ -268,7 +268,7 @@ def truncate_dump(path: Path, step: int) -> None:
     atomic.write_text(path, path.read_text(errors="replace")[:cut])
 
 
-def _join_torques(run_dir: Path) -> None:
+def join_torques(run_dir: Path) -> None:
     """Append the complete rows of a resumed segment's torque file to the run's, and remove it."""
     resumed = run_dir / (layout.TORQUE + RESUMED + PART)
     if not resumed.exists():
@@ -276,11 +276,10 @@ def _join_torques(run_dir: Path) -> None:
     part = run_dir / (layout.TORQUE + PART)
     head, rows = _table(_read(part))
     _, more = _table(resumed.read_text(errors="replace"))
-    atomic.write_text(part, head + "".join(line for _, line in rows + more))
+    # a segment that samples at its first step repeats the row the run has for it: keep the first
+    last = rows[-1][0] if rows else -1
+    atomic.write_text(part, head + "".join(line for _, line in rows + [r for r in more if r[0] > last]))
     resumed.unlink()
-
-
-join_torques = _join_torques
 
 
 def truncate_table(path: Path, step: int) -> None:
@@ -307,7 +306,7 @@ def prepare_resume(run_dir: Path, step: int) -> None:
     run_dir = Path(run_dir)
     for name in layout.DUMPS:
         truncate_dump(run_dir / (name + PART), step)
-    _join_torques(run_dir)
+    join_torques(run_dir)
     truncate_table(run_dir / (layout.TORQUE + PART), step)
     for start, p in _segments(run_dir):
         if start >= step:
@@ -335,7 +334,7 @@ def finish(run_dir: Path) -> list[int]:
         an uninterrupted run's ring forces and torques (docs/engines.md).
     """
     run_dir = Path(run_dir)
-    _join_torques(run_dir)
+    join_torques(run_dir)
     for name in layout.DUMPS + (layout.TORQUE,):
         part = run_dir / (name + PART)
         if part.exists():

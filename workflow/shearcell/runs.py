@@ -256,6 +256,21 @@ class Run:
             self._check_shared()
         if (self.data_path / layout.META).exists():
             self.meta  # noqa: B018 (read now: a damaged run.json is refused when the run is opened)
+            self._check_rendered()
+
+    def _check_rendered(self) -> None:
+        """The simulation ran the inputs scene.json describes (run.json's hashes against scene.json's).
+
+        A run re-rendered after it was simulated (another config, another
+        invocation) has dumps of one scene beside the parameters of another.
+        """
+        rendered = read_scene_record(self.data_path / layout.SCENE).get("rendered") or {}
+        for name, key in ((layout.DECK, "deck_sha256"), (layout.DATA, "data_sha256")):
+            ran, now = self.meta.get(key), rendered.get(name)
+            if ran and now and ran != now:
+                raise RunDirError(f"{self.data_path / layout.META}: the simulation ran another {name} (sha256 "
+                                  f"{ran[:12]}) than scene.json records ({now[:12]}); the run was re-rendered after "
+                                  "it was simulated: simulate it again")
 
     def _check_shared(self) -> None:
         """The shared simulation must be of this very scene (what share_run checked when it wrote shared.json)."""

@@ -9,13 +9,12 @@ import traceback
 from collections.abc import Iterator
 from pathlib import Path
 
-from .engines.base import EngineError
 from .errors import ShearcellError, one_line
-from .lock import RunLocked
 
-#: Refusals that carry their one-line message: the rule fails with that line on stderr and
-#: no traceback (the traceback goes to the rule's log); anything else is a bug and keeps it.
-EXPECTED = (ShearcellError, EngineError, RunLocked)
+#: Refusals that carry their one-line message (engine errors and a busy run directory included):
+#: the rule fails with that line on stderr and no traceback (the traceback goes to the rule's
+#: log); anything else is a bug and keeps it.
+EXPECTED = (ShearcellError,)
 
 
 @contextlib.contextmanager

@@ -39,7 +39,7 @@ from .fields import INERTIA_FACTOR
 from .snapshot import Snapshot
 
 #: Half-width of the shell over which the circle torque is sampled, in particle diameters
-#: (at most the distance of the nearest circle to a ring).
+#: (at most the circle's distance to the nearer ring).
 SHELL_HALF_WIDTH = 0.5
 
 #: Per-snapshot kinetic sums of each circle (column order of :attr:`CircleTorque.kin`), each
@@ -121,8 +121,8 @@ class CircleTorque(Reducer):
     radii : numpy.ndarray
         Circle radii [m] (the bins' middle radii in the run analysis).
     half_width : float, optional
-        Shell half-width delta [m]; default :data:`SHELL_HALF_WIDTH` diameters, at
-        most the distance of the nearest circle to a ring.
+        Shell half-width delta [m] of every circle; by default each circle's is
+        :data:`SHELL_HALF_WIDTH` diameters, at most its distance to the nearer ring.
 
     Attributes
     ----------
@@ -138,11 +138,15 @@ class CircleTorque(Reducer):
     def __init__(self, scene: Scene, radii: np.ndarray, half_width: float | None = None):
         self.radii = np.asarray(radii, dtype=float)
         if half_width is None:
-            room = np.min(np.minimum(self.radii - scene.inner_radius, scene.outer_radius - self.radii))
-            half_width = min(SHELL_HALF_WIDTH * scene.diameter, float(room))
-        if not half_width > 0:
+            # each circle's own shell: no wider than its distance to the nearer ring
+            room = np.minimum(self.radii - scene.inner_radius, scene.outer_radius - self.radii)
+            delta = np.minimum(SHELL_HALF_WIDTH * scene.diameter, room)
+        else:
+            delta = np.full(self.radii.shape, float(half_width))
+        if not (delta > 0).all():
             raise ValueError(f"shell half-width must be positive, got {half_width!r}")
-        self.delta = float(half_width)
+        #: Shell half-width of each circle [m].
+        self.delta = delta
         self.inertia_factor = INERTIA_FACTOR[scene.inertia]
         self.contact: list[np.ndarray] = []
         self.base: list[np.ndarray] = []
@@ -150,7 +154,7 @@ class CircleTorque(Reducer):
 
     def accumulate(self, snapshot: Snapshot) -> None:
         """Add one snapshot's contact, base and kinetic shell sums."""
-        rho, delta = self.radii[None, :], self.delta
+        rho, delta = self.radii[None, :], self.delta[None, :]
         lo, hi, torque = branch_segments(snapshot)
         # the share of the shell that a branch line spans: H(rho - lo) - H(rho - hi), shell-averaged
         span = shell_step(rho - lo[:, None], delta) - shell_step(rho - hi[:, None], delta)

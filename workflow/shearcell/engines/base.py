@@ -21,14 +21,15 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import pandas as pd
 
+from ..errors import ShearcellError
 from . import alarms
 
 if TYPE_CHECKING:  # the scene is only passed through; engines never build one
     from ..scene import Scene
 
 
-class EngineError(RuntimeError):
-    """The engine is missing, or a run ended with an error."""
+class EngineError(ShearcellError, RuntimeError):
+    """The engine is missing, or a run ended with an error (one line, quoting the engine's error line)."""
 
 
 class Wall(enum.IntEnum):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import columns, layout
+from .. import columns, layout, lock
 from ..errors import ShearcellError
 from ..runs import Run, read_json, simulation_path
 
@@ -60,9 +60,9 @@ def last_failure(log_path: Path) -> str | None:
         if level not in ("ERROR", "CRITICAL"):
             return None
         after = [m.group(2).strip() for line in tail[i:] if (m := _EXCEPTION.match(line))]
-        if after:
-            return after[-1]
-        return _RECORD.sub("", tail[i]).strip() or "the simulate rule failed (see its log)"
+        reason = after[-1] if after else (_RECORD.sub("", tail[i]).strip() or "the simulate rule failed (see its log)")
+        # another invocation held the run: its attempt, not this one's, decides the state
+        return None if lock.BUSY in reason else reason
     errors = [line.strip() for line in tail if _ENGINE_ERROR.match(line)]
     return errors[-1] if errors else None
 
