@@ -553,3 +553,15 @@ def test_entry_points_print_one_line(run_copy, tmp_path, script, damage, name):
     assert str(run_copy / name) in lines[0], proc.stderr
     assert "Traceback" in (tmp_path / "rule.log").read_text()  # the log keeps the traceback
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("name", ["deck.lmp", "atoms.data"])
+def test_a_run_re_rendered_after_its_simulation_is_refused(run_copy, name):
+    """scene.json describes other inputs than the ones the engine ran (run.json's hashes): refused in one line."""
+    record = json.loads((run_copy / "scene.json").read_text())
+    assert json.loads((run_copy / "run.json").read_text())["deck_sha256"] == record["rendered"]["deck.lmp"]
+    record["rendered"][name] = "0" * 64
+    (run_copy / "scene.json").write_text(json.dumps(record))
+    with pytest.raises(RunDirError, match=rf"run.json: the simulation ran another {re.escape(name)} .*re-rendered"):
+        load_run(run_copy)
+    assert one_run_status(run_copy)[0] == "damaged"
