@@ -223,3 +223,6 @@ def test_torque_cg_three_profiles_and_the_ring_torques():
     # an unstable run: no ring torques, the profiles (NaN) still drawn
     bare = plots.torque_cg(bins * np.nan, cg * np.nan, {"balance": "not computed"}, "t")
     assert len(_errorbars(bare)) == 3 and not bare.patches
+    # null errors in summary.json (too few blocks): the ring lines without the band
+    nulls = plots.torque_cg(bins, cg, {**balance, "torque_inner_err": None, "torque_outer": None}, "t")
+    assert len([ln for ln in nulls.lines if ln.get_label().startswith("inner")]) == 1 and not nulls.patches

@@ -154,12 +154,15 @@ def torque_cg(bins: pd.DataFrame, bins_cg: pd.DataFrame, balance: dict[str, Any]
                                          (bins, "torque_circle", "circle (exact)", "^")):
         ax.errorbar(table["x_over_d"], 1e3 * table[column], yerr=1e3 * table[f"{column}_err"], marker=marker,
                     ms=4, capsize=2, label=label)
-    if _finite(balance.get("torque_inner")):
-        inner, err = 1e3 * balance["torque_inner"], 1e3 * balance.get("torque_inner_err", np.nan)
+    # summary.json writes NaN as null: a missing or null torque is not drawn
+    got = {k: 1e3 * balance[k] if _finite(balance.get(k)) else np.nan
+           for k in ("torque_inner", "torque_inner_err", "torque_outer")}
+    inner, err, outer = got["torque_inner"], got["torque_inner_err"], -got["torque_outer"]
+    if np.isfinite(inner):
         ax.axhline(inner, color="k", lw=1.2, label=f"inner ring {inner:.3g} mN m")
         if np.isfinite(err):
             ax.axhspan(inner - err, inner + err, color="k", alpha=0.12, lw=0)
-        outer = -1e3 * balance["torque_outer"]
+    if np.isfinite(outer):
         ax.axhline(outer, color="0.4", ls="--", lw=1.2, label=f"outer ring (sign flipped) {outer:.3g} mN m")
     ax.set_xlabel(X_OVER_D)
     ax.set_ylabel("torque carried across r [mN m]")
