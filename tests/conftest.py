@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 
 import pytest
@@ -38,6 +40,18 @@ def run_scene(scene: Scene, run_dir: Path) -> Path:
     run_engine(scene.engine, run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
                n_atoms=packing.n, meta_path=run_dir / "run.json")
     return run_dir
+
+
+def record_edits(run_dir: Path) -> None:
+    """Record the current deck and data file in scene.json, as if rendered so (tests that edit inputs on purpose).
+
+    Without it the run's analysis refuses the run: run.json then records other
+    inputs than scene.json (a run re-rendered after its simulation).
+    """
+    record = json.loads((run_dir / "scene.json").read_text())
+    for name in record.get("rendered", {}):
+        record["rendered"][name] = hashlib.sha256((run_dir / name).read_bytes()).hexdigest()
+    (run_dir / "scene.json").write_text(json.dumps(record))
 
 
 @pytest.fixture(scope="session")

@@ -17,7 +17,7 @@ from shearcell.packing import Packing
 from shearcell.analysis import snapshot_table
 from shearcell.analysis import analyse
 
-from conftest import TINY, make_scene
+from conftest import TINY, make_scene, record_edits
 
 pytestmark = pytest.mark.skipif(
     shutil.which("liggghts") is None and not os.environ.get("CI"),
@@ -31,6 +31,7 @@ def _run(scene, run_dir: Path, packing: Packing | None = None) -> Path:
     p = write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json")
     if packing is not None:
         (run_dir / "atoms.data").write_text(render_data(scene, packing, np.zeros((packing.n, 2))))
+        record_edits(run_dir)
         p = packing
     meta = engines.run(scene.engine, run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
                        n_atoms=p.n, meta_path=run_dir / "run.json")

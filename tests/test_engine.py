@@ -14,7 +14,7 @@ from shearcell.engines.dumps import DumpError, read_frames
 from shearcell.analysis import SNAPSHOT_COLUMNS, snapshot_table
 from shearcell.analysis import analyse
 
-from conftest import TINY, TINY_ANALYSIS, make_scene
+from conftest import TINY, TINY_ANALYSIS, make_scene, record_edits
 
 
 def test_tiny_run_produces_snapshots(tiny_run):
@@ -226,6 +226,7 @@ def _run_edited(scene, run_dir, edit):
     packing = write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json")
     deck = run_dir / "deck.lmp"
     deck.write_text(edit(deck.read_text()))
+    record_edits(run_dir)
     return engines.run(scene.engine, run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
                        n_atoms=packing.n, meta_path=run_dir / "run.json")
 

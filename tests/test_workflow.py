@@ -1,7 +1,5 @@
 """The smoke study end to end through Snakemake, and what the workflow promises around it."""
 
-import hashlib
-import json
 import os
 import shutil
 import subprocess
@@ -15,7 +13,7 @@ import yaml
 
 from shearcell import binning, load_run
 
-from conftest import ROOT
+from conftest import ROOT, record_edits
 
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 
@@ -230,11 +228,7 @@ def test_engine_error_in_one_run_fails_only_that_run(tmp_path):
     assert _smk(tmp_path, path, "--until", "render_deck").returncode == 0
     data = tmp_path / "results" / "smoke" / "alpha0.75" / "atoms.data"
     data.write_text(data.read_text()[:600])  # cut inside the Atoms section
-    # as if the renderer had written it so: the recorded hash matches, and the engine is what fails
-    scene_json = data.parent / "scene.json"
-    record = json.loads(scene_json.read_text())
-    record["rendered"]["atoms.data"] = hashlib.sha256(data.read_bytes()).hexdigest()
-    scene_json.write_text(json.dumps(record))
+    record_edits(data.parent)  # as if rendered so: the engine, not the hash check, is what fails
     out = _smk(tmp_path, path, "--keep-going")
     assert out.returncode != 0
     status = pd.read_csv(tmp_path / "results" / "smoke" / "status.csv").set_index("run")
