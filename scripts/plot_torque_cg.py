@@ -14,13 +14,15 @@ with logged(smk.log[0], "plot_torque_cg"):
     runs = list(smk.params.runs)
     n_cols = min(3, len(runs))
     n_rows = math.ceil(len(runs) / n_cols)
-    axes = plt.subplots(n_rows, n_cols, figsize=(5 * n_cols, 3.8 * n_rows), squeeze=False)[1]
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(5 * n_cols, 3.8 * n_rows), squeeze=False,
+                             layout="constrained")
+    # what every panel shares goes above them once; each panel names its run
+    fig.suptitle(plots.title(smk.wildcards.study, "torque through each radius", None, smk.params.subtitle),
+                 fontsize=9)
     for ax, run, bins, cg, summary in zip(axes.ravel(), runs, smk.input.bins, smk.input.bins_cg, smk.input.summaries):
         with open(summary) as fh:
             balance = json.load(fh)["torque_balance"]
-        plots.torque_cg(pd.read_csv(bins), pd.read_csv(cg), balance,
-                        plots.title(smk.wildcards.study, f"{run}: torque through each radius", None,
-                                    smk.params.subtitle), ax=ax)
+        plots.torque_cg(pd.read_csv(bins), pd.read_csv(cg), balance, run, ax=ax)
     for ax in axes.ravel()[len(runs):]:
         ax.set_visible(False)
     plots.save(axes, smk.output[0])
