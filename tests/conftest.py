@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
 import pytest
 
+from shearcell import atomic
 from shearcell import config as sc_config
 from shearcell.decks import write_run_inputs
 from shearcell.engines import run as run_engine
@@ -50,7 +50,7 @@ def record_edits(run_dir: Path) -> None:
     """
     record = json.loads((run_dir / "scene.json").read_text())
     for name in record.get("rendered", {}):
-        record["rendered"][name] = hashlib.sha256((run_dir / name).read_bytes()).hexdigest()
+        record["rendered"][name] = atomic.sha256(run_dir / name)
     (run_dir / "scene.json").write_text(json.dumps(record))
 
 

@@ -28,7 +28,8 @@ from shearcell import engines, lock, resume
 from shearcell.decks import write_run_inputs
 from shearcell.engines import EngineError
 from shearcell.engines.dumps import read_frames
-from shearcell.engines.runner import recorded_inputs, sha256
+from shearcell.atomic import sha256
+from shearcell.engines.runner import recorded_inputs
 
 from conftest import TINY, make_scene
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -21,6 +22,15 @@ def write_text(path: str | Path, text: str) -> None:
 def write_csv(path: str | Path, table: pd.DataFrame) -> None:
     """Write a table as CSV atomically, floats to 10 significant digits."""
     write_text(path, table.to_csv(index=False, float_format="%.10g"))
+
+
+def sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex), read in blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def write_json(path: str | Path, record: Any) -> None:

@@ -9,7 +9,6 @@ adapter (:mod:`shearcell.engines`).
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 from typing import Any
@@ -195,6 +194,6 @@ def _write_inputs(scene: Scene, packing: Packing, velocities: np.ndarray, deck_p
         atomic.write_text(resume_path, render_deck(scene, outputs, resume=True))
     # the files as written, so that the runner can refuse one edited since
     # (scene.json comes last: a render killed halfway leaves no record to trust)
-    record["rendered"] = {Path(p).name: hashlib.sha256(Path(p).read_bytes()).hexdigest()
+    record["rendered"] = {Path(p).name: atomic.sha256(p)
                           for p in (deck_path, resume_path, data_path) if p is not None}
     atomic.write_json(scene_path, record)

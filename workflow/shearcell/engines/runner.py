@@ -5,7 +5,6 @@ Everything engine-specific comes from the engine's adapter (:func:`shearcell.eng
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import platform
@@ -195,15 +194,6 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
     raise AssertionError("unreachable: the last attempt starts from step 0 and returns or raises")
 
 
-def sha256(path: str | Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def recorded_inputs(scene_path: str | Path) -> dict[str, str]:
     """The SHA-256 of the rendered deck, resume deck and data file, by file name, as ``scene.json`` records them.
 
@@ -226,21 +216,22 @@ def recorded_inputs(scene_path: str | Path) -> dict[str, str]:
     return dict(rendered)
 
 
-def check_inputs(run_dir: Path, rendered: dict[str, str], names: tuple[str, ...]) -> None:
-    """Refuse inputs that are not the ones rendered: each of ``names`` must have the recorded SHA-256.
+def check_inputs(run_dir: Path, rendered: dict[str, str], digests: dict[str, str]) -> None:
+    """Refuse inputs that are not the ones rendered: each file of ``digests`` (name -> its SHA-256 now,
+    None when missing) must have the SHA-256 ``rendered`` records.
 
     Raises
     ------
     EngineError
         One line naming the first file that is missing, unrecorded or edited.
     """
-    for name in names:
+    for name, digest in digests.items():
         path = run_dir / name
-        if not path.exists():
+        if digest is None:
             raise EngineError(f"{path}: missing; render the run again")
         if name not in rendered:
             raise EngineError(f"{path}: {layout.SCENE} records no hash of it; render the run again")
-        if (digest := sha256(path)) != rendered[name]:
+        if digest != rendered[name]:
             raise EngineError(f"{path}: edited after rendering (sha256 {digest[:12]}, {layout.SCENE} records "
                               f"{rendered[name][:12]}); change the config, not the rendered files: delete "
                               f"{name} and render the run again")
@@ -326,10 +317,11 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
                 rendered: dict[str, str] | None) -> dict[str, Any]:
     inputs = (deck,) + ((resume_deck,) if resume_deck else ()) + ((layout.DATA,) if (run_dir / layout.DATA).exists()
                                                                  or rendered else ())
+    # each input hashed once: checked against scene.json, and recorded in run.json
+    digests = {name: atomic.sha256(run_dir / name) if (run_dir / name).exists() else None for name in inputs}
     if rendered is not None:
         # before anything is touched: an edited deck must not run, nor clear a resumable run's parts
-        check_inputs(run_dir, rendered, inputs)
-    digests = {name: sha256(run_dir / name) for name in inputs if (run_dir / name).exists()}
+        check_inputs(run_dir, rendered, digests)
     sample_every = sample_every or _plan_from_scene(run_dir)
     t0 = _time.time()
     seg, cmd, start = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks, resume_deck,
