@@ -1,13 +1,14 @@
 """Snakemake entry point: every run's tables -> the study's long bin table and run summary."""
 
 from shearcell import atomic
+from shearcell.runs import Run
 from shearcell.smk import logged
 from shearcell.study.tables import study_summary, study_table
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "study_table") as log:
-    run_dirs = list(smk.params.run_dirs)
-    table = study_table(run_dirs)
-    atomic.write_csv(smk.output.summary, study_summary(run_dirs))
+    runs = [Run(d) for d in smk.params.run_dirs]  # each opened (and checked) once for both tables
+    table = study_table(runs)
+    atomic.write_csv(smk.output.summary, study_summary(runs))
     atomic.write_csv(smk.output.bins, table)
-    log.info("%d rows from %d runs", len(table), len(run_dirs))
+    log.info("%d rows from %d runs", len(table), len(runs))

@@ -35,7 +35,12 @@ def _meta(run: Run) -> dict[str, Any]:
     return out
 
 
-def study_table(run_dirs: list[str]) -> pd.DataFrame:
+def _opened(runs: list[Run] | list[str]) -> list[Run]:
+    """Runs as given, or opened from their directories."""
+    return [r if isinstance(r, Run) else Run(r) for r in runs]
+
+
+def study_table(run_dirs: list[Run] | list[str]) -> pd.DataFrame:
     """All runs' bin tables in one long table, with the study, run, hash and key parameters.
 
     Raises
@@ -46,8 +51,7 @@ def study_table(run_dirs: list[str]) -> pd.DataFrame:
         bin, or its scene.json or summary.json is damaged.
     """
     parts = []
-    for d in run_dirs:
-        run = Run(d)
+    for run in _opened(run_dirs):
         b = run.bins.copy()
         p = run.scene.parameters()
         front = {"study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
@@ -68,14 +72,13 @@ def _as_specified(row: dict[str, Any], spec: tuple[columns.Column, ...]) -> dict
     return {k: row[k] for k in names}
 
 
-def study_summary(run_dirs: list[str]) -> pd.DataFrame:
+def study_summary(run_dirs: list[Run] | list[str]) -> pd.DataFrame:
     """One row per run: parameters, steady state, headline numbers, balance, cost.
 
     The columns, in order, are :data:`shearcell.columns.STUDY_SUMMARY`.
     """
     rows = []
-    for d in run_dirs:
-        run = Run(d)
+    for run in _opened(run_dirs):
         s, p, tb = run.summary, run.scene.parameters(), run.summary["torque_balance"]
         meta = _meta(run)
         rows.append(_as_specified({
