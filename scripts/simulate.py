@@ -10,20 +10,27 @@ outputs reach.
 import json
 from pathlib import Path
 
-from shearcell import engines
+from shearcell import accuracy, engines
 from shearcell.engines.runner import recorded_inputs
+from shearcell.runs import read_scene_record
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "simulate") as log:
     record = json.loads(Path(smk.input.scene).read_text())
     run_dir = Path(smk.input.deck).parent
+    label = f"{record['study']}/{record['name']}"
+    # with an accuracy target the run goes in segments, each ended by a decision (shearcell.accuracy)
+    control = accuracy.Controller.for_run(read_scene_record(Path(smk.input.scene)), run_dir, label, smk.log[0])
     meta = engines.run(
         smk.params.engine, run_dir, Path(smk.input.deck).name, smk.log[0],
         n_steps=record["derived"]["n_steps"], n_atoms=record["packing"]["n_particles"],
-        label=f"{record['study']}/{record['name']}", mpi=smk.resources.get("mpi", ""),
+        label=label, mpi=smk.resources.get("mpi", ""),
         tasks=int(smk.resources.get("tasks", 1)), meta_path=smk.output.meta,
         resume_deck=Path(smk.input.resume).name, sample_every=record["derived"]["sample_every"],
-        rendered=recorded_inputs(smk.input.scene))
+        rendered=recorded_inputs(smk.input.scene), control=control)
     log.info("%s %s: %.1f s wall, %.3g atom-steps/s", meta["engine"], meta["engine_version"],
              meta["wall_time_s"], meta["atom_steps_per_s"])
+    if control is not None:
+        log.info("stopped after %d segments (%.4g s): %s", len(control.decisions),
+                 meta["n_steps"] * record["derived"]["timestep"], meta["accuracy"]["stopped_because"])

@@ -151,7 +151,8 @@ def test_generated_run_names_are_checked_at_start():
 
 def test_study_files_expand_and_the_quick_thesis_matches_the_full_one():
     for path in sorted((ROOT / "studies").glob("*.yaml")):
-        assert sc_config.load(path), path
+        if "studies" in yaml.safe_load(path.read_text()):
+            assert sc_config.load(path), path
     full = yaml.safe_load((ROOT / "studies" / "thesis.yaml").read_text())
     quick = yaml.safe_load((ROOT / "studies" / "thesis_quick.yaml").read_text())
     assert quick["studies"] == full["studies"]
@@ -178,3 +179,15 @@ def test_describe_names_what_the_runs_share():
     assert "confined" not in sc_config.describe([a]) and "False" not in sc_config.describe([a])
     c = sc_config.scene_from("s", "c", {"mode": "monolayer", "confine": True, "inertia": "sphere"})
     assert "monolayer, confined" in sc_config.describe([c])
+
+
+def test_the_accuracy_overlay_makes_every_thesis_run_adaptive_in_its_own_folder():
+    from snakemake.utils import update_config
+
+    full = yaml.safe_load((ROOT / "studies" / "thesis.yaml").read_text())
+    update_config(full, yaml.safe_load((ROOT / "studies" / "accuracy.yaml").read_text()))
+    assert full["results"] != "results" and full["scene"]["solid_fraction"] == 0.81  # merged key by key
+    scenes = [s for runs in sc_config.expand(full).values() for s in runs]
+    assert len(scenes) > 20 and all(s.adaptive and s.targets == {"sigma_T": 0.1, "torque_inner": 0.05}
+                                    for s in scenes)
+

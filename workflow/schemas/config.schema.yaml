@@ -182,7 +182,39 @@ properties:
         minimum: 1.0e-4
         type: number
         default: 10
-        description: Simulated time [s].
+        description: Simulated time [s]; with a target (target_sigma_T, target_torque) the most a run may simulate, its budget.
+      target_sigma_T:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        maximum: 0.5
+        default: null
+        description: >
+          Accuracy on demand - the relative standard error of the area-mean sigma_T to run until
+          (e.g. 0.05). With a target the run goes in segments of segment_time and stops once it is
+          steady by the drift test and every target is met (or at time, the budget); null runs
+          exactly time. Error by tau_int with the stopping rule's guards (docs/statistics.md).
+      target_torque:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        maximum: 0.5
+        default: null
+        description: >
+          Accuracy on demand - the relative standard error of the inner ring's mean torque
+          (ring_torque.dat) to run until; as target_sigma_T, and both must be met where both are set.
+      min_time:
+        type: number
+        minimum: 0
+        maximum: 1.0e+5
+        default: 2
+        description: With a target, the least simulated time before a run may stop [s]; at most time.
+      segment_time:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1.0e+4
+        default: 1
+        description: >
+          With a target, the simulated time between two decisions [s], rounded to whole snapshot
+          intervals; each segment ends with a restart file, which a killed run resumes from.
       transient:
         maximum: 1.0e+5
         type: number

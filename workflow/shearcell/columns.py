@@ -250,6 +250,12 @@ STUDY_SUMMARY: tuple[Column, ...] = (
     Column("steady", "-", "`steady.verdict` of summary.json: `steady`, `drifting` or `too short` "
                           "(empty for an unstable run)"),
     Column("drifting", "-", "the observables that drift over the averaging window, `; `-separated"),
+    Column("stopped_because", "-", "`accuracy.stopped_because` of summary.json: `targets met`, `max_time`, "
+                                   "`fixed time` or `unstable`"),
+    Column("simulated_time", "s", "simulated time of the run (`accuracy.simulated_time`)"),
+    Column("n_segments", "-", "segments the run went in (1 for a fixed time)"),
+    Column("sigma_T_rel_err", "-", "relative standard error of sigma_T_mean by τ_int (`accuracy.achieved`)"),
+    Column("torque_rel_err", "-", "relative standard error of torque_inner by τ_int (`accuracy.achieved`)"),
     Column("sigma_T_mean", "Pa", "σ_T, area-weighted over the gap"),
     Column("sigma_D_mean", "Pa", "σ_D, area-weighted over the gap"),
     Column("torque_inner", "N·m", "mean inner-ring torque on the particles"),
@@ -331,6 +337,21 @@ STEADY: tuple[Column, ...] = (
                            "verdict does not use it"),
 )
 
+#: Keys of ``summary.json["accuracy"]`` (:func:`shearcell.accuracy.summary_block`).
+ACCURACY: tuple[Column, ...] = (
+    Column("targets", "-", "the targets set, observable -> relative standard error (`sigma_T`: scene key "
+                           "`target_sigma_T`, `torque_inner`: `target_torque`); empty for a fixed time"),
+    Column("achieved", "-", "relative standard error of each target's observable over the window the stopping "
+                            "rule judged (a fixed-time run: of σ_T and the inner-ring torque over the averaging "
+                            "window), by τ_int (`shearcell.steady.tau_errors`)"),
+    Column("stopped_because", "-", "`targets met` (steady by the drift test, every target met under the "
+                                   "stopping rule's guards), `max_time` (the budget `time` was reached first), "
+                                   "`fixed time` (no target) or `unstable`"),
+    Column("simulated_time", "s", "time simulated"),
+    Column("n_segments", "-", "segments simulated, each ended by a decision (1 for a fixed time)"),
+    Column("segment_time", "s", "simulated time per segment (null for a fixed time)"),
+)
+
 #: Keys of each entry of ``summary.json["spikes"]``.
 SPIKE: tuple[Column, ...] = (
     Column("time", "s", "time of the spike snapshot"),
@@ -367,4 +388,5 @@ SUMMARY_JSON: tuple[Column, ...] = (
     Column("sigma_T_mean", "Pa", "σ_T, area-weighted over the gap"),
     Column("sigma_D_mean", "Pa", "σ_D, area-weighted over the gap"),
     Column("kinetic_fraction_max", "-", "largest kinetic_fraction over the bins"),
+    Column("accuracy", "-", "targets, what was achieved and why the run stopped, a mapping (keys below)"),
 )

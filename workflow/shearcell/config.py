@@ -356,6 +356,10 @@ def _physics_checks(scene: Scene, where: str) -> None:
             f"{where}scene.sample_interval = {scene.sample_interval:g} s (x snapshot_stride "
             f"{scene.snapshot_stride}) leaves fewer than 2 snapshots to average; allowed: "
             f"sample_interval x snapshot_stride <= {kept / 2:g} s")
+    if scene.adaptive and scene.min_time > scene.time:
+        raise ConfigError(
+            f"{where}scene.min_time = {scene.min_time:g} s with an accuracy target; allowed: min_time <= time "
+            f"= {scene.time:g} s (time is the budget)")
     if scene.n_steps > MAX_STEPS:
         raise ConfigError(
             f"{where}scene.time = {scene.time:g} s needs {scene.n_steps} steps of {scene.timestep:.3g} s; "

@@ -74,7 +74,9 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
         "circle_chunk_hi": scene.circle_chunk_lo + scene.circle_chunks * scene.circle_chunk_width,
         "thermo_every": max(1, scene.n_steps // THERMO_LINES),
         "skin": SKIN_FRACTION * scene.diameter,
-        "restart_every": scene.sample_every * max(1, -(-scene.n_steps // (RESTARTS * scene.sample_every))),
+        # an adaptive run resumes at every segment end, so its restart files come exactly there
+        "restart_every": (scene.segment_every if scene.adaptive
+                          else scene.sample_every * max(1, -(-scene.n_steps // (RESTARTS * scene.sample_every)))),
     }
     values: dict[str, Any] = {k: number(v, k) for k, v in n.items()}
     values["study"] = identifier(scene.study, "study")
@@ -84,6 +86,8 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     values["inertia"] = choice(scene.inertia, "inertia", ("sphere", "disc"))
     values["outputs"] = choice(outputs, "outputs", OUTPUTS)
     values["resume"] = bool(resume)
+    # an adaptive run goes in segments: the runner names each one's last step (-var n_until)
+    values["segmented"] = scene.adaptive
     values["monolayer"] = choice(scene.mode, "mode", ("planar", "monolayer")) == "monolayer"
     values["confine"] = values["monolayer"] and bool(scene.confine)
     if values["monolayer"]:

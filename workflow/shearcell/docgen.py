@@ -218,6 +218,8 @@ OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
     ("### `torque_balance`", "Keys of `torque_balance` (an unstable run has only `balance` and `reasons`).",
      col.TORQUE_BALANCE),
     ("### `steady`", "The `steady` mapping (null for an unstable run):", col.STEADY),
+    ("### `accuracy`", "The `accuracy` mapping ([statistics.md](statistics.md), \"Accuracy on demand\"):",
+     col.ACCURACY),
     ("### `spikes`", "Each entry of the `spikes` list:", col.SPIKE),
     ("## The study's `bins.csv`", "Every run's `bins.csv`, one below the other, with these columns in front:",
      col.STUDY_BINS_FRONT),

@@ -91,8 +91,11 @@ def _is_int(text: str) -> bool:
     return text.isascii() and text.isdigit()
 
 
-def dump_frames(path: Path) -> list[tuple[int, int]]:
+def dump_frames(path: Path, start: int = 0) -> list[tuple[int, int]]:
     """The leading complete frames of a text dump: ``(step, end offset)`` each, in file order.
+
+    From byte offset ``start`` (a frame's start: where an earlier scan ended)
+    on; the offsets are the file's.
 
     A frame is complete when its header is whole (``ITEM: TIMESTEP``, the step,
     ``ITEM: NUMBER OF ...`` and its count, the box, ``ITEM: ATOMS`` or
@@ -104,7 +107,10 @@ def dump_frames(path: Path) -> list[tuple[int, int]]:
     path = Path(path)
     if not path.exists():
         return []
-    text = path.read_text(errors="replace")
+    with open(path, "rb") as fh:
+        fh.seek(start)
+        # a dump is ASCII: one byte per character, so offsets into the text are the file's
+        text = fh.read().decode("ascii", errors="replace")
     frames: list[tuple[int, int]] = []
     pos, end = 0, len(text)
     while pos < end:
@@ -134,7 +140,7 @@ def dump_frames(path: Path) -> list[tuple[int, int]]:
             np.array(text[body_start:cur].split(), dtype=float)
         except ValueError:
             return frames
-        frames.append((int(lines[1]), cur))
+        frames.append((int(lines[1]), start + cur))
         pos = cur
     return frames
 
@@ -215,6 +221,14 @@ def table_rows(run_dir: Path, name: str = layout.TORQUE) -> list[int]:
     _, rows = _rows(name, _read(run_dir / (name + PART)))
     _, more = _rows(name, _read(run_dir / (name + RESUMED + PART)))
     return _after_zero([s for s, _ in rows + more])
+
+
+def table_lines(run_dir: Path, name: str = layout.TORQUE) -> list[str]:
+    """The leading complete rows (or blocks) of a sampled table's parts, as text: the run's, then a resumed segment's."""
+    run_dir = Path(run_dir)
+    _, rows = _rows(name, _read(run_dir / (name + PART)))
+    _, more = _rows(name, _read(run_dir / (name + RESUMED + PART)))
+    return [line for _, line in rows + more]
 
 
 def _after_zero(steps: list[int]) -> list[int]:
@@ -358,6 +372,45 @@ def prepare_resume(run_dir: Path, step: int) -> None:
     for start, p in _segments(run_dir):
         if start >= step:
             p.unlink()
+
+
+def continue_at(run_dir: Path, step: int) -> None:
+    """Ready the parts of a segment that has just ended well at ``step`` for the next, resumed from there.
+
+    What :func:`prepare_resume` does, without scanning the dumps: the segment
+    ended with the frame of ``step``, which the resumed segment writes again,
+    so each dump loses its last frame (found from the end).
+
+    Raises
+    ------
+    ValueError
+        If a dump does not end with the frame of ``step`` (use :func:`prepare_resume`).
+    """
+    run_dir = Path(run_dir)
+    head = f"ITEM: TIMESTEP\n{int(step)}\n".encode()
+    for name in layout.DUMPS:
+        path = run_dir / (name + PART)
+        if not path.exists():
+            continue
+        with open(path, "r+b") as fh:
+            size = fh.seek(0, 2)
+            # the last frame is at most a few MB: read back in growing windows until its header shows
+            window = 1 << 20
+            while True:
+                fh.seek(max(0, size - window))
+                tail = fh.read()
+                at = tail.rfind(head)
+                if at >= 0 and (size - len(tail) + at == 0 or tail[at - 1:at] == b"\n" or window >= size):
+                    break
+                if window >= size:
+                    raise ValueError(f"{path}: does not end with the frame of step {step}")
+                window *= 4
+            if tail.find(b"ITEM: TIMESTEP", at + len(head)) >= 0:
+                raise ValueError(f"{path}: frames follow the one of step {step}")
+            fh.truncate(size - len(tail) + at)
+    join_tables(run_dir)
+    for name in TABLES:
+        truncate_table(run_dir / (name + PART), step, name)
 
 
 def engine_log(run_dir: Path) -> str | None:

@@ -298,7 +298,8 @@ class Run:
         Only every ``snapshot_stride``-th snapshot up to ``average_until`` (analysis keys),
         and never a frame run.json lists in ``restart_frames``: the one a resumed
         segment writes as it starts holds ring forces and torques that an
-        uninterrupted run would not have (docs/engines.md, "The restart frame").
+        uninterrupted run would not have (docs/engines.md, "The restart frame");
+        in an adaptive run none at a segment end (:meth:`Scene.analysed_step`).
 
         Raises
         ------
@@ -311,7 +312,7 @@ class Run:
         stride, until = self.scene.snapshot_stride, self.scene.average_until
         every, dt = self.scene.sample_every, self.scene.timestep
         atoms = self.data_path / layout.ATOMS_DUMP
-        step, skip = None, self._restart_frames()
+        step, skip, last = None, self._restart_frames(), self._planned_steps()
         for k, frame in enumerate(read_frames(self.scene, self.data_path)):
             step = round(frame.time / dt)
             if step != k * every:
@@ -319,7 +320,7 @@ class Run:
                                 f"(one frame every {every} steps from 0: frames missing or out of place)")
             if until is not None and frame.time > until * (1 + 1e-9):
                 return
-            if k % stride == 0 and step not in skip:
+            if k % stride == 0 and step not in skip and self.scene.analysed_step(step, last):
                 yield frame
         n_steps = self._planned_steps()
         if n_steps is not None and (step is None or step < n_steps - n_steps % every):
@@ -375,12 +376,7 @@ class Run:
 
     def _interval_means(self, path: Path, what: str, times: np.ndarray, steps: np.ndarray,
                         values: np.ndarray) -> np.ndarray:
-        """Means of a sampled table's rows over the interval up to each analysed snapshot.
-
-        Row k (at ``steps[k]``) belongs to the first snapshot at or after it;
-        rows before the first snapshot or after the last are left out.
-        ``values`` is ``(n_rows, ...)``; the result ``(n_snapshots, ...)``, NaN
-        where no row falls (the first snapshot).
+        """:func:`interval_means` of a table of this run, which must reach its last snapshot.
 
         Raises
         ------
@@ -392,13 +388,8 @@ class Run:
         if times.size and t.size and t[-1] < times[-1] - tol:
             raise DumpError(f"{path}: ends at step {steps[-1]}, before the last snapshot at step "
                             f"{round(times[-1] / self.scene.timestep)}; expected {what} up to the last snapshot")
-        slot = np.searchsorted(times + tol, t, side="left")
-        keep = (slot > 0) & (slot < times.size)
-        total = np.zeros((times.size,) + values.shape[1:])
-        np.add.at(total, slot[keep], values[keep])
-        count = np.bincount(slot[keep], minlength=times.size).reshape((-1,) + (1,) * (values.ndim - 1))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(count > 0, total / count, np.nan)
+        return interval_means(times, steps, values, self.scene.timestep)
+
 
     def circle_sums(self, times: np.ndarray) -> tuple[CircleSums, np.ndarray] | None:
         """Chunk sums of the particles' torques about the axis over the interval up to each snapshot.
@@ -580,3 +571,23 @@ def load_run(run_dir: str | Path, analysis: dict[str, Any] | None = None) -> Run
     >>> run.bins[["x_over_d", "sigma_T", "deviatoric_fraction"]]  # doctest: +SKIP
     """
     return Run(run_dir, analysis)
+
+
+def interval_means(times: np.ndarray, steps: np.ndarray, values: np.ndarray, timestep: float) -> np.ndarray:
+    """Means of a sampled table's rows over the interval up to each analysed snapshot.
+
+    Row k (at ``steps[k]``) belongs to the first snapshot at or after it; rows
+    before the first snapshot or after the last are left out. ``values`` is
+    ``(n_rows, ...)``; the result ``(n_snapshots, ...)``, NaN where no row
+    falls (the first snapshot).
+    """
+    times = np.asarray(times, float)
+    tol = 1e-6 * timestep
+    t = np.asarray(steps) * timestep
+    slot = np.searchsorted(times + tol, t, side="left")
+    keep = (slot > 0) & (slot < times.size)
+    total = np.zeros((times.size,) + values.shape[1:])
+    np.add.at(total, slot[keep], values[keep])
+    count = np.bincount(slot[keep], minlength=times.size).reshape((-1,) + (1,) * (values.ndim - 1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / count, np.nan)

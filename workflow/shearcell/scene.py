@@ -20,6 +20,8 @@ from . import contact, engines
 #: them re-bins the snapshots but never reruns the engine.
 ANALYSIS_KEYS = ("transient", "transient_method", "n_bins", "weights", "thickness", "snapshot_stride",
                  "average_until", "cg_kernel", "cg_width")
+#: The keys of accuracy on demand (simulation keys: they set how long the engine runs).
+ACCURACY_KEYS = ("target_sigma_T", "target_torque", "min_time", "segment_time")
 
 @dataclass(frozen=True)
 class Scene:
@@ -65,6 +67,11 @@ class Scene:
     # analysis only (the kernel coarse-graining); defaulted so that scenes built before them still load
     cg_kernel: str = "lucy"
     cg_width: float = 1.0
+    # accuracy on demand (shearcell.accuracy); left out of the parameters and the hash without a target
+    target_sigma_T: float | None = None
+    target_torque: float | None = None
+    min_time: float = 2.0
+    segment_time: float = 1.0
 
     # ---- geometry -------------------------------------------------------
     @property
@@ -161,7 +168,13 @@ class Scene:
     # ---- time stepping ----------------------------------------------------
     @property
     def n_steps(self) -> int:
-        """Number of time steps: :attr:`time` rounded up to a whole number of sampling intervals."""
+        """Number of time steps: :attr:`time` rounded up to a whole number of sampling intervals.
+
+        With an accuracy target it is the budget in whole segments (:attr:`segment_every`), the nearest
+        number of them (at least one).
+        """
+        if self.adaptive:
+            return self.segment_every * max(1, int(round(self.time / (self.segment_every * self.timestep))))
         return self.sample_every * max(1, int(math.ceil(self.time / (self.sample_every * self.timestep) - 0.01)))
 
     @property
@@ -235,12 +248,56 @@ class Scene:
         """Application shear rate Omega R / H (eq 2.16) [1/s]."""
         return self.ring_speed / self.gap
 
+    # ---- accuracy on demand ------------------------------------------------
+    @property
+    def targets(self) -> dict[str, float]:
+        """The accuracy targets set: observable (a timeseries.csv column) -> relative standard error."""
+        return {k: v for k, v in (("sigma_T", self.target_sigma_T), ("torque_inner", self.target_torque))
+                if v is not None}
+
+    @property
+    def adaptive(self) -> bool:
+        """True when the run goes until its targets are met (in segments), False for a fixed :attr:`time`."""
+        return bool(self.targets)
+
+    @property
+    def segment_every(self) -> int:
+        """Steps per segment of an adaptive run: :attr:`segment_time` in whole snapshot intervals (at least one)."""
+        return self.sample_every * max(1, int(round(self.segment_time / (self.sample_every * self.timestep))))
+
+    @property
+    def min_steps(self) -> int:
+        """Steps an adaptive run makes before it may stop: :attr:`min_time`, rounded up to whole segments."""
+        k = self.segment_every
+        return min(self.n_steps, k * max(1, math.ceil(self.min_time / (k * self.timestep) - 0.01)))
+
+    def analysed_step(self, step: int, last: int | None = None) -> bool:
+        """Whether the analysis uses the snapshot of ``step``: in an adaptive run, not at a segment end.
+
+        The snapshot at a segment end is written again by the segment resumed
+        there, with ring forces an uninterrupted run would not have, and the
+        decision at that end must not depend on which of the two it sees
+        (:mod:`shearcell.accuracy`). ``last`` is the run's final step (a
+        budget that is not a whole number of segments ends a shorter last
+        segment). A fixed-time run uses every step.
+        """
+        if not self.adaptive or step == 0:
+            return True
+        return step % self.segment_every != 0 and step != last
+
     # ---- identity ---------------------------------------------------------
     def parameters(self) -> dict[str, Any]:
-        """All parameters (no study or run name)."""
+        """All parameters (no study or run name); without a target, none of the accuracy keys.
+
+        A fixed-time run keeps the parameters, and so the hash, it had before
+        the accuracy keys existed.
+        """
         d = asdict(self)
         d.pop("study")
         d.pop("name")
+        if not self.adaptive:
+            for k in ACCURACY_KEYS:
+                d.pop(k)
         return d
 
     def simulation_parameters(self) -> dict[str, Any]:
@@ -271,6 +328,7 @@ class Scene:
             "timestep": self.timestep,
             "restitution": self.restitution,
             "n_steps": self.n_steps,
+            **({"segment_every": self.segment_every, "min_steps": self.min_steps} if self.adaptive else {}),
             "sample_every": self.sample_every,
             "torque_every": self.torque_every,
             "circle_chunks": self.circle_chunks,

@@ -79,6 +79,27 @@ def bin_stress(m_sum: np.ndarray, areas: np.ndarray, thickness: float) -> dict[s
                 "deviatoric_fraction": s_d / s_t, "sigma_D_3d": s_d3, "deviatoric_fraction_3d": s_d3 / s_t}
 
 
+def domain_stresses(m: np.ndarray, areas: np.ndarray, thickness: float) -> tuple[np.ndarray, np.ndarray]:
+    """The area means of sigma_D and sigma_T over the bins, per snapshot.
+
+    Parameters
+    ----------
+    m : numpy.ndarray
+        ``(n_snapshots, n_bins, 2, 2)`` Lätzel-weighted moment sums (:func:`bin_sums` ``m``).
+    areas : numpy.ndarray
+        Bin areas [m^2].
+    thickness : float
+        Cell thickness [m].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        sigma_D and sigma_T [Pa], one value per snapshot (timeseries.csv's columns).
+    """
+    snap = bin_stress(m, areas, thickness)
+    return snap["sigma_D"] @ areas / areas.sum(), snap["sigma_T"] @ areas / areas.sum()
+
+
 def kinetic_energy(atoms: pd.DataFrame, inertia: str) -> float:
     """Translational plus rotational kinetic energy of a snapshot [J] (z parts where dumped)."""
     v2 = atoms["vx"] ** 2 + atoms["vy"] ** 2

@@ -19,12 +19,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from .. import binning, columns, layout, stats, steady
+# accuracy imports this package: its functions are looked up when called
+from .. import accuracy, binning, columns, layout, stats, steady
 from ..errors import DumpError
 from .base import Progress, SnapshotAnalysis
 from .cg import KernelCG
 from .circle import CircleTorque, circle_radii, sampled_contact
-from .fields import (bin_stress, kinetic_stress, linearised_errors, local_shear_rate, moving_average,
+from .fields import (bin_stress, domain_stresses, kinetic_stress, linearised_errors, local_shear_rate, moving_average,
                      shear_band_width)
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
 from .snapshot import Snapshot
@@ -128,7 +129,7 @@ class RunAnalysis(SnapshotAnalysis):
     # ---- the loop ------------------------------------------------------------------
     def run(self, progress: Progress | None = None) -> "RunAnalysis":
         """Analyse the run; one the engine runner marked unstable is not read."""
-        meta = self.run_dir.meta if (self.run_dir.data_path / layout.META).exists() else {}
+        meta = self._meta()
         if meta.get("status") == "unstable":
             self._set_unstable(meta.get("reason") or "marked unstable by the engine run")
             self._done = True
@@ -175,9 +176,9 @@ class RunAnalysis(SnapshotAnalysis):
         sampled = self.run_dir.ring_torques(t)
         if sampled is not None:
             ts[["torque_inner", "torque_outer", "torque_base"]] = sampled.to_numpy()
-        areas = self.areas
-        ts.insert(1, "sigma_D", snap["sigma_D"] @ areas / areas.sum())
-        ts.insert(2, "sigma_T", snap["sigma_T"] @ areas / areas.sum())
+        sigma_d, sigma_t = domain_stresses(self.latzel.stack("m"), self.areas, self.h)
+        ts.insert(1, "sigma_D", sigma_d)
+        ts.insert(2, "sigma_T", sigma_t)
         with np.errstate(divide="ignore", invalid="ignore"):
             ts.insert(3, "deviatoric_fraction", ts["sigma_D"] / ts["sigma_T"])
         ts.insert(4, "sigma_D_ma", moving_average(t, ts["sigma_D"].to_numpy(), MOVING_AVERAGE_WINDOW))
@@ -192,6 +193,9 @@ class RunAnalysis(SnapshotAnalysis):
         """
         s, t = self.scene, ts["time"].to_numpy()
         i_steady = 1 + stats.mser_start(ts["sigma_D"].to_numpy()[1:], batch=MSER_BATCH)
+        if s.adaptive:
+            # the window the segment controller judged (shearcell.accuracy): the latest start of four observables
+            i_steady = steady.steady_start({k: ts[k].to_numpy() for k in steady.OBSERVABLES}, skip=1).index
         i_steady_ke = 1 + stats.mser_start(ts["kinetic_energy"].to_numpy()[1:], batch=MSER_BATCH)
         t_steady = float(t[i_steady])
         t_cut = t_steady if s.transient_method == "mser" else s.transient
@@ -346,7 +350,13 @@ class RunAnalysis(SnapshotAnalysis):
         out.sigma_T_mean = float(np.sum(bins["sigma_T"].to_numpy() * areas) / areas.sum())
         out.sigma_D_mean = float(np.sum(bins["sigma_D"].to_numpy() * areas) / areas.sum())
         out.kinetic_fraction_max = float(np.nanmax(bins["kinetic_fraction"]))
+        out.accuracy = accuracy.summary_block(s, t, {k: ts[k].to_numpy() for k in steady.OBSERVABLES}, idx,
+                                              self._meta(), np.rint(t / s.timestep).astype(int))
         return out
+
+    def _meta(self) -> dict[str, Any]:
+        """run.json, or nothing (a run analysed before it has one: tests, ad-hoc decks)."""
+        return self.run_dir.meta if (self.run_dir.data_path / layout.META).exists() else {}
 
     def _set_unstable(self, reason: str) -> None:
         """Tables of a run that went bad: geometry only, every average NaN, and the reason."""
@@ -361,6 +371,7 @@ class RunAnalysis(SnapshotAnalysis):
         self._bins_cg = self.cg.unstable_table()
         self._timeseries = pd.DataFrame({c: [] for c in TIMESERIES_COLUMNS})
         self._summary = RunSummary.unstable(s, reason)
+        self._summary.accuracy = accuracy.unstable_block(s, self._meta())
 
 
 def analyse(run: "Run", progress: Progress | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:

@@ -15,7 +15,7 @@ import sys
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, Protocol, TextIO
 
 from .. import __version__, atomic, layout, lock, resume
 from . import alarms
@@ -73,6 +73,9 @@ class _Progress:
     shown: int = -10
     t0: float = field(default_factory=_time.perf_counter)
     first_step: int | None = None
+    #: The time step [s] where known: the simulated time is then step x dt (LIGGGHTS's thermo ``time``
+    #: counts from the start of each resumed segment).
+    timestep: float | None = None
 
 
 def _progress(line: str, n_steps: int, label: str, state: _Progress, err: TextIO) -> None:
@@ -94,7 +97,8 @@ def _progress(line: str, n_steps: int, label: str, state: _Progress, err: TextIO
         done = step - state.first_step
         left = (f"  ~{(_time.perf_counter() - state.t0) * (n_steps - step) / done:.0f} s left"
                 if done > 0 else "")
-        err.write(f"[{label}] {pct:3d}%  t = {float(parts[1]):.4g} s  KE = {float(parts[2]):.3g} J{left}\n")
+        t = step * state.timestep if state.timestep else float(parts[1])
+        err.write(f"[{label}] {pct:3d}%  t = {t:.4g} s  KE = {float(parts[2]):.3g} J{left}\n")
         err.flush()
 
 
@@ -120,9 +124,11 @@ def engine_environment() -> dict[str, str]:
 
 
 def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, label: str,
-            version_line: re.Pattern[str]) -> _Segment:
+            version_line: re.Pattern[str], progress: _Progress | None = None) -> _Segment:
+    """Run one engine command, its output into the log; progress lines on the way (``progress``: what they showed)."""
     env = engine_environment()
-    version, errors, progress, started = None, [], _Progress(), False
+    version, errors, started = None, [], False
+    progress = progress if progress is not None else _Progress()
     with open(log_path, "a") as log:
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
         log.flush()
@@ -146,14 +152,31 @@ def _failed(seg: _Segment) -> bool:
     return seg.rc != 0 or any(e.startswith("ERROR") for e in seg.errors)
 
 
+class SegmentControl(Protocol):
+    """What the runner asks between the segments of an adaptive run (:class:`shearcell.accuracy.Controller`)."""
+
+    def until(self, start: int) -> int:
+        """The last step of the segment that starts at ``start``."""
+
+    def decide(self, step: int) -> Any:
+        """The decision at the segment end ``step`` (an object with ``stop``), from the parts before it."""
+
+    def record(self) -> dict[str, Any]:
+        """The plan and the decisions, for run.json."""
+
+
 def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | Path, n_steps: int, label: str,
-                        mpi: str, tasks: int, resume_deck: str | None,
-                        sample_every: int | None) -> tuple[_Segment, list[str], int]:
+                        mpi: str, tasks: int, resume_deck: str | None, sample_every: int | None,
+                        control: SegmentControl | None = None,
+                        progress: _Progress | None = None) -> tuple[_Segment | None, list[str], int]:
     """Run from the newest usable restart file (or from the start) until a segment ends; its step 0 or restart.
 
     With ``sample_every`` a restart file is used only when the partial dumps and
     torque table reach it (:func:`shearcell.resume.usable`); the others are
-    passed over with a line in the log.
+    passed over with a line in the log. With ``control`` (an adaptive run) the
+    segment ends at ``control.until(start)``, and a run resumed at a segment end
+    first asks for the decision there: where it is to stop, nothing runs and the
+    segment returned is None.
     """
     adapter = get(engine)
     attempts: list[tuple[int, Path] | None] = list(resume.candidates(run_dir, deck)) if resume_deck else []
@@ -175,13 +198,17 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
         if attempt is None:
             start = 0
             resume.prepare_resume(run_dir, 0)
-            cmd = command(engine, deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part0")
+            cmd = command(engine, deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part0",
+                          variables=_until(control, 0))
         else:
             start, restart_file = attempt
+            if control is not None and control.decide(start).stop:
+                # the run had reached its end here when it was stopped
+                return None, [], start
             resume.prepare_resume(run_dir, start)
             cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part{start}",
-                          variables={"restart_file": restart_file.name})
-        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line)
+                          variables={"restart_file": restart_file.name, **_until(control, start)})
+        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line, progress)
         if not _failed(seg) or adapter.numerical_reason(seg.errors):
             return seg, cmd, start
         if attempt is not None and not seg.started:
@@ -192,6 +219,54 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
         detail = "; ".join(seg.errors) if seg.errors else f"exit status {seg.rc}, no ERROR line (see {log_path})"
         raise EngineError(f"{engine} run in {run_dir} failed: {detail}")
     raise AssertionError("unreachable: the last attempt starts from step 0 and returns or raises")
+
+
+def _until(control: SegmentControl | None, start: int) -> dict[str, str]:
+    """The ``-var`` that ends an adaptive run's segment starting at ``start`` (none for a fixed run)."""
+    return {} if control is None else {"n_until": str(int(control.until(start)))}
+
+
+def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n_steps: int, label: str,
+                  mpi: str, tasks: int, resume_deck: str, sample_every: int | None,
+                  control: SegmentControl) -> tuple[_Segment | None, list[str], int, int]:
+    """An adaptive run: segment after segment, each resumed from the last one's restart file, until told to stop.
+
+    Returns the last segment (None where a resumed run was to stop at once),
+    its command, the step the run (re)started at in this process and the last step.
+    """
+    adapter = get(engine)
+    # one series of progress lines over the budget, not one per segment
+    progress = _Progress(timestep=_derived(run_dir, "timestep", float))
+    seg, cmd, first = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
+                                          resume_deck, sample_every, control, progress)
+    start = first
+    while seg is not None:
+        end = control.until(start)
+        if _failed(seg) and adapter.numerical_reason(seg.errors):
+            return seg, cmd, first, end  # unstable: the runner marks it
+        resume.join_tables(run_dir)
+        if control.decide(end).stop or end >= n_steps:
+            return seg, cmd, first, end
+        # the parts end with this segment: cut its last frame (the next writes it again) and go on from there
+        resume.continue_at(run_dir, end)
+        restart_file = run_dir / f"restart.{end}.bin"
+        if not restart_file.exists():
+            raise EngineError(f"{engine} run in {run_dir}: the segment that ended at step {end} wrote no "
+                              f"{restart_file.name}; expected one at every segment end")
+        cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part{end}",
+                      variables={"restart_file": restart_file.name, **_until(control, end)})
+        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line, progress)
+        if _failed(seg) and not adapter.numerical_reason(seg.errors):
+            detail = "; ".join(seg.errors) if seg.errors else f"exit status {seg.rc}, no ERROR line (see {log_path})"
+            raise EngineError(f"{engine} run in {run_dir} failed: {detail}")
+        start = end
+    # resumed at an end where the run was to stop: the parts hold what it had written up to there
+    for name in layout.DUMPS:
+        resume.truncate_dump(run_dir / (name + resume.PART), start + 1)
+    resume.join_tables(run_dir)
+    for name in resume.TABLES:
+        resume.truncate_table(run_dir / (name + resume.PART), start, name)
+    return None, cmd, first, start
 
 
 def recorded_inputs(scene_path: str | Path) -> dict[str, str]:
@@ -237,13 +312,19 @@ def check_inputs(run_dir: Path, rendered: dict[str, str], digests: dict[str, str
                               f"{name} and render the run again")
 
 
-def _plan_from_scene(run_dir: Path) -> int | None:
-    """The snapshot interval in steps from the run directory's ``scene.json`` (None without one)."""
+def _derived(run_dir: Path, key: str, kind: type = int) -> Any:
+    """A positive derived value of the run directory's ``scene.json`` (None without one)."""
     try:
-        value = json.loads((run_dir / layout.SCENE).read_text())["derived"]["sample_every"]
+        value = json.loads((run_dir / layout.SCENE).read_text())["derived"][key]
     except (OSError, ValueError, KeyError, TypeError):
         return None
-    return value if isinstance(value, int) and value > 0 else None
+    ok = isinstance(value, (int, float) if kind is float else int) and not isinstance(value, bool) and value > 0
+    return value if ok else None
+
+
+def _plan_from_scene(run_dir: Path) -> int | None:
+    """The snapshot interval in steps from the run directory's ``scene.json`` (None without one)."""
+    return _derived(run_dir, "sample_every")
 
 
 def _unstable_reason(adapter: Engine, seg: _Segment, run_dir: Path) -> str | None:
@@ -261,7 +342,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         n_atoms: int, label: str = "", mpi: str = "", tasks: int = 1,
         meta_path: str | Path | None = None, resume_deck: str | None = None,
         sample_every: int | None = None, rendered: dict[str, str] | None = None,
-        wait: bool = False) -> dict[str, Any]:
+        wait: bool = False, control: SegmentControl | None = None) -> dict[str, Any]:
     """Run a rendered deck in ``run_dir``; stream the engine's output to ``log_path``.
 
     Progress (percentage, simulated time, kinetic energy, time left) is written
@@ -292,6 +373,12 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         The SHA-256 of the rendered files by name (``scene.json``'s
         ``rendered``, :func:`recorded_inputs`): the deck, the resume deck and
         the data file must match before the engine starts.
+    control : SegmentControl, optional
+        An adaptive run (:class:`shearcell.accuracy.Controller`; needs
+        ``resume_deck``): it goes in segments, each resumed from the restart
+        file at the last one's end, until ``control`` says stop or ``n_steps``
+        (the budget) is reached. run.json then records the steps simulated as
+        ``n_steps``, and ``accuracy`` (the plan and every decision).
 
     Raises
     ------
@@ -306,7 +393,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         with lock.run_lock(run_dir, wait=wait):
             return _run_locked(engine, run_dir, deck, log_path, n_steps=n_steps, n_atoms=n_atoms, label=label,
                                mpi=mpi, tasks=tasks, meta_path=meta_path, resume_deck=resume_deck,
-                               sample_every=sample_every, rendered=rendered)
+                               sample_every=sample_every, rendered=rendered, control=control)
     except lock.RunLocked as exc:
         raise EngineError(str(exc)) from None
 
@@ -314,7 +401,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
 def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, n_steps: int,
                 n_atoms: int, label: str, mpi: str, tasks: int, meta_path: str | Path | None,
                 resume_deck: str | None, sample_every: int | None,
-                rendered: dict[str, str] | None) -> dict[str, Any]:
+                rendered: dict[str, str] | None, control: SegmentControl | None = None) -> dict[str, Any]:
     inputs = (deck,) + ((resume_deck,) if resume_deck else ()) + ((layout.DATA,) if (run_dir / layout.DATA).exists()
                                                                  or rendered else ())
     # each input hashed once: checked against scene.json, and recorded in run.json
@@ -324,10 +411,16 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         check_inputs(run_dir, rendered, digests)
     sample_every = sample_every or _plan_from_scene(run_dir)
     t0 = _time.time()
-    seg, cmd, start = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks, resume_deck,
-                                          sample_every)
+    if control is not None:
+        if not resume_deck:
+            raise ValueError("an adaptive run (control) needs a resume deck")
+        seg, cmd, start, n_steps = _run_segments(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
+                                                 resume_deck, sample_every, control)
+    else:
+        seg, cmd, start = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
+                                              resume_deck, sample_every)
     wall = _time.time() - t0
-    reason = _unstable_reason(get(engine), seg, run_dir)
+    reason = _unstable_reason(get(engine), seg, run_dir) if seg is not None else None
     if reason is None and sample_every:
         resume.join_tables(run_dir)
         if (lack := resume.missing(run_dir, n_steps, sample_every, resume.written_by(run_dir, deck))):
@@ -348,7 +441,7 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         "engine": engine,
         "status": "unstable" if reason else "ok",
         "reason": reason,
-        "engine_version": seg.version,
+        "engine_version": seg.version if seg is not None else _logged_version(get(engine), run_dir),
         "command": cmd,
         "ranks": tasks if mpi and tasks > 1 else 1,
         "n_atoms": n_atoms,
@@ -367,6 +460,19 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         "python": platform.python_version(),
         "finished": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
+    if control is not None:
+        meta["accuracy"] = control.record()
+        if reason is not None:
+            meta["accuracy"]["stopped_because"] = "unstable"
     if meta_path is not None:
         atomic.write_json(meta_path, meta)
     return meta
+
+
+def _logged_version(adapter: Engine, run_dir: Path) -> str | None:
+    """The engine version in the run's log (a run that only had to finish ran no engine in this process)."""
+    text = (run_dir / layout.ENGINE_LOG).read_text(errors="replace") if (run_dir / layout.ENGINE_LOG).exists() else ""
+    for line in text.splitlines():
+        if m := adapter.version_line.match(line):
+            return m.group(1)
+    return None

@@ -81,6 +81,8 @@ def study_summary(run_dirs: list[Run] | list[str]) -> pd.DataFrame:
     for run in _opened(run_dirs):
         s, p, tb = run.summary, run.scene.parameters(), run.summary["torque_balance"]
         meta = _meta(run)
+        acc = s["accuracy"] or {}
+        achieved = acc.get("achieved") or {}
         rows.append(_as_specified({
             "study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
             "status": s["status"], "reason": s["reason"],
@@ -93,6 +95,9 @@ def study_summary(run_dirs: list[Run] | list[str]) -> pd.DataFrame:
             "n_eff_median": s["n_eff_median"],
             "steady": (s["steady"] or {}).get("verdict"),
             "drifting": "; ".join((s["steady"] or {}).get("drifting", [])),
+            "stopped_because": acc.get("stopped_because"), "simulated_time": acc.get("simulated_time"),
+            "n_segments": acc.get("n_segments"), "sigma_T_rel_err": achieved.get("sigma_T"),
+            "torque_rel_err": achieved.get("torque_inner"),
             "sigma_T_mean": s["sigma_T_mean"],
             "sigma_D_mean": s["sigma_D_mean"], "torque_inner": tb.get("torque_inner"),
             "torque_outer": tb.get("torque_outer"), "torque_profile": tb.get("profile_mean"),

@@ -315,7 +315,8 @@ def _changed(over: dict[str, Any]) -> str:
 def _cost(run: Run) -> tuple[float, float, str]:
     """Wall time [s] and atom-steps of the simulation a run stands for, and how they were found."""
     s = run.scene
-    steps = float(run.record["packing"]["n_particles"]) * run.record["derived"]["n_steps"]
+    # the steps simulated (an adaptive run's are fewer than its budget)
+    steps = float(run.record["packing"]["n_particles"]) * run.meta.get("n_steps", run.record["derived"]["n_steps"])
     wall = float(run.meta["wall_time_s"])
     if run.data_path == run.path:
         return wall, steps, "measured"
