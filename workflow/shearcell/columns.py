@@ -122,6 +122,19 @@ BIN_VALUES: tuple[Column, ...] = (
                                     "snapshots; NaN where the engine does not sample it (LIGGGHTS)"),
     _err("torque_sampled", "N·m"),
     Column("shear_rate_local", "1/s", "½ |∂u_θ/∂r − u_θ/r| (eq 2.15) from the velocity profile"),
+    Column("pressure", "Pa", "P = (σ_rr + σ_θθ)/2 + (σ^k_rr + σ^k_θθ)/2, contact plus kinetic (the local "
+                             "rheology's pressure; σ_T/2 is its contact part)"),
+    _err("pressure", "Pa"),
+    Column("shear_rate", "1/s", "γ̇ = |∂u_θ/∂r − u_θ/r|, the full shear rate (twice `shear_rate_local`), "
+                                "per snapshot from the bins' u_θ (np.gradient), then its time mean"),
+    _err("shear_rate", "1/s"),
+    Column("inertial_number", "-", "I = γ̇ d̄ √(ρ₂ / (P h)): d̄ the number-mean diameter, ρ₂ the grains' mass "
+                                   "per disc area ((2/3) ρ d for one size), P h the 2D pressure"),
+    _err("inertial_number", "-"),
+    Column("mu_local", "-", "|σ_rθ + σ^k_rθ| / P, the local stress ratio (contact plus kinetic)"),
+    _err("mu_local", "-"),
+    Column("wall_bin", "-", "1 for a bin that reaches within 2 mean diameters of a ring (the layered "
+                            "first two layers: no bulk law is expected there), else 0"),
     Column("sigma_T_no_spikes", "Pa", "σ_T without the snapshots flagged as spikes"),
     Column("sigma_D_no_spikes", "Pa", "σ_D without the spike snapshots"),
     Column("deviatoric_fraction_no_spikes", "-", "σ_D / σ_T without the spike snapshots"),

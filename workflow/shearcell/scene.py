@@ -100,6 +100,24 @@ class Scene:
         return self.small_fraction if self.size_distribution == "bimodal" else 0.0
 
     @property
+    def mean_diameter(self) -> float:
+        """Number-mean particle diameter d̄ [m]: the length of the inertial number and of ``wall_bin``."""
+        f = self.number_fraction_small
+        return f * self.small_diameter + (1.0 - f) * self.diameter
+
+    @property
+    def grain_areal_density(self) -> float:
+        """The grains' mass per disc area ρ₂ [kg/m²]: total mass over total projected area of the mix.
+
+        Particles carry the mass of a sphere of :attr:`density` (``ρ π d³/6`` on a disc of ``π d²/4``):
+        ρ₂ = (2/3) ρ E[d³] / E[d²], (2/3) ρ d for one size.
+        """
+        f = self.number_fraction_small
+        d3 = f * self.small_diameter**3 + (1.0 - f) * self.diameter**3
+        d2 = f * self.small_diameter**2 + (1.0 - f) * self.diameter**2
+        return 2.0 / 3.0 * self.density * d3 / d2
+
+    @property
     def mean_particle_area(self) -> float:
         """Mean projected particle area [m^2] over the size distribution."""
         f = self.number_fraction_small

@@ -159,6 +159,65 @@ def local_shear_rate(r: np.ndarray, u: np.ndarray) -> np.ndarray:
     return 0.5 * np.abs(np.gradient(u, r) - u / r)
 
 
+#: A bin is next to a ring (``wall_bin``) when it reaches within this many mean diameters of one:
+#: the layered, slipping first two layers, where no bulk law is expected to hold.
+WALL_BIN_DIAMETERS = 2.0
+
+
+def local_rheology(r: np.ndarray, u: np.ndarray, contact: dict[str, np.ndarray], kinetic: dict[str, np.ndarray],
+                   diameter: float, areal_density: float, thickness: float) -> dict[str, stats.MeanError]:
+    """Pressure, shear rate, inertial number and stress ratio per bin, each with its error.
+
+    ``P = (σ_rr + σ_θθ)/2`` contact plus kinetic; ``γ̇ = |∂u_θ/∂r − u_θ/r|``
+    (the full rate: twice eq 2.15's); ``I = γ̇ d̄ √(ρ₂ / (P h))`` with ρ₂ the
+    grains' mass per disc area and P h the 2D pressure [N/m];
+    ``μ = |σ_rθ + σ^k_rθ| / P``. The errors are block errors of each
+    quantity's per-snapshot linearisation about the means (the delta method
+    with the snapshots' own correlations), as for σ_D/σ_T.
+
+    Parameters
+    ----------
+    r : numpy.ndarray
+        Bin middles [m].
+    u : numpy.ndarray
+        ``(n_snapshots, n_bins)`` mean azimuthal velocity per bin and snapshot [m/s].
+    contact, kinetic : dict
+        Per-snapshot ``sigma_rr, sigma_tt, sigma_rt`` and kinetic ``rr, tt, rt`` [Pa],
+        ``(n_snapshots, n_bins)`` each.
+    diameter, areal_density, thickness : float
+        Mean diameter d̄ [m], ρ₂ [kg/m²], cell thickness h [m].
+
+    Returns
+    -------
+    dict
+        ``pressure``, ``shear_rate``, ``inertial_number``, ``mu_local``:
+        :class:`shearcell.stats.MeanError` per bin (means as defined above).
+    """
+    p_snap = 0.5 * (contact["sigma_rr"] + contact["sigma_tt"] + kinetic["rr"] + kinetic["tt"])
+    tau_snap = contact["sigma_rt"] + kinetic["rt"]
+    # the rate is linear in u: per snapshot, then its mean
+    rate_snap = (np.gradient(u, r, axis=1) - u / r) if r.size >= 2 else np.full(u.shape, np.nan)
+    pressure, rate, tau = stats.block_mean(p_snap), stats.block_mean(rate_snap), stats.block_mean(tau_snap)
+    p, g, t = pressure.mean, rate.mean, tau.mean
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inertial = np.abs(g) * diameter * np.sqrt(areal_density / (p * thickness))
+        mu = np.abs(t) / p
+        # first-order deviations of each snapshot's I and mu from the means', their block errors
+        i_lin = inertial * (rate_snap / g - 0.5 * p_snap / p)
+        mu_lin = mu * (tau_snap / t - p_snap / p)
+    out = {"pressure": pressure, "shear_rate": stats.MeanError(np.abs(g), rate.error, rate.n_eff, rate.block)}
+    for name, mean, lin in (("inertial_number", inertial, i_lin), ("mu_local", mu, mu_lin)):
+        e = stats.block_mean(lin)
+        out[name] = stats.MeanError(mean, e.error, e.n_eff, e.block)
+    return out
+
+
+def wall_bins(r_lo: np.ndarray, r_hi: np.ndarray, inner: float, outer: float, diameter: float) -> np.ndarray:
+    """1 for the bins that reach within :data:`WALL_BIN_DIAMETERS` mean diameters of a ring, else 0."""
+    reach = WALL_BIN_DIAMETERS * diameter
+    return ((r_lo < inner + reach - 1e-12 * diameter) | (r_hi > outer - reach + 1e-12 * diameter)).astype(int)
+
+
 def shear_band_width(x: np.ndarray, u_norm: np.ndarray, floor: float = 0.01) -> float:
     """e-folding length of u_theta / (Omega R) away from the inner ring, in diameters.
 

@@ -25,8 +25,8 @@ from ..errors import DumpError
 from .base import Progress, SnapshotAnalysis
 from .cg import KernelCG
 from .circle import CircleTorque, circle_radii, sampled_contact
-from .fields import (bin_stress, domain_stresses, kinetic_stress, linearised_errors, local_shear_rate, moving_average,
-                     shear_band_width)
+from .fields import (bin_stress, domain_stresses, kinetic_stress, linearised_errors, local_rheology,
+                     local_shear_rate, moving_average, shear_band_width, wall_bins)
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
 from .snapshot import Snapshot
 from .summary import RunSummary
@@ -280,11 +280,14 @@ class RunAnalysis(SnapshotAnalysis):
         inv = st["inv"]
         phi = stats.block_mean(self.latzel.stack("area", idx) / areas)
         with np.errstate(divide="ignore", invalid="ignore"):
-            u = stats.block_mean(self.latzel.stack("wu", idx) / self.latzel.stack("w", idx))
+            u_snap = self.latzel.stack("wu", idx) / self.latzel.stack("w", idx)
+        u = stats.block_mean(u_snap)
         kinetic = kinetic_stress(self.latzel.stack("kin", idx), areas, self.h)
         k_rr, k_tt, k_rt = (kinetic[k].mean(axis=0) for k in ("rr", "tt", "rt"))
         base_inside, profile_snap, profile = self._torque_profile(st["steady"]["sigma_rt"], kinetic["rt"], idx)
         gamma_local = local_shear_rate(self.r_mid, u.mean)
+        rheo = local_rheology(self.r_mid, u_snap, st["steady"], kinetic, s.mean_diameter, s.grain_areal_density,
+                              self.h)
         x_over_d = (self.r_mid - s.inner_radius) / s.diameter
         bins = pd.DataFrame({
             "bin": np.arange(s.n_bins), "r_lo": self.edges[:-1], "r_hi": self.edges[1:], "r_mid": self.r_mid,
@@ -300,6 +303,9 @@ class RunAnalysis(SnapshotAnalysis):
             "torque_base_inside": base_inside.mean(axis=0),
             "torque_profile": profile.mean, "torque_profile_err": profile.error,
             "shear_rate_local": gamma_local,
+            **{k: m.mean for k, m in rheo.items()}, **{f"{k}_err": m.error for k, m in rheo.items()},
+            "wall_bin": wall_bins(self.edges[:-1], self.edges[1:], s.inner_radius, s.outer_radius,
+                                  s.mean_diameter),
             **{f"{k}_no_spikes": st["no_spike"][k] for k in ("sigma_T", "sigma_D", "deviatoric_fraction")},
             "n_snapshots": idx.size, "t_from": float(ts["time"].iloc[idx[0]]),
         })

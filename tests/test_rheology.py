@@ -1,0 +1,82 @@
+"""Local rheology per bin (issue 21, item 3): pressure, full shear rate, inertial number, stress ratio."""
+
+import numpy as np
+import pytest
+
+from shearcell.analysis.fields import local_rheology, local_shear_rate, wall_bins
+
+from conftest import make_scene
+
+
+def _couette(n_snap=400, seed=0, noise=0.0):
+    """A Couette flow u = A r + B / r (rate -2B/r^2) under constant stresses, with optional white noise."""
+    rng = np.random.default_rng(seed)
+    r = np.linspace(0.105, 0.245, 13)
+    a, b = 0.5, -2.0e-3
+    u = np.broadcast_to(a * r + b / r, (n_snap, r.size)) * (1 + noise * rng.standard_normal((n_snap, r.size)))
+    ones = np.ones((n_snap, r.size))
+    contact = {"sigma_rr": 300.0 * ones, "sigma_tt": 100.0 * ones, "sigma_rt": -40.0 / r**2 * 1e-2 * ones}
+    kinetic = {"rr": 10.0 * ones, "tt": 30.0 * ones, "rt": 2.0 * ones}
+    return r, u, contact, kinetic, (a, b)
+
+
+def test_an_exact_couette_flow_gives_the_rate_pressure_inertial_number_and_mu_it_was_built_with():
+    r, u, contact, kinetic, (a, b) = _couette()
+    d, rho2, h = 0.01, 2.0 / 3.0 * 964 * 0.01, 0.01
+    got = local_rheology(r, u, contact, kinetic, d, rho2, h)
+    rate = 2 * abs(b) / r**2  # |du/dr - u/r| = |-2B/r^2|; the rigid part A r has none
+    # np.gradient is second order inside and first order at the ends: exact inside for this u only up to O(dr^2)
+    np.testing.assert_allclose(got["shear_rate"].mean[1:-1], rate[1:-1], rtol=2e-2)
+    p = 0.5 * (300 + 100 + 10 + 30)
+    np.testing.assert_allclose(got["pressure"].mean, p)
+    tau = np.abs(-40.0 / r**2 * 1e-2 + 2.0)
+    np.testing.assert_allclose(got["mu_local"].mean, tau / p)
+    np.testing.assert_allclose(got["inertial_number"].mean, got["shear_rate"].mean * d * np.sqrt(rho2 / (p * h)))
+    # twice the thesis's eq 2.15 rate
+    np.testing.assert_allclose(got["shear_rate"].mean, 2 * local_shear_rate(r, u.mean(axis=0)))
+    # noise-free: no scatter
+    assert np.nanmax(got["pressure"].error) < 1e-9 and np.nanmax(got["mu_local"].error) < 1e-9
+
+
+def test_the_errors_of_the_inertial_number_and_mu_follow_the_scatter_of_the_snapshots():
+    # replicate the noisy flow; the reported errors should match the spread of the replicas' means
+    means, errors = [], []
+    for seed in range(60):
+        r, u, contact, kinetic, _ = _couette(n_snap=200, seed=seed, noise=0.3)
+        rng = np.random.default_rng(1000 + seed)
+        contact = {k: v * (1 + 0.2 * rng.standard_normal(v.shape)) for k, v in contact.items()}
+        got = local_rheology(r, u, contact, kinetic, 0.01, 6.4, 0.01)
+        means.append(got["inertial_number"].mean[6])
+        errors.append(got["inertial_number"].error[6])
+    spread, typical = np.std(means, ddof=1), np.median(errors)
+    assert typical == pytest.approx(spread, rel=0.3)
+
+
+def test_the_bins_next_to_the_rings_are_flagged():
+    s = make_scene()  # the standard cell: H = 15 d in 13 bins of 1.15 d
+    edges = np.linspace(s.inner_radius, s.outer_radius, 14)
+    flags = wall_bins(edges[:-1], edges[1:], s.inner_radius, s.outer_radius, s.mean_diameter)
+    assert flags.tolist() == [1, 1] + [0] * 9 + [1, 1]
+
+
+def test_the_mean_diameter_and_areal_density_of_a_bimodal_mix():
+    s = make_scene(size_distribution="bimodal", size_ratio=0.8, small_fraction=0.5, packing="random")
+    assert s.mean_diameter == pytest.approx(0.9 * s.diameter)
+    d3, d2 = 0.5 * (0.8**3 + 1), 0.5 * (0.8**2 + 1)
+    assert s.grain_areal_density == pytest.approx(2 / 3 * s.density * s.diameter * d3 / d2)
+    mono = make_scene()
+    assert mono.grain_areal_density == pytest.approx(2 / 3 * mono.density * mono.diameter)
+
+
+def test_a_real_run_reports_the_local_rheology(tiny_run):
+    from shearcell import load_run
+    from shearcell.analysis import analyse
+    from conftest import TINY_ANALYSIS
+
+    bins, _, _ = analyse(load_run(tiny_run, TINY_ANALYSIS))
+    for col in ("pressure", "shear_rate", "inertial_number", "mu_local", "wall_bin"):
+        assert col in bins.columns
+    ok = bins["shear_rate"].notna()
+    np.testing.assert_allclose(bins.loc[ok, "shear_rate"], 2 * bins.loc[ok, "shear_rate_local"], rtol=1e-9)
+    np.testing.assert_allclose(bins["pressure"], 0.5 * (bins["sigma_T"] + bins["sigma_k_T"]), rtol=1e-9)
+    assert bins["wall_bin"].iloc[0] == 1 and bins["wall_bin"].iloc[-1] == 1
