@@ -31,11 +31,13 @@ localrules:
     share_run,
     study_table,
     shear_rate_curves,
+    rheology_table,
     tradeoff_table,
     plot_study,
     plot_timeseries,
     plot_stability,
     plot_curves,
+    plot_rheology,
     plot_tradeoff,
 
 

@@ -1,7 +1,10 @@
 """Local rheology per bin (issue 21, item 3): pressure, full shear rate, inertial number, stress ratio."""
 
 import numpy as np
+import pandas as pd
 import pytest
+
+from shearcell import columns
 
 from shearcell.analysis.fields import local_rheology, local_shear_rate, wall_bins
 
@@ -80,3 +83,71 @@ def test_a_real_run_reports_the_local_rheology(tiny_run):
     np.testing.assert_allclose(bins.loc[ok, "shear_rate"], 2 * bins.loc[ok, "shear_rate_local"], rtol=1e-9)
     np.testing.assert_allclose(bins["pressure"], 0.5 * (bins["sigma_T"] + bins["sigma_k_T"]), rtol=1e-9)
     assert bins["wall_bin"].iloc[0] == 1 and bins["wall_bin"].iloc[-1] == 1
+
+
+# ---------------------------------------------------------------- the study's fits
+from shearcell.study import rheology as rheo  # noqa: E402
+
+
+def _law_bins(seed, mu_s=0.25, mu_2=0.65, i_0=0.3, phi_max=0.82, a=0.35, n=40, rel=0.03):
+    """Bins on the laws with relative noise of known size, I over three decades."""
+    rng = np.random.default_rng(seed)
+    i_num = np.logspace(-3, 0, n)
+    mu = rheo.jop(i_num, mu_s, mu_2, i_0)
+    phi = rheo.dilatancy(i_num, phi_max, a)
+    mu_err, phi_err = rel * mu, 0.005 * np.ones(n)
+    return i_num, mu + mu_err * rng.standard_normal(n), mu_err, phi + phi_err * rng.standard_normal(n), phi_err
+
+
+def test_the_local_laws_are_recovered_within_their_intervals_at_the_nominal_rate():
+    hits = {"mu_s": 0, "mu_2": 0, "I_0": 0, "phi_max": 0, "a": 0}
+    truth = {"mu_s": 0.25, "mu_2": 0.65, "I_0": 0.3, "phi_max": 0.82, "a": 0.35}
+    n_rep = 200
+    for seed in range(n_rep):
+        i_num, mu, mu_err, phi, phi_err = _law_bins(seed)
+        fits = {**rheo.fit_mu_of_i(i_num, mu, mu_err), **rheo.fit_phi_of_i(i_num, phi, phi_err)}
+        for k, v in truth.items():
+            hits[k] += fits[f"{k}_lo"] <= v <= fits[f"{k}_hi"]
+    # 95 % intervals: 190 of 200 expected, one binomial sd about 3
+    for k, h in hits.items():
+        assert 180 <= h <= 200, (k, h)
+
+
+def test_too_few_bins_or_too_narrow_a_range_give_no_fit():
+    i_num, mu, mu_err, phi, phi_err = _law_bins(0)
+    assert rheo.fit_mu_of_i(i_num[:4], mu[:4], mu_err[:4]) is None
+    narrow = (i_num > 0.1) & (i_num < 0.5)
+    assert rheo.fit_mu_of_i(i_num[narrow], mu[narrow], mu_err[narrow]) is None
+    assert rheo.fit_phi_of_i(i_num[narrow], phi[narrow], phi_err[narrow]) is None
+
+
+def test_the_table_flags_the_flowing_bins():
+    bins = pd.DataFrame({"study": "s", "run": ["a"] * 4, "bin": range(4), "x_over_d": [0.5, 1.5, 2.5, 3.5],
+                         "inertial_number": [0.5, 0.1, 1e-4, np.nan], "mu_local": 0.4, "solid_fraction": 0.8,
+                         "wall_bin": [1, 0, 0, 0], "extra": 1.0})
+    for c in ("inertial_number_err", "mu_local_err", "solid_fraction_err", "pressure", "pressure_err",
+              "shear_rate", "shear_rate_err"):
+        bins[c] = 0.01
+    table = rheo.rheology_table(bins)
+    assert list(table.columns) == [c.name for c in columns.RHEOLOGY]
+    assert table["flowing"].tolist() == [0, 1, 0, 0]  # a wall bin, flowing, creeping, undefined
+
+
+def test_the_rheology_figure_draws_bins_fits_and_bands(tmp_path):
+    from shearcell import plots
+
+    i_num, mu, mu_err, phi, phi_err = _law_bins(1)
+    table = pd.DataFrame({"study": "s", "run": np.repeat(["a", "b"], 20), "bin": np.tile(range(20), 2),
+                          "x_over_d": 1.0, "inertial_number": i_num, "inertial_number_err": 0.0,
+                          "mu_local": mu, "mu_local_err": mu_err, "solid_fraction": phi,
+                          "solid_fraction_err": phi_err, "pressure": 1.0, "pressure_err": 0.0, "shear_rate": 1.0,
+                          "shear_rate_err": 0.0, "wall_bin": 0, "flowing": (i_num >= rheo.I_MIN).astype(int)})
+    fits = rheo.rheology_fits(table)
+    assert fits["mu_of_I"] and fits["phi_of_I"] and fits["flowing_bins"] == 40 and fits["runs"] == ["a", "b"]
+    axes = plots.rheology(table, fits, "s: local rheology")
+    assert "inertial number" in axes[0].get_xlabel() and axes[0].get_xscale() == "log"
+    assert len(axes[0].collections) >= 1  # the band
+    labels = [t.get_text() for t in axes[0].get_legend().get_texts()]
+    assert "a" in labels and "b" in labels and any("μ_s" in t for t in labels)
+    plots.save(axes, tmp_path / "rheology.png")
+    assert (tmp_path / "rheology.png").stat().st_size > 10_000

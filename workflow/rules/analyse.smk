@@ -51,6 +51,18 @@ rule shear_rate_curves:
         "../../scripts/shear_rate_curves.py"
 
 
+rule rheology_table:
+    input:
+        rules.study_table.output.bins,
+    output:
+        table=study_file(layout.RHEOLOGY_CSV),
+        fits=study_file(layout.RHEOLOGY_JSON),
+    log:
+        study_log("rheology_table"),
+    script:
+        "../../scripts/rheology_table.py"
+
+
 rule tradeoff_table:
     input:
         # what study_table reads, plus every run's timeseries.csv

@@ -268,6 +268,8 @@ def all_targets():
             per_study.append(rules.plot_stability)
         if spec.get("shear_rate_curve"):
             per_study += [rules.shear_rate_curves, rules.plot_curves]
+        if spec.get("rheology"):
+            per_study += [rules.rheology_table, rules.plot_rheology]
         out += [str(f) for r in per_study for f in expand(list(r.output), study=study)]
         out += [str(f) for r in per_run for f in expand(list(r.output), study=study, run=runs)]
     return out

@@ -97,6 +97,24 @@ rule plot_curves:
         "../../scripts/plot_curves.py"
 
 
+rule plot_rheology:
+    input:
+        table=rules.rheology_table.output.table,
+        fits=rules.rheology_table.output.fits,
+    output:
+        report(
+            study_file(layout.RHEOLOGY_PNG),
+            caption="../report/rheology.rst",
+            category="{study}",
+        ),
+    params:
+        subtitle=study_subtitle,
+    log:
+        study_log("plot_rheology"),
+    script:
+        "../../scripts/plot_rheology.py"
+
+
 rule plot_packing:
     input:
         # dumps from the run's own simulation, or from the run it shares

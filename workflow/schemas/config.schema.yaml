@@ -335,6 +335,9 @@ properties:
           maximum: 100
           default: 1
           description: Runs per setting - replica k >= 2 of run <name> is <name>_r<k> with seed + k - 1 (independent initial velocities); the trade-off table averages a setting's replicas, every other table and figure lists them as runs.
+        rheology:
+          type: boolean
+          description: Also build rheology.csv (every bin of every run with its I, mu, solid fraction and the flowing flag), rheology.json (mu(I) and Phi(I) fitted over the flowing bins, with 95 % intervals) and rheology.png (docs/rheology.md).
         shear_rate_curve:
           type: boolean
           description: Also build curves.csv, fits.json, shear_rate.png and mu_I.png (stress vs shear rate, slope fits per solid fraction, mu(I)); the runs must share d and density.

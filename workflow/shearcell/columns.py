@@ -287,6 +287,27 @@ STUDY_SUMMARY: tuple[Column, ...] = (
                                "spent again); empty otherwise"),
 )
 
+#: Columns of a study's rheology.csv (with the study key ``rheology``): every bin of every run.
+RHEOLOGY: tuple[Column, ...] = (
+    Column("study", "-", "study name"),
+    Column("run", "-", "run name"),
+    Column("bin", "-", "bin index from the inner ring"),
+    Column("x_over_d", "-", "distance of the bin middle from the inner ring, in diameters"),
+    Column("inertial_number", "-", "I of the bin (bins.csv)"),
+    _err("inertial_number", "-"),
+    Column("mu_local", "-", "μ = |σ_rθ + σ^k_rθ| / P of the bin (bins.csv)"),
+    _err("mu_local", "-"),
+    Column("solid_fraction", "-", "Φ, the bin's solid fraction"),
+    _err("solid_fraction", "-"),
+    Column("pressure", "Pa", "P of the bin, contact plus kinetic"),
+    _err("pressure", "Pa"),
+    Column("shear_rate", "1/s", "γ̇ = |∂u_θ/∂r − u_θ/r|"),
+    _err("shear_rate", "1/s"),
+    Column("wall_bin", "-", "1 next to a ring (within 2 mean diameters)"),
+    Column("flowing", "-", "1 where the bin enters the fits: not a wall bin, finite values, I ≥ 10⁻³ "
+                           "(`shearcell.study.rheology.I_MIN`)"),
+)
+
 #: Columns of the study's status.csv, written after every invocation, also a failed one.
 STATUS: tuple[Column, ...] = (
     Column("run", "-", "run name"),

@@ -225,6 +225,11 @@ OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
      col.STUDY_BINS_FRONT),
     ("## The study's `summary.csv`", "", col.STUDY_SUMMARY),
     ("## The study's `status.csv`", "", col.STATUS),
+    ("## The study's `rheology.csv` (with `rheology`)",
+     "Every bin of every run; `rheology.json` holds the flowing-bin rule (`I_min`, `wall_bin_diameters`), "
+     "`flowing_bins`, `runs`, and the fits `mu_of_I` (`mu_s`, `mu_2`, `I_0`) and `phi_of_I` (`phi_max`, `a`), "
+     "each parameter with `_lo`/`_hi` (95 %), `chi2_dof`, `points`, `weighted`; null where fewer than 5 "
+     "flowing bins or less than a decade of I ([rheology.md](rheology.md)).", col.RHEOLOGY),
     ("## The study's `tradeoff.csv` (with `tradeoff_reference`)",
      "One row per setting, the reference included; every value is the average over the setting's "
      "replicas. The `p_*` columns are absent when no setting has enough seeds.", table_columns()),

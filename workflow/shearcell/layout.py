@@ -59,6 +59,10 @@ STATUS = "status.csv"
 #: With ``shear_rate_curve``: stress against shear rate, and the fits.
 CURVES = "curves.csv"
 FITS = "fits.json"
+#: With ``rheology``: every bin's local rheology, the local laws fitted, their figure.
+RHEOLOGY_CSV = "rheology.csv"
+RHEOLOGY_JSON = "rheology.json"
+RHEOLOGY_PNG = "rheology.png"
 #: With ``tradeoff_reference``: cost and errors against the reference, and the profiles.
 TRADEOFF = "tradeoff.csv"
 TRADEOFF_PROFILES = "tradeoff_profiles.csv"
@@ -77,7 +81,7 @@ TORQUE_CG_PNG = "torque_cg.png"
 #: Names a run may not take: they would collide with the study's own files and folders.
 STUDY_FILES = (STUDY_BINS, STUDY_SUMMARY, STATUS, LOGS, CURVES, FITS, TRADEOFF, TRADEOFF_PROFILES,
                DEVIATORIC_PNG, SIGMA_T_PNG, VELOCITY_PNG, TORQUE_PNG, SHEAR_RATE_PNG, MU_I_PNG, PARETO_PNG,
-               TRADEOFF_PROFILES_PNG, STABILITY_PNG, TORQUE_CG_PNG)
+               TRADEOFF_PROFILES_PNG, STABILITY_PNG, TORQUE_CG_PNG, RHEOLOGY_CSV, RHEOLOGY_JSON, RHEOLOGY_PNG)
 
 
 def log_file(run_dir: str | Path, rule: str) -> Path:

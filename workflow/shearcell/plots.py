@@ -377,6 +377,61 @@ def mu_of_i(curves: pd.DataFrame, fits: dict[str, Any], title: str, ax: Axes | N
     return ax
 
 
+def _band(ax: Axes, f: Any, fit: dict[str, Any], names: tuple[str, ...], x: np.ndarray, label: str,
+          positive: tuple[str, ...] = ()) -> None:
+    """A fitted law and the band between its parameters' 95 % interval ends (every combination's extremes).
+
+    The parameters in ``positive`` (a scale such as I_0) keep their lower end above a tenth of the value.
+    """
+    best = f(x, *(fit[n] for n in names))
+    ends = [(max(fit[f"{n}_lo"], 0.1 * fit[n]) if n in positive else fit[f"{n}_lo"], fit[f"{n}_hi"]) for n in names]
+    corners = np.array([f(x, *c) for c in np.array(np.meshgrid(*ends)).reshape(len(names), -1).T])
+    ax.fill_between(x, corners.min(axis=0), corners.max(axis=0), color="k", alpha=0.12, lw=0)
+    ax.plot(x, best, "k-", lw=1.2, label=label)
+
+
+def rheology(table: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.ndarray | None = None) -> np.ndarray:
+    """μ and Φ of every bin against I (log), coloured by run; the fitted local laws with their bands.
+
+    Two panels side by side (``axes`` of shape (2,)): μ(I) and Φ(I). Filled
+    markers are the flowing bins the fits use, hollow ones the rest (wall
+    bins, I below the threshold).
+    """
+    from .study.rheology import dilatancy, jop
+
+    axes = _grid(axes, (1, 2), (11, 4.2)).ravel()
+    ok = table[np.isfinite(table["inertial_number"]) & (table["inertial_number"] > 0)]
+    for k, (run, part) in enumerate(ok.groupby("run", sort=False)):
+        for flowing in (1, 0):
+            sel = part[part["flowing"] == flowing]
+            style = dict(color=f"C{k % 10}", ls="none", marker="o", ms=4,
+                         mfc=f"C{k % 10}" if flowing else "none", label=str(run) if flowing else None)
+            axes[0].errorbar(sel["inertial_number"], sel["mu_local"], yerr=sel["mu_local_err"], **style)
+            axes[1].errorbar(sel["inertial_number"], sel["solid_fraction"], yerr=sel["solid_fraction_err"], **style)
+    flow = ok[ok["flowing"] == 1]
+    if len(flow):
+        x = np.logspace(np.log10(flow["inertial_number"].min()), np.log10(flow["inertial_number"].max()), 200)
+        if (mu := fits.get("mu_of_I")):
+            _band(axes[0], jop, mu, ("mu_s", "mu_2", "I_0"), x,
+                  f"μ_s = {mu['mu_s']:.3f}, μ₂ = {mu['mu_2']:.3f}, I₀ = {mu['I_0']:.3g}", positive=("I_0",))
+        if (phi := fits.get("phi_of_I")):
+            _band(axes[1], dilatancy, phi, ("phi_max", "a"), x, f"Φ_max = {phi['phi_max']:.3f}, a = {phi['a']:.3g}")
+    finite = ok["mu_local"].to_numpy(float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size:  # a creeping or wall bin can carry a huge ratio: the scale follows the bulk of the bins
+        axes[0].set_ylim(0, 1.15 * float(np.percentile(finite, 95)))
+    axes[0].set_ylabel(r"$\mu = |\sigma_{r\theta} + \sigma^k_{r\theta}| / P$ [-]")
+    axes[1].set_ylabel(r"solid fraction $\Phi$ [-]")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel(r"inertial number $I = \dot\gamma \bar d \sqrt{\rho_2 / (P h)}$ [-]")
+        ax.grid(alpha=0.3, which="both")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    axes[0].figure.suptitle(title, fontsize=9)
+    return axes
+
+
 #: Highest relative error the Pareto panels show; larger ones are named at the top edge.
 CAP = 0.6
 

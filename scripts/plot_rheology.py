@@ -1,0 +1,16 @@
+"""Snakemake entry point: rheology.csv and rheology.json -> rheology.png (mu(I) and Phi(I))."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from shearcell import plots
+from shearcell.smk import logged
+
+smk = snakemake  # noqa: F821 (provided by Snakemake)
+with logged(smk.log[0], "plot_rheology"):
+    table = pd.read_csv(smk.input.table)
+    fits = json.loads(Path(smk.input.fits).read_text())
+    title = plots.title(smk.wildcards.study, "local rheology", None, smk.params.subtitle)
+    plots.save(plots.rheology(table, fits, title), smk.output[0])

@@ -1,0 +1,159 @@
+"""Local rheology of a study: every flowing bin of every run, and the local laws fitted to them.
+
+From the study's long ``bins.csv`` (the per-bin columns of docs/rheology.md):
+
+* :func:`rheology_table` — one row per bin of every run (``rheology.csv``,
+  columns :data:`shearcell.columns.RHEOLOGY`), flagged ``flowing`` where the
+  bin is not next to a ring, its values are finite and I >= :data:`I_MIN`;
+* :func:`fit_mu_of_i` — μ(I) = μ_s + (μ₂ − μ_s) / (1 + I₀/I) (Jop, Forterre &
+  Pouliquen 2006) over the flowing bins;
+* :func:`fit_phi_of_i` — Φ(I) = Φ_max − a I (da Cruz et al. 2005, GDR MiDi
+  2004) over the same bins;
+* :func:`rheology_fits` — both, for ``rheology.json``.
+
+The fits are weighted least squares (:func:`scipy.optimize.curve_fit` with
+the bins' errors as sigma). Their 95 % intervals are Student's t (dof = bins
+− parameters) times the parameter errors of the covariance, scaled by the
+reduced χ² where it exceeds 1: bins of one run share force chains and their
+errors understate the scatter about the law, and the scaling makes the
+interval cover what the law does not explain.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import scipy.optimize
+
+from .. import columns
+from ..analysis.fields import WALL_BIN_DIAMETERS
+from .curves import CONFIDENCE, mu_of_i_fit, t_quantile
+
+#: The smallest inertial number a bin must have to count as flowing: below it
+#: lies the slow creep far from the ring, where a local law is not expected
+#: (the nonlocal zone, docs/rheology.md).
+I_MIN = 1.0e-3
+#: Fewest flowing bins, and the span of I they must cover, for a fit.
+MIN_POINTS, MIN_DECADES = 5, 1.0
+
+
+def rheology_table(bins: pd.DataFrame) -> pd.DataFrame:
+    """One row per bin of every run of a study's long bins.csv, with the ``flowing`` flag.
+
+    Parameters
+    ----------
+    bins : pandas.DataFrame
+        The study's bins.csv (:data:`shearcell.columns.STUDY_BINS`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`shearcell.columns.RHEOLOGY`, in order.
+    """
+    names = columns.names(columns.RHEOLOGY)
+    out = bins.reindex(columns=[c for c in names if c != "flowing"]).copy()
+    values = out[["inertial_number", "mu_local", "solid_fraction"]].to_numpy(float)
+    ok = np.isfinite(values).all(axis=1) & (out["wall_bin"].to_numpy(float) == 0)
+    out["flowing"] = (ok & (out["inertial_number"].to_numpy(float) >= I_MIN)).astype(int)
+    return out[list(names)].reset_index(drop=True)
+
+
+def _sigma(err: np.ndarray) -> np.ndarray | None:
+    """The bins' errors as curve_fit's sigma, or None (unweighted) where any is missing or zero."""
+    err = np.asarray(err, float)
+    return err if err.size and np.all(np.isfinite(err) & (err > 0)) else None
+
+
+def _interval(popt: np.ndarray, pcov: np.ndarray, chi2_dof: float, dof: int) -> np.ndarray:
+    """Half-widths of the 95 % intervals (the covariance scaled by max(1, χ²/dof), Student's t)."""
+    scale = max(1.0, chi2_dof) if np.isfinite(chi2_dof) else 1.0
+    return t_quantile(0.5 + CONFIDENCE / 2, max(dof, 1)) * np.sqrt(np.diag(pcov) * scale)
+
+
+def _fit(f: Any, x: np.ndarray, y: np.ndarray, err: np.ndarray, p0: list[float], names: tuple[str, ...],
+         bounds: tuple[Any, Any] = (-np.inf, np.inf)) -> dict[str, Any]:
+    sigma = _sigma(err)
+    popt, pcov = scipy.optimize.curve_fit(f, x, y, p0=p0, sigma=sigma, absolute_sigma=sigma is not None,
+                                          bounds=bounds, maxfev=20000)
+    resid = (y - f(x, *popt)) / (sigma if sigma is not None else 1.0)
+    dof = x.size - len(popt)
+    chi2_dof = float(resid @ resid / dof) if dof > 0 and sigma is not None else float("nan")
+    half = _interval(popt, pcov, chi2_dof, dof)
+    out: dict[str, Any] = {}
+    for name, v, h in zip(names, popt, half):
+        out[name], out[f"{name}_lo"], out[f"{name}_hi"] = float(v), float(v - h), float(v + h)
+    out.update(chi2_dof=chi2_dof, points=int(x.size), weighted=sigma is not None)
+    return out
+
+
+def _usable(x: np.ndarray, *ys: np.ndarray) -> np.ndarray:
+    ok = np.isfinite(x) & (x > 0)
+    for y in ys:
+        ok &= np.isfinite(y)
+    return ok
+
+
+def jop(i_num: np.ndarray, mu_s: float, mu_2: float, i_0: float) -> np.ndarray:
+    """μ(I) = μ_s + (μ₂ − μ_s) / (1 + I₀/I)."""
+    return mu_s + (mu_2 - mu_s) / (1.0 + i_0 / i_num)
+
+
+def dilatancy(i_num: np.ndarray, phi_max: float, a: float) -> np.ndarray:
+    """Φ(I) = Φ_max − a I."""
+    return phi_max - a * i_num
+
+
+def fit_mu_of_i(i_num: np.ndarray, mu: np.ndarray, mu_err: np.ndarray) -> dict[str, Any] | None:
+    """Fit the Jop law; None with fewer than :data:`MIN_POINTS` bins or less than a decade of I.
+
+    The start is the best grid point of :func:`shearcell.study.curves.mu_of_i_fit`.
+
+    Returns
+    -------
+    dict or None
+        ``mu_s, mu_2, I_0`` and each's ``_lo``/``_hi`` (95 %), ``chi2_dof``,
+        ``points``, ``weighted``.
+    """
+    i_num, mu, mu_err = (np.asarray(a, float) for a in (i_num, mu, mu_err))
+    ok = _usable(i_num, mu)
+    i_num, mu, mu_err = i_num[ok], mu[ok], mu_err[ok]
+    if i_num.size < MIN_POINTS or math.log10(i_num.max() / i_num.min()) < MIN_DECADES:
+        return None
+    start = mu_of_i_fit(i_num, mu)
+    p0 = [start["mu_s"], start["mu_2"], start["I_0"]] if start else [float(mu.min()), float(mu.max()), 0.1]
+    try:
+        return _fit(jop, i_num, mu, mu_err, p0, ("mu_s", "mu_2", "I_0"),
+                    bounds=([-np.inf, -np.inf, 1e-12], [np.inf, np.inf, np.inf]))
+    except (RuntimeError, ValueError):
+        return None
+
+
+def fit_phi_of_i(i_num: np.ndarray, phi: np.ndarray, phi_err: np.ndarray) -> dict[str, Any] | None:
+    """Fit the linear dilatancy law; None under the same conditions as :func:`fit_mu_of_i`.
+
+    Returns
+    -------
+    dict or None
+        ``phi_max, a`` and each's ``_lo``/``_hi`` (95 %), ``chi2_dof``, ``points``, ``weighted``.
+    """
+    i_num, phi, phi_err = (np.asarray(a, float) for a in (i_num, phi, phi_err))
+    ok = _usable(i_num, phi)
+    i_num, phi, phi_err = i_num[ok], phi[ok], phi_err[ok]
+    if i_num.size < MIN_POINTS or math.log10(i_num.max() / i_num.min()) < MIN_DECADES:
+        return None
+    slope, intercept = np.polyfit(i_num, phi, 1)
+    return _fit(dilatancy, i_num, phi, phi_err, [float(intercept), float(-slope)], ("phi_max", "a"))
+
+
+def rheology_fits(table: pd.DataFrame) -> dict[str, Any]:
+    """``rheology.json``: the flowing-bin rule and the μ(I) and Φ(I) fits over the flowing bins."""
+    flow = table[table["flowing"] == 1]
+    i_num = flow["inertial_number"].to_numpy(float)
+    return {"I_min": I_MIN, "wall_bin_diameters": WALL_BIN_DIAMETERS, "flowing_bins": int(len(flow)),
+            "runs": sorted(map(str, flow["run"].unique())),
+            "mu_of_I": fit_mu_of_i(i_num, flow["mu_local"].to_numpy(float), flow["mu_local_err"].to_numpy(float)),
+            "phi_of_I": fit_phi_of_i(i_num, flow["solid_fraction"].to_numpy(float),
+                                     flow["solid_fraction_err"].to_numpy(float))}
