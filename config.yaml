@@ -21,13 +21,20 @@ scene:
   agitation: 0.1          # [m/s]
   seed: 1
   n_res: 12
-  time: 10                # [s]
-  transient: 2            # [s]
+  # accuracy on demand: each run goes in 1 s segments and stops once it is
+  # steady and its targets are met (docs/running.md); time is then the budget
+  time: 40                # [s], the most a run may simulate
+  target_sigma_T: 0.10    # relative standard error of the area-mean sigma_T
+  target_torque: 0.05     # ... of the inner ring's mean torque
+  min_time: 4             # [s], never stop before
+  segment_time: 1         # [s] between two decisions
+  transient: 2            # [s] (used with transient_method: fixed only)
   sample_interval: 0.05   # [s]
   n_bins: 13
 
 studies:
   solid_fraction:
     description: Influence of the global solid fraction (thesis 4.2.1, figs 4.4-4.5).
+    rheology: true          # also the local mu(I) and Phi(I) over every bin (docs/rheology.md)
     vary:
       solid_fraction: [0.73, 0.77, 0.81]

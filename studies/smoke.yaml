@@ -14,5 +14,6 @@ scene:
 studies:
   smoke:
     description: Two solid fractions on a small cell.
+    rheology: true
     vary:
       solid_fraction: [0.70, 0.75]

@@ -35,8 +35,8 @@ CASES = [
     (("scene", "colour"), "red", "scene.colour"),             # unknown key
     (("scene", "time"), True, "scene.time"),
     (("scene", "transient_method"), "eyeball", "scene.transient_method"),
-    (("studies", "sf", "scene"), {"transient": 20, "transient_method": "fixed"}, "transient"),
-    (("scene", "sample_interval"), 9.0, "sample_interval"),
+    (("studies", "sf", "scene"), {"transient": 50, "transient_method": "fixed"}, "transient"),
+    (("scene", "sample_interval"), 30.0, "sample_interval"),  # > half of time (40 s)
     (("scene", "time"), 1.0e5, "scene.time"),                   # > 2^31 steps
     (("scene", "seed"), "1\nshell rm -rf /", "scene.seed"),
     (("engine",), "gromacs", "engine"),
@@ -63,7 +63,7 @@ CASES = [
     (("studies", "sf", "scene"), {"packing": "random", "solid_fraction": 0.84}, "scene.solid_fraction"),
     (("scene", "snapshot_stride"), 0, "scene.snapshot_stride"),
     (("studies", "sf", "scene"), {"transient_method": "fixed", "average_until": 1.5}, "scene.average_until"),
-    (("studies", "sf", "scene"), {"snapshot_stride": 150}, "snapshot_stride"),
+    (("studies", "sf", "scene"), {"snapshot_stride": 500}, "snapshot_stride"),
     (("studies", "sf", "tradeoff_reference"), "a b", "studies.sf.tradeoff_reference"),
     (("studies", "sf", "replicas"), 0, "studies.sf.replicas"),
     (("studies", "sf", "replicas"), 2.5, "studies.sf.replicas"),
