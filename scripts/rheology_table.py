@@ -9,8 +9,9 @@ from shearcell.study import rheology
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "rheology_table") as log:
     table = rheology.rheology_table(pd.read_csv(smk.input[0]))
-    fits = rheology.rheology_fits(table)
+    fits = rheology.rheology_fits(table, smk.params.diameter)
+    table = rheology.with_predictions(table, fits)
     atomic.write_csv(smk.output.table, table)
     atomic.write_json(smk.output.fits, fits)
-    log.info("%d bins, %d flowing; mu(I) %s; Phi(I) %s", len(table), fits["flowing_bins"],
-             "fitted" if fits["mu_of_I"] else "not fitted", "fitted" if fits["phi_of_I"] else "not fitted")
+    log.info("%d bins, %d flowing; mu(I) %s; Phi(I) %s; nonlocal A %s", len(table), fits["flowing_bins"],
+             *("fitted" if fits[k] else "not fitted" for k in ("mu_of_I", "phi_of_I", "nonlocal")))

@@ -122,7 +122,7 @@ def test_too_few_bins_or_too_narrow_a_range_give_no_fit():
 
 
 def test_the_table_flags_the_flowing_bins():
-    bins = pd.DataFrame({"study": "s", "run": ["a"] * 4, "bin": range(4), "x_over_d": [0.5, 1.5, 2.5, 3.5],
+    bins = pd.DataFrame({"study": "s", "run": ["a"] * 4, "bin": range(4), "r_mid": 0.1, "x_over_d": [0.5, 1.5, 2.5, 3.5],
                          "inertial_number": [0.5, 0.1, 1e-4, np.nan], "mu_local": 0.4, "solid_fraction": 0.8,
                          "wall_bin": [1, 0, 0, 0], "extra": 1.0})
     for c in ("inertial_number_err", "mu_local_err", "solid_fraction_err", "pressure", "pressure_err",
@@ -142,7 +142,10 @@ def test_the_rheology_figure_draws_bins_fits_and_bands(tmp_path):
                           "mu_local": mu, "mu_local_err": mu_err, "solid_fraction": phi,
                           "solid_fraction_err": phi_err, "pressure": 1.0, "pressure_err": 0.0, "shear_rate": 1.0,
                           "shear_rate_err": 0.0, "wall_bin": 0, "flowing": (i_num >= rheo.I_MIN).astype(int)})
-    fits = rheo.rheology_fits(table)
+    table["r_mid"] = 0.1 + 0.01 * table["bin"]
+    table["shear_rate_local_law"] = table["shear_rate_nonlocal"] = np.nan
+    fits = rheo.rheology_fits(table, 0.01)
+    table = rheo.with_predictions(table, fits)
     assert fits["mu_of_I"] and fits["phi_of_I"] and fits["flowing_bins"] == 40 and fits["runs"] == ["a", "b"]
     axes = plots.rheology(table, fits, "s: local rheology")
     assert "inertial number" in axes[0].get_xlabel() and axes[0].get_xscale() == "log"
@@ -151,3 +154,55 @@ def test_the_rheology_figure_draws_bins_fits_and_bands(tmp_path):
     assert "a" in labels and "b" in labels and any("μ_s" in t for t in labels)
     plots.save(axes, tmp_path / "rheology.png")
     assert (tmp_path / "rheology.png").stat().st_size > 10_000
+
+
+# ---------------------------------------------------------------- the nonlocal fluidity model
+from shearcell.study import fluidity  # noqa: E402
+
+R_IN, GAP, D = 0.1, 0.15, 0.01
+R_BINS = R_IN + (np.arange(13) + 0.5) * GAP / 13
+
+
+LAW = {"mu_s": 0.25, "mu_2": 0.65, "I_0": 0.3, "I_cap": 1.0}
+
+
+def _annulus(amplitude, mu_wall=0.45, scale=50.0):
+    """A steady annulus at constant pressure: μ = μ_w (R/r)² from the torque balance."""
+    mu = mu_wall * (R_IN / R_BINS) ** 2
+    rate_scale = np.full(R_BINS.size, scale)
+    return mu, rate_scale, fluidity.predict(R_BINS, mu, rate_scale, LAW, amplitude, D, (R_IN, R_IN + GAP))
+
+
+def test_a_vanishing_amplitude_is_the_local_law_and_a_larger_one_spreads_the_flow():
+    mu, scale, rate = _annulus(1e-3)
+    local = fluidity.local_rate(mu, scale, LAW)
+    # the local law inverted: mu = jop(I_loc)
+    np.testing.assert_allclose(rheo.jop(local[mu > 0.26] / scale[mu > 0.26], 0.25, 0.65, 0.3), mu[mu > 0.26])
+    flowing = mu > 0.26
+    np.testing.assert_allclose(rate[flowing], local[flowing], rtol=0.02)
+    assert np.all(rate[mu < 0.24] < 1e-3 * rate[0])
+    _, _, wide = _annulus(1.0)
+    assert np.all(wide[~flowing] > 0) and wide[-1] > 1e-3 * wide[0]  # flow where the local law has none
+
+
+def test_the_solver_keeps_the_fluidity_of_a_uniform_local_fluidity():
+    # g_loc constant, any xi: g = g_loc solves the ODE with zero flux exactly
+    r = np.linspace(R_IN, R_IN + GAP, fluidity.GRID)
+    mu = np.full(r.size, 0.4)
+    g = fluidity.solve(r, mu, np.full(r.size, 3.0), 0.7, D, 0.25)
+    np.testing.assert_allclose(g, 3.0, rtol=1e-9)
+
+
+def test_the_amplitude_is_recovered_within_its_interval():
+    rng = np.random.default_rng(7)
+    runs = []
+    for mu_wall in (0.35, 0.45, 0.6):
+        mu, scale, rate = _annulus(0.6, mu_wall=mu_wall)
+        noisy = rate * np.exp(0.05 * rng.standard_normal(rate.size))
+        runs.append({"r": R_BINS, "mu": mu, "rate_scale": scale, "shear_rate": noisy,
+                     "use": np.ones(R_BINS.size, bool), "walls": (R_IN, R_IN + GAP)})
+    got = fluidity.fit_amplitude(runs, LAW, D)
+    assert got["A_lo"] <= 0.6 <= got["A_hi"] and got["A_hi"] / got["A_lo"] < 1.5
+    assert got["A"] == pytest.approx(0.6, rel=0.1)
+    assert got["rms_log"] == pytest.approx(0.05, rel=0.4)
+    assert got["rms_log_local"] > 3 * got["rms_log"]  # the local law misses the creeping tail

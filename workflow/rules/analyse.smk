@@ -57,6 +57,8 @@ rule rheology_table:
     output:
         table=study_file(layout.RHEOLOGY_CSV),
         fits=study_file(layout.RHEOLOGY_JSON),
+    params:
+        diameter=study_mean_diameter,
     log:
         study_log("rheology_table"),
     script:

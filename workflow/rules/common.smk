@@ -176,6 +176,11 @@ def study_diameter(wildcards):
     return study_scenes(wildcards)[0].diameter
 
 
+def study_mean_diameter(wildcards):
+    """Number-mean particle diameter of a study [m] (its first run's; the nonlocal length scales by it)."""
+    return study_scenes(wildcards)[0].mean_diameter
+
+
 def study_density(wildcards):
     """Particle density of a study [kg/m^3] (its first run's)."""
     return study_scenes(wildcards)[0].density

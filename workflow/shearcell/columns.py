@@ -292,6 +292,7 @@ RHEOLOGY: tuple[Column, ...] = (
     Column("study", "-", "study name"),
     Column("run", "-", "run name"),
     Column("bin", "-", "bin index from the inner ring"),
+    Column("r_mid", "m", "radius of the bin middle"),
     Column("x_over_d", "-", "distance of the bin middle from the inner ring, in diameters"),
     Column("inertial_number", "-", "I of the bin (bins.csv)"),
     _err("inertial_number", "-"),
@@ -306,6 +307,10 @@ RHEOLOGY: tuple[Column, ...] = (
     Column("wall_bin", "-", "1 next to a ring (within 2 mean diameters)"),
     Column("flowing", "-", "1 where the bin enters the fits: not a wall bin, finite values, I ≥ 10⁻³ "
                            "(`shearcell.study.rheology.I_MIN`)"),
+    Column("shear_rate_local_law", "1/s", "γ̇ the fitted local law μ(I) gives at the bin's μ and P "
+                                          "(0 where μ ≤ μ_s; empty without a nonlocal fit)"),
+    Column("shear_rate_nonlocal", "1/s", "γ̇ of the nonlocal fluidity model with the fitted A at the bin "
+                                         "(empty without a fit)"),
 )
 
 #: Columns of the study's status.csv, written after every invocation, also a failed one.

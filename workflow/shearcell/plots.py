@@ -393,13 +393,15 @@ def _band(ax: Axes, f: Any, fit: dict[str, Any], names: tuple[str, ...], x: np.n
 def rheology(table: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.ndarray | None = None) -> np.ndarray:
     """μ and Φ of every bin against I (log), coloured by run; the fitted local laws with their bands.
 
-    Two panels side by side (``axes`` of shape (2,)): μ(I) and Φ(I). Filled
-    markers are the flowing bins the fits use, hollow ones the rest (wall
-    bins, I below the threshold).
+    Three panels side by side (``axes`` of shape (3,)): μ(I), Φ(I), and the
+    shear rate against x/d per run with the local law's and the nonlocal
+    model's (rheology.csv's prediction columns). Filled markers are the
+    flowing bins the μ(I) and Φ(I) fits use, hollow ones the rest (wall bins,
+    I below the threshold).
     """
     from .study.rheology import dilatancy, jop
 
-    axes = _grid(axes, (1, 2), (11, 4.2)).ravel()
+    axes = _grid(axes, (1, 3), (16, 4.2)).ravel()
     ok = table[np.isfinite(table["inertial_number"]) & (table["inertial_number"] > 0)]
     for k, (run, part) in enumerate(ok.groupby("run", sort=False)):
         for flowing in (1, 0):
@@ -422,7 +424,25 @@ def rheology(table: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.nda
         axes[0].set_ylim(0, 1.15 * float(np.percentile(finite, 95)))
     axes[0].set_ylabel(r"$\mu = |\sigma_{r\theta} + \sigma^k_{r\theta}| / P$ [-]")
     axes[1].set_ylabel(r"solid fraction $\Phi$ [-]")
-    for ax in axes:
+    nl = fits.get("nonlocal")
+    for k, (run, part) in enumerate(table.groupby("run", sort=False)):
+        part = part.sort_values("bin")
+        good = part["shear_rate"] > 0
+        axes[2].errorbar(part.loc[good, "x_over_d"], part.loc[good, "shear_rate"], yerr=part.loc[good, "shear_rate_err"],
+                         color=f"C{k % 10}", ls="none", marker="o", ms=4, label=str(run))
+        if nl:
+            axes[2].plot(part["x_over_d"], part["shear_rate_nonlocal"], "-", color=f"C{k % 10}", lw=1)
+            axes[2].plot(part["x_over_d"], part["shear_rate_local_law"].where(part["shear_rate_local_law"] > 0),
+                         ":", color=f"C{k % 10}", lw=1)
+    if nl:
+        axes[2].plot([], [], "k-", lw=1, label=f"nonlocal, A = {nl['A']:.2g} [{nl['A_lo']:.2g}, {nl['A_hi']:.2g}]")
+        axes[2].plot([], [], "k:", lw=1, label="local law")
+    axes[2].set_yscale("log")
+    axes[2].set_xlabel(X_OVER_D)
+    axes[2].set_ylabel(r"shear rate $\dot\gamma = |\partial_r u_\theta - u_\theta / r|$ [1/s]")
+    axes[2].grid(alpha=0.3, which="both")
+    axes[2].legend(fontsize=7)
+    for ax in axes[:2]:
         ax.set_xscale("log")
         ax.set_xlabel(r"inertial number $I = \dot\gamma \bar d \sqrt{\rho_2 / (P h)}$ [-]")
         ax.grid(alpha=0.3, which="both")

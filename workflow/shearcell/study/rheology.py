@@ -9,7 +9,10 @@ From the study's long ``bins.csv`` (the per-bin columns of docs/rheology.md):
   Pouliquen 2006) over the flowing bins;
 * :func:`fit_phi_of_i` — Φ(I) = Φ_max − a I (da Cruz et al. 2005, GDR MiDi
   2004) over the same bins;
-* :func:`rheology_fits` — both, for ``rheology.json``.
+* :func:`nonlocal_fit` — the amplitude A of the nonlocal fluidity model
+  (:mod:`.fluidity`) fitted to every non-wall bin's shear rate, with the
+  μ(I) fit as the local law;
+* :func:`rheology_fits` — all three, for ``rheology.json``.
 
 The fits are weighted least squares (:func:`scipy.optimize.curve_fit` with
 the bins' errors as sigma). Their 95 % intervals are Student's t (dof = bins
@@ -30,6 +33,7 @@ import scipy.optimize
 
 from .. import columns
 from ..analysis.fields import WALL_BIN_DIAMETERS
+from . import fluidity
 from .curves import CONFIDENCE, mu_of_i_fit, t_quantile
 
 #: The smallest inertial number a bin must have to count as flowing: below it
@@ -54,7 +58,7 @@ def rheology_table(bins: pd.DataFrame) -> pd.DataFrame:
         Columns :data:`shearcell.columns.RHEOLOGY`, in order.
     """
     names = columns.names(columns.RHEOLOGY)
-    out = bins.reindex(columns=[c for c in names if c != "flowing"]).copy()
+    out = bins.reindex(columns=[c for c in names if c != "flowing"]).copy()  # the predictions: NaN until fitted
     values = out[["inertial_number", "mu_local", "solid_fraction"]].to_numpy(float)
     ok = np.isfinite(values).all(axis=1) & (out["wall_bin"].to_numpy(float) == 0)
     out["flowing"] = (ok & (out["inertial_number"].to_numpy(float) >= I_MIN)).astype(int)
@@ -148,12 +152,74 @@ def fit_phi_of_i(i_num: np.ndarray, phi: np.ndarray, phi_err: np.ndarray) -> dic
     return _fit(dilatancy, i_num, phi, phi_err, [float(intercept), float(-slope)], ("phi_max", "a"))
 
 
-def rheology_fits(table: pd.DataFrame) -> dict[str, Any]:
-    """``rheology.json``: the flowing-bin rule and the μ(I) and Φ(I) fits over the flowing bins."""
+def nonlocal_runs(table: pd.DataFrame) -> list[dict[str, Any]]:
+    """Per run, what :func:`shearcell.study.fluidity.fit_amplitude` needs, from rheology.csv's rows.
+
+    The rate scale √(P h/ρ₂)/d̄ of each bin is γ̇/I (both from the same
+    definitions, docs/rheology.md), taken where both are positive and
+    interpolated over the rest; the walls lie half a bin beyond the first and
+    last bin middles (equal bins). The fit uses the bins that are not next to
+    a ring and whose rate is resolved (more than twice its error: the mean of
+    a noisy |∂u/∂r − u/r| has a floor of its own), creeping ones included: the
+    slow tail is what the nonlocal term is for.
+    """
+    out = []
+    for run, part in table.groupby("run", sort=False):
+        part = part.sort_values("bin")
+        r = part["r_mid"].to_numpy(float)
+        rate, i_num, mu = (part[c].to_numpy(float) for c in ("shear_rate", "inertial_number", "mu_local"))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = rate / i_num
+        good = np.isfinite(scale) & (scale > 0) & np.isfinite(mu)
+        if good.sum() < 2 or r.size < 2:
+            continue
+        scale = np.interp(r, r[good], scale[good])
+        mu = np.interp(r, r[good], mu[good])
+        half = 0.5 * (r[1] - r[0])
+        resolved = rate > 2 * part["shear_rate_err"].to_numpy(float)
+        use = (part["wall_bin"].to_numpy(float) == 0) & np.isfinite(rate) & resolved & good
+        out.append({"run": str(run), "r": r, "mu": mu, "rate_scale": scale, "shear_rate": rate, "use": use,
+                    "walls": (float(r[0] - half), float(r[-1] + half))})
+    return out
+
+
+def nonlocal_fit(table: pd.DataFrame, mu_fit: dict[str, Any] | None, diameter: float) -> dict[str, Any] | None:
+    """The nonlocal amplitude A fitted to the runs' shear rates; None without a μ(I) fit (the local law)."""
+    if not mu_fit or not (mu_fit["I_0"] > 0 and mu_fit["mu_2"] > mu_fit["mu_s"]):
+        return None
+    flow = table[table["flowing"] == 1]
+    law = {"mu_s": mu_fit["mu_s"], "mu_2": mu_fit["mu_2"], "I_0": mu_fit["I_0"],
+           "I_cap": float(flow["inertial_number"].max())}
+    got = fluidity.fit_amplitude(nonlocal_runs(table), law, diameter)
+    return None if got is None else {"law": law, **got}
+
+
+def with_predictions(table: pd.DataFrame, fits: dict[str, Any]) -> pd.DataFrame:
+    """rheology.csv with the fitted laws' shear rates at every bin (``shear_rate_local_law``, ``shear_rate_nonlocal``)."""
+    out = table.copy()
+    nl = fits.get("nonlocal")
+    if not nl:
+        return out
+    for run in nonlocal_runs(table):
+        rows = out.index[out["run"].astype(str) == run["run"]]
+        order = out.loc[rows].sort_values("bin").index
+        out.loc[order, "shear_rate_local_law"] = fluidity.local_rate(run["mu"], run["rate_scale"], nl["law"])
+        out.loc[order, "shear_rate_nonlocal"] = fluidity.predict(run["r"], run["mu"], run["rate_scale"], nl["law"],
+                                                                 nl["A"], fits["mean_diameter"], run["walls"])
+    return out
+
+
+def rheology_fits(table: pd.DataFrame, diameter: float) -> dict[str, Any]:
+    """``rheology.json``: the flowing-bin rule, the μ(I) and Φ(I) fits over the flowing bins, the nonlocal A.
+
+    ``diameter`` is the study's mean particle diameter d̄ [m] (the nonlocal length ξ = A d̄ / √|μ − μ_s|).
+    """
     flow = table[table["flowing"] == 1]
     i_num = flow["inertial_number"].to_numpy(float)
+    mu_fit = fit_mu_of_i(i_num, flow["mu_local"].to_numpy(float), flow["mu_local_err"].to_numpy(float))
     return {"I_min": I_MIN, "wall_bin_diameters": WALL_BIN_DIAMETERS, "flowing_bins": int(len(flow)),
-            "runs": sorted(map(str, flow["run"].unique())),
-            "mu_of_I": fit_mu_of_i(i_num, flow["mu_local"].to_numpy(float), flow["mu_local_err"].to_numpy(float)),
+            "runs": sorted(map(str, flow["run"].unique())), "mean_diameter": float(diameter),
+            "mu_of_I": mu_fit,
             "phi_of_I": fit_phi_of_i(i_num, flow["solid_fraction"].to_numpy(float),
-                                     flow["solid_fraction_err"].to_numpy(float))}
+                                     flow["solid_fraction_err"].to_numpy(float)),
+            "nonlocal": nonlocal_fit(table, mu_fit, diameter)}
