@@ -107,7 +107,9 @@ def test_a_fixed_time_run_keeps_its_parameters_and_hash():
 def test_the_budget_is_a_whole_number_of_segments_and_the_deck_runs_them():
     s = make_scene(**{**TINY, "time": 0.5, "sample_interval": 0.005, "target_sigma_T": 0.1, "segment_time": 0.05})
     assert s.adaptive and s.segment_every % s.sample_every == 0
-    assert s.n_steps % s.segment_every == 0 and s.n_steps // s.segment_every == 10
+    # segments of whole snapshot intervals (0.0506 s here): as many as fit in the budget
+    assert s.n_steps % s.segment_every == 0 and s.n_steps // s.segment_every == 9
+    assert s.n_steps * s.timestep <= s.time
     assert s.min_steps == s.n_steps  # min_time 2 s is beyond this budget: at most the budget
     deck = render_deck(s)
     assert "variable n_until   index ${n_steps}" in deck and "run             ${n_until} upto" in deck
@@ -121,6 +123,8 @@ def test_the_budget_is_a_whole_number_of_segments_and_the_deck_runs_them():
     ({"target_sigma_T": 0.0}, "target_sigma_T"),
     ({"target_torque": 0.9}, "target_torque"),
     ({"segment_time": -1}, "segment_time"),
+    ({"target_sigma_T": 0.05, "segment_time": 0.1}, "scene.segment_time"),   # 2 snapshot intervals
+    ({"target_sigma_T": 0.05, "segment_time": 20, "time": 10}, "scene.segment_time"),
 ])
 def test_bad_accuracy_keys_are_refused_in_one_line(over, key):
     cfg = {"studies": {"s": {"scene": over, "vary": {"solid_fraction": [0.8]}}}}
@@ -200,9 +204,11 @@ def test_the_analysis_leaves_out_the_segment_ends_and_reports_the_last_decisions
     assert len(steps) == n_frames - scene.n_steps // scene.segment_every
     acc = a.summary.accuracy
     last = json.loads((whole / "run.json").read_text())["accuracy"]["segments"][-1]
-    assert acc["stopped_because"] == "max_time" and acc["n_segments"] == 10
+    assert acc["stopped_because"] == "max_time" and acc["n_segments"] == scene.n_steps // scene.segment_every
     for name in ("sigma_T", "torque_inner"):
-        assert acc["achieved"][name] == pytest.approx(last["targets"][name]["rel_error"], rel=1e-9)
+        assert acc["achieved"][name] == last["targets"][name]["rel_error"]
+        # the final analysis, on its own, finds the numbers the controller decided with
+        assert acc["achieved_analysis"][name] == pytest.approx(last["targets"][name]["rel_error"], rel=1e-9)
     assert a.summary.steady_state_start == pytest.approx(last["start"])
     assert acc["simulated_time"] == pytest.approx(scene.n_steps * scene.timestep)
 
@@ -225,7 +231,7 @@ def test_an_adaptive_study_through_the_workflow(tmp_path):
     cfg = tmp_path / "adaptive.yaml"
     cfg.write_text(yaml.safe_dump({
         "engine": "lammps", "results": "results",
-        "scene": {**{k: v for k, v in TINY.items() if k != "transient_method"}, "time": 0.1,
+        "scene": {**{k: v for k, v in TINY.items() if k != "transient_method"}, "time": 0.11,
                   "sample_interval": 0.002, "segment_time": 0.025, "target_sigma_T": 0.05, "min_time": 0.05},
         "studies": {"adaptive": {"vary": {"solid_fraction": [0.75]}}}}))
     out = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path),
@@ -236,7 +242,7 @@ def test_an_adaptive_study_through_the_workflow(tmp_path):
     assert row["stopped_because"] == "max_time" and row["n_segments"] == 4
     summary = json.loads((study / "alpha0.75" / "summary.json").read_text())["accuracy"]
     assert row["simulated_time"] == pytest.approx(summary["simulated_time"])
-    assert row["simulated_time"] == pytest.approx(0.1, rel=0.05)  # segments of whole snapshot intervals
+    assert 0.1 <= row["simulated_time"] <= 0.11  # 4 segments of whole snapshot intervals within the budget
     achieved = summary["achieved"]["sigma_T"]
     assert (pd.isna(row["sigma_T_rel_err"]) if achieved is None else row["sigma_T_rel_err"] == pytest.approx(achieved))
     log = (study / "alpha0.75" / "logs" / "simulate.log").read_text()

@@ -105,12 +105,21 @@ properties:
           0.81; the only placement for a bimodal size distribution).
       size_distribution:
         type: string
-        enum: [monodisperse, bimodal]
+        enum: [monodisperse, bimodal, uniform, lognormal]
         default: monodisperse
         description: >
-          Particle sizes (thesis 4.2.3) - all of diameter d, or a bimodal mix of large (diameter d)
-          and small (size_ratio d) particles in the number fraction small_fraction; bimodal needs
-          packing random.
+          Particle sizes (thesis 4.2.3) - all of diameter d; a bimodal mix of large (diameter d)
+          and small (size_ratio d) particles in the number fraction small_fraction; uniform
+          diameters between d (1 - size_spread) and d (1 + size_spread) (d the mean); or lognormal,
+          ln D normal about ln d (d the median) with standard deviation size_spread, cut at two
+          standard deviations. All but monodisperse need packing random; the time step follows the
+          smallest diameter.
+      size_spread:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.6
+        default: 0.2
+        description: Width of a continuous size distribution - the relative half-width (uniform) or the standard deviation of ln D (lognormal) [-].
       size_ratio:
         minimum: 0.1
         type: number
@@ -214,7 +223,9 @@ properties:
         default: 1
         description: >
           With a target, the simulated time between two decisions [s], rounded to whole snapshot
-          intervals; each segment ends with a restart file, which a killed run resumes from.
+          intervals (at least 5, and at most time: the budget is whole segments, never more than
+          time); each segment ends with a restart file, which a killed run resumes from, and the
+          snapshot at a segment end is not analysed.
       transient:
         maximum: 1.0e+5
         type: number

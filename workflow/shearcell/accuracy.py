@@ -279,10 +279,14 @@ class Controller:
 
     def _read_before(self, end: int) -> None:
         """Take the complete snapshots of the parts after the last one read and before ``end``."""
+        if not self._offsets_valid():
+            # the parts were cut below what was read (a restart file that could not be read, so an older
+            # one resumed): read them again from the start; the decisions made stay (same data before them)
+            self._reset_reading()
         cuts = {}
         for name in layout.DUMPS:
             path = self.run_dir / (name + resume.PART)
-            cuts[name] = [(s, o) for s, o in resume.dump_frames(path, self._offsets[name]) if s < end]
+            cuts[name] = resume.dump_frames(path, self._offsets[name], before=end)
         # the frames both dumps hold complete (a resumed run's parts may end in a cut frame)
         steps = [s for s, _ in cuts[layout.ATOMS_DUMP]]
         if cuts[layout.CONTACTS_DUMP] or (self.run_dir / (layout.CONTACTS_DUMP + resume.PART)).exists():
@@ -314,6 +318,26 @@ class Controller:
         for name in layout.DUMPS:
             if cuts[name]:
                 self._offsets[name] = cuts[name][-1][1]
+
+    def _offsets_valid(self) -> bool:
+        """Each dump still holds what was read: a frame (or the end of the file) at the read position."""
+        for name, offset in self._offsets.items():
+            if offset == 0:
+                continue
+            path = self.run_dir / (name + resume.PART)
+            if not path.exists() or path.stat().st_size < offset:
+                return False
+            with open(path, "rb") as fh:
+                fh.seek(offset)
+                head = fh.read(len(b"ITEM: TIMESTEP\n"))
+            if head and head != b"ITEM: TIMESTEP\n":
+                return False
+        return True
+
+    def _reset_reading(self) -> None:
+        self._series, self._watch = DomainSeries(self.scene), StabilityWatch(self.scene)
+        self._m, self._steps = [], []
+        self._offsets = {name: 0 for name in layout.DUMPS}
 
     def _ring_torques(self, time: np.ndarray) -> np.ndarray:
         """The inner ring's torque per snapshot interval (ring_torque.dat's parts), as the analysis maps it."""
@@ -352,7 +376,11 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
         ends = np.asarray([int(np.searchsorted(steps, e)) for e in range(scene.segment_every, n_steps,
                                                                          scene.segment_every)])
         ev = evaluate(time, series, ends, targets)
-        achieved = {k: v["rel_error"] for k, v in ev["targets"].items()}
+        again = {k: v["rel_error"] for k, v in ev["targets"].items()}
+        # what the stopping rule judged (the decisions use the default analysis keys); the same
+        # rule on this analysis's series beside it, equal where the analysis keys are the defaults
+        last = (record.get("segments") or [{}])[-1].get("targets") or {}
+        achieved = {k: last[k]["rel_error"] for k in targets if k in last} or again
         because = UNSTABLE if meta.get("status") == "unstable" else record.get("stopped_because")
         n_segments = len(record.get("segments", []))
     else:
@@ -364,7 +392,8 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
             achieved[k] = None if e is None else _num(float(e.error / abs(e.mean)))
         because = UNSTABLE if meta.get("status") == "unstable" else FIXED_TIME
         n_segments = 1
-    return {"targets": targets, "achieved": achieved, "stopped_because": because,
+        again = achieved
+    return {"targets": targets, "achieved": achieved, "achieved_analysis": again, "stopped_because": because,
             "simulated_time": float(n_steps * scene.timestep), "n_segments": n_segments,
             "segment_time": float(scene.segment_every * scene.timestep) if scene.adaptive else None}
 
@@ -372,7 +401,7 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
 def unstable_block(scene: Scene, meta: Mapping[str, Any]) -> dict[str, Any]:
     """summary.json ``accuracy`` of a run that went bad: nothing achieved, ``stopped_because: unstable``."""
     n_steps = meta.get("n_steps", scene.n_steps)
-    return {"targets": scene.targets, "achieved": {}, "stopped_because": UNSTABLE,
+    return {"targets": scene.targets, "achieved": {}, "achieved_analysis": {}, "stopped_because": UNSTABLE,
             "simulated_time": float(n_steps * scene.timestep),
             "n_segments": len((meta.get("accuracy") or {}).get("segments", [])) if scene.adaptive else 1,
             "segment_time": float(scene.segment_every * scene.timestep) if scene.adaptive else None}

@@ -252,7 +252,7 @@ STUDY_SUMMARY: tuple[Column, ...] = (
     Column("omega", "rad/s", "inner ring angular velocity Ω"),
     Column("friction", "-", "particle–particle friction μ"),
     Column("packing", "-", "initial placement"),
-    Column("size_distribution", "-", "`monodisperse` or `bimodal`"),
+    Column("size_distribution", "-", "`monodisperse`, `bimodal`, `uniform` or `lognormal`"),
     Column("mode", "-", "`planar` or `monolayer`"),
     Column("confine", "-", "monolayer confining force on or off"),
     Column("n_particles", "-", "particles in the cell"),
@@ -380,9 +380,12 @@ STEADY: tuple[Column, ...] = (
 ACCURACY: tuple[Column, ...] = (
     Column("targets", "-", "the targets set, observable -> relative standard error (`sigma_T`: scene key "
                            "`target_sigma_T`, `torque_inner`: `target_torque`); empty for a fixed time"),
-    Column("achieved", "-", "relative standard error of each target's observable over the window the stopping "
-                            "rule judged (a fixed-time run: of σ_T and the inner-ring torque over the averaging "
+    Column("achieved", "-", "relative standard error of each target's observable as the last decision judged it "
+                            "(run.json; a fixed-time run: of σ_T and the inner-ring torque over the averaging "
                             "window), by τ_int (`shearcell.steady.tau_errors`)"),
+    Column("achieved_analysis", "-", "the same rule on this analysis's own series and window: equal to `achieved` "
+                                     "where the analysis keys are the schema's defaults (the decisions use "
+                                     "those), else what the study's analysis gives"),
     Column("stopped_because", "-", "`targets met` (steady by the drift test, every target met under the "
                                    "stopping rule's guards), `max_time` (the budget `time` was reached first), "
                                    "`fixed time` (no target) or `unstable`"),

@@ -37,6 +37,8 @@ RUN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")  # used with fullmatch
 MIN_GAP_DIAMETERS = 3.0
 #: Steps one engine run can take (a 32-bit step count in the run command).
 MAX_STEPS = 2**31 - 1
+#: Fewest snapshot intervals per segment of an adaptive run (its segment ends are not analysed).
+MIN_SEGMENT_SNAPSHOTS = 5
 
 
 #: Largest magnitude of a config number: every scene key has a far smaller bound in the schema,
@@ -356,6 +358,16 @@ def _physics_checks(scene: Scene, where: str) -> None:
             f"{where}scene.sample_interval = {scene.sample_interval:g} s (x snapshot_stride "
             f"{scene.snapshot_stride}) leaves fewer than 2 snapshots to average; allowed: "
             f"sample_interval x snapshot_stride <= {kept / 2:g} s")
+    if scene.adaptive and scene.segment_every < MIN_SEGMENT_SNAPSHOTS * scene.sample_every:
+        # the snapshot at each segment end is left out of the analysis (shearcell.accuracy)
+        raise ConfigError(
+            f"{where}scene.segment_time = {scene.segment_time:g} s holds "
+            f"{scene.segment_every // scene.sample_every} snapshot interval(s); allowed: segment_time >= "
+            f"{MIN_SEGMENT_SNAPSHOTS} x sample_interval = {MIN_SEGMENT_SNAPSHOTS * scene.sample_interval:g} s")
+    if scene.adaptive and scene.segment_time > scene.time:
+        raise ConfigError(
+            f"{where}scene.segment_time = {scene.segment_time:g} s with an accuracy target; allowed: "
+            f"segment_time <= time = {scene.time:g} s (the budget)")
     if scene.adaptive and scene.min_time > scene.time:
         raise ConfigError(
             f"{where}scene.min_time = {scene.min_time:g} s with an accuracy target; allowed: min_time <= time "
@@ -367,9 +379,10 @@ def _physics_checks(scene: Scene, where: str) -> None:
     refusal = engines.get(scene.engine).refuse(scene)
     if refusal:
         raise ConfigError(f"{where}{refusal}")
-    if scene.size_distribution == "bimodal" and scene.packing != "random":
+    if scene.size_distribution != "monodisperse" and scene.packing != "random":
         raise ConfigError(
-            f"{where}scene.packing = {scene.packing} cannot place a bimodal size distribution; allowed: random")
+            f"{where}scene.packing = {scene.packing} cannot place a {scene.size_distribution} size distribution; "
+            "allowed: random")
     if scene.confine and not scene.monolayer:
         raise ConfigError(
             f"{where}scene.confine = true applies to the quasi-2D cell only; allowed: confine false, "

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import Scene
+from .scene import LOGNORMAL_CUT, Scene
 
 #: Spacings scanned, in units of d (from touching to a dilute gas).
 _SPACING_SCAN = np.linspace(1.0, 2.0, 1001)
@@ -201,8 +201,23 @@ def _overlap_forces(x: np.ndarray, y: np.ndarray, radius: np.ndarray, lo: np.nda
     return fx, fy, float(max(overlap.max(initial=0.0), np.abs(wall).max()))
 
 
+def sample_diameters(scene: Scene, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` diameters drawn from a continuous size distribution (:attr:`Scene.continuous`) [m].
+
+    Uniform on d (1 ± w); lognormal: ln D = ln d + w z with z standard normal
+    cut at ±:data:`shearcell.scene.LOGNORMAL_CUT` (drawn again where outside).
+    """
+    d, w = scene.diameter, scene.size_spread
+    if scene.size_distribution == "uniform":
+        return d * (1.0 + w * (2.0 * rng.random(n) - 1.0))
+    z = rng.standard_normal(n)
+    while np.any(bad := np.abs(z) > LOGNORMAL_CUT):
+        z[bad] = rng.standard_normal(int(bad.sum()))
+    return d * np.exp(w * z)
+
+
 def random_packing(scene: Scene) -> Packing:
-    """Random placement at the scene's solid fraction, mono- or bimodal, without overlaps.
+    """Random placement at the scene's solid fraction, mono-, bi- or polydisperse, without overlaps.
 
     The overlaps of uniform random centres are removed by minimising the
     harmonic overlap energy with FIRE (Bitzek et al. 2006, standard parameters),
@@ -216,9 +231,17 @@ def random_packing(scene: Scene) -> Packing:
     """
     rng = np.random.default_rng([scene.seed, 1])  # a stream apart from the velocities'
     n = int(round(scene.solid_fraction * scene.annulus_area / scene.mean_particle_area))
-    n_small = int(round(scene.number_fraction_small * n))
-    radius = rng.permutation(np.r_[np.full(n_small, 0.5 * scene.small_diameter),
-                                   np.full(n - n_small, scene.radius)])
+    if scene.continuous:
+        # as many drawn particles as fill the target area (the count from the mean area would miss it
+        # by the sampling noise of the sizes, about 1 % of alpha for a thousand particles)
+        d = sample_diameters(scene, int(1.3 * n) + 100, rng)
+        filled = np.cumsum(np.pi / 4 * d**2)
+        n = int(np.argmin(np.abs(filled - scene.solid_fraction * scene.annulus_area))) + 1
+        radius = 0.5 * d[:n]
+    else:
+        n_small = int(round(scene.number_fraction_small * n))
+        radius = rng.permutation(np.r_[np.full(n_small, 0.5 * scene.small_diameter),
+                                       np.full(n - n_small, scene.radius)])
     lo, hi = scene.inner_radius + radius, scene.outer_radius - radius
     rho = np.sqrt(lo**2 + rng.random(n) * (hi**2 - lo**2))
     phi = rng.random(n) * 2.0 * np.pi

@@ -91,11 +91,12 @@ def _is_int(text: str) -> bool:
     return text.isascii() and text.isdigit()
 
 
-def dump_frames(path: Path, start: int = 0) -> list[tuple[int, int]]:
+def dump_frames(path: Path, start: int = 0, before: int | None = None) -> list[tuple[int, int]]:
     """The leading complete frames of a text dump: ``(step, end offset)`` each, in file order.
 
     From byte offset ``start`` (a frame's start: where an earlier scan ended)
-    on; the offsets are the file's.
+    on; the offsets are the file's. With ``before``, the scan ends at the
+    first frame of that step or later.
 
     A frame is complete when its header is whole (``ITEM: TIMESTEP``, the step,
     ``ITEM: NUMBER OF ...`` and its count, the box, ``ITEM: ATOMS`` or
@@ -125,6 +126,8 @@ def dump_frames(path: Path, start: int = 0) -> list[tuple[int, int]]:
         if (lines[0] != "ITEM: TIMESTEP" or not _is_int(lines[1]) or not lines[2].startswith("ITEM: NUMBER OF ")
                 or not _is_int(lines[3]) or not lines[4].startswith("ITEM: BOX BOUNDS")
                 or not lines[8].startswith(("ITEM: ATOMS", "ITEM: ENTRIES"))):
+            return frames
+        if before is not None and int(lines[1]) >= before:
             return frames
         n, n_cols = int(lines[3]), len(lines[8].split()) - 2
         body_start = cur

@@ -20,6 +20,17 @@ from . import contact, engines
 #: them re-bins the snapshots but never reruns the engine.
 ANALYSIS_KEYS = ("transient", "transient_method", "n_bins", "weights", "thickness", "snapshot_stride",
                  "average_until", "cg_kernel", "cg_width")
+#: The continuous size distributions (a width ``size_spread``, random placement only).
+CONTINUOUS = ("uniform", "lognormal")
+#: A lognormal distribution is cut at this many standard deviations of ln D.
+LOGNORMAL_CUT = 2.0
+
+
+def _phi(z: float) -> float:
+    """The standard normal distribution function."""
+    return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
+
+
 #: The keys of accuracy on demand (simulation keys: they set how long the engine runs).
 ACCURACY_KEYS = ("target_sigma_T", "target_torque", "min_time", "segment_time")
 
@@ -67,6 +78,8 @@ class Scene:
     # analysis only (the kernel coarse-graining); defaulted so that scenes built before them still load
     cg_kernel: str = "lucy"
     cg_width: float = 1.0
+    # continuous size distributions; left out of the parameters and the hash for the others
+    size_spread: float = 0.2
     # accuracy on demand (shearcell.accuracy); left out of the parameters and the hash without a target
     target_sigma_T: float | None = None
     target_torque: float | None = None
@@ -90,8 +103,42 @@ class Scene:
         return math.pi * (self.outer_radius**2 - self.inner_radius**2)
 
     @property
+    def continuous(self) -> bool:
+        """True for a continuous size distribution (uniform, lognormal)."""
+        return self.size_distribution in CONTINUOUS
+
+    def diameter_moment(self, k: int) -> float:
+        """E[D^k] over the size distribution [m^k] (a continuous one: its density, analytically).
+
+        uniform on d (1 ± w): d^k ((1 + w)^(k+1) - (1 - w)^(k+1)) / (2 w (k + 1));
+        lognormal with median d and log-sd s, cut at ±2 s:
+        d^k exp(k² s²/2) (Φ(2 - k s) - Φ(-2 - k s)) / (Φ(2) - Φ(-2)).
+        """
+        d, w = self.diameter, self.size_spread
+        if self.size_distribution == "uniform":
+            return d**k * ((1 + w) ** (k + 1) - (1 - w) ** (k + 1)) / (2 * w * (k + 1))
+        if self.size_distribution == "lognormal":
+            cut = LOGNORMAL_CUT
+            return d**k * math.exp(0.5 * (k * w) ** 2) * (_phi(cut - k * w) - _phi(-cut - k * w)) / (
+                _phi(cut) - _phi(-cut))
+        f = self.number_fraction_small
+        return f * self.small_diameter**k + (1.0 - f) * self.diameter**k
+
+    @property
+    def diameter_range(self) -> tuple[float, float]:
+        """Smallest and largest diameter the distribution holds [m]."""
+        d, w = self.diameter, self.size_spread
+        if self.size_distribution == "uniform":
+            return d * (1 - w), d * (1 + w)
+        if self.size_distribution == "lognormal":
+            return d * math.exp(-LOGNORMAL_CUT * w), d * math.exp(LOGNORMAL_CUT * w)
+        return min(self.small_diameter, d), d
+
+    @property
     def small_diameter(self) -> float:
-        """Diameter of the small particles [m] (= d when monodisperse)."""
+        """Diameter of the small particles [m] (= d when monodisperse; the smallest of a continuous mix)."""
+        if self.continuous:
+            return self.diameter_range[0]
         return self.diameter * (self.size_ratio if self.size_distribution == "bimodal" else 1.0)
 
     @property
@@ -102,6 +149,8 @@ class Scene:
     @property
     def mean_diameter(self) -> float:
         """Number-mean particle diameter d̄ [m]: the length of the inertial number and of ``wall_bin``."""
+        if self.continuous:
+            return self.diameter_moment(1)
         f = self.number_fraction_small
         return f * self.small_diameter + (1.0 - f) * self.diameter
 
@@ -112,14 +161,13 @@ class Scene:
         Particles carry the mass of a sphere of :attr:`density` (``ρ π d³/6`` on a disc of ``π d²/4``):
         ρ₂ = (2/3) ρ E[d³] / E[d²], (2/3) ρ d for one size.
         """
-        f = self.number_fraction_small
-        d3 = f * self.small_diameter**3 + (1.0 - f) * self.diameter**3
-        d2 = f * self.small_diameter**2 + (1.0 - f) * self.diameter**2
-        return 2.0 / 3.0 * self.density * d3 / d2
+        return 2.0 / 3.0 * self.density * self.diameter_moment(3) / self.diameter_moment(2)
 
     @property
     def mean_particle_area(self) -> float:
         """Mean projected particle area [m^2] over the size distribution."""
+        if self.continuous:
+            return math.pi / 4.0 * self.diameter_moment(2)
         f = self.number_fraction_small
         return math.pi / 4.0 * (f * self.small_diameter**2 + (1.0 - f) * self.diameter**2)
 
@@ -188,11 +236,12 @@ class Scene:
     def n_steps(self) -> int:
         """Number of time steps: :attr:`time` rounded up to a whole number of sampling intervals.
 
-        With an accuracy target it is the budget in whole segments (:attr:`segment_every`), the nearest
-        number of them (at least one).
+        With an accuracy target it is the budget in whole segments (:attr:`segment_every`), as many as
+        fit in :attr:`time` (at least one): the budget is never exceeded.
         """
         if self.adaptive:
-            return self.segment_every * max(1, int(round(self.time / (self.segment_every * self.timestep))))
+            return self.segment_every * max(1, int(math.floor(self.time / (self.segment_every * self.timestep)
+                                                              + 1e-9)))
         return self.sample_every * max(1, int(math.ceil(self.time / (self.sample_every * self.timestep) - 0.01)))
 
     @property
@@ -316,6 +365,8 @@ class Scene:
         if not self.adaptive:
             for k in ACCURACY_KEYS:
                 d.pop(k)
+        if not self.continuous:
+            d.pop("size_spread")
         return d
 
     def simulation_parameters(self) -> dict[str, Any]:

@@ -420,7 +420,13 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         seg, cmd, start = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
                                               resume_deck, sample_every)
     wall = _time.time() - t0
-    reason = _unstable_reason(get(engine), seg, run_dir) if seg is not None else None
+    if seg is not None:
+        reason = _unstable_reason(get(engine), seg, run_dir)
+    else:  # resumed where it was to stop: the log of the segments that ran
+        reason = alarms.thermo_reason(resume.engine_log(run_dir) or "")
+    if reason is None and control is not None:
+        # the controller stopped on trouble in the snapshots: a result, as the engine's own alarms are
+        reason = _stopped_unstable(control)
     if reason is None and sample_every:
         resume.join_tables(run_dir)
         if (lack := resume.missing(run_dir, n_steps, sample_every, resume.written_by(run_dir, deck))):
@@ -467,6 +473,13 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
     if meta_path is not None:
         atomic.write_json(meta_path, meta)
     return meta
+
+
+def _stopped_unstable(control: SegmentControl) -> str | None:
+    """The reason the controller's last decision gave for stopping on numerical trouble, else None."""
+    segments = control.record().get("segments") or []
+    last = segments[-1] if segments else {}
+    return last.get("unstable") if last.get("stop") and last.get("because") == "unstable" else None
 
 
 def _logged_version(adapter: Engine, run_dir: Path) -> str | None:
