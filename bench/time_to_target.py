@@ -48,7 +48,7 @@ def adaptive(alpha: float, args, work: Path) -> dict:
     t0 = time.perf_counter()
     meta = engines.run(args.engine, work, "deck.lmp", work / "simulate.log", n_steps=scene.n_steps,
                        n_atoms=record["packing"]["n_particles"], meta_path=work / "run.json",
-                       resume_deck="resume.lmp", control=control)
+                       resume_deck="resume.lmp", control=control, label=f"{args.engine} alpha {alpha:g}")
     wall = time.perf_counter() - t0
     last = meta["accuracy"]["segments"][-1]
     return {"alpha": alpha, "n_atoms": record["packing"]["n_particles"],
@@ -63,7 +63,8 @@ def bare(alpha: float, simulated: float, args, work: Path) -> float:
     work.mkdir(parents=True)
     packing = write_run_inputs(scene, work / "deck.lmp", work / "atoms.data", work / "scene.json", outputs="none")
     t0 = time.perf_counter()
-    engines.run(args.engine, work, "deck.lmp", work / "simulate.log", n_steps=scene.n_steps, n_atoms=packing.n)
+    engines.run(args.engine, work, "deck.lmp", work / "simulate.log", n_steps=scene.n_steps, n_atoms=packing.n,
+                label=f"{args.engine} alpha {alpha:g} bare")
     return time.perf_counter() - t0
 
 
