@@ -5,16 +5,17 @@ runner stops after every segment of ``segment_time`` and asks
 :class:`Controller` whether to go on. The controller reads the segment's new
 snapshots from the run's partial dumps (only the new ones: a decision costs
 the analysis of one segment, not of the whole run so far) and
-:func:`decide` answers with the tests of :mod:`shearcell.steady`:
+:func:`decide` answers with the tests of :mod:`shearcell.steady`, in this order:
 
-1. ``min_time`` not reached → go on;
+1. numerical trouble in the snapshots → stop, ``unstable``;
 2. the steady state (MSER-5 on sigma_D, sigma_T, kinetic energy and ring
    torque, the latest start) starts in the last 55 % of the snapshots → go on
    ("not yet steady");
-3. any of the four drifts over the kept window (``|z| > 2``) → go on;
+3. any of the four drifts over the kept window (``|z| > 2``), or a third of
+   the window is too short to test → go on;
 4. every target met by :func:`shearcell.steady.stopping_rule` (at least 100
    effective samples and 20 blocks of 6 tau_int, and met at the last two
-   segment ends) → stop, ``targets met``;
+   segment ends) and ``min_time`` reached → stop, ``targets met``;
 5. else go on, until the budget ``time``: stop, ``max_time``.
 
 A decision at the end of a segment (step E) sees the snapshots before E only.
@@ -25,8 +26,9 @@ run analyses no snapshot at a segment end (:meth:`Scene.analysed_step`). So ever
 decision is a function of data that every way of reaching E writes alike:
 a killed run that resumes from a segment end decides as the uninterrupted
 run did, and a rerun with the same config and seed repeats the segments.
-The final analysis applies :func:`decide` to its own series, and so reports
-the numbers the last decision used.
+The final analysis applies :func:`evaluate` to its own series
+(:func:`summary_block`), and with the default analysis keys finds the
+numbers the last decision used.
 """
 
 from __future__ import annotations

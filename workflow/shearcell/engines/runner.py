@@ -248,7 +248,10 @@ def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n
         if control.decide(end).stop or end >= n_steps:
             return seg, cmd, first, end
         # the parts end with this segment: cut its last frame (the next writes it again) and go on from there
-        resume.continue_at(run_dir, end)
+        try:
+            resume.continue_at(run_dir, end)
+        except ValueError as exc:
+            raise EngineError(f"{engine} run in {run_dir}: {exc}; the parts are kept for a resume") from None
         restart_file = run_dir / f"restart.{end}.bin"
         if not restart_file.exists():
             raise EngineError(f"{engine} run in {run_dir}: the segment that ended at step {end} wrote no "
