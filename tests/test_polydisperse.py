@@ -63,5 +63,7 @@ def test_a_polydisperse_run_is_analysed(tmp_path):
     run_dir = run_scene(scene, tmp_path / "run")
     bins, ts, summary = analyse(load_run(run_dir, scene.analysis_parameters()))
     assert summary["status"] == "ok" and np.isfinite(bins["sigma_T"]).all()
-    radii = np.loadtxt(run_dir / "atoms.data", skiprows=9, max_rows=3, usecols=2)
-    assert radii.size == 3
+    frame = next(iter(load_run(run_dir, scene.analysis_parameters()).frames()))
+    lo, hi = scene.diameter_range
+    d = 2 * frame.atoms["radius"].to_numpy()
+    assert d.min() >= lo * (1 - 1e-9) and d.max() <= hi * (1 + 1e-9) and np.ptp(d) > 0.5 * (hi - lo)
