@@ -118,8 +118,8 @@ def fit_mu_of_i(i_num: np.ndarray, mu: np.ndarray, mu_err: np.ndarray) -> dict[s
     Returns
     -------
     dict or None
-        ``mu_s, mu_2, I_0`` and each's ``_lo``/``_hi`` (95 %), ``chi2_dof``,
-        ``points``, ``weighted``.
+        ``mu_s, mu_2, I_0`` and each's ``_lo``/``_hi`` (95 %; I_0's from the
+        interval of ln I_0), ``chi2_dof``, ``points``, ``weighted``.
     """
     i_num, mu, mu_err = (np.asarray(a, float) for a in (i_num, mu, mu_err))
     ok = _usable(i_num, mu)
@@ -128,11 +128,17 @@ def fit_mu_of_i(i_num: np.ndarray, mu: np.ndarray, mu_err: np.ndarray) -> dict[s
         return None
     start = mu_of_i_fit(i_num, mu)
     p0 = [start["mu_s"], start["mu_2"], start["I_0"]] if start else [float(mu.min()), float(mu.max()), 0.1]
+    p0[2] = math.log(p0[2])
     try:
-        return _fit(jop, i_num, mu, mu_err, p0, ("mu_s", "mu_2", "I_0"),
-                    bounds=([-np.inf, -np.inf, 1e-12], [np.inf, np.inf, np.inf]))
+        # I_0 is a scale: fitted as ln I_0, so that its interval is positive (and asymmetric)
+        got = _fit(lambda i, mu_s, mu_2, ln_i0: jop(i, mu_s, mu_2, np.exp(ln_i0)), i_num, mu, mu_err, p0,
+                   ("mu_s", "mu_2", "ln_I_0"))
     except (RuntimeError, ValueError):
         return None
+    for suffix in ("", "_lo", "_hi"):
+        got[f"I_0{suffix}"] = math.exp(got.pop(f"ln_I_0{suffix}"))
+    return {k: got[k] for k in ("mu_s", "mu_s_lo", "mu_s_hi", "mu_2", "mu_2_lo", "mu_2_hi", "I_0", "I_0_lo",
+                                "I_0_hi", "chi2_dof", "points", "weighted")}
 
 
 def fit_phi_of_i(i_num: np.ndarray, phi: np.ndarray, phi_err: np.ndarray) -> dict[str, Any] | None:
