@@ -76,6 +76,8 @@ class _Progress:
     #: The time step [s] where known: the simulated time is then step x dt (LIGGGHTS's thermo ``time``
     #: counts from the start of each resumed segment).
     timestep: float | None = None
+    #: An adaptive run: the steps are its budget, which it may stop well short of.
+    budget: bool = False
 
 
 def _progress(line: str, n_steps: int, label: str, state: _Progress, err: TextIO) -> None:
@@ -95,8 +97,8 @@ def _progress(line: str, n_steps: int, label: str, state: _Progress, err: TextIO
     if pct >= state.shown + 10 or (step == n_steps and state.shown < 100):
         state.shown = pct - pct % 10
         done = step - state.first_step
-        left = (f"  ~{(_time.perf_counter() - state.t0) * (n_steps - step) / done:.0f} s left"
-                if done > 0 else "")
+        left = (f"  ~{(_time.perf_counter() - state.t0) * (n_steps - step) / done:.0f} s "
+                f"{'to the budget' if state.budget else 'left'}" if done > 0 else "")
         t = step * state.timestep if state.timestep else float(parts[1])
         err.write(f"[{label}] {pct:3d}%  t = {t:.4g} s  KE = {float(parts[2]):.3g} J{left}\n")
         err.flush()
@@ -236,7 +238,7 @@ def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n
     """
     adapter = get(engine)
     # one series of progress lines over the budget, not one per segment
-    progress = _Progress(timestep=_derived(run_dir, "timestep", float))
+    progress = _Progress(timestep=_derived(run_dir, "timestep", float), budget=True)
     seg, cmd, first = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
                                           resume_deck, sample_every, control, progress)
     start = first
