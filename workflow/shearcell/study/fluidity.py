@@ -17,12 +17,13 @@ where μ nears μ₂, came out ten times too low on the default study. In the an
 axisymmetric, it is the radial ODE g'' + g'/r = (g − g_loc)/ξ², linear in g
 once μ(r) and P(r) are given (measured): :func:`solve` discretises it by
 second-order finite differences on a fine grid, with zero flux (g' = 0) at
-both rings, our choice: the cooperativity neither enters nor leaves through
-the walls. The shear rate follows as γ̇ = μ g.
+both rings: the "soft" condition Henann & Kamrin 2013 recommend (as quoted in
+other NGF code; docs/rheology-literature.md). The shear rate follows as γ̇ = μ g.
 
 :func:`fit_amplitude` fits A to the measured γ̇ of every bin of every run
-(least squares of ln γ̇: the rates span decades) with the local μ(I) fit, and gives a 95 % interval from the profile of the sum of squares
-(Δχ² = 3.84 with the residual variance as the error).
+(least squares of ln γ̇: the rates span decades) with the local μ(I) fit,
+and gives a 95 % interval from the profile of the sum of squares (Δχ² = 3.84
+with the residual variance as the error).
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ import scipy.sparse.linalg
 
 #: Points of the fine radial grid the ODE is solved on.
 GRID = 400
-#: Range of A searched [-] (Henann & Kamrin 2013 report A of order 0.5-1 for glass beads; rheology-literature.md).
+#: Range of A searched [-] (Henann & Kamrin 2013: A = 0.48 for glass beads, as quoted in NGF code;
+#: docs/rheology-literature.md).
 A_RANGE = (1e-3, 20.0)
 
 
