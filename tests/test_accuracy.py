@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -149,7 +150,8 @@ def _render(run_dir, scene):
 _RUN = ("import sys, json; from pathlib import Path; from shearcell import engines, accuracy; "
         "from shearcell.runs import read_scene_record; d = Path(sys.argv[1]); "
         "rec = read_scene_record(d / 'scene.json'); "
-        "engines.run('lammps', d, 'deck.lmp', d / 'simulate.log', n_steps=rec['derived']['n_steps'], "
+        "engines.run(rec['parameters']['engine'], d, 'deck.lmp', d / 'simulate.log', "
+        "n_steps=rec['derived']['n_steps'], "
         "n_atoms=rec['packing']['n_particles'], meta_path=d / 'run.json', resume_deck='resume.lmp', "
         "control=accuracy.Controller.for_run(rec, d, 'test'))")
 
@@ -158,10 +160,15 @@ def _run(run_dir):
     return subprocess.run([sys.executable, "-c", _RUN, str(run_dir)], capture_output=True, text=True, timeout=600)
 
 
-@pytest.fixture(scope="module")
-def adaptive_runs(tmp_path_factory):
-    base = tmp_path_factory.mktemp("adaptive")
-    scene = make_scene(**ADAPTIVE)
+ENGINES = ["lammps", pytest.param("liggghts", marks=pytest.mark.skipif(
+    shutil.which("liggghts") is None and not os.environ.get("CI"), reason="LIGGGHTS not installed"))]
+
+
+@pytest.fixture(scope="module", params=ENGINES)
+def adaptive_runs(request, tmp_path_factory):
+    engine = request.param
+    base = tmp_path_factory.mktemp(f"adaptive_{engine}")
+    scene = make_scene(**ADAPTIVE, engine=engine, inertia="disc" if engine == "liggghts" else "sphere")
     whole, killed = base / "whole", base / "killed"
     _render(whole, scene)
     out = _run(whole)
