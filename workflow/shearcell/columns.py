@@ -51,6 +51,12 @@ def names(columns: tuple[Column, ...]) -> tuple[str, ...]:
     return tuple(c.name for c in columns)
 
 
+def _taken(spec: tuple[Column, ...], *wanted: str) -> tuple[Column, ...]:
+    """The columns of ``spec`` named ``wanted``, in that order: a table that repeats another's columns."""
+    by_name = {c.name: c for c in spec}
+    return tuple(by_name[w] for w in wanted)
+
+
 def _err(of: str, unit: str) -> Column:
     # every error column means the same thing; written once here so the
     # wording cannot drift between the dozen _err columns
@@ -289,22 +295,11 @@ STUDY_SUMMARY: tuple[Column, ...] = (
 
 #: Columns of a study's rheology.csv (with the study key ``rheology``): every bin of every run.
 RHEOLOGY: tuple[Column, ...] = (
-    Column("study", "-", "study name"),
-    Column("run", "-", "run name"),
-    Column("bin", "-", "bin index from the inner ring"),
-    Column("r_mid", "m", "radius of the bin middle"),
-    Column("x_over_d", "-", "distance of the bin middle from the inner ring, in diameters"),
-    Column("inertial_number", "-", "I of the bin (bins.csv)"),
-    _err("inertial_number", "-"),
-    Column("mu_local", "-", "μ = |σ_rθ + σ^k_rθ| / P of the bin (bins.csv)"),
-    _err("mu_local", "-"),
-    Column("solid_fraction", "-", "Φ, the bin's solid fraction"),
-    _err("solid_fraction", "-"),
-    Column("pressure", "Pa", "P of the bin, contact plus kinetic"),
-    _err("pressure", "Pa"),
-    Column("shear_rate", "1/s", "γ̇ = |∂u_θ/∂r − u_θ/r|"),
-    _err("shear_rate", "1/s"),
-    Column("wall_bin", "-", "1 next to a ring (within 2 mean diameters)"),
+    # the bins' own columns, defined once in BINS
+    *_taken(STUDY_BINS_FRONT, "study", "run"),
+    *_taken(BINS, "bin", "r_mid", "x_over_d", "inertial_number", "inertial_number_err", "mu_local", "mu_local_err",
+            "solid_fraction", "solid_fraction_err", "pressure", "pressure_err", "shear_rate", "shear_rate_err",
+            "wall_bin"),
     Column("flowing", "-", "1 where the bin enters the fits: not a wall bin, finite values, I ≥ 10⁻³ "
                            "(`shearcell.study.rheology.I_MIN`)"),
     Column("shear_rate_local_law", "1/s", "γ̇ the fitted local law μ(I) gives at the bin's μ and P "
