@@ -312,7 +312,7 @@ class Run:
         stride, until = self.scene.snapshot_stride, self.scene.average_until
         every, dt = self.scene.sample_every, self.scene.timestep
         atoms = self.data_path / layout.ATOMS_DUMP
-        step, skip, last = None, self._restart_frames(), self._planned_steps()
+        step, skip = None, self._restart_frames()
         for k, frame in enumerate(read_frames(self.scene, self.data_path)):
             step = round(frame.time / dt)
             if step != k * every:
@@ -320,7 +320,7 @@ class Run:
                                 f"(one frame every {every} steps from 0: frames missing or out of place)")
             if until is not None and frame.time > until * (1 + 1e-9):
                 return
-            if k % stride == 0 and step not in skip and self.scene.analysed_step(step, last):
+            if k % stride == 0 and step not in skip and self.scene.analysed_step(step):
                 yield frame
         n_steps = self._planned_steps()
         if n_steps is not None and (step is None or step < n_steps - n_steps % every):

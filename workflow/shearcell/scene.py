@@ -149,10 +149,7 @@ class Scene:
     @property
     def mean_diameter(self) -> float:
         """Number-mean particle diameter d̄ [m]: the length of the inertial number and of ``wall_bin``."""
-        if self.continuous:
-            return self.diameter_moment(1)
-        f = self.number_fraction_small
-        return f * self.small_diameter + (1.0 - f) * self.diameter
+        return self.diameter_moment(1)
 
     @property
     def grain_areal_density(self) -> float:
@@ -166,10 +163,7 @@ class Scene:
     @property
     def mean_particle_area(self) -> float:
         """Mean projected particle area [m^2] over the size distribution."""
-        if self.continuous:
-            return math.pi / 4.0 * self.diameter_moment(2)
-        f = self.number_fraction_small
-        return math.pi / 4.0 * (f * self.small_diameter**2 + (1.0 - f) * self.diameter**2)
+        return math.pi / 4.0 * self.diameter_moment(2)
 
     @property
     def monolayer(self) -> bool:
@@ -338,19 +332,16 @@ class Scene:
         k = self.segment_every
         return min(self.n_steps, k * max(1, math.ceil(self.min_time / (k * self.timestep) - 0.01)))
 
-    def analysed_step(self, step: int, last: int | None = None) -> bool:
+    def analysed_step(self, step: int) -> bool:
         """Whether the analysis uses the snapshot of ``step``: in an adaptive run, not at a segment end.
 
         The snapshot at a segment end is written again by the segment resumed
         there, with ring forces an uninterrupted run would not have, and the
         decision at that end must not depend on which of the two it sees
-        (:mod:`shearcell.accuracy`). ``last`` is the run's final step (a
-        budget that is not a whole number of segments ends a shorter last
-        segment). A fixed-time run uses every step.
+        (:mod:`shearcell.accuracy`). Every adaptive run ends at a segment end
+        (its budget is whole segments). A fixed-time run uses every step.
         """
-        if not self.adaptive or step == 0:
-            return True
-        return step % self.segment_every != 0 and step != last
+        return not self.adaptive or step == 0 or step % self.segment_every != 0
 
     # ---- identity ---------------------------------------------------------
     def parameters(self) -> dict[str, Any]:
