@@ -269,7 +269,7 @@ class Controller:
         series = {"sigma_D": sigma_d, "sigma_T": sigma_t,
                   "kinetic_energy": np.asarray([r["kinetic_energy"] for r in rows], float),
                   "torque_inner": self._ring_torques(time)}
-        ends = np.asarray([int(np.searchsorted(self._steps, e)) for e in range(self.every, end, self.every)])
+        ends = segment_ends(np.asarray(self._steps), self.every, end)
         reasons = self._watch.reasons()
         if time.size < 2 * steady.MSER_BATCH:
             ev = {"start": float(time[0]) if time.size else 0.0, "set_by": None, "late": True, "drift_z": {},
@@ -371,12 +371,10 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
     steps : numpy.ndarray
         The analysed snapshots' steps.
     """
-    n_steps = meta.get("n_steps", scene.n_steps)
     record = meta.get("accuracy") or {}
     targets = scene.targets
     if scene.adaptive:
-        ends = np.asarray([int(np.searchsorted(steps, e)) for e in range(scene.segment_every, n_steps,
-                                                                         scene.segment_every)])
+        ends = segment_ends(steps, scene.segment_every, meta.get("n_steps", scene.n_steps))
         ev = evaluate(time, series, ends, targets)
         again = {k: v["rel_error"] for k, v in ev["targets"].items()}
         # what the stopping rule judged (the decisions use the default analysis keys); the same
@@ -384,7 +382,6 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
         last = (record.get("segments") or [{}])[-1].get("targets") or {}
         achieved = {k: last[k]["rel_error"] for k in targets if k in last} or again
         because = UNSTABLE if meta.get("status") == "unstable" else record.get("stopped_because")
-        n_segments = len(record.get("segments", []))
     else:
         achieved = {}
         for k in ("sigma_T", "torque_inner"):
@@ -393,17 +390,25 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
             e = steady.tau_errors(x) if x.size >= 4 else None
             achieved[k] = None if e is None else _num(float(e.error / abs(e.mean)))
         because = UNSTABLE if meta.get("status") == "unstable" else FIXED_TIME
-        n_segments = 1
         again = achieved
     return {"targets": targets, "achieved": achieved, "achieved_analysis": again, "stopped_because": because,
-            "simulated_time": float(n_steps * scene.timestep), "n_segments": n_segments,
-            "segment_time": float(scene.segment_every * scene.timestep) if scene.adaptive else None}
+            **_run_length(scene, meta)}
 
 
 def unstable_block(scene: Scene, meta: Mapping[str, Any]) -> dict[str, Any]:
     """summary.json ``accuracy`` of a run that went bad: nothing achieved, ``stopped_because: unstable``."""
-    n_steps = meta.get("n_steps", scene.n_steps)
     return {"targets": scene.targets, "achieved": {}, "achieved_analysis": {}, "stopped_because": UNSTABLE,
-            "simulated_time": float(n_steps * scene.timestep),
+            **_run_length(scene, meta)}
+
+
+def _run_length(scene: Scene, meta: Mapping[str, Any]) -> dict[str, Any]:
+    """summary.json ``accuracy``'s simulated time, segments and segment time, from run.json."""
+    n_steps = meta.get("n_steps", scene.n_steps)
+    return {"simulated_time": float(n_steps * scene.timestep),
             "n_segments": len((meta.get("accuracy") or {}).get("segments", [])) if scene.adaptive else 1,
             "segment_time": float(scene.segment_every * scene.timestep) if scene.adaptive else None}
+
+
+def segment_ends(steps: np.ndarray, every: int, end: int) -> np.ndarray:
+    """How many of the analysed snapshots (their ``steps``) lie before each segment end below ``end``."""
+    return np.searchsorted(steps, np.arange(every, end, every)).astype(int)
