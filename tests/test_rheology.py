@@ -149,6 +149,10 @@ def test_the_rheology_figure_draws_bins_fits_and_bands(tmp_path):
     assert fits["mu_of_I"] and fits["phi_of_I"] and fits["flowing_bins"] == 40 and fits["runs"] == ["a", "b"]
     axes = plots.rheology(table, fits, "s: local rheology")
     assert "inertial number" in axes[0].get_xlabel() and axes[0].get_xscale() == "log"
+    # every panel labelled, with units
+    for ax, y in zip(axes, ("mu", "Phi", "shear rate")):
+        assert ax.get_xlabel().endswith("]") and ax.get_ylabel().endswith("]") and y in ax.get_ylabel()
+    assert "x / d" in axes[2].get_xlabel() and axes[2].get_yscale() == "log"
     assert len(axes[0].collections) >= 1  # the band
     labels = [t.get_text() for t in axes[0].get_legend().get_texts()]
     assert "a" in labels and "b" in labels and any("μ_s" in t for t in labels)
