@@ -9,13 +9,14 @@ the pipeline's outputs (``stress``) and bare (``none``), and derives from the
 rendered pipeline deck, by removing lines and keywords, the decks in between:
 
 1. ``pipeline``   the deck the workflow runs;
-2. ``-circle``    without the circle torque's chunk sums (``circle_torque.dat``; LAMMPS only);
-3. ``-torque``    and without the ring-torque sampling (``ring_torque.dat``);
-4. ``-contacts``  and without the walls' per-atom contact data (LAMMPS
+2. ``-profiles``  without the time-averaged radial profiles (``profiles.dat``; LAMMPS only);
+3. ``-circle``    and without the circle torque's chunk sums (``circle_torque.dat``; LAMMPS only);
+4. ``-torque``    and without the ring-torque sampling (``ring_torque.dat``);
+5. ``-contacts``  and without the walls' per-atom contact data (LAMMPS
    ``contacts``, LIGGGHTS ``store_force``) and its dump columns;
-5. ``-stress``    and without stress/atom, the pair computes and the contact
+6. ``-stress``    and without stress/atom, the pair computes and the contact
    dump (an atom dump of positions and restart files are left);
-6. ``bare``       the renderer's ``none`` deck.
+7. ``bare``       the renderer's ``none`` deck.
 
 Each is run ``--repeats`` times for ``--steps`` steps, interleaved, with the
 engine's own command line in the rendered folder. Printed per deck: the median
@@ -56,6 +57,8 @@ from shearcell.engines import command
 #: pipeline deck; a pattern that matches nothing is an error.
 EDITS: dict[str, list[tuple[str, list[tuple[str, str]]]]] = {
     "lammps": [
+        # the time-averaged radial profiles (profiles.dat)
+        ("-profiles", [(r"(?m)^(variable +(R_mid|p_\w+)|fix +(p_cache|profiles)) .*\n", "")]),
         # the circle torque's chunk sums (circle_torque.dat)
         ("-circle", [(r"(?m)^(variable +(n_chunk|tz_axis)|compute +chunk_\w+|fix +circle) .*\n", "")]),
         ("-torque", [(r"(?m)^variable +tz_\w+ atom .*\n", ""), (r"(?m)^compute +ring_torque\w* .*\n", ""),

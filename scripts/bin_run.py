@@ -1,4 +1,4 @@
-"""Snakemake entry point: snapshots -> bins.csv, bins_cg.csv, timeseries.csv and summary.json of one run."""
+"""Snakemake entry point: a run's snapshots -> bins.csv, bins_cg.csv, bins_snapshots.csv, timeseries.csv, summary.json."""
 
 from pathlib import Path
 
@@ -14,6 +14,7 @@ with logged(smk.log[0], "bin_run") as log:
     summary = analysis.summary.to_json()
     atomic.write_csv(smk.output.timeseries, analysis.timeseries)
     atomic.write_csv(smk.output.bins_cg, analysis.bins_cg)
+    atomic.write_csv(smk.output.bins_snapshots, analysis.bins_snapshots)
     atomic.write_csv(smk.output.bins, analysis.bins)
     atomic.write_json(smk.output.summary, summary)
     tb = summary["torque_balance"]

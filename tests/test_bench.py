@@ -19,9 +19,12 @@ def test_deck_pieces_removes_each_optional_piece(engine):
     """Each step of bench/deck_pieces.py removes its piece and nothing the run needs."""
     scene = make_scene(engine=engine, inertia="disc" if engine == "liggghts" else "sphere")
     decks = deck_pieces.variants(engine, render_deck(scene), render_deck(scene, "none"))
-    circle = ["-circle"] if engine == "lammps" else []
+    circle = ["-profiles", "-circle"] if engine == "lammps" else []
     assert list(decks) == ["pipeline", *circle, "-torque", "-contacts", "-stress", "bare"]
     if circle:
+        assert "profiles.dat" in decks["pipeline"] and "profiles.dat" not in decks["-profiles"]
+        assert not re.search(r"(?m)^(variable +p_|fix +p_cache|fix +profiles)", decks["-profiles"])
+        assert "circle_torque.dat" in decks["-profiles"]
         assert "circle_torque.dat" in decks["pipeline"] and "circle_torque.dat" not in decks["-circle"]
         assert not re.search(r"(?m)^(compute +chunk_|variable +tz_axis)", decks["-circle"])
         assert "ring_torque" in decks["-circle"]

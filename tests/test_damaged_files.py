@@ -37,7 +37,7 @@ from shearcell.study.tables import study_summary, study_table
 #: Modification times of the analysed copy: the simulation, then its log, then the analysis.
 T_SIM, T_LOG, T_ANALYSIS, T_LATER = 1_700_000_000, 1_700_000_100, 1_700_000_200, 1_700_000_300
 SIMULATION_FILES = ("scene.json", "deck.lmp", "atoms.data", "atoms.dump", "contacts.dump", "ring_torque.dat",
-                    "circle_torque.dat", "run.json", "log.lammps")
+                    "circle_torque.dat", "profiles.dat", "run.json", "log.lammps")
 ANALYSIS_FILES = ("bins.csv", "timeseries.csv", "summary.json")
 LOG_INFO = "2026-01-01 00:00:00,000 INFO lammps 22 Jul 2025: 1.0 s wall, 1e6 atom-steps/s\n"
 
@@ -172,8 +172,8 @@ def drop_last_chunk(text: str) -> str:
     out = [head]
     for _, block in blocks:
         top, *rows = block.splitlines(True)
-        step, n = top.split()
-        out.append(f"{step} {int(n) - 1}\n" + "".join(rows[:-1]))
+        step, n, *count = top.split()  # fix ave/chunk's block line also has the total count
+        out.append(" ".join([step, str(int(n) - 1), *count]) + "\n" + "".join(rows[:-1]))
     return "".join(out)
 
 
@@ -354,6 +354,29 @@ CASES: list[tuple[str, Damage, Callable[[Path], None], type, str, str]] = [
      "circle_torque.dat", "no '# Row"),
     ("circle-other-chunks", edit_text("circle_torque.dat", drop_last_chunk), analysis, DumpError,
      "circle_torque.dat", "chunks; expected"),
+    # profiles.dat
+    ("profiles-missing", delete("profiles.dat"), analysis, DumpError, "profiles.dat",
+     "missing, but deck.lmp writes it"),
+    ("profiles-empty", write("profiles.dat", ""), analysis, DumpError, "profiles.dat", "empty; expected"),
+    ("profiles-header-only", edit_text("profiles.dat", lambda t: chunk_blocks(t)[0]), analysis, DumpError,
+     "profiles.dat", "no blocks, but run.json says the run finished ok"),
+    ("profiles-binary", write("profiles.dat", BINARY), analysis, DumpError, "profiles.dat", "not a text file"),
+    ("profiles-garbage", write("profiles.dat", "# Chunk a\nabc def\n"), analysis, DumpError, "profiles.dat",
+     "damaged after block 0"),
+    ("profiles-cut-mid-block", cut("profiles.dat", 0.7), analysis, DumpError, "profiles.dat",
+     r"damaged after block \d+"),
+    ("profiles-lost-blocks", edit_text("profiles.dat", lambda t: (lambda h, b: h + "".join(x for _, x in b[:-2]))(
+        *chunk_blocks(t))), analysis, DumpError, "profiles.dat", "before the last snapshot"),
+    ("profiles-out-of-order", edit_text("profiles.dat", lambda t: (lambda h, b: h + "".join(
+        x for _, x in b[:-2] + [b[-1], b[-2]]))(*chunk_blocks(t))), analysis, DumpError, "profiles.dat",
+     "expected increasing steps"),
+    ("profiles-no-header", edit_text("profiles.dat", lambda t: "".join(
+        line for line in t.splitlines(True) if not line.startswith("# Chunk "))), analysis, DumpError,
+     "profiles.dat", "no '# Row' or '# Chunk'"),
+    ("profiles-a-value-renamed", edit_text("profiles.dat", lambda t: t.replace(" v_p_mrt ", " v_p_xyz ", 1)),
+     analysis, DumpError, "profiles.dat", "no column v_p_mrt"),
+    ("profiles-other-chunks", edit_text("profiles.dat", drop_last_chunk), analysis, DumpError, "profiles.dat",
+     "chunks; expected"),
     # run tables
     ("bins-foreign-column", edit_csv("bins.csv", lambda df: df.assign(mystery=1.0)), bins, RunDirError,
      "bins.csv", "unknown column.*'mystery'"),

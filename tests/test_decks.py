@@ -41,7 +41,8 @@ def test_ring_forces_come_from_the_force_stored_just_before_the_rings(mode):
     for before in ("wall_base", "gravity") if mode == "monolayer" else ():
         assert fixes.index(before) < fixes.index("ring_f0"), before
     # after the rings only integration, z-only force changes, the band alarm and outputs
-    assert set(fixes[fixes.index("wall_out") + 1:]) <= {"bands", "integrate", "plane", "confine", "ring_torque", "circle"}
+    assert set(fixes[fixes.index("wall_out") + 1:]) <= {"bands", "integrate", "plane", "confine", "ring_torque", "circle",
+                                                        "p_cache", "profiles"}
     assert not re.search(r"^fix\s+wall_(in|out) .* contacts", deck, re.M)  # no ring contact arrays
     assert "v_fx_ring v_fy_ring" in deck and "f_wall_in[" not in deck
 

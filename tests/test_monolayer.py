@@ -114,6 +114,7 @@ def test_circle_torque_sampled_with_the_floor_on_lammps_only(mono_runs):
     run = load_run(mono_runs["free"])
     bins, _, summary = analyse(run)
     tb = summary["torque_balance"]
+    assert summary["profiles_from"] == "snapshots"  # no time-averaged profiles in the monolayer mode
     if run.scene.engine == "lammps":
         assert np.isfinite(bins["torque_sampled"]).all() and tb["measure"] == "torque_sampled"
         # two samplings of the same exact torque: within their errors where both have one

@@ -10,6 +10,9 @@ rule bin_run:
         bins=run_file(layout.BINS),
         # the kernel coarse-graining beside the Lätzel bins (shearcell.analysis.cg)
         bins_cg=run_file(layout.BINS_CG),
+        # the bins from the snapshots alone, the cross-check of bins.csv where the engine
+        # averages profiles (shearcell.analysis.profiles)
+        bins_snapshots=run_file(layout.BINS_SNAPSHOTS),
         timeseries=run_file(layout.TIMESERIES),
         summary=run_file(layout.SUMMARY),
     params:

@@ -139,7 +139,7 @@ def simulation_files(wildcards):
     d = simulation_dir(wildcards)
     files = {"atoms": f"{d}/{layout.ATOMS_DUMP}", "contacts": f"{d}/{layout.CONTACTS_DUMP}",
              "meta": f"{d}/{layout.META}", "torques": f"{d}/{layout.TORQUE}",
-             "circle": f"{d}/{layout.CIRCLE}"}
+             "circle": f"{d}/{layout.CIRCLE}", "profiles": f"{d}/{layout.PROFILES}"}
     if (wildcards.study, wildcards.run) in SHARED:
         files["shared"] = run_path(wildcards.study, wildcards.run, layout.SHARED)
     return files

@@ -16,6 +16,7 @@ rule simulate:
         meta=run_file(layout.META),
         torques=run_file(layout.TORQUE),
         circle=run_file(layout.CIRCLE),
+        profiles=run_file(layout.PROFILES),
     params:
         engine=scene_engine,
     resources:

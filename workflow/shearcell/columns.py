@@ -437,6 +437,9 @@ SUMMARY_JSON: tuple[Column, ...] = (
     Column("sigma_T_mean", "Pa", "σ_T, area-weighted over the gap"),
     Column("sigma_D_mean", "Pa", "σ_D, area-weighted over the gap"),
     Column("kinetic_fraction_max", "-", "largest kinetic_fraction over the bins"),
+    Column("profiles_from", "-", "what bins.csv was averaged from: `profiles.dat` (the engine's time-averaged "
+                                 "profiles, LAMMPS in the planar mode) or `snapshots` (then bins.csv equals "
+                                 "bins_snapshots.csv); null for an unstable run"),
     Column("accuracy", "-", "targets, what was achieved and why the run stopped, a mapping (keys below)"),
     Column("pressure_control", "-", "the servo wall's pressure and radius, a mapping (keys below); only under "
                                     "`control: pressure`"),

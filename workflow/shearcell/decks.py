@@ -19,7 +19,7 @@ import numpy as np
 from . import __version__, atomic, contact, engines, lock
 from .packing import Packing, initial_velocities, pack
 from .resources import read_text
-from .layout import CIRCLE, TORQUE
+from .layout import CIRCLE, PROFILES, TORQUE
 from .resume import PART, RESUMED
 from .safe import DeckError, choice, identifier, number  # noqa: F401 (DeckError: part of this API)
 from .scene import Scene
@@ -69,6 +69,8 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
         "sample_interval": scene.sample_interval,
         "torque_every": scene.torque_every,
         "torque_repeat": scene.sample_every // scene.torque_every,
+        "profile_every": scene.profile_every,
+        "profile_repeat": scene.sample_every // scene.profile_every,
         "circle_chunks": scene.circle_chunks,
         "circle_chunk_lo": scene.circle_chunk_lo,
         "circle_chunk_hi": scene.circle_chunk_lo + scene.circle_chunks * scene.circle_chunk_width,
@@ -107,6 +109,9 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     values["torque_file"] = TORQUE + (RESUMED if resume else "") + PART
     # the contact torque moments in radial chunks, on the ring torques' steps (where the engine can)
     values["circle_file"] = None if _adapter(scene).no_circle_sums else CIRCLE + (RESUMED if resume else "") + PART
+    # time-averaged radial profiles in the same chunks (true 2D; where the engine has chunks)
+    values["profile_file"] = (None if _adapter(scene).no_circle_sums or values["monolayer"]
+                              else PROFILES + (RESUMED if resume else "") + PART)
     return values
 
 

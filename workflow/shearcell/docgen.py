@@ -192,7 +192,12 @@ RUN_FOLDER = (
     ("contacts.dump", "pair contacts per snapshot: ids, normal + tangential force, x_i − x_j"),
     ("ring_torque.dat", "z torque of each ring (and floor + lid) on the particles, mean over each snapshot "
                         "interval, sampled once per collision time"),
-    ("bins.csv, bins_cg.csv, timeseries.csv, summary.json", "the analysis (below)"),
+    ("circle_torque.dat", "per snapshot interval, the particles' torques about the axis summed in radial chunks "
+                          "of d/10 on the ring torques' samples (the circle torque's contact part); LAMMPS"),
+    ("profiles.dat", "per snapshot interval, in the same chunks, the mean over samples every few collision "
+                     "times of each chunk's polar force moments, disc areas, radii and velocity moments "
+                     "(bins.csv's source); LAMMPS, planar mode"),
+    ("bins.csv, bins_snapshots.csv, bins_cg.csv, timeseries.csv, summary.json", "the analysis (below)"),
     ("timeseries.png, packing.png", "time development of σ_D with its 0.4 s moving average, steady start "
                                     "and spikes; with `snapshots`: first and last snapshot coloured by stress"),
     ("shared.json", "only in a run identical to an earlier one: names the run whose simulation it reuses"),
@@ -209,10 +214,17 @@ def _files_table(files: tuple[tuple[str, str], ...]) -> list[str]:
 #: The sections of docs/outputs.md after the folder tables: (heading, introduction, columns).
 OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
     ("## `bins.csv` of a run",
-     "One row per radial bin, averaged over the steady snapshots (NaN in an unstable run).", col.BINS),
+     "One row per radial bin, averaged over the steady snapshots (NaN in an unstable run). Where the run has "
+     "the engine's time-averaged profiles (`profiles.dat`: LAMMPS in the planar mode; summary.json "
+     "`profiles_from`), every bin value comes from them, averaged over the snapshot intervals that end at the "
+     "averaged snapshots (then `n_snapshots` and `n_eff` count intervals); else from the snapshots.", col.BINS),
     ("## `bins_cg.csv` of a run",
      "The kernel coarse-graining (`cg_kernel`, `cg_width`; [physics.md](physics.md)) at each bin's middle "
      "radius, over the same steady snapshots as `bins.csv` (NaN in an unstable run).", col.BINS_CG),
+    ("## `bins_snapshots.csv` of a run",
+     "The columns of `bins.csv`, each from the snapshots alone: the cross-check of a `bins.csv` taken from the "
+     "engine's time-averaged profiles (summary.json `profiles_from`), and equal to it where the engine writes "
+     "none (LIGGGHTS, the monolayer mode; [physics.md](physics.md#time-averaged-profiles-in-the-engine)).", ()),
     ("## `timeseries.csv` of a run", "One row per analysed snapshot.", col.TIMESERIES),
     ("### Under pressure control", "Then two more columns at the end:", col.TIMESERIES_SERVO),
     ("## `summary.json` of a run", "", col.SUMMARY_JSON),
@@ -265,7 +277,8 @@ def outputs_md() -> str:
              "## The study folder `results/<study>/`", "", *_files_table(STUDY_FOLDER), "",
              "## A run folder `results/<study>/<run>/`", "", *_files_table(RUN_FOLDER), ""]
     for heading, intro, columns in OUTPUT_SECTIONS:
-        lines += [heading, "", *([intro, ""] if intro else []), *_columns_table(columns), ""]
+        table = _columns_table(columns) if columns else []  # a section may only point to another's columns
+        lines += [heading, "", *([intro, ""] if intro else []), *table, ""]
     return "\n".join(lines + ["## Reading a run from Python", "", _OUTPUTS_PYTHON, ""])
 
 

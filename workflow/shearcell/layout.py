@@ -32,6 +32,11 @@ TORQUE = "ring_torque.dat"
 #: Contact torque moments in fine radial chunks, one block per snapshot interval (fix ave/chunk),
 #: sampled on the same steps as TORQUE; the circle torque's contact part (analysis.circle).
 CIRCLE = "circle_torque.dat"
+#: Time-averaged radial profiles in the same chunks, one block per snapshot interval (fix ave/chunk),
+#: sampled on the same steps as TORQUE: polar force moments, areas, velocity moments (analysis.profiles).
+PROFILES = "profiles.dat"
+#: The bin table from the snapshots alone, beside bins.csv (which takes PROFILES where the run has them).
+BINS_SNAPSHOTS = "bins_snapshots.csv"
 #: The analysis outputs of a run.
 BINS = "bins.csv"
 #: The kernel coarse-graining's table beside bins.csv (analysis.cg).
@@ -48,7 +53,7 @@ PACKING_PNG = "packing.png"
 
 #: Every file name a run directory can hold (besides ``logs/`` and the resume parts).
 RUN_FILES = (SCENE, DECK, RESUME_DECK, DATA, ATOMS_DUMP, CONTACTS_DUMP, ENGINE_LOG, META, TORQUE,
-             CIRCLE, BINS, BINS_CG, TIMESERIES, SUMMARY, SHARED, TIMESERIES_PNG, PACKING_PNG)
+             CIRCLE, PROFILES, BINS, BINS_SNAPSHOTS, BINS_CG, TIMESERIES, SUMMARY, SHARED, TIMESERIES_PNG, PACKING_PNG)
 #: The engine's outputs: what an unstable run leaves as empty placeholders.
 DUMPS = (ATOMS_DUMP, CONTACTS_DUMP)
 

@@ -33,8 +33,10 @@ PART = ".part"
 #: Suffix (before PART) of the sampled tables a resumed segment writes.
 RESUMED = ".resumed"
 #: The sampled tables: one row (ring torques, fix ave/time) or one block of chunk rows
-#: (circle sums, fix ave/time mode vector) per snapshot interval.
-TABLES = (layout.TORQUE, layout.CIRCLE)
+#: (circle sums, fix ave/time mode vector; profiles, fix ave/chunk) per snapshot interval.
+TABLES = (layout.TORQUE, layout.CIRCLE, layout.PROFILES)
+#: The tables written in blocks of chunk rows.
+CHUNK_TABLES = (layout.CIRCLE, layout.PROFILES)
 DIGEST_FILE = "restart.deck.sha256"
 _RESTART = re.compile(r"^restart\.(\d+)\.bin$")
 _SEGMENT = re.compile(rf"^{re.escape(layout.ENGINE_LOG)}\.part(\d+)$")
@@ -211,7 +213,7 @@ def chunk_blocks(text: str) -> tuple[str, list[tuple[int, str]]]:
 
 def _rows(name: str, text: str) -> tuple[str, list[tuple[int, str]]]:
     """Comment lines and leading complete rows (or blocks) of the sampled table ``name``."""
-    return chunk_blocks(text) if name == layout.CIRCLE else _table(text)
+    return chunk_blocks(text) if name in CHUNK_TABLES else _table(text)
 
 
 def _read(path: Path) -> str:

@@ -38,7 +38,7 @@ import pandas as pd
 
 from . import columns, layout, resume
 from .config import scene_defaults
-from .engines import CircleSums, Frame, read_circle_sums, read_ring_torques
+from .engines import ChunkProfiles, CircleSums, Frame, read_circle_sums, read_profiles, read_ring_torques
 from .engines import frames as read_frames
 from .errors import DumpError, RunDirError, one_line
 from .scene import ANALYSIS_KEYS, Scene
@@ -447,6 +447,41 @@ class Run:
             raise DumpError(f"{path}: {table.tz.shape[1]} chunks; expected {self.scene.circle_chunks} "
                             "(circle_chunks in scene.json)")
         return table, self._interval_means(path, "blocks", np.asarray(times, float), table.steps, table.tz)
+
+    def profiles(self, times: np.ndarray) -> tuple[ChunkProfiles, dict[str, np.ndarray]] | None:
+        """The engine's time-averaged chunk profiles over the interval up to each snapshot.
+
+        Parameters
+        ----------
+        times : numpy.ndarray
+            Times of the analysed snapshots [s], increasing.
+
+        Returns
+        -------
+        tuple or None
+            The table (``profiles.dat``, :class:`~shearcell.engines.ChunkProfiles`)
+            and, per value (and ``count``), its means over the rows after the
+            previous analysed snapshot up to each one, ``(n_snapshots, n_chunks)``
+            (NaN for the first); None where the run's deck does not write the
+            file (LIGGGHTS, the monolayer mode, decks of shearcell 0.6 and earlier).
+        """
+        if layout.PROFILES not in resume.written_by(self.data_path, layout.DECK):
+            return None
+        path = self.data_path / layout.PROFILES
+        if not path.exists():
+            raise DumpError(f"{path}: missing, but {layout.DECK} writes it; expected the run's radial profiles")
+        table = read_profiles(path, self.scene.circle_chunk_lo, self.scene.circle_chunk_width)
+        if table.steps.size == 0 and self._planned_steps() is not None:
+            raise DumpError(f"{path}: no blocks, but run.json says the run finished ok; "
+                            "expected one block per snapshot interval")
+        if table.count.shape[1] not in (0, self.scene.circle_chunks):
+            raise DumpError(f"{path}: {table.count.shape[1]} chunks; expected {self.scene.circle_chunks} "
+                            "(circle_chunks in scene.json)")
+        names = ["count", *table.values]
+        stacked = np.concatenate([table.count, *table.values.values()], axis=1)
+        means = self._interval_means(path, "blocks", np.asarray(times, float), table.steps, stacked)
+        n = table.count.shape[1]
+        return table, {k: means[:, i * n:(i + 1) * n] for i, k in enumerate(names)}
 
     def snapshots(self, route: str = "auto") -> Iterator[tuple[float, pd.DataFrame]]:
         """Yield ``(time [s], DataFrame)`` per snapshot.

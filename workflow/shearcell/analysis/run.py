@@ -27,6 +27,7 @@ from .cg import KernelCG
 from .circle import CircleTorque, circle_radii, sampled_contact
 from .fields import (bin_stress, domain_stresses, kinetic_stress, linearised_errors, local_rheology,
                      local_shear_rate, moving_average, shear_band_width, wall_bins)
+from .profiles import SampledBins
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
 from .snapshot import Snapshot
 from .summary import RunSummary
@@ -48,6 +49,12 @@ CIRCLE_BALANCE_KEYS = {"mean": "profile_mean", "mean_err": "profile_mean_err", "
 #: The profile the torque-balance verdict is taken from: the circle torque with its contact part
 #: sampled in the engine where the run has it (``circle_torque.dat``), else the Lätzel profile.
 SAMPLED_MEASURE, PROFILE_MEASURE = "torque_sampled", "torque_profile"
+#: summary.json ``profiles_from`` of a run whose bins.csv comes from its snapshots.
+SNAPSHOTS = "snapshots"
+#: Where the bin sums of a bin table come from: the snapshots, or the engine's interval profiles.
+BinSums = LatzelBins | SampledBins
+#: The circle-torque columns, the same in bins.csv and bins_snapshots.csv (they take no bin sums).
+CIRCLE_COLUMNS = ("r_circle", "torque_circle", "torque_circle_err", "torque_sampled", "torque_sampled_err")
 #: Columns of bins.csv and timeseries.csv, in order.
 BIN_COLUMNS = columns.names(columns.BINS)
 BIN_VALUE_COLUMNS = columns.names(columns.BIN_VALUES)
@@ -100,13 +107,14 @@ class RunAnalysis(SnapshotAnalysis):
         self.reducers = [self.watch, self.latzel, self.series, self.circle, self.cg]
         self._bins: pd.DataFrame | None = None
         self._bins_cg: pd.DataFrame | None = None
+        self._bins_snapshots: pd.DataFrame | None = None
         self._timeseries: pd.DataFrame | None = None
         self._summary: RunSummary | None = None
 
     # ---- results -----------------------------------------------------------------
     @property
     def bins(self) -> pd.DataFrame:
-        """The radial bin table (bins.csv)."""
+        """The radial bin table (bins.csv): from the engine's profiles where the run has them, else the snapshots."""
         self._require("bins")
         return self._bins
 
@@ -115,6 +123,12 @@ class RunAnalysis(SnapshotAnalysis):
         """The kernel coarse-graining at the bins' middle radii (bins_cg.csv), over the same steady window."""
         self._require("bins_cg")
         return self._bins_cg
+
+    @property
+    def bins_snapshots(self) -> pd.DataFrame:
+        """The same bin table from the snapshots alone (bins_snapshots.csv): bins.csv's cross-check."""
+        self._require("bins_snapshots")
+        return self._bins_snapshots
 
     @property
     def timeseries(self) -> pd.DataFrame:
@@ -156,7 +170,7 @@ class RunAnalysis(SnapshotAnalysis):
         ts, rings_sampled = self._series(snap)
         window = self._window(ts)
         spike_list = self._spikes(ts, window, snap)
-        bins, profile = self._bin_table(m_all, snap, ts, window)
+        bins, profile = self._bin_table(self.latzel, m_all, snap, ts, window.idx)
         circle = self._circle_torque(window.idx)
         bins["r_circle"] = self.circle.radii
         bins["torque_circle"], bins["torque_circle_err"] = circle[1].mean, circle[1].error
@@ -164,9 +178,15 @@ class RunAnalysis(SnapshotAnalysis):
         bins["torque_sampled"], bins["torque_sampled_err"] = ((sampled[1].mean, sampled[1].error) if sampled
                                                               else (np.nan, np.nan))
         self._timeseries = ts[list(columns.timeseries_names(self.scene.pressure_controlled))]
-        self._bins = bins[list(BIN_COLUMNS)]
+        self._bins_snapshots = bins[list(BIN_COLUMNS)]
         self._bins_cg = self.cg.table(window.idx, float(ts["time"].iloc[window.idx[0]]))
+        # the engine's time-averaged profiles are the primary route where the run has them
+        from_profiles = self._sampled_table(ts, window.idx, bins)
+        if from_profiles is not None:
+            bins, profile = from_profiles
+        self._bins = bins[list(BIN_COLUMNS)]
         self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile, circle, sampled)
+        self._summary.profiles_from = layout.PROFILES if from_profiles is not None else SNAPSHOTS
 
     # ---- the steps of the conclusion ---------------------------------------------------
     def _series(self, snap: dict[str, np.ndarray]) -> tuple[pd.DataFrame, bool]:
@@ -235,14 +255,14 @@ class RunAnalysis(SnapshotAnalysis):
         no_spike = bin_stress(m_all[quiet].mean(axis=0), self.areas, self.h) if quiet.size else inv
         return {"inv": inv, "steady": steady, "errors": errors, "trace": trace_stats, "no_spike": no_spike}
 
-    def _torque_profile(self, sigma_rt: np.ndarray, k_rt: np.ndarray, idx: np.ndarray
+    def _torque_profile(self, sums: "BinSums", sigma_rt: np.ndarray, k_rt: np.ndarray, idx: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray, stats.MeanError]:
         """The torque carried across each bin's middle radius, per steady snapshot, and its time mean.
 
         Angular momentum crosses a circle by contacts and by streaming particles,
         and the floor and lid take their share on the way out (monolayer mode).
         """
-        base_b = self.latzel.stack("base", idx)
+        base_b = sums.stack("base", idx)
         base_inside = -(np.cumsum(base_b, axis=1) - 0.5 * base_b)
         profile_snap = TORQUE_SIGN * 2 * np.pi * self.r_mid**2 * self.h * (sigma_rt + k_rt) + base_inside
         return base_inside, profile_snap, stats.block_mean(profile_snap)
@@ -273,20 +293,25 @@ class RunAnalysis(SnapshotAnalysis):
         snap = TORQUE_SIGN * (inner[rows, None] - inside) + self.circle.parts(rows)["kinetic"]
         return snap, stats.block_mean(snap)
 
-    def _bin_table(self, m_all: np.ndarray, snap: dict[str, np.ndarray], ts: pd.DataFrame,
-                   window: Window) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError]]:
-        """The bin table (columns in any order), and the torque profile per snapshot and its mean."""
-        s, idx, areas = self.scene, window.idx, self.areas
+    def _bin_table(self, sums: "BinSums", m_all: np.ndarray, snap: dict[str, np.ndarray], ts: pd.DataFrame,
+                   idx: np.ndarray) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError]]:
+        """The bin table (columns in any order), and the torque profile per snapshot and its mean.
+
+        ``sums`` gives the bin sums per snapshot (the Lätzel bins of the
+        snapshots, or of the engine's interval profiles), ``idx`` the rows averaged.
+        """
+        s, areas = self.scene, self.areas
         quiet = np.setdiff1d(idx, np.flatnonzero(ts["spike"].to_numpy()))
         st = self._stress_means(m_all, snap, quiet, idx)
         inv = st["inv"]
-        phi = stats.block_mean(self.latzel.stack("area", idx) / areas)
+        phi = stats.block_mean(sums.stack("area", idx) / areas)
         with np.errstate(divide="ignore", invalid="ignore"):
-            u_snap = self.latzel.stack("wu", idx) / self.latzel.stack("w", idx)
+            u_snap = sums.stack("wu", idx) / sums.stack("w", idx)
         u = stats.block_mean(u_snap)
-        kinetic = kinetic_stress(self.latzel.stack("kin", idx), areas, self.h)
+        kinetic = kinetic_stress(sums.stack("kin", idx), areas, self.h)
         k_rr, k_tt, k_rt = (kinetic[k].mean(axis=0) for k in ("rr", "tt", "rt"))
-        base_inside, profile_snap, profile = self._torque_profile(st["steady"]["sigma_rt"], kinetic["rt"], idx)
+        base_inside, profile_snap, profile = self._torque_profile(sums, st["steady"]["sigma_rt"], kinetic["rt"],
+                                                                  idx)
         gamma_local = local_shear_rate(self.r_mid, u.mean)
         rheo = local_rheology(self.r_mid, u_snap, st["steady"], kinetic, s.mean_diameter, s.grain_areal_density,
                               self.h)
@@ -314,6 +339,41 @@ class RunAnalysis(SnapshotAnalysis):
         with np.errstate(divide="ignore", invalid="ignore"):
             bins["kinetic_fraction"] = bins["sigma_k_T"] / (bins["sigma_T"] + bins["sigma_k_T"])
         return bins, (profile_snap, profile)
+
+    def _sampled_table(self, ts: pd.DataFrame, idx: np.ndarray, bins: pd.DataFrame
+                       ) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError]] | None:
+        """The bin table and torque profile from the engine's interval profiles, over the same window.
+
+        Every interval that ends at an averaged snapshot is averaged; the
+        circle-torque columns are the snapshot table's (``bins``). None where
+        the run has no profiles (LIGGGHTS, the monolayer mode, older decks) or
+        fewer than two such intervals.
+        """
+        got = self.run_dir.profiles(ts["time"].to_numpy())
+        if got is None:
+            return None
+        sb = SampledBins(*got, self.edges, self.scene.weights, 0.5 * self.scene.mean_diameter)
+        rows = idx[np.isin(idx, sb.valid)]
+        if rows.size < 2:
+            return None
+        m_all = sb.stack("m")
+        with np.errstate(invalid="ignore"):  # the first snapshot has no interval: NaN
+            snap = bin_stress(m_all, self.areas, self.h)
+        table, profile = self._bin_table(sb, m_all, snap, ts, rows)
+        for col in CIRCLE_COLUMNS:
+            table[col] = bins[col].to_numpy()
+        return table, profile
+
+    def _nan_bins(self) -> pd.DataFrame:
+        """The bin table's geometry with every average NaN and no snapshot."""
+        s = self.scene
+        bins = pd.DataFrame({"bin": np.arange(s.n_bins), "r_lo": self.edges[:-1], "r_hi": self.edges[1:],
+                             "r_mid": self.r_mid, "x_over_d": (self.r_mid - s.inner_radius) / s.diameter,
+                             "area": self.areas})
+        for col in BIN_VALUE_COLUMNS + ("t_from",):
+            bins[col] = np.nan
+        bins["n_snapshots"] = 0
+        return bins[list(BIN_COLUMNS)]
 
     def _summarise(self, bins: pd.DataFrame, ts: pd.DataFrame, window: Window,
                    spike_list: list[dict[str, float]], rings_sampled: bool,
@@ -391,13 +451,8 @@ class RunAnalysis(SnapshotAnalysis):
     def _set_unstable(self, reason: str) -> None:
         """Tables of a run that went bad: geometry only, every average NaN, and the reason."""
         s = self.scene
-        bins = pd.DataFrame({"bin": np.arange(s.n_bins), "r_lo": self.edges[:-1], "r_hi": self.edges[1:],
-                             "r_mid": self.r_mid, "x_over_d": (self.r_mid - s.inner_radius) / s.diameter,
-                             "area": self.areas})
-        for col in BIN_VALUE_COLUMNS + ("t_from",):
-            bins[col] = np.nan
-        bins["n_snapshots"] = 0
-        self._bins = bins[list(BIN_COLUMNS)]
+        self._bins = self._nan_bins()
+        self._bins_snapshots = self._nan_bins()
         self._bins_cg = self.cg.unstable_table()
         self._timeseries = pd.DataFrame({c: [] for c in columns.timeseries_names(s.pressure_controlled)})
         self._summary = RunSummary.unstable(s, reason)

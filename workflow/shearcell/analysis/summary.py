@@ -37,6 +37,7 @@ class RunSummary:
     sigma_T_mean: float | None = None
     sigma_D_mean: float | None = None
     kinetic_fraction_max: float | None = None
+    profiles_from: str | None = None
     accuracy: dict[str, Any] | None = None
     pressure_control: dict[str, Any] | None = None
 

@@ -202,6 +202,43 @@ class CircleSums:
     tz: np.ndarray
 
 
+def _chunk_table(path: Path, column: str, what: str) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """Steps, column names and values ``(n_blocks, n_chunks, n_columns)`` of a file of chunk blocks.
+
+    Raises
+    ------
+    DumpError
+        If the file is empty or not text, holds anything after its last complete
+        block, lacks ``column`` in its ``# Row`` / ``# Chunk`` header, or its steps do not increase.
+    """
+    try:
+        text = path.read_bytes().decode("ascii")
+    except UnicodeDecodeError as exc:
+        raise DumpError(f"{path}: not a text file (byte at offset {exc.start}); expected {what}") from None
+    if not text:
+        raise DumpError(f"{path}: empty; expected {what} (a header and one block per snapshot interval)")
+    head, blocks = chunk_blocks(text)
+    kept = sum(block.count("\n") for _, block in blocks) + head.count("\n")
+    if kept != text.count("\n") or not text.endswith("\n"):
+        raise DumpError(f"{path}: damaged after block {len(blocks)} (a cut or garbled block); "
+                        "expected complete blocks of a 'step n_rows' line and n_rows rows")
+    names = next((line.split()[1:] for line in reversed(head.splitlines())
+                  if line.split()[:2] in (["#", "Row"], ["#", "Chunk"])), None)
+    if names is None or column not in names:
+        raise DumpError(f"{path}: no '# Row' or '# Chunk' header line naming {column}; "
+                        f"expected {what} of a shearcell LAMMPS deck")
+    n_rows = {int(block.split(None, 2)[1]) for _, block in blocks}
+    if len(n_rows) > 1:
+        raise DumpError(f"{path}: blocks of {sorted(n_rows)} chunks; expected one chunk count")
+    n = n_rows.pop() if n_rows else 0
+    steps = np.array([s for s, _ in blocks], dtype=np.int64)
+    if (np.diff(steps) <= 0).any():
+        k = int(np.argmax(np.diff(steps) <= 0))
+        raise DumpError(f"{path}: step {steps[k + 1]} follows step {steps[k]}; expected increasing steps")
+    rows = [np.array(block.split("\n", 1)[1].split(), dtype=float).reshape(n, len(names)) for _, block in blocks]
+    return steps, names, (np.stack(rows) if rows else np.zeros((0, n, len(names))))
+
+
 def read_circle_sums(path: str | Path, chunk_lo: float, chunk_width: float) -> CircleSums:
     """Read the chunk sums a LAMMPS deck writes with ``fix ave/time ... mode vector`` (a block per interval).
 
@@ -216,32 +253,59 @@ def read_circle_sums(path: str | Path, chunk_lo: float, chunk_width: float) -> C
         block, lacks the ``v_tz_axis`` column, or its steps do not increase.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("ascii")
-    except UnicodeDecodeError as exc:
-        raise DumpError(f"{path}: not a text file (byte at offset {exc.start}); "
-                        "expected chunk sums (fix ave/time, mode vector)") from None
-    if not text:
-        raise DumpError(f"{path}: empty; expected chunk sums (a header and one block per snapshot interval)")
-    head, blocks = chunk_blocks(text)
-    kept = sum(block.count("\n") for _, block in blocks) + head.count("\n")
-    if kept != text.count("\n") or not text.endswith("\n"):
-        raise DumpError(f"{path}: damaged after block {len(blocks)} (a cut or garbled block); "
-                        "expected complete blocks of a 'step n_rows' line and n_rows rows")
-    names = next((line.split()[1:] for line in reversed(head.splitlines()) if line.split()[:2] == ["#", "Row"]),
-                 None)
-    if names is None or "v_tz_axis" not in names:
-        raise DumpError(f"{path}: no '# Row v_tz_axis' header line; "
-                        "expected the chunk sums of a shearcell LAMMPS deck")
-    n_rows = {int(block.split(None, 2)[1]) for _, block in blocks}
-    if len(n_rows) > 1:
-        raise DumpError(f"{path}: blocks of {sorted(n_rows)} chunks; expected one chunk count")
-    n = n_rows.pop() if n_rows else 0
-    steps = np.array([s for s, _ in blocks], dtype=np.int64)
-    if (np.diff(steps) <= 0).any():
-        k = int(np.argmax(np.diff(steps) <= 0))
-        raise DumpError(f"{path}: step {steps[k + 1]} follows step {steps[k]}; expected increasing steps")
-    rows = [np.array(block.split("\n", 1)[1].split(), dtype=float).reshape(n, len(names)) for _, block in blocks]
-    v = np.stack(rows) if rows else np.zeros((0, n, len(names)))
-    edges = chunk_lo + chunk_width * np.arange(n + 1)
+    steps, names, v = _chunk_table(path, "v_tz_axis", "chunk sums (fix ave/time, mode vector)")
+    edges = chunk_lo + chunk_width * np.arange(v.shape[1] + 1)
     return CircleSums(steps, edges[:-1], edges[1:], v[:, :, names.index("v_tz_axis")])
+
+
+#: The per-chunk values of ``profiles.dat`` in the deck's order (fix ave/chunk ``norm none``:
+#: per interval, the mean over its samples of each chunk's sum over its particles):
+#: polar force moments ``M_rr, (M_rt + M_tr)/2, M_tt`` [N m] (pair and ring contacts,
+#: tension positive), ``pi a^2`` [m^2], the radius a [m], ``v_theta`` [m/s], and
+#: ``m (1, v_r, v_theta, v_r^2, v_r v_theta, v_theta^2)``.
+PROFILE_VALUES = {"v_p_mrr": "mrr", "v_p_mrt": "mrt", "v_p_mtt": "mtt", "v_p_area": "area",
+                  "f_p_cache[10]": "radius", "f_p_cache[5]": "v_t", "mass": "mass", "v_p_mvr": "m_vr",
+                  "v_p_mvt": "m_vt", "v_p_mvr2": "m_vr2", "v_p_mvrvt": "m_vrvt", "v_p_mvt2": "m_vt2"}
+
+
+@dataclass(frozen=True)
+class ChunkProfiles:
+    """Time-averaged radial profiles in the deck's fine chunks (``profiles.dat``).
+
+    Attributes
+    ----------
+    steps : numpy.ndarray
+        Time step at the end of each snapshot interval, ``(n_rows,)``.
+    r_lo, r_hi : numpy.ndarray
+        Inner and outer radius of each chunk [m], ``(n_chunks,)``.
+    count : numpy.ndarray
+        Mean number of particles per chunk over each interval's samples, ``(n_rows, n_chunks)``.
+    values : dict of numpy.ndarray
+        Per value of :data:`PROFILE_VALUES` (by its short name), the mean over
+        each interval's samples of the chunk's sum, ``(n_rows, n_chunks)``.
+    """
+
+    steps: np.ndarray
+    r_lo: np.ndarray
+    r_hi: np.ndarray
+    count: np.ndarray
+    values: dict[str, np.ndarray]
+
+
+def read_profiles(path: str | Path, chunk_lo: float, chunk_width: float) -> ChunkProfiles:
+    """Read the radial profiles a LAMMPS deck writes with ``fix ave/chunk`` (a block per interval).
+
+    Raises
+    ------
+    DumpError
+        If the file is empty or not text, holds anything after its last complete
+        block, lacks a value of :data:`PROFILE_VALUES`, or its steps do not increase.
+    """
+    path = Path(path)
+    what = "time-averaged radial profiles (fix ave/chunk)"
+    steps, names, v = _chunk_table(path, "Ncount", what)
+    if (lack := [k for k in PROFILE_VALUES if k not in names]):
+        raise DumpError(f"{path}: no column {lack[0]}; expected {what} of a shearcell LAMMPS deck")
+    edges = chunk_lo + chunk_width * np.arange(v.shape[1] + 1)
+    return ChunkProfiles(steps, edges[:-1], edges[1:], v[:, :, names.index("Ncount")],
+                         {short: v[:, :, names.index(k)] for k, short in PROFILE_VALUES.items()})

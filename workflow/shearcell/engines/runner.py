@@ -26,6 +26,9 @@ from .liggghts import Liggghts
 #: The adapters, by the config's ``engine`` value.
 ENGINES: dict[str, Engine] = {e.name: e for e in (Lammps(), Liggghts())}
 _ERROR_LINE = re.compile(r"^(ERROR|Last command).*")
+#: The one comment line of a stress run's profiles.dat where its deck does not average profiles.
+PROFILES_NOT_SAMPLED = ("not sampled: only LAMMPS decks in the planar mode average radial profiles in the engine "
+                        "(docs/engines.md); the bins come from the snapshots")
 
 
 def get(engine: str) -> Engine:
@@ -442,6 +445,8 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
     if layout.TORQUE in written and layout.CIRCLE not in written:
         # a stress run's output; where the engine does not sample the circles, the file says why
         atomic.write_text(run_dir / layout.CIRCLE, f"# {get(engine).no_circle_sums}\n")
+    if layout.TORQUE in written and layout.PROFILES not in written:
+        atomic.write_text(run_dir / layout.PROFILES, f"# {PROFILES_NOT_SAMPLED}\n")
     if reason is not None:
         # numerical trouble is a result, not a failure: the run is marked and
         # left out of averages, and the rest of the study goes on

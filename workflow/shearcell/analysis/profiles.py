@@ -1,0 +1,109 @@
+"""The bins from the engine's time-averaged radial profiles (``profiles.dat``): bins.csv's primary route.
+
+A LAMMPS deck in the planar mode sums, in the radial chunks of d/10 that the
+circle torque uses, each particle's force moment in its own polar frame and
+its velocity moments, once per collision time, and averages those sums over
+each snapshot interval (``fix ave/chunk``). A snapshot sees the contacts of
+one step; the interval mean sees one step per collision time. Where the stress
+is carried by brief contacts (next to the inner ring, in dilute layers) that
+is the difference between a noisy and a usable error bar.
+
+The chunks are mapped onto the Lätzel-weighted bins afterwards: a particle's
+weights depend only on its radius and size, so each chunk's sums are weighted
+as those of one particle at the chunk's middle with the chunk's mean radius
+(:func:`chunk_weights`); the chunks are a tenth of a diameter wide, so a
+particle's centre is at most d/20 from where its weights are evaluated.
+
+:class:`SampledBins` has the interface of :class:`~.reducers.LatzelBins`
+(``stack``), one row per snapshot interval instead of one per snapshot, so the
+run analysis builds ``bins.csv`` from it with the same code and columns as
+``bins_snapshots.csv``, the snapshots' table that stays as the cross-check.
+
+What differs from the snapshot route, by construction:
+
+* a pair's moment is split evenly between its two particles (LAMMPS's
+  ``stress/atom``), where the snapshot route gives each particle the part of the
+  branch line on its side of the contact point; identical for equal sizes;
+* the kinetic stress's mean flow is taken per interval, not per snapshot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import binning
+from ..engines import ChunkProfiles
+
+#: The kinetic moments in the order of :func:`~.fields.bin_sums` ``kin``.
+KINETIC = ("mass", "m_vr", "m_vt", "m_vr2", "m_vrvt", "m_vt2")
+
+
+def chunk_weights(table: ChunkProfiles, count: np.ndarray, radius_sum: np.ndarray, edges: np.ndarray,
+                  method: str, mean_radius: float) -> np.ndarray:
+    """Lätzel weights of the chunks in the bins, ``(n_chunks, n_bins)``.
+
+    Parameters
+    ----------
+    table : ChunkProfiles
+        For the chunks' radii.
+    count, radius_sum : numpy.ndarray
+        Per interval and chunk, the mean number of particles and the mean sum of
+        their radii, ``(n_intervals, n_chunks)``; their time means give each
+        chunk's mean radius (``mean_radius`` where a chunk was always empty).
+    edges : numpy.ndarray
+        Bin edges [m].
+    method : {"exact", "chord"}
+        The weights' area rule (:func:`shearcell.binning.weights`).
+    mean_radius : float
+        The scene's mean particle radius [m].
+    """
+    n = np.nansum(count, axis=0)
+    a = np.divide(np.nansum(radius_sum, axis=0), n, out=np.full(n.shape, mean_radius), where=n > 0)
+    return binning.weights(0.5 * (table.r_lo + table.r_hi), a, edges, method)
+
+
+class SampledBins:
+    """Lätzel-weighted bin sums per snapshot interval, from the engine's chunk profiles.
+
+    Parameters
+    ----------
+    table : ChunkProfiles
+        ``profiles.dat``.
+    means : dict of numpy.ndarray
+        Its values averaged over each snapshot interval (:meth:`shearcell.runs.Run.profiles`),
+        ``(n_snapshots, n_chunks)`` each, NaN for the first snapshot.
+    edges : numpy.ndarray
+        Bin edges [m].
+    method : str
+        The weights' area rule.
+    mean_radius : float
+        The scene's mean particle radius [m].
+
+    Attributes
+    ----------
+    weights : numpy.ndarray
+        ``(n_chunks, n_bins)``, from :func:`chunk_weights`.
+    valid : numpy.ndarray
+        Snapshot indices with an interval mean (all but the first).
+    """
+
+    def __init__(self, table: ChunkProfiles, means: dict[str, np.ndarray], edges: np.ndarray, method: str,
+                 mean_radius: float):
+        self.weights = chunk_weights(table, means["count"], means["radius"], edges, method, mean_radius)
+        self.valid = np.flatnonzero(np.isfinite(means["count"]).all(axis=1))
+        w = self.weights
+        rr, rt, tt = (means[k] @ w for k in ("mrr", "mrt", "mtt"))
+        self._sums = {
+            # the symmetric part only: the invariants and the torque profile use nothing else
+            "m": np.stack([np.stack([rr, rt], -1), np.stack([rt, tt], -1)], -2),
+            "area": means["area"] @ w,
+            "w": means["count"] @ w,
+            "wu": means["v_t"] @ w,
+            "kin": np.stack([means[k] @ w for k in KINETIC], axis=-1),
+            "base": np.zeros((means["count"].shape[0], w.shape[1])),
+        }
+
+    def stack(self, key: str, rows: np.ndarray | None = None) -> np.ndarray:
+        """One bin sum per snapshot interval (all, or the given snapshot indices), along the first axis."""
+        v = self._sums[key]
+        return v if rows is None else v[np.asarray(rows)]
