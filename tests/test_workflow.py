@@ -78,7 +78,7 @@ def test_bins_recomputed_independently_from_snapshots(smoke):
                 acc[:, 1] += w * (et @ m @ et)
                 acc[:, 2] += w * 0.5 * (er @ m @ et + et @ m @ er)
         sigma = -acc / n / (area * sc.cell_thickness)[:, None]
-        bins = run.bins
+        bins = run.bins_snapshots  # bins.csv comes from the engine's profiles (tests/test_profiles.py)
         assert (bins["n_snapshots"] == n).all()
         for k, col in enumerate(("sigma_rr", "sigma_tt", "sigma_rt")):
             np.testing.assert_allclose(bins[col], sigma[:, k], rtol=1e-6, atol=1e-9 * np.abs(sigma).max())

@@ -97,7 +97,8 @@ BIN_VALUES: tuple[Column, ...] = (
     _err("u_theta", "m/s"),
     Column("u_theta_norm", "-", "u_θ / (Ω R): the velocity relative to the inner ring's speed"),
     _err("u_theta_norm", "-"),
-    Column("n_eff", "-", "effectively independent snapshots of σ_T: snapshots / (2 τ_int)"),
+    Column("n_eff", "-", "effectively independent snapshots of σ_T: snapshots / (2 τ_int) (intervals where "
+                         "the bins come from profiles.dat)"),
     Column("sigma_k_rr", "Pa", "kinetic (streaming) stress Σ w m v′_r v′_r / (A_b h), v′ relative to the "
                                "bin's mean u_θ"),
     Column("sigma_k_tt", "Pa", "kinetic stress, θθ component"),
@@ -148,7 +149,8 @@ BIN_VALUES: tuple[Column, ...] = (
 
 #: What the averages rest on: the last columns of bins.csv.
 BIN_COUNTS: tuple[Column, ...] = (
-    Column("n_snapshots", "-", "snapshots averaged (0 in an unstable run)"),
+    Column("n_snapshots", "-", "snapshots averaged (0 in an unstable run); where the bins come from "
+                               "profiles.dat, the snapshot intervals ending at them"),
     Column("t_from", "s", "time of the first snapshot averaged"),
 )
 

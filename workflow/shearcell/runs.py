@@ -501,6 +501,9 @@ class Run:
     def bins(self) -> pd.DataFrame:
         """The radial bin table ``bins.csv`` (columns: :data:`shearcell.columns.BINS`).
 
+        From the engine's time-averaged profiles where the run has them
+        (``summary["profiles_from"]``), else from the snapshots.
+
         Raises
         ------
         RunDirError
@@ -508,7 +511,21 @@ class Run:
             :data:`shearcell.columns.BINS` or a column is not numeric, or it
             does not hold one row per bin (``n_bins``, bins 0, 1, ...).
         """
-        path = self.path / layout.BINS
+        return self._bin_table(layout.BINS)
+
+    @cached_property
+    def bins_snapshots(self) -> pd.DataFrame:
+        """The same bin table from the snapshots alone, ``bins_snapshots.csv``: the cross-check of :attr:`bins`.
+
+        Raises
+        ------
+        RunDirError
+            As :attr:`bins`.
+        """
+        return self._bin_table(layout.BINS_SNAPSHOTS)
+
+    def _bin_table(self, name: str) -> pd.DataFrame:
+        path = self.path / name
         table = read_table(path, columns.names(columns.BINS))
         n = self.scene.n_bins
         if len(table) != n or not (table["bin"].to_numpy() == np.arange(len(table))).all():
