@@ -1,4 +1,4 @@
-"""Snakemake entry point: a run's snapshots -> bins.csv, bins_cg.csv, bins_snapshots.csv, timeseries.csv, summary.json."""
+"""Snakemake entry point: one run -> bins.csv, bins_snapshots.csv, bins_cg.csv, timeseries.csv, summary.json."""
 
 from pathlib import Path
 

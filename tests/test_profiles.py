@@ -41,7 +41,8 @@ def test_a_chunk_wholly_inside_a_bin_gives_it_all_its_weight():
     table, means = _table(40, 0.1, 0.001, radius=0.0001)
     w = chunk_weights(table, means["count"], means["radius"], np.array([0.1, 0.12, 0.14]), "exact", 0.0001)
     assert_allclose(w.sum(axis=1), 1.0)
-    assert_allclose(w[:19, 0], 1.0) and assert_allclose(w[21:, 1], 1.0)
+    assert_allclose(w[:19, 0], 1.0)
+    assert_allclose(w[21:, 1], 1.0)
 
 
 def test_chunk_weights_take_each_chunks_mean_radius():
@@ -85,7 +86,7 @@ HEADER = ("# Chunk-averaged data for fix profiles and group all\n# Timestep Numb
 
 
 def _block(step: int, n: int) -> str:
-    rows = "".join(f"  {k + 1} {0.1 + k * 0.01} 2 " + " ".join(str(float(j)) for j in range(len(PROFILE_VALUES)))
+    rows = "".join(f"  {k + 1} {0.105 + k * 0.01:g} 2 " + " ".join(str(float(j)) for j in range(len(PROFILE_VALUES)))
                    + "\n" for k in range(n))
     return f"{step} {n} {2 * n}\n" + rows
 
@@ -95,7 +96,8 @@ def test_the_reader_takes_every_value_by_its_name(tmp_path):
     path.write_text(HEADER + _block(10, 3) + _block(20, 3))
     t = read_profiles(path, 0.1, 0.01)
     assert t.steps.tolist() == [10, 20] and t.count.shape == (2, 3)
-    assert_allclose(t.values["mtt"], 2.0) and assert_allclose(t.values["m_vt2"], 11.0)
+    assert_allclose(t.values["mtt"], 2.0)
+    assert_allclose(t.values["m_vt2"], 11.0)
     assert_allclose(t.r_lo, [0.1, 0.11, 0.12])
 
 
@@ -105,6 +107,7 @@ def test_the_reader_takes_every_value_by_its_name(tmp_path):
     (HEADER.replace(" v_p_mvt2", "") + _block(10, 3).replace(" 11.0\n", "\n"), "no column v_p_mvt2"),
     (HEADER + _block(20, 3) + _block(10, 3), "step 10 follows step 20"),
     (HEADER + _block(10, 3) + _block(20, 4), r"blocks of \[3, 4\] chunks"),
+    (HEADER + _block(10, 3).replace("  2 0.115 ", "  2 0.12 "), "chunk radii up to 0.005 m off"),
 ])
 def test_a_damaged_profile_table_is_one_line_naming_it(tmp_path, text, message):
     path = tmp_path / "profiles.dat"

@@ -142,16 +142,19 @@ BIN_VALUES: tuple[Column, ...] = (
     _err("mu_local", "-"),
     Column("wall_bin", "-", "1 for a bin that reaches within 2 mean diameters of a ring (the layered "
                             "first two layers: no bulk law is expected there), else 0"),
-    Column("sigma_T_no_spikes", "Pa", "σ_T without the snapshots flagged as spikes"),
+    Column("sigma_T_no_spikes", "Pa", "σ_T without the snapshots flagged as spikes (in σ_D; where the bins come "
+                                      "from profiles.dat, without the intervals that end at them)"),
     Column("sigma_D_no_spikes", "Pa", "σ_D without the spike snapshots"),
     Column("deviatoric_fraction_no_spikes", "-", "σ_D / σ_T without the spike snapshots"),
 )
 
+_N_SNAPSHOTS = "snapshots averaged (0 in an unstable run)"
+_T_FROM = Column("t_from", "s", "time of the first snapshot averaged")
 #: What the averages rest on: the last columns of bins.csv.
 BIN_COUNTS: tuple[Column, ...] = (
-    Column("n_snapshots", "-", "snapshots averaged (0 in an unstable run); where the bins come from "
-                               "profiles.dat, the snapshot intervals ending at them"),
-    Column("t_from", "s", "time of the first snapshot averaged"),
+    Column("n_snapshots", "-", f"{_N_SNAPSHOTS}; where the bins come from profiles.dat, the snapshot intervals "
+                               "ending at them (the first begins one interval before `t_from`)"),
+    _T_FROM,
 )
 
 #: All columns of a run's bins.csv, in order.
@@ -206,7 +209,7 @@ BIN_CG_VALUES: tuple[Column, ...] = (
 )
 
 #: All columns of a run's bins_cg.csv, in order.
-BINS_CG: tuple[Column, ...] = BIN_CG_GEOMETRY + BIN_CG_VALUES + BIN_COUNTS
+BINS_CG: tuple[Column, ...] = BIN_CG_GEOMETRY + BIN_CG_VALUES + (Column("n_snapshots", "-", _N_SNAPSHOTS), _T_FROM)
 
 # ---- timeseries.csv of one run -------------------------------------------------
 _RING = ("each the mean over the interval since the previous snapshot, sampled once per collision "

@@ -277,8 +277,8 @@ def outputs_md() -> str:
              "## The study folder `results/<study>/`", "", *_files_table(STUDY_FOLDER), "",
              "## A run folder `results/<study>/<run>/`", "", *_files_table(RUN_FOLDER), ""]
     for heading, intro, columns in OUTPUT_SECTIONS:
-        table = _columns_table(columns) if columns else []  # a section may only point to another's columns
-        lines += [heading, "", *([intro, ""] if intro else []), *table, ""]
+        # a section may only point to another's columns: then no table
+        lines += [heading, "", *([intro, ""] if intro else []), *(_columns_table(columns) + [""] if columns else [])]
     return "\n".join(lines + ["## Reading a run from Python", "", _OUTPUTS_PYTHON, ""])
 
 

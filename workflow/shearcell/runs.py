@@ -8,7 +8,9 @@ Layout of a run directory (written by the workflow)::
     atoms.dump      per-atom snapshots;  contacts.dump  pair contacts
     ring_torque.dat ring torques, mean over each snapshot interval (~one sample per collision)
     circle_torque.dat chunk sums of the particles' torques about the axis, on the same samples
-    bins.csv        radial bin table;  timeseries.csv  domain averages per snapshot
+    profiles.dat    chunk sums of polar moments, areas and velocity moments, every few samples
+    bins.csv        radial bin table (from profiles.dat where the run has it, else the snapshots);
+    bins_snapshots.csv  the same from the snapshots;  timeseries.csv  domain averages per snapshot
     summary.json    analysis parameters, steady-state start, torque balance, spikes
     shared.json     only in a run that reuses an identical run's simulation:
                     {"source": "<study>/<run>", "hash": ...}, a run of the same results
@@ -463,7 +465,7 @@ class Run:
             and, per value (and ``count``), its means over the rows after the
             previous analysed snapshot up to each one, ``(n_snapshots, n_chunks)``
             (NaN for the first); None where the run's deck does not write the
-            file (LIGGGHTS, the monolayer mode, decks of shearcell 0.6 and earlier).
+            file (LIGGGHTS, the monolayer mode, decks rendered before it existed).
         """
         if layout.PROFILES not in resume.written_by(self.data_path, layout.DECK):
             return None

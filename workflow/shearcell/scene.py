@@ -438,26 +438,26 @@ class Scene:
         blob = json.dumps(self.simulation_parameters(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
-    #: The profiles' samples come every this many ring-torque samples, about (:attr:`profile_every`).
+    #: The profiles' samples come every this many ring-torque samples at most (:attr:`profile_every`).
     PROFILE_STRIDE = 5
 
     @property
     def profile_every(self) -> int:
         """Steps between the samples of the deck's time-averaged radial profiles (``profiles.dat``).
 
-        A multiple of :attr:`torque_every` that divides :attr:`sample_every`:
-        the divisor of the torque samples per snapshot interval nearest to
-        :data:`PROFILE_STRIDE` (the larger on a tie). A sample evaluates a dozen
-        atom-style formulas for every particle, about ten steps' work for the
-        standard cell: one per collision time cost 83 % of the loop, one per three
-        29 % and one per five 17 % (docs/benchmarks.md), while the samples of a
-        dense flow a few collision times apart are still far closer than the
-        snapshots.
+        A multiple of :attr:`torque_every` that divides :attr:`sample_every`
+        (``fix ave/chunk`` needs it): the largest divisor of the torque samples
+        per snapshot interval not above :data:`PROFILE_STRIDE`, so that the
+        profiles take at least one sample per 5 collision times. A sample
+        evaluates a dozen atom-style formulas for every particle, about ten
+        steps' work for the standard cell: one per collision time cost 83 % of
+        the loop, one per three 29 % and one per five 17 % (docs/benchmarks.md),
+        while samples of a dense flow a few collision times apart are still far
+        closer than the snapshots. A count of samples with no divisor from 2
+        to 5 (7, 11, 13, ...) is sampled at every torque sample.
         """
         repeat = self.sample_every // self.torque_every
-        divisors = [k for k in range(1, repeat + 1) if repeat % k == 0]
-        best = min(divisors, key=lambda k: (abs(k - self.PROFILE_STRIDE), -k))
-        return self.torque_every * best
+        return self.torque_every * max(k for k in range(1, min(repeat, self.PROFILE_STRIDE) + 1) if repeat % k == 0)
 
     def derived(self) -> dict[str, float | int]:
         """Values that follow from the parameters, stored beside them in scene.json."""

@@ -11,8 +11,10 @@ is the difference between a noisy and a usable error bar.
 The chunks are mapped onto the Lätzel-weighted bins afterwards: a particle's
 weights depend only on its radius and size, so each chunk's sums are weighted
 as those of one particle at the chunk's middle with the chunk's mean radius
-(:func:`chunk_weights`); the chunks are a tenth of a diameter wide, so a
-particle's centre is at most d/20 from where its weights are evaluated.
+(:func:`chunk_weights`). The chunks are a tenth of a diameter wide, so a
+particle's centre is at most d/20 from where its weights are evaluated; for
+unequal sizes the mean radius stands in for each particle's own, which only
+moves weight between the two bins on either side of an edge.
 
 :class:`SampledBins` has the interface of :class:`~.reducers.LatzelBins`
 (``stack``), one row per snapshot interval instead of one per snapshot, so the
@@ -24,7 +26,8 @@ What differs from the snapshot route, by construction:
 * a pair's moment is split evenly between its two particles (LAMMPS's
   ``stress/atom``), where the snapshot route gives each particle the part of the
   branch line on its side of the contact point; identical for equal sizes;
-* the kinetic stress's mean flow is taken per interval, not per snapshot.
+* a chunk's particles share their weights (above);
+* the samples: every ``Scene.profile_every`` steps, against one step per snapshot.
 """
 
 from __future__ import annotations
@@ -56,6 +59,12 @@ def chunk_weights(table: ChunkProfiles, count: np.ndarray, radius_sum: np.ndarra
         The weights' area rule (:func:`shearcell.binning.weights`).
     mean_radius : float
         The scene's mean particle radius [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        Row k: the weights of a particle at chunk k's middle with its mean
+        radius (:func:`shearcell.binning.weights`), summing to 1 over the gap.
     """
     n = np.nansum(count, axis=0)
     a = np.divide(np.nansum(radius_sum, axis=0), n, out=np.full(n.shape, mean_radius), where=n > 0)
@@ -104,6 +113,14 @@ class SampledBins:
         }
 
     def stack(self, key: str, rows: np.ndarray | None = None) -> np.ndarray:
-        """One bin sum per snapshot interval (all, or the given snapshot indices), along the first axis."""
+        """One bin sum per snapshot interval, along the first axis (as :meth:`.reducers.LatzelBins.stack`).
+
+        Parameters
+        ----------
+        key : str
+            ``m`` (symmetric polar moments), ``area``, ``w``, ``wu``, ``kin`` or ``base`` (zero).
+        rows : numpy.ndarray, optional
+            Snapshot indices (each names the interval that ends at it); all if None.
+        """
         v = self._sums[key]
         return v if rows is None else v[np.asarray(rows)]

@@ -4,7 +4,11 @@
 (:mod:`.reducers`), then concludes in steps: the per-snapshot stresses and the
 time series, the steady-state window, the spikes, the time means with their
 errors, the kinetic stress, the torque profile and balance, and the tables.
-Each output column is defined in :mod:`shearcell.columns`.
+The bin table is built twice by the same code: from the snapshots'
+Lätzel sums (bins_snapshots.csv), and from the engine's time-averaged
+profiles (:mod:`.profiles`) where the run has them, which then make
+bins.csv and the summary's profile figures. Each output column is defined in
+:mod:`shearcell.columns`.
 
 A run marked unstable by the engine runner, or whose snapshots show numerical
 trouble (:class:`shearcell.stability.Monitor`), is not averaged: its tables

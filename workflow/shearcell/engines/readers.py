@@ -307,5 +307,11 @@ def read_profiles(path: str | Path, chunk_lo: float, chunk_width: float) -> Chun
     if (lack := [k for k in PROFILE_VALUES if k not in names]):
         raise DumpError(f"{path}: no column {lack[0]}; expected {what} of a shearcell LAMMPS deck")
     edges = chunk_lo + chunk_width * np.arange(v.shape[1] + 1)
+    if "Coord1" in names and v.shape[0]:
+        # the chunks' middle radii, as the deck wrote them: a deck of another scene's chunks is refused
+        off = np.abs(v[:, :, names.index("Coord1")] - 0.5 * (edges[:-1] + edges[1:])).max()
+        if off > 1e-6 * chunk_width:
+            raise DumpError(f"{path}: chunk radii up to {off:.3g} m off the scene's chunks of {chunk_width:.6g} m "
+                            f"from {chunk_lo:.6g} m (circle_chunk_* in scene.json); expected the run's own deck")
     return ChunkProfiles(steps, edges[:-1], edges[1:], v[:, :, names.index("Ncount")],
                          {short: v[:, :, names.index(k)] for k, short in PROFILE_VALUES.items()})
