@@ -2,9 +2,9 @@
 
 A LAMMPS deck in the planar mode sums, in the radial chunks of d/10 that the
 circle torque uses, each particle's force moment in its own polar frame and
-its velocity moments, once per collision time, and averages those sums over
-each snapshot interval (``fix ave/chunk``). A snapshot sees the contacts of
-one step; the interval mean sees one step per collision time. Where the stress
+its velocity moments, every few collision times (``Scene.profile_every``), and
+averages those sums over each snapshot interval (``fix ave/chunk``). A snapshot
+sees the contacts of one step; the interval mean sees dozens. Where the stress
 is carried by brief contacts (next to the inner ring, in dilute layers) that
 is the difference between a noisy and a usable error bar.
 
