@@ -30,7 +30,7 @@ import math
 import re
 import types
 import typing
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from functools import cache, cached_property
 from pathlib import Path
 from typing import Any
@@ -40,7 +40,8 @@ import pandas as pd
 
 from . import columns, layout, resume
 from .config import scene_defaults
-from .engines import ChunkProfiles, CircleSums, Frame, read_circle_sums, read_profiles, read_ring_torques
+from .engines import (ChunkProfiles, ChunkTable, CircleSums, Frame, read_circle_sums, read_profiles,
+                      read_ring_torques)
 from .engines import frames as read_frames
 from .errors import DumpError, RunDirError, one_line
 from .scene import ANALYSIS_KEYS, Scene
@@ -436,18 +437,10 @@ class Run:
             None where the run's deck does not write the file (LIGGGHTS, decks of
             shearcell 0.4.1 and earlier).
         """
-        if layout.CIRCLE not in resume.written_by(self.data_path, layout.DECK):
+        got = self._chunk_table(layout.CIRCLE, read_circle_sums, "the chunk sums of the run")
+        if got is None:
             return None
-        path = self.data_path / layout.CIRCLE
-        if not path.exists():
-            raise DumpError(f"{path}: missing, but {layout.DECK} writes it; expected the chunk sums of the run")
-        table = read_circle_sums(path, self.scene.circle_chunk_lo, self.scene.circle_chunk_width)
-        if table.steps.size == 0 and self._planned_steps() is not None:
-            raise DumpError(f"{path}: no blocks, but run.json says the run finished ok; "
-                            "expected one block per snapshot interval")
-        if table.tz.shape[1] not in (0, self.scene.circle_chunks):
-            raise DumpError(f"{path}: {table.tz.shape[1]} chunks; expected {self.scene.circle_chunks} "
-                            "(circle_chunks in scene.json)")
+        path, table = got
         return table, self._interval_means(path, "blocks", np.asarray(times, float), table.steps, table.tz)
 
     def profiles(self, times: np.ndarray) -> tuple[ChunkProfiles, dict[str, np.ndarray]] | None:
@@ -467,23 +460,39 @@ class Run:
             (NaN for the first); None where the run's deck does not write the
             file (LIGGGHTS, the monolayer mode, decks rendered before it existed).
         """
-        if layout.PROFILES not in resume.written_by(self.data_path, layout.DECK):
+        got = self._chunk_table(layout.PROFILES, read_profiles, "the run's radial profiles")
+        if got is None:
             return None
-        path = self.data_path / layout.PROFILES
-        if not path.exists():
-            raise DumpError(f"{path}: missing, but {layout.DECK} writes it; expected the run's radial profiles")
-        table = read_profiles(path, self.scene.circle_chunk_lo, self.scene.circle_chunk_width)
-        if table.steps.size == 0 and self._planned_steps() is not None:
-            raise DumpError(f"{path}: no blocks, but run.json says the run finished ok; "
-                            "expected one block per snapshot interval")
-        if table.count.shape[1] not in (0, self.scene.circle_chunks):
-            raise DumpError(f"{path}: {table.count.shape[1]} chunks; expected {self.scene.circle_chunks} "
-                            "(circle_chunks in scene.json)")
+        path, table = got
         names = ["count", *table.values]
         stacked = np.concatenate([table.count, *table.values.values()], axis=1)
         means = self._interval_means(path, "blocks", np.asarray(times, float), table.steps, stacked)
         n = table.count.shape[1]
         return table, {k: means[:, i * n:(i + 1) * n] for i, k in enumerate(names)}
+
+    def _chunk_table(self, name: str, reader: Callable[[Path, float, float], ChunkTable], what: str
+                     ) -> tuple[Path, ChunkTable] | None:
+        """A chunk table of this run (``circle_torque.dat``, ``profiles.dat``), read and checked; None if not written.
+
+        Raises
+        ------
+        DumpError
+            If the deck writes the file but it is missing, holds no block after
+            a run that finished ok, or its chunks are not the scene's.
+        """
+        if name not in resume.written_by(self.data_path, layout.DECK):
+            return None
+        path = self.data_path / name
+        if not path.exists():
+            raise DumpError(f"{path}: missing, but {layout.DECK} writes it; expected {what}")
+        table = reader(path, self.scene.circle_chunk_lo, self.scene.circle_chunk_width)
+        if table.steps.size == 0 and self._planned_steps() is not None:
+            raise DumpError(f"{path}: no blocks, but run.json says the run finished ok; "
+                            "expected one block per snapshot interval")
+        if table.r_lo.size not in (0, self.scene.circle_chunks):
+            raise DumpError(f"{path}: {table.r_lo.size} chunks; expected {self.scene.circle_chunks} "
+                            "(circle_chunks in scene.json)")
+        return path, table
 
     def snapshots(self, route: str = "auto") -> Iterator[tuple[float, pd.DataFrame]]:
         """Yield ``(time [s], DataFrame)`` per snapshot.

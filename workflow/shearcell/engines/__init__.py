@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from .base import Engine, EngineError, Frame, Wall
 from .dumps import DumpError
-from .readers import ChunkProfiles, CircleSums, read_circle_sums, read_profiles, read_ring_torques
+from .readers import ChunkProfiles, ChunkTable, CircleSums, read_circle_sums, read_profiles, read_ring_torques
 from .runner import ENGINES, command, engine_environment, executable, get, run
 
 if TYPE_CHECKING:
@@ -34,6 +34,6 @@ def frames(scene: "Scene", run_dir: str | Path) -> Iterator[Frame]:
                                          outer_moves=scene.pressure_controlled)
 
 
-__all__ = ["ENGINES", "ChunkProfiles", "CircleSums", "DumpError", "Engine", "EngineError", "Frame", "Wall",
-           "command", "engine_environment", "executable", "frames", "get", "read_circle_sums", "read_profiles",
-           "read_ring_torques", "run"]
+__all__ = ["ENGINES", "ChunkProfiles", "ChunkTable", "CircleSums", "DumpError", "Engine", "EngineError", "Frame",
+           "Wall", "command", "engine_environment", "executable", "frames", "get", "read_circle_sums",
+           "read_profiles", "read_ring_torques", "run"]

@@ -182,8 +182,8 @@ def read_ring_torques(path: str | Path, timestep: float) -> pd.DataFrame | None:
 
 
 @dataclass(frozen=True)
-class CircleSums:
-    """The particles' torques about the axis summed in radial chunks (``circle_torque.dat``).
+class ChunkTable:
+    """A table the deck writes in blocks of radial chunks, one block per snapshot interval.
 
     Attributes
     ----------
@@ -191,14 +191,24 @@ class CircleSums:
         Time step at the end of each snapshot interval, ``(n_rows,)``.
     r_lo, r_hi : numpy.ndarray
         Inner and outer radius of each chunk [m], ``(n_chunks,)``.
-    tz : numpy.ndarray
-        Per interval and chunk, the mean over the interval's samples of
-        ``sum (x f + tau)_z`` over the particles in the chunk [N m], ``(n_rows, n_chunks)``.
     """
 
     steps: np.ndarray
     r_lo: np.ndarray
     r_hi: np.ndarray
+
+
+@dataclass(frozen=True)
+class CircleSums(ChunkTable):
+    """The particles' torques about the axis summed in radial chunks (``circle_torque.dat``).
+
+    Attributes
+    ----------
+    tz : numpy.ndarray
+        Per interval and chunk, the mean over the interval's samples of
+        ``sum (x f + tau)_z`` over the particles in the chunk [N m], ``(n_rows, n_chunks)``.
+    """
+
     tz: np.ndarray
 
 
@@ -269,15 +279,11 @@ PROFILE_VALUES = {"v_p_mrr": "mrr", "v_p_mrt": "mrt", "v_p_mtt": "mtt", "v_p_are
 
 
 @dataclass(frozen=True)
-class ChunkProfiles:
+class ChunkProfiles(ChunkTable):
     """Time-averaged radial profiles in the deck's fine chunks (``profiles.dat``).
 
     Attributes
     ----------
-    steps : numpy.ndarray
-        Time step at the end of each snapshot interval, ``(n_rows,)``.
-    r_lo, r_hi : numpy.ndarray
-        Inner and outer radius of each chunk [m], ``(n_chunks,)``.
     count : numpy.ndarray
         Mean number of particles per chunk over each interval's samples, ``(n_rows, n_chunks)``.
     values : dict of numpy.ndarray
@@ -285,9 +291,6 @@ class ChunkProfiles:
         each interval's samples of the chunk's sum, ``(n_rows, n_chunks)``.
     """
 
-    steps: np.ndarray
-    r_lo: np.ndarray
-    r_hi: np.ndarray
     count: np.ndarray
     values: dict[str, np.ndarray]
 
