@@ -177,6 +177,36 @@ def drop_last_chunk(text: str) -> str:
     return "".join(out)
 
 
+def chunk_table_cases(prefix: str, name: str, header: str, no_header: str) -> list[tuple]:
+    """The damages every chunk table of the deck is checked against (circle sums, profiles).
+
+    ``header`` starts the table's column-name line, ``no_header`` is the start of
+    the error when that line is gone.
+    """
+    def reordered(t: str) -> str:
+        head, blocks = chunk_blocks(t)
+        return head + "".join(x for _, x in blocks[:-2] + [blocks[-1], blocks[-2]])
+
+    return [
+        (f"{prefix}-missing", delete(name), analysis, DumpError, name, "missing, but deck.lmp writes it"),
+        (f"{prefix}-empty", write(name, ""), analysis, DumpError, name, "empty; expected"),
+        (f"{prefix}-header-only", edit_text(name, lambda t: chunk_blocks(t)[0]), analysis, DumpError, name,
+         "no blocks, but run.json says the run finished ok"),
+        (f"{prefix}-binary", write(name, BINARY), analysis, DumpError, name, "not a text file"),
+        (f"{prefix}-garbage", write(name, f"{header} a\nabc def\n"), analysis, DumpError, name,
+         "damaged after block 0"),
+        (f"{prefix}-cut-mid-block", cut(name, 0.7), analysis, DumpError, name, r"damaged after block \d+"),
+        (f"{prefix}-lost-blocks", edit_text(name, lambda t: (lambda h, b: h + "".join(x for _, x in b[:-2]))(
+            *chunk_blocks(t))), analysis, DumpError, name, "before the last snapshot"),
+        (f"{prefix}-out-of-order", edit_text(name, reordered), analysis, DumpError, name,
+         "expected increasing steps"),
+        (f"{prefix}-no-header", edit_text(name, lambda t: "".join(
+            line for line in t.splitlines(True) if not line.startswith(header + " "))), analysis, DumpError, name,
+         no_header),
+        (f"{prefix}-other-chunks", edit_text(name, drop_last_chunk), analysis, DumpError, name, "chunks; expected"),
+    ]
+
+
 def frames(d: Path) -> None:
     list(load_run(d).frames())
 
@@ -332,51 +362,11 @@ CASES: list[tuple[str, Damage, Callable[[Path], None], type, str, str]] = [
     ("torque-servo-columns-under-volume-control", edit_text("ring_torque.dat", lambda t: "".join(
         line if line.startswith("#") else line.rstrip("\n") + " 0.11 10\n" for line in t.splitlines(True))),
      analysis, DumpError, "ring_torque.dat", "has the servo wall's columns"),
-    # circle_torque.dat
-    ("circle-missing", delete("circle_torque.dat"), analysis, DumpError, "circle_torque.dat",
-     "missing, but deck.lmp writes it"),
-    ("circle-empty", write("circle_torque.dat", ""), analysis, DumpError, "circle_torque.dat", "empty; expected"),
-    ("circle-header-only", edit_text("circle_torque.dat", lambda t: chunk_blocks(t)[0]), analysis, DumpError,
-     "circle_torque.dat", "no blocks, but run.json says the run finished ok"),
-    ("circle-binary", write("circle_torque.dat", BINARY), analysis, DumpError, "circle_torque.dat",
-     "not a text file"),
-    ("circle-garbage", write("circle_torque.dat", "# Row a\nabc def\n"), analysis, DumpError,
-     "circle_torque.dat", "damaged after block 0"),
-    ("circle-cut-mid-block", cut("circle_torque.dat", 0.7), analysis, DumpError, "circle_torque.dat",
-     r"damaged after block \d+"),
-    ("circle-lost-blocks", edit_text("circle_torque.dat", lambda t: (lambda h, b: h + "".join(x for _, x in b[:-2]))(
-        *chunk_blocks(t))), analysis, DumpError, "circle_torque.dat", "before the last snapshot"),
-    ("circle-out-of-order", edit_text("circle_torque.dat", lambda t: (lambda h, b: h + "".join(
-        x for _, x in b[:-2] + [b[-1], b[-2]]))(*chunk_blocks(t))), analysis, DumpError, "circle_torque.dat",
-     "expected increasing steps"),
-    ("circle-no-header", edit_text("circle_torque.dat", lambda t: "".join(
-        line for line in t.splitlines(True) if not line.startswith("# Row "))), analysis, DumpError,
-     "circle_torque.dat", "no '# Row"),
-    ("circle-other-chunks", edit_text("circle_torque.dat", drop_last_chunk), analysis, DumpError,
-     "circle_torque.dat", "chunks; expected"),
-    # profiles.dat
-    ("profiles-missing", delete("profiles.dat"), analysis, DumpError, "profiles.dat",
-     "missing, but deck.lmp writes it"),
-    ("profiles-empty", write("profiles.dat", ""), analysis, DumpError, "profiles.dat", "empty; expected"),
-    ("profiles-header-only", edit_text("profiles.dat", lambda t: chunk_blocks(t)[0]), analysis, DumpError,
-     "profiles.dat", "no blocks, but run.json says the run finished ok"),
-    ("profiles-binary", write("profiles.dat", BINARY), analysis, DumpError, "profiles.dat", "not a text file"),
-    ("profiles-garbage", write("profiles.dat", "# Chunk a\nabc def\n"), analysis, DumpError, "profiles.dat",
-     "damaged after block 0"),
-    ("profiles-cut-mid-block", cut("profiles.dat", 0.7), analysis, DumpError, "profiles.dat",
-     r"damaged after block \d+"),
-    ("profiles-lost-blocks", edit_text("profiles.dat", lambda t: (lambda h, b: h + "".join(x for _, x in b[:-2]))(
-        *chunk_blocks(t))), analysis, DumpError, "profiles.dat", "before the last snapshot"),
-    ("profiles-out-of-order", edit_text("profiles.dat", lambda t: (lambda h, b: h + "".join(
-        x for _, x in b[:-2] + [b[-1], b[-2]]))(*chunk_blocks(t))), analysis, DumpError, "profiles.dat",
-     "expected increasing steps"),
-    ("profiles-no-header", edit_text("profiles.dat", lambda t: "".join(
-        line for line in t.splitlines(True) if not line.startswith("# Chunk "))), analysis, DumpError,
-     "profiles.dat", "no '# Row' or '# Chunk'"),
+    # circle_torque.dat and profiles.dat
+    *chunk_table_cases("circle", "circle_torque.dat", "# Row", "no '# Row"),
+    *chunk_table_cases("profiles", "profiles.dat", "# Chunk", "no '# Row' or '# Chunk'"),
     ("profiles-a-value-renamed", edit_text("profiles.dat", lambda t: t.replace(" v_p_mrt ", " v_p_xyz ", 1)),
      analysis, DumpError, "profiles.dat", "no column v_p_mrt"),
-    ("profiles-other-chunks", edit_text("profiles.dat", drop_last_chunk), analysis, DumpError, "profiles.dat",
-     "chunks; expected"),
     # run tables
     ("bins-foreign-column", edit_csv("bins.csv", lambda df: df.assign(mystery=1.0)), bins, RunDirError,
      "bins.csv", "unknown column.*'mystery'"),
