@@ -164,10 +164,29 @@ def test_study_files_expand_and_the_quick_thesis_matches_the_full_one():
                            "shear_rate"}
     omegas = {s.omega for s in scenes["shear_rate"]}
     assert max(omegas) / min(omegas) >= 100  # two decades
-    canonical = sc_config.canonical_runs(scenes)
-    assert canonical[("friction", "mu0.8")] == ("solid_fraction", "alpha0.81")
-    assert canonical[("quasi_2d", "planar")] == ("size_distribution", "bimodal")
-    assert len(set(canonical.values())) == 22
+    shared, linked = sc_config.reused_simulations(scenes)
+    # the standard case recurs across studies: each later study links it, none shares across studies
+    assert shared == {}
+    assert linked[("friction", "mu0.8")] == ("solid_fraction", "alpha0.81")
+    assert linked[("quasi_2d", "planar")] == ("size_distribution", "bimodal")
+    assert sum(len(v) for v in scenes.values()) - len(linked) == 22  # simulations
+
+
+def test_reused_simulations_share_within_a_study_and_link_across():
+    """The first of identical runs is simulated; a later one of its study shares it, the first of a
+    later study links it and that study's others share the linked one: no shared.json leaves its study."""
+    def runs(study, *specs):
+        return [sc_config.scene_from(study, name, {"omega": omega}) for name, omega in specs]
+    studies = {"a": runs("a", ("x", 10), ("y", 20), ("x2", 10)),
+               "b": runs("b", ("p", 20), ("q", 20), ("r", 30)),
+               "c": runs("c", ("s", 10))}
+    shared, linked = sc_config.reused_simulations(studies)
+    assert shared == {("a", "x2"): ("a", "x"), ("b", "q"): ("b", "p")}
+    assert linked == {("b", "p"): ("a", "y"), ("c", "s"): ("a", "x")}
+    assert all(k[0] == v[0] for k, v in shared.items()) and all(k[0] != v[0] for k, v in linked.items())
+    # analysis keys do not make a scene another simulation
+    binned = sc_config.scene_from("c", "t", {"omega": 10, "n_bins": 7})
+    assert sc_config.reused_simulations({"a": studies["a"], "c": [binned]})[1] == {("c", "t"): ("a", "x")}
 
 
 def test_describe_names_what_the_runs_share():

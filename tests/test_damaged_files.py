@@ -25,12 +25,13 @@ import pandas as pd
 import pytest
 
 from conftest import ROOT, TINY_ANALYSIS
-from shearcell import atomic, load_run
+from shearcell import atomic, layout, load_run
 from shearcell.analysis import analyse
 from shearcell.engines import DumpError as EnginesDumpError
 from shearcell.engines.dumps import DumpError
 from shearcell.errors import RunDirError, ShearcellError
 from shearcell.resume import chunk_blocks
+from shearcell.runs import link_simulation
 from shearcell.study.status import one_run_status, run_status
 from shearcell.study.tables import study_summary, study_table
 
@@ -415,13 +416,69 @@ def _share(run_copy: Path, name: str = "s", study: str = "test", source: str = "
 
 
 def test_shared_runs_read_their_source(run_copy):
-    """Good shared runs (same study, or another study of the results folder, as the workflow shares) load."""
-    for study in ("test", "other"):
-        d = _share(run_copy, study=study, name=f"s_{study}")
-        run = load_run(d)
-        assert run.data_path == run_copy and run.meta["status"] == "ok"
-        assert len(list(run.frames())) == len(list(load_run(run_copy).frames()))
-        assert one_run_status(d) == ("ok", None)
+    """A good shared run (a sibling of the same study, as the workflow shares) loads."""
+    d = _share(run_copy)
+    run = load_run(d)
+    assert run.data_path == run_copy and run.meta["status"] == "ok"
+    assert len(list(run.frames())) == len(list(load_run(run_copy).frames()))
+    assert one_run_status(d) == ("ok", None)
+
+
+#: The engine's outputs a linked run holds as links (run.json is its own copy).
+LINKED_FILES = layout.DUMPS + (layout.ENGINE_LOG, layout.TORQUE, layout.CIRCLE, layout.PROFILES)
+
+
+def _linked(run_copy: Path, study: str = "other") -> Path:
+    """A run of another study identical to run_copy: its own rendered inputs, then link_simulation."""
+    d = run_copy.parent.parent / study / run_copy.name
+    d.mkdir(parents=True)
+    for f in (layout.DECK, layout.RESUME_DECK, layout.DATA):
+        if (run_copy / f).exists():
+            shutil.copy(run_copy / f, d / f)
+    record = json.loads((run_copy / layout.SCENE).read_text())
+    atomic.write_json(d / layout.SCENE, {**record, "study": study})
+    link_simulation(run_copy, d, {run_copy / f: d / f for f in LINKED_FILES}, f"test/{run_copy.name}")
+    return d
+
+
+def test_a_linked_run_holds_its_own_simulation(run_copy):
+    """A run linked from another study reads only its own folder: removing the source's study harms nothing."""
+    d = _linked(run_copy)
+    for f in LINKED_FILES:
+        assert (d / f).samefile(run_copy / f), f
+    meta = json.loads((d / layout.META).read_text())
+    assert meta["simulated_in"] == "test/r"
+    assert {k: v for k, v in meta.items() if k != "simulated_in"} == json.loads((run_copy / layout.META).read_text())
+    n = len(list(load_run(run_copy).frames()))
+    shutil.rmtree(run_copy.parent)  # the source's whole study
+    run = load_run(d)
+    assert run.data_path == d and len(list(run.frames())) == n
+    assert one_run_status(d)[0] == "simulated"  # not binned yet: the workflow bins it like any other run
+
+
+@pytest.mark.parametrize("what, pattern", [
+    ("hash", r"scene.json: scene hash 111111111111, test/r has"),
+    ("deck", r"deck.lmp: differs from the deck.lmp that test/r ran \(run.json deck_sha256\)"),
+    ("data", r"atoms.data: differs from the atoms.data that test/r ran"),
+])
+def test_a_link_to_another_scene_or_deck_is_refused(run_copy, what, pattern):
+    """Linking needs the very scene and the very files the source ran; nothing is linked otherwise."""
+    d = run_copy.parent.parent / "other" / run_copy.name
+    d.mkdir(parents=True)
+    for f in (layout.DECK, layout.DATA):
+        shutil.copy(run_copy / f, d / f)
+    record = json.loads((run_copy / layout.SCENE).read_text())
+    if what == "hash":
+        record["hash"] = "111111111111"
+    else:
+        name = layout.DECK if what == "deck" else layout.DATA
+        (d / name).write_text((d / name).read_text() + "# edited\n")
+        record["rendered"][name] = atomic.sha256(d / name)
+    atomic.write_json(d / layout.SCENE, record)
+    with pytest.raises(RunDirError, match=pattern) as info:
+        link_simulation(run_copy, d, {run_copy / f: d / f for f in LINKED_FILES}, "test/r")
+    assert "\n" not in str(info.value)
+    assert not any((d / f).exists() for f in LINKED_FILES + (layout.META,))
 
 
 SHARED_CASES = [
@@ -439,7 +496,7 @@ SHARED_CASES = [
     ("backslash", '{"source": "test\\\\r"}', "not of the form"),
     ("trailing-newline", '{"source": "test/r\\n"}', "not of the form"),
     ("nonexistent", '{"source": "test/nothere"}', "has no .*scene.json"),
-    ("other-study-nonexistent", '{"source": "other/r"}', "has no .*scene.json"),
+    ("other-study", '{"source": "other/r"}', "is in study other, this run in test"),
     ("itself", '{"source": "test/s"}', "this run itself"),
     ("chain", '{"source": "test/t"}', "shares another run's simulation itself"),
     ("other-hash", '{"source": "test/r", "hash": "000000000000"}', "shared.json says 000000000000"),

@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from shearcell import binning, load_run
+from shearcell.study.status import run_status
 
 from conftest import ROOT, record_edits
 
@@ -241,12 +242,13 @@ def test_engine_error_in_one_run_fails_only_that_run(tmp_path):
 
 
 def test_shared_runs_monolayer_and_packing_figures(tmp_path):
-    """An identical run in a second study is simulated once; the quasi-2D mode and the
-    packing figures go through the same rules; a finished workflow reruns nothing."""
+    """An identical run is simulated once: shared within its study, linked into a later study (whose
+    folder then needs no other); the quasi-2D mode and the packing figures go through the same rules;
+    a finished workflow reruns nothing."""
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
     cfg["scene"]["time"] = 0.02
     cfg["studies"] = {
-        "first": {"runs": [{"name": "base"}]},
+        "first": {"runs": [{"name": "base"}, {"name": "twin", "n_bins": 4}]},
         "modes": {"snapshots": True,
                   "thesis_figures": {"deviatoric_fraction": "4.12", "packing": "4.11"},
                   "runs": [{"name": "same"},
@@ -260,14 +262,23 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
     out = _smk(tmp_path, path)
     assert out.returncode == 0, out.stderr[-3000:]
     res = tmp_path / "results"
-    # one simulation for the two identical runs
+    # one simulation for the three identical runs
     assert (res / "first" / "base" / "log.lammps").exists()
-    assert not (res / "modes" / "same" / "log.lammps").exists()
-    assert not (res / "modes" / "same" / "logs" / "simulate.log").exists()
-    assert yaml.safe_load((res / "modes" / "same" / "shared.json").read_text())["source"] == "first/base"
+    for run in ("first/twin", "modes/same"):
+        assert not (res / run / "logs" / "simulate.log").exists(), run
+    # within the study: shared.json; in another study: the files themselves, linked
+    assert yaml.safe_load((res / "first" / "twin" / "shared.json").read_text())["source"] == "first/base"
+    assert not (res / "modes" / "same" / "shared.json").exists()
+    for name in ("atoms.dump", "contacts.dump", "log.lammps", "ring_torque.dat", "profiles.dat"):
+        assert (res / "modes" / "same" / name).samefile(res / "first" / "base" / name), name
+    assert yaml.safe_load((res / "modes" / "same" / "run.json").read_text())["simulated_in"] == "first/base"
+    # identical scenes render identical decks, whatever the study and run
+    assert (res / "modes" / "same" / "deck.lmp").read_bytes() == (res / "first" / "base" / "deck.lmp").read_bytes()
     a = pd.read_csv(res / "first" / "base" / "bins.csv")
     b = pd.read_csv(res / "modes" / "same" / "bins.csv")
     pd.testing.assert_frame_equal(a, b)
+    assert len(pd.read_csv(res / "first" / "twin" / "bins.csv")) == 4
+    assert pd.read_csv(res / "first" / "summary.csv").set_index("run").loc["twin", "shared_with"] == "first/base"
     summary = pd.read_csv(res / "modes" / "summary.csv").set_index("run")
     assert summary.loc["same", "shared_with"] == "first/base"
     assert summary.loc["free", "mode"] == "monolayer" and bool(summary.loc["confined", "confine"])
@@ -278,3 +289,6 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
     assert "gravity" not in (res / "modes" / "same" / "deck.lmp").read_text()
     again = _smk(tmp_path, path, "-n")
     assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
+    # the second study's folder holds all its data: the first's removal harms no run of it
+    shutil.rmtree(res / "first")
+    assert list(run_status([res / "modes" / r for r in ("same", "free", "confined")])["status"]) == ["ok"] * 3

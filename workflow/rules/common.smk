@@ -1,5 +1,6 @@
 # Config loading, validation and study expansion; helpers shared by the rules.
 
+import re
 import sys
 from pathlib import Path
 
@@ -33,11 +34,12 @@ except engines.EngineError as err:
 RESULTS = config["results"]
 SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}
 # A run whose engine and simulation parameters equal an earlier run's (the
-# thesis standard case appears in several studies) is simulated once: the
-# later one names the first in its shared.json (rule share_run), is binned from
-# that run's dumps with its own analysis parameters, and keeps its own deck.
-CANONICAL = sc_config.canonical_runs(STUDIES)
-SHARED = {k: v for k, v in CANONICAL.items() if k != v}
+# thesis standard case appears in several studies) is simulated once. A later
+# run of the same study names that run in its shared.json (rule share_run) and
+# is binned from its dumps with its own analysis parameters; the first such run
+# of a later study hard-links the simulation's files into its own folder (rule
+# link_run), so that each study folder holds its own data. Each keeps its deck.
+SHARED, LINKED = sc_config.reused_simulations(STUDIES)
 
 wildcard_constraints:
     study=r"[A-Za-z][A-Za-z0-9_-]*",
@@ -52,6 +54,12 @@ STUDY_DIR = f"{RESULTS}/{{study}}"
 DECK_TEMPLATES = {
     name: workflow.source_path(f"../../decks/{adapter.template}")
     for name, adapter in engines.ENGINES.items()
+}
+
+#: What an engine run writes into its run directory (rule simulate; rule link_run links them).
+SIMULATION_OUTPUTS = {
+    "atoms": layout.ATOMS_DUMP, "contacts": layout.CONTACTS_DUMP, "engine_log": layout.ENGINE_LOG,
+    "meta": layout.META, "torques": layout.TORQUE, "circle": layout.CIRCLE, "profiles": layout.PROFILES,
 }
 
 
@@ -118,13 +126,13 @@ def memory_mb(wildcards):
 
 
 def shared_source(wildcards):
-    """``<study>/<run>`` of the run whose simulation a run reuses (itself when not shared)."""
-    return "/".join(CANONICAL[(wildcards.study, wildcards.run)])
+    """``<study>/<run>`` of the sibling run whose simulation a shared run reads."""
+    return "/".join(SHARED[(wildcards.study, wildcards.run)])
 
 
 def simulation_dir(wildcards):
-    """The run directory that holds a run's simulation: its own, or the one it shares."""
-    study, run = CANONICAL[(wildcards.study, wildcards.run)]
+    """The run directory that holds a run's simulation: its own (also when linked), or the sibling it shares."""
+    study, run = SHARED.get((wildcards.study, wildcards.run), (wildcards.study, wildcards.run))
     return f"{RESULTS}/{study}/{run}"
 
 
@@ -134,12 +142,28 @@ def source_files(wildcards):
     return {"meta": f"{d}/{layout.META}", "scene": f"{d}/{layout.SCENE}"}
 
 
+def linked_pattern():
+    """The ``linked`` wildcard's pattern: exactly the ``<study>/<run>`` of the linked runs (none: matches nothing)."""
+    return "|".join(re.escape(f"{study}/{run}") for study, run in LINKED) or "(?!)"
+
+
+def linked_source_dir(wildcards):
+    """The run directory whose simulation a linked run (``<study>/<run>``) links."""
+    study, run = LINKED[tuple(wildcards.linked.split("/"))]
+    return f"{RESULTS}/{study}/{run}"
+
+
+def linked_inputs(wildcards):
+    """The source run's simulation files and scene.json, and the linked run's own scene.json."""
+    d = linked_source_dir(wildcards)
+    return {**{name: f"{d}/{file}" for name, file in SIMULATION_OUTPUTS.items()},
+            "source_scene": f"{d}/{layout.SCENE}", "scene": f"{RESULTS}/{wildcards.linked}/{layout.SCENE}"}
+
+
 def simulation_files(wildcards):
     """The dumps, sampled torques and metadata a run is binned from (plus shared.json for a shared run)."""
     d = simulation_dir(wildcards)
-    files = {"atoms": f"{d}/{layout.ATOMS_DUMP}", "contacts": f"{d}/{layout.CONTACTS_DUMP}",
-             "meta": f"{d}/{layout.META}", "torques": f"{d}/{layout.TORQUE}",
-             "circle": f"{d}/{layout.CIRCLE}", "profiles": f"{d}/{layout.PROFILES}"}
+    files = {name: f"{d}/{file}" for name, file in SIMULATION_OUTPUTS.items() if name != "engine_log"}
     if (wildcards.study, wildcards.run) in SHARED:
         files["shared"] = run_path(wildcards.study, wildcards.run, layout.SHARED)
     return files
@@ -237,7 +261,7 @@ def study_simulation_files(wildcards):
     files = []
     for s in study_scenes(wildcards):
         key = (wildcards.study, s.name)
-        study, run = CANONICAL[key]
+        study, run = SHARED.get(key, key)
         files.append(run_path(study, run, layout.META))
         if key in SHARED:
             files.append(run_path(wildcards.study, s.name, layout.SHARED))

@@ -10,13 +10,7 @@ rule simulate:
         data=rules.render_deck.output.data,
         scene=rules.render_deck.output.scene,
     output:
-        atoms=run_file(layout.ATOMS_DUMP),
-        contacts=run_file(layout.CONTACTS_DUMP),
-        engine_log=run_file(layout.ENGINE_LOG),
-        meta=run_file(layout.META),
-        torques=run_file(layout.TORQUE),
-        circle=run_file(layout.CIRCLE),
-        profiles=run_file(layout.PROFILES),
+        **{name: run_file(file) for name, file in SIMULATION_OUTPUTS.items()},
     params:
         engine=scene_engine,
     resources:
@@ -31,8 +25,8 @@ rule simulate:
         "../../scripts/simulate.py"
 
 
-# A run identical to an earlier one in another study reuses that run's
-# simulation: shared.json names it, and the analysis reads its dumps.
+# A run identical to an earlier run of its study reuses that run's simulation:
+# shared.json names it, and the analysis reads its dumps.
 rule share_run:
     input:
         # meta, scene: run.json and scene.json of the run it shares
@@ -46,3 +40,25 @@ rule share_run:
         run_log("share_run"),
     script:
         "../../scripts/share_run.py"
+
+
+# The first run of a study identical to a run of an earlier study hard-links
+# that run's simulation files into its own folder (a copy where the file
+# system has no hard links) instead of simulating: the study folder then holds
+# its own data. Its run.json says where the simulation ran.
+ruleorder: link_run > simulate
+
+
+rule link_run:
+    input:
+        unpack(linked_inputs),
+    output:
+        **{name: f"{RESULTS}/{{linked}}/{file}" for name, file in SIMULATION_OUTPUTS.items()},
+    wildcard_constraints:
+        linked=linked_pattern(),
+    params:
+        source=lambda wildcards: "/".join(LINKED[tuple(wildcards.linked.split("/"))]),
+    log:
+        f"{RESULTS}/{{linked}}/{layout.LOGS}/link_run.log",
+    script:
+        "../../scripts/link_run.py"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,22 @@ def write_text(path: str | Path, text: str) -> None:
 def write_csv(path: str | Path, table: pd.DataFrame) -> None:
     """Write a table as CSV atomically, floats to 10 significant digits."""
     write_text(path, table.to_csv(index=False, float_format="%.10g"))
+
+
+def link(source: str | Path, path: str | Path) -> None:
+    """Hard-link ``source`` as ``path`` (a copy where the file system has no hard links), replacing ``path``.
+
+    The new name is made beside ``path`` and renamed into place, so a reader
+    sees the old file or the whole new one.
+    """
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.unlink(missing_ok=True)
+    try:
+        os.link(source, tmp)
+    except OSError:  # no hard links here (another file system, FAT, some network mounts)
+        shutil.copy2(source, tmp)
+    os.replace(tmp, path)
 
 
 def sha256(path: str | Path) -> str:

@@ -306,8 +306,9 @@ STUDY_SUMMARY: tuple[Column, ...] = (
     Column("pressure_held", "-", "`pressure_control.held`: the time mean within 2 % of the target"),
     Column("wall_time_s", "s", "wall time of the engine run"),
     Column("atom_steps_per_s", "atom-steps/s", "engine throughput: particles × steps / wall time"),
-    Column("shared_with", "-", "`study/run` whose simulation a shared run reuses (its wall time is not "
-                               "spent again); empty otherwise"),
+    Column("shared_with", "-", "`study/run` whose simulation the run reuses, through shared.json (a run of "
+                               "the same study) or linked files (run.json `simulated_in`, a run of an earlier "
+                               "study); its wall time is not spent again; empty otherwise"),
 )
 
 #: Columns of a study's rheology.csv (with the study key ``rheology``): every bin of every run.

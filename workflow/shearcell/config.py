@@ -494,18 +494,45 @@ def _check_reference(config: dict[str, Any], study: str) -> None:
                           f"allowed: one of {', '.join(settings)}")
 
 
-def canonical_runs(studies: dict[str, list[Scene]]) -> dict[tuple[str, str], tuple[str, str]]:
-    """(study, run) -> the first (study, run) with the same engine and simulation parameters.
+RunKey = tuple[str, str]
 
-    Runs that only differ in analysis keys (bins, cut, weights) share one
-    simulation; the first in config order is simulated.
+
+def reused_simulations(studies: dict[str, list[Scene]]) -> tuple[dict[RunKey, RunKey], dict[RunKey, RunKey]]:
+    """Which runs reuse another run's simulation instead of running their own.
+
+    Runs that only differ in analysis keys (bins, cut, weights) have the same
+    engine and simulation parameters (the scene hash) and need one simulation.
+    The first such run in config order is simulated. Within a study the later
+    ones read it through shared.json; in a later study the first such run
+    hard-links the simulation's files into its own folder and that study's
+    other ones share it, so that every study folder holds its own data: one
+    can be moved, archived or removed without damaging another.
+
+    Returns
+    -------
+    shared : dict
+        (study, run) -> (study, run) of the earlier run of the same study
+        whose simulation it reads (shared.json).
+    linked : dict
+        (study, run) -> (study, run) of the run of an earlier study whose
+        simulation files it links (rule link_run).
     """
-    first: dict[tuple[str, str], tuple[str, str]] = {}
-    out = {}
+    simulated: dict[tuple[str, str], RunKey] = {}
+    in_study: dict[tuple[str, str, str], RunKey] = {}
+    shared: dict[RunKey, RunKey] = {}
+    linked: dict[RunKey, RunKey] = {}
     for scenes in studies.values():
         for s in scenes:
-            out[(s.study, s.name)] = first.setdefault((s.engine, s.hash), (s.study, s.name))
-    return out
+            key, same = (s.study, s.name), (s.engine, s.hash)
+            if (s.study, *same) in in_study:
+                shared[key] = in_study[(s.study, *same)]
+                continue
+            in_study[(s.study, *same)] = key
+            if same in simulated:
+                linked[key] = simulated[same]
+            else:
+                simulated[same] = key
+    return shared, linked
 
 
 #: Parameters named in figure subtitles: a format, or a function giving the text (None: say nothing).

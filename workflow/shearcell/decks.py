@@ -81,8 +81,10 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
                           else scene.sample_every * max(1, -(-scene.n_steps // (RESTARTS * scene.sample_every)))),
     }
     values: dict[str, Any] = {k: number(v, k) for k, v in n.items()}
-    values["study"] = identifier(scene.study, "study")
-    values["name"] = identifier(scene.name, "name")
+    # the study and run names are not rendered (identical scenes give identical
+    # decks, which a linked run relies on), but a scene with unsafe ones is refused here too
+    identifier(scene.study, "study")
+    identifier(scene.name, "name")
     values["hash"] = identifier(scene.hash, "hash")
     values["version"] = identifier(__version__, "version")
     values["inertia"] = choice(scene.inertia, "inertia", ("sphere", "disc"))
@@ -141,8 +143,7 @@ def render_data(scene: Scene, packing: Packing, velocities: np.ndarray) -> str:
     margin = 2.0 * scene.diameter
     half = scene.max_outer_radius + margin
     lines = [
-        f"shearcell packing for {identifier(scene.study, 'study')}/{identifier(scene.name, 'name')}: "
-        f"{packing.n} particles, {scene.packing}"
+        f"shearcell packing for scene {identifier(scene.hash, 'hash')}: {packing.n} particles, {scene.packing}"
         + (f" spacing {number(packing.spacing, 'spacing')} m, " if math.isfinite(packing.spacing) else ", ")
         + f"{scene.size_distribution}, "
         f"solid fraction {number(packing.solid_fraction, 'solid_fraction')}",

@@ -186,7 +186,8 @@ RUN_FOLDER = (
     ("deck.lmp, atoms.data, resume.lmp", "the rendered deck, the initial packing, the deck that resumes "
                                          "from a restart file"),
     ("log.lammps, logs/*.log", "the engine's log; one log per rule"),
-    ("run.json", "engine version, command, wall time, atom-steps/s, git commit"),
+    ("run.json", "engine version, command, wall time, atom-steps/s, git commit; in a linked run "
+                 "`simulated_in`, the run of an earlier study whose simulation it holds"),
     ("atoms.dump", "per-atom snapshots: id type radius mass x y vx vy omegaz, stress/atom (xx yy xy), "
                    "tqz, ring forces"),
     ("contacts.dump", "pair contacts per snapshot: ids, normal + tangential force, x_i − x_j"),
@@ -200,7 +201,9 @@ RUN_FOLDER = (
     ("bins.csv, bins_snapshots.csv, bins_cg.csv, timeseries.csv, summary.json", "the analysis (below)"),
     ("timeseries.png, packing.png", "time development of σ_D with its 0.4 s moving average, steady start "
                                     "and spikes; with `snapshots`: first and last snapshot coloured by stress"),
-    ("shared.json", "only in a run identical to an earlier one: names the run whose simulation it reuses"),
+    ("shared.json", "only in a run identical to an earlier run of its study: names that run, whose simulation "
+                    "it reads (a run identical to one of an earlier study holds that simulation's files as hard "
+                    "links instead, so that each study folder holds its own data)"),
 )
 
 

@@ -12,9 +12,13 @@ Layout of a run directory (written by the workflow)::
     bins.csv        radial bin table (from profiles.dat where the run has it, else the snapshots);
     bins_snapshots.csv  the same from the snapshots;  timeseries.csv  domain averages per snapshot
     summary.json    analysis parameters, steady-state start, torque balance, spikes
-    shared.json     only in a run that reuses an identical run's simulation:
-                    {"source": "<study>/<run>", "hash": ...}, a run of the same results
-                    folder with the same scene hash; dumps, log and run.json are read there
+    shared.json     only in a run that reuses an identical sibling's simulation:
+                    {"source": "<study>/<run>", "hash": ...}, another run of the same
+                    study with the same scene hash; dumps, log and run.json are read there
+
+A run identical to a run of another study holds that run's simulation files
+as hard links (:func:`link_simulation`); its run.json names the run in
+``simulated_in``.
 
 Every file is checked as it is read: a missing, damaged or inconsistent one
 raises one :class:`~shearcell.errors.RunDirError` (or, for the engine's outputs,
@@ -38,7 +42,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import columns, layout, resume
+from . import atomic, columns, layout, resume
 from .config import scene_defaults
 from .engines import (ChunkProfiles, ChunkTable, CircleSums, Frame, read_circle_sums, read_profiles,
                       read_ring_torques)
@@ -182,11 +186,13 @@ _RUN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 def simulation_path(run_dir: str | Path) -> Path:
     """Where a run directory's simulation lives: itself, or the run its shared.json names.
 
-    The source is ``<study>/<run>`` in the same results folder (``run_dir/../..``):
-    the workflow shares the simulation of the first identical run, which may
-    be in another study. Both parts are plain names (the workflow's study and
-    run patterns: no ``..``, no ``/``, no absolute path), so a shared.json can
-    never lead out of the results folder.
+    The source is ``<study>/<run>``, a sibling of the same study (``run_dir/..``):
+    the workflow shares the simulation of the study's first identical run
+    (a run identical to one of another study holds its own links to that
+    run's files instead, so that no study depends on another's folder). Both
+    parts are plain names (the workflow's study and run patterns: no ``..``,
+    no ``/``, no absolute path), so a shared.json can never lead out of the
+    study folder.
 
     Parameters
     ----------
@@ -197,8 +203,8 @@ def simulation_path(run_dir: str | Path) -> Path:
     ------
     RunDirError
         If ``shared.json`` is damaged, or its source is not another run of the
-        results folder that exists, holds a scene.json and shares no
-        simulation itself.
+        same study that exists, holds a scene.json and shares no simulation
+        itself.
     """
     run_dir = Path(run_dir)
     shared = run_dir / layout.SHARED
@@ -206,14 +212,17 @@ def simulation_path(run_dir: str | Path) -> Path:
         return run_dir
     record = read_json(shared)
     source = record.get("source")
-    expect = "expected {\"source\": \"<study>/<run>\"} naming another run of this results folder"
+    expect = "expected {\"source\": \"<study>/<run>\"} naming another run of this study"
     if not isinstance(source, str):
         raise RunDirError(f"{shared}: source is {one_line(json.dumps(source))[:60]}; {expect}")
     parts = source.split("/")
     if (len(parts) != 2 or not _STUDY_NAME.fullmatch(parts[0]) or not _RUN_NAME.fullmatch(parts[1])
             or parts[1] in (".", "..") or ".." in parts[1]):
         raise RunDirError(f"{shared}: source {source!r} is not of the form <study>/<run> (plain names); {expect}")
-    target = run_dir.parent.parent / parts[0] / parts[1]
+    if parts[0] != run_dir.parent.name:
+        raise RunDirError(f"{shared}: source {source!r} is in study {parts[0]}, this run in "
+                          f"{run_dir.parent.name}; {expect}")
+    target = run_dir.parent / parts[1]
     if target == run_dir or (target.exists() and run_dir.exists() and target.samefile(run_dir)):
         raise RunDirError(f"{shared}: source {source!r} is this run itself; {expect}")
     if not (target / layout.SCENE).is_file():
@@ -222,6 +231,46 @@ def simulation_path(run_dir: str | Path) -> Path:
         raise RunDirError(f"{shared}: source {source!r} shares another run's simulation itself; "
                           "expected the run that holds the simulation")
     return target
+
+
+def link_simulation(source: Path, run_dir: Path, files: dict[str, Path], source_name: str) -> None:
+    """Give ``run_dir`` the simulation of the identical run ``source`` (of another study) as its own files.
+
+    The engine's outputs are hard-linked (copied where the file system cannot
+    link); run.json is a copy that names the source in ``simulated_in``. The
+    two runs must have the same scene hash and the same rendered deck and
+    data file, so that the files are exactly what this run's deck would give.
+
+    Parameters
+    ----------
+    source : Path
+        The run directory that was simulated.
+    run_dir : Path
+        The linked run's directory (its scene.json, deck and data file rendered).
+    files : dict
+        Source file -> the linked run's file, for every engine output but run.json.
+    source_name : str
+        ``<study>/<run>`` of the source, recorded in run.json.
+
+    Raises
+    ------
+    RunDirError
+        If the two scenes or their rendered files differ, or the source's
+        run.json is damaged.
+    """
+    mine = read_scene_record(run_dir / layout.SCENE)
+    theirs = read_scene_record(source / layout.SCENE)
+    if mine["hash"] != theirs["hash"] or mine.get("rendered", {}).get(layout.DECK) is None:
+        raise RunDirError(f"{run_dir / layout.SCENE}: scene hash {mine['hash']}, {source_name} has "
+                          f"{theirs['hash']}; only an identical, rendered run can link its simulation")
+    meta = read_json(source / layout.META)
+    for name, key in ((layout.DECK, "deck_sha256"), (layout.DATA, "data_sha256")):
+        if meta.get(key) != mine["rendered"].get(name):
+            raise RunDirError(f"{run_dir / name}: differs from the {name} that {source_name} ran "
+                              f"({layout.META} {key}); render both from the same shearcell and rerun")
+    for src, dst in files.items():
+        atomic.link(src, dst)
+    atomic.write_json(run_dir / layout.META, {**meta, "simulated_in": source_name})
 
 
 class Run:
@@ -303,6 +352,18 @@ class Run:
         if theirs != self.scene.hash or recorded != self.scene.hash:
             raise RunDirError(f"{shared}: source {self.data_path.name} has scene hash {theirs}, this run "
                               f"{self.scene.hash} (shared.json says {recorded}); expected the same scene")
+
+    @cached_property
+    def simulated_in(self) -> str | None:
+        """``<study>/<run>`` whose simulation this run reuses (shared.json or linked files); None if its own."""
+        if self.data_path != self.path:
+            return f"{self.data_path.parent.name}/{self.data_path.name}"
+        source = self.meta.get("simulated_in")
+        if source is not None and not (isinstance(source, str) and "/" in source
+                                       and all(map(_RUN_NAME.fullmatch, source.split("/", 1)))):
+            raise RunDirError(f"{self.data_path / layout.META}: simulated_in is {one_line(json.dumps(source))[:60]}; "
+                              "expected \"<study>/<run>\" or no such key")
+        return source
 
     @cached_property
     def meta(self) -> dict[str, Any]:

@@ -110,7 +110,6 @@ def study_summary(run_dirs: list[Run] | list[str]) -> pd.DataFrame:
             "wall_pressure_mean": pc.get("mean"), "outer_radius_mean": pc.get("radius_mean"),
             "pressure_held": pc.get("held"),
             "wall_time_s": meta["wall_time_s"], "atom_steps_per_s": meta["atom_steps_per_s"],
-            "shared_with": (None if run.data_path == run.path
-                            else f"{run.data_path.parent.name}/{run.data_path.name}"),
+            "shared_with": run.simulated_in,
         }, columns.STUDY_SUMMARY))
     return pd.DataFrame(rows, columns=list(columns.names(columns.STUDY_SUMMARY)))
