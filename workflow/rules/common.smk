@@ -147,10 +147,15 @@ def linked_pattern():
     return "|".join(re.escape(f"{study}/{run}") for study, run in LINKED) or "(?!)"
 
 
+def linked_source(wildcards):
+    """``<study>/<run>`` of the run of an earlier study whose simulation a linked run links."""
+    study, run = LINKED[tuple(wildcards.linked.split("/"))]
+    return f"{study}/{run}"
+
+
 def linked_source_dir(wildcards):
     """The run directory whose simulation a linked run (``<study>/<run>``) links."""
-    study, run = LINKED[tuple(wildcards.linked.split("/"))]
-    return f"{RESULTS}/{study}/{run}"
+    return f"{RESULTS}/{linked_source(wildcards)}"
 
 
 def linked_inputs(wildcards):

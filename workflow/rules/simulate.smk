@@ -57,7 +57,7 @@ rule link_run:
     wildcard_constraints:
         linked=linked_pattern(),
     params:
-        source=lambda wildcards: "/".join(LINKED[tuple(wildcards.linked.split("/"))]),
+        source=linked_source,
     log:
         f"{RESULTS}/{{linked}}/{layout.LOGS}/link_run.log",
     script:
