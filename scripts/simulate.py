@@ -10,7 +10,7 @@ outputs reach.
 import json
 from pathlib import Path
 
-from shearcell import accuracy, engines
+from shearcell import accuracy, engines, layout
 from shearcell.engines.runner import recorded_inputs
 from shearcell.runs import read_scene_record
 from shearcell.smk import logged
@@ -20,6 +20,9 @@ with logged(smk.log[0], "simulate") as log:
     record = json.loads(Path(smk.input.scene).read_text())
     run_dir = Path(smk.input.deck).parent
     label = f"{record['study']}/{record['name']}"
+    if (run_dir / layout.SHARED).exists():  # left from a config that shared another run's simulation
+        (run_dir / layout.SHARED).unlink()
+        log.info("removed a stale %s: the run has its own simulation now", layout.SHARED)
     # with an accuracy target the run goes in segments, each ended by a decision (shearcell.accuracy)
     control = accuracy.Controller.for_run(read_scene_record(Path(smk.input.scene)), run_dir, label, smk.log[0])
     meta = engines.run(

@@ -431,7 +431,7 @@ LINKED_FILES = layout.DUMPS + (layout.ENGINE_LOG, layout.TORQUE, layout.CIRCLE, 
 def _linked(run_copy: Path, study: str = "other") -> Path:
     """A run of another study identical to run_copy: its own rendered inputs, then link_simulation."""
     d = run_copy.parent.parent / study / run_copy.name
-    d.mkdir(parents=True)
+    d.mkdir(parents=True, exist_ok=True)
     for f in (layout.DECK, layout.RESUME_DECK, layout.DATA):
         if (run_copy / f).exists():
             shutil.copy(run_copy / f, d / f)
@@ -443,7 +443,10 @@ def _linked(run_copy: Path, study: str = "other") -> Path:
 
 def test_a_linked_run_holds_its_own_simulation(run_copy):
     """A run linked from another study reads only its own folder: removing the source's study harms nothing."""
-    d = _linked(run_copy)
+    (run_copy.parent.parent / "other" / run_copy.name).mkdir(parents=True)
+    (run_copy.parent.parent / "other" / run_copy.name / layout.SHARED).write_text('{"source": "test/r"}')
+    d = _linked(run_copy)  # and a shared.json of an older config goes
+    assert not (d / layout.SHARED).exists()
     for f in LINKED_FILES:
         assert (d / f).samefile(run_copy / f), f
     meta = json.loads((d / layout.META).read_text())

@@ -259,8 +259,13 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
     }
     path = tmp_path / "modes.yaml"
     path.write_text(yaml.safe_dump(cfg))
+    # a shared.json left from an older config, in a run that is simulated now: it goes
+    stale = tmp_path / "results" / "modes" / "free" / "shared.json"
+    stale.parent.mkdir(parents=True)
+    stale.write_text('{"source": "modes/same"}')
     out = _smk(tmp_path, path)
     assert out.returncode == 0, out.stderr[-3000:]
+    assert not stale.exists()
     res = tmp_path / "results"
     # one simulation for the three identical runs
     assert (res / "first" / "base" / "log.lammps").exists()

@@ -268,6 +268,8 @@ def link_simulation(source: Path, run_dir: Path, files: dict[str, Path], source_
         if meta.get(key) != mine["rendered"].get(name):
             raise RunDirError(f"{run_dir / name}: differs from the {name} that {source_name} ran "
                               f"({layout.META} {key}); render both from the same shearcell and rerun")
+    # a shared.json left from a config that shared within this study would override the links
+    (run_dir / layout.SHARED).unlink(missing_ok=True)
     for src, dst in files.items():
         atomic.link(src, dst)
     atomic.write_json(run_dir / layout.META, {**meta, "simulated_in": source_name})
