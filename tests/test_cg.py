@@ -170,6 +170,54 @@ def test_static_packing_carries_the_ring_torque_within_the_smoothing(name, width
     assert np.abs(sym / torque - 1).max() > 0.05
 
 
+# ---- the torque profile from the engine's circle sums ------------------------------------------
+@pytest.mark.parametrize("name,width,rtol", [("lucy", 1.0, 1e-5), ("lucy", 0.5, 1e-5), ("gaussian", 1.0, 1e-3)])
+def test_the_kernel_torque_of_the_lines_is_the_kernel_mean_of_the_circle_torque(name, width, rtol):
+    """Central forces: the branch lines' kernel torque equals the kernel mean of the circle torque built
+    from each particle's torque about the axis (Newton's law), what sampled_torque takes from the engine."""
+    scene = make_scene()
+    R, R_out, d = scene.inner_radius, scene.outer_radius, scene.diameter
+    rng = np.random.default_rng(7)
+    n = 120
+    r, th = rng.uniform(R + 0.5 * d, R_out - 0.5 * d, n), rng.uniform(0.0, 0.5, n)
+    x = np.stack([r * np.cos(th), r * np.sin(th)], axis=1)
+    # near neighbours: their lines stay inside the gap
+    i, j = np.nonzero(np.triu(np.hypot(*(x[:, None, :] - x[None, :, :]).transpose(2, 0, 1)) < 2 * d, 1))
+    b = x[i] - x[j]
+    force = rng.normal(size=i.size)[:, None] * b / np.hypot(b[:, 0], b[:, 1])[:, None]  # f on i, along b
+    lever = 0.5 * (x[i] + x[j])  # any point of the line: a central force's torque is the same along it
+    torque = lever[:, 0] * force[:, 1] - lever[:, 1] * force[:, 0]
+    tau = np.zeros(n)
+    np.add.at(tau, i, torque)
+    np.add.at(tau, j, -torque)
+    kernel = Kernel(name, width * d)
+    radii = np.linspace(R + 0.3 * d, R_out - 0.3 * d, 31)
+    cg = KernelCG(scene, radii, kernel)
+    lines = radii / cg.mass * contact_sums(x[j], x[i], force, radii, kernel, 64)[:, 1, 0]
+    # each particle as its own chunk (r_lo = r_hi = r): no chunk smoothing, no ring, no motion
+    sampled = cg.sampled_torque(np.zeros(1), tau[None, :], r, r, np.zeros((1, n, 6)))[0]
+    assert np.abs(lines).max() > 0
+    assert_allclose(sampled, lines, rtol=0, atol=rtol * np.abs(lines).max())
+
+
+def test_a_constant_circle_torque_comes_back_within_the_kernel_weighting():
+    """T(ρ) = T_in everywhere (no particle torque): the kernel mean (R/N) ∫ w T/ρ dρ, by quadrature."""
+    from scipy.integrate import quad
+
+    scene = make_scene()
+    R, R_out, d = scene.inner_radius, scene.outer_radius, scene.diameter
+    kernel = Kernel("lucy", d)
+    radii = np.array([R + 0.2 * d, R + 3 * d, 0.5 * (R + R_out), R_out - 0.2 * d])
+    cg = KernelCG(scene, radii, kernel)
+    got = cg.sampled_torque(np.array([2.0]), np.zeros((1, 1)), np.array([R]), np.array([R]),
+                            np.zeros((1, 1, 6)))[0]
+    want = [2.0 * Rk / m * quad(lambda rho: kernel(rho - Rk) / rho, R, R_out, points=[Rk - d, Rk, Rk + d])[0]
+            for Rk, m in zip(radii, cg.mass)]
+    assert_allclose(got, want, rtol=1e-5)
+    # away from the rings within (d/R)^2 of T_in; next to a ring the kernel's mean radius lies beyond R
+    assert abs(got[2] / 2.0 - 1) < (d / radii[2]) ** 2 and got[0] < 2.0
+
+
 # ---- a real run -----------------------------------------------------------------------------
 def test_tiny_run_gives_finite_cg_columns(tiny_run):
     a = RunAnalysis(load_run(tiny_run, TINY_ANALYSIS)).run()

@@ -88,6 +88,7 @@ def test_short_sheared_run_profiles_agree_within_error(tmp_path):
     assert np.isfinite(b1["torque_circle"]).all() and np.isfinite(b2["torque_circle"]).all()
     assert np.isfinite(b1["torque_sampled"]).all() and np.isnan(b2["torque_sampled"]).all()
     assert (t1["measure"], t2["measure"]) == ("torque_sampled", "torque_profile") and "sampled_mean" not in t2
+    assert "cg_sampled_mean" in t1 and "cg_sampled_mean" not in t2 and "cg_mean" in t2
     assert (tmp_path / "liggghts" / "circle_torque.dat").read_text().startswith("# not sampled: LIGGGHTS")
     # the bins: from the engine's time-averaged profiles on LAMMPS, from the snapshots on LIGGGHTS
     assert (s1["profiles_from"], s2["profiles_from"]) == ("profiles.dat", "snapshots")

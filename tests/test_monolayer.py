@@ -8,7 +8,7 @@ import pytest
 
 from shearcell import load_run
 from shearcell.analysis import snapshot_table
-from shearcell.analysis import analyse
+from shearcell.analysis import RunAnalysis, analyse
 
 from conftest import TINY, make_scene, run_scene
 
@@ -112,7 +112,8 @@ def test_bimodal_contacts_have_a_z_lever_and_the_routes_share_their_total(mono_r
 def test_circle_torque_sampled_with_the_floor_on_lammps_only(mono_runs):
     """The monolayer deck samples the circles (LAMMPS, radial chunks of a z cylinder), floor torque included."""
     run = load_run(mono_runs["free"])
-    bins, _, summary = analyse(run)
+    a = RunAnalysis(run).run()
+    bins, cg, summary = a.bins, a.bins_cg, a.summary.to_json()
     tb = summary["torque_balance"]
     assert summary["profiles_from"] == "snapshots"  # no time-averaged profiles in the monolayer mode
     if run.scene.engine == "lammps":
@@ -121,5 +122,10 @@ def test_circle_torque_sampled_with_the_floor_on_lammps_only(mono_runs):
         err = np.hypot(bins["torque_sampled_err"], bins["torque_circle_err"])
         known = np.isfinite(err)
         assert (np.abs(bins["torque_sampled"] - bins["torque_circle"])[known] <= 3 * err[known]).all()
+        # the kernel torque from the same samples (kinetic part from the snapshots here): floor included
+        err = np.hypot(cg["torque_sampled_err"], bins["torque_sampled_err"])
+        assert np.isfinite(cg["torque_sampled"]).all() and "cg_sampled_chi2_dof" in tb
+        assert (np.abs(cg["torque_sampled"] - bins["torque_sampled"])[known] <= 3 * err[known]).all()
     else:
         assert np.isnan(bins["torque_sampled"]).all() and tb["measure"] == "torque_profile"
+        assert np.isnan(cg["torque_sampled"]).all() and "cg_sampled_mean" not in tb and "cg_mean" in tb

@@ -203,30 +203,33 @@ def test_tradeoff_profiles_means_and_differences():
     assert axes[0, 0].figure.get_suptitle().startswith("study: profiles")
 
 
-def test_torque_cg_four_profiles_and_the_ring_torques():
+def test_torque_cg_five_profiles_and_the_ring_torques():
     x = np.linspace(0.5, 9.5, 6)
     bins = pd.DataFrame({"x_over_d": x, "torque_profile": 1e-3, "torque_profile_err": 1e-4,
                          "torque_circle": 0.9e-3, "torque_circle_err": 2e-4,
                          "torque_sampled": 1.0e-3, "torque_sampled_err": 5e-5})
-    cg = pd.DataFrame({"x_over_d": x, "torque_profile": 1.1e-3, "torque_profile_err": 1e-4})
+    cg = pd.DataFrame({"x_over_d": x, "torque_profile": 1.1e-3, "torque_profile_err": 1e-4,
+                       "torque_sampled": 1.02e-3, "torque_sampled_err": 5e-5})
     balance = {"torque_inner": 1.0e-3, "torque_inner_err": 5e-5, "torque_outer": -1.05e-3}
     fig, given = plt.subplots()
     ax = plots.torque_cg(bins, cg, balance, "study: alpha0.77", ax=given)
     assert ax is given
     _labelled(ax)
     assert "mN m" in ax.get_ylabel() and ax.get_title() == "study: alpha0.77"
-    assert len(_errorbars(ax)) == 4  # Lätzel, kernel CG, circle from the snapshots and sampled
+    assert len(_errorbars(ax)) == 5  # Lätzel; kernel CG and circle from the snapshots and from the samples
     lines = [ln for ln in ax.lines if ln.get_label().startswith(("inner", "outer"))]
     assert len(lines) == 2 and len(ax.patches) == 1  # inner and outer ring; the inner ring's error band
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert {"Lätzel bins", "kernel CG", "circle, snapshots", "circle, sampled in the engine"} <= set(labels)
-    assert len(labels) == 6
+    assert {"Lätzel bins", "kernel CG, snapshots", "kernel CG, sampled in the engine", "circle, snapshots",
+            "circle, sampled in the engine"} <= set(labels)
+    assert len(labels) == 7
     assert any(t.startswith("inner ring 1 mN m") for t in labels)
     # an unstable run: no ring torques, the profiles (NaN) still drawn
     bare = plots.torque_cg(bins * np.nan, cg * np.nan, {"balance": "not computed"}, "t")
-    assert len(_errorbars(bare)) == 3 and not bare.patches  # no sampled circles to draw
+    assert len(_errorbars(bare)) == 3 and not bare.patches  # no sampled profiles to draw
     # a run without engine samples (LIGGGHTS): three series
-    assert len(_errorbars(plots.torque_cg(bins.drop(columns=["torque_sampled", "torque_sampled_err"]), cg,
+    no_samples = ["torque_sampled", "torque_sampled_err"]
+    assert len(_errorbars(plots.torque_cg(bins.drop(columns=no_samples), cg.assign(torque_sampled=np.nan),
                                           balance, "t"))) == 3
     # null errors in summary.json (too few blocks): the ring lines without the band
     nulls = plots.torque_cg(bins, cg, {**balance, "torque_inner_err": None, "torque_outer": None}, "t")

@@ -211,3 +211,16 @@ def test_the_sampled_torque_profile_closes_the_balance(sheared_run):
     assert (np.abs(z) < 3).all(), z.to_numpy()
     spread = samp["torque_profile"].std() / samp["torque_profile"].mean()
     assert spread < 0.1, spread
+
+
+def test_the_kernel_torque_from_the_engine_closes_the_balance(sheared_run):
+    """bins_cg.csv's torque from the engine's samples follows the sampled circle torque bin by bin, and
+    passes the balance where the kernel CG of the snapshots has error bars several times wider."""
+    cg, bins = sheared_run.bins_cg, sheared_run.bins
+    tb = sheared_run.summary.torque_balance
+    z = (cg["torque_sampled"] - bins["torque_sampled"]) / np.hypot(cg["torque_sampled_err"], bins["torque_sampled_err"])
+    assert np.isfinite(cg["torque_sampled"]).all() and (np.abs(z) < 2).all(), z.to_numpy()
+    assert tb["cg_sampled_chi2_dof"] < 1 + 3 * np.sqrt(2 / tb["dof"]), tb
+    assert abs(tb["cg_sampled_mean"] - tb["torque_inner"]) < 3 * np.hypot(tb["cg_sampled_mean_err"],
+                                                                          tb["torque_inner_err"]), tb
+    assert np.nanmedian(cg["torque_profile_err"] / cg["torque_sampled_err"]) > 2

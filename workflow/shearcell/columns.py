@@ -205,6 +205,13 @@ BIN_CG_VALUES: tuple[Column, ...] = (
     Column("torque_profile", "N·m", "2π R² h (σ_θr + σ^k_rθ) + `torque_base_inside`: the kernel-CG torque "
                                     "carried across R; in a steady state the inner-ring torque at every R"),
     _err("torque_profile", "N·m"),
+    Column("torque_sampled", "N·m", "the same kernel torque profile from the engine's samples: its contact part "
+                                    "the kernel mean (R/N) ∫ w(ρ − R) T(ρ)/ρ dρ of the circle torque T(ρ) that "
+                                    "circle_torque.dat gives (the inner ring's torque less the chunks' inside ρ), "
+                                    "its kinetic part from profiles.dat's velocity moments (from the snapshots "
+                                    "where the run has none); mean over the steady intervals; NaN where the engine "
+                                    "does not sample the circles (LIGGGHTS)"),
+    _err("torque_sampled", "N·m"),
     Column("kinetic_fraction", "-", "σ^k_T / (σ_T + σ^k_T)"),
 )
 
@@ -370,6 +377,15 @@ TORQUE_BALANCE: tuple[Column, ...] = (
     Column("sampled_chi2_dof", "-", "χ²/dof of `torque_sampled`: each bin's deviation from the gap mean, "
                                      "snapshot by snapshot, against its own block error (the inner ring's "
                                      "torque, common to every circle, cancels; the bins' errors hold it)"),
+    Column("cg_mean", "N·m", "torque carried across the gap by bins_cg.csv's `torque_profile` (the kernel "
+                             "coarse-graining of the snapshots), as circle_mean"),
+    Column("cg_mean_err", "N·m", "its error, as `profile_mean_err`"),
+    Column("cg_chi2_dof", "-", "χ²/dof of bins_cg.csv's `torque_profile` around cg_mean"),
+    Column("cg_sampled_mean", "N·m", "torque carried across the gap by bins_cg.csv's `torque_sampled`, as "
+                                     "sampled_mean (this key and the next two only where the engine samples the "
+                                     "circles)"),
+    Column("cg_sampled_mean_err", "N·m", "its error, as `profile_mean_err`"),
+    Column("cg_sampled_chi2_dof", "-", "χ²/dof of bins_cg.csv's `torque_sampled`, by the rule of sampled_chi2_dof"),
     Column("measure", "-", "the profile `balance` and `reasons` judge: `torque_sampled` where the engine "
                            "samples the circles, else `torque_profile` (LIGGGHTS, older runs)"),
 )

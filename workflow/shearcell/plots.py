@@ -136,7 +136,7 @@ def torque_cg(bins: pd.DataFrame, bins_cg: pd.DataFrame, balance: dict[str, Any]
         The run's bins.csv (``x_over_d``, ``torque_profile``, ``torque_circle``, ``torque_sampled`` and
         their ``_err``; the circles, at ``r_circle``, are drawn at their bin's x, at most d/20 away).
     bins_cg : DataFrame
-        Its bins_cg.csv (``x_over_d``, ``torque_profile``, ``torque_profile_err``).
+        Its bins_cg.csv (``x_over_d``, ``torque_profile``, ``torque_sampled`` and their ``_err``).
     balance : dict
         ``summary.json["torque_balance"]``: ``torque_inner``, ``torque_outer`` and their errors
         (absent in an unstable run: then only the profiles are drawn).
@@ -146,13 +146,14 @@ def torque_cg(bins: pd.DataFrame, bins_cg: pd.DataFrame, balance: dict[str, Any]
     Returns
     -------
     Axes
-        Error-bar series (Lätzel, kernel CG, the circle from the snapshots and, where the engine
-        samples it, from its samples), the inner-ring torque as a line with its error band, minus
-        the outer-ring torque as a dashed line.
+        Error-bar series (Lätzel, kernel CG and the circle from the snapshots and, where the engine
+        samples the circles, the kernel CG and the circle from its samples), the inner-ring torque as
+        a line with its error band, minus the outer-ring torque as a dashed line.
     """
     ax = _axes(ax, (6, 4))
     for table, column, label, marker in ((bins, "torque_profile", "Lätzel bins", "o"),
-                                         (bins_cg, "torque_profile", "kernel CG", "s"),
+                                         (bins_cg, "torque_profile", "kernel CG, snapshots", "s"),
+                                         (bins_cg, "torque_sampled", "kernel CG, sampled in the engine", "v"),
                                          (bins, "torque_circle", "circle, snapshots", "^"),
                                          (bins, "torque_sampled", "circle, sampled in the engine", "D")):
         if column == "torque_sampled" and (column not in table or not np.isfinite(table[column]).any()):

@@ -38,6 +38,21 @@ measured in ``tests/test_cg.py`` and stated in docs/physics.md.
 
 The torque profile is ``2 pi R^2 h (sigma_tr + sigma^k_rt) + base``, with
 ``sigma_tr`` the force-θ, normal-r component: the θ traction on the circle.
+
+Its contact part needs no snapshot of the contacts. Along a branch line
+``dρ = b_r ds`` and ``ρ f_θ`` is the line's torque about the axis, so the
+line integral is a kernel mean of the torque ``T(ρ)`` through every circle::
+
+    2 pi R^2 h sigma_tr(R) = (R / N(R)) ∫ w(ρ - R) T(ρ) / ρ dρ
+
+(exact where each contact's torque is taken at its contact point, as the
+circle torque takes it; the branch line's own point differs by the
+contact's share of the antisymmetric moment, zero on average in a steady
+state). The engine samples ``T(ρ)`` through Newton's law for the particles
+inside ρ (``circle_torque.dat``, :func:`kernel_circle_weights`), so
+:meth:`KernelCG.sampled_torque` gives the same torque profile from the
+engine's samples, and its kinetic part from the engine's velocity moments
+(``profiles.dat``) where the run has them.
 See docs/physics.md, "Kernel coarse-graining".
 """
 
@@ -223,6 +238,49 @@ def contact_sums(start: np.ndarray, end: np.ndarray, force: np.ndarray, radii: n
     return np.einsum("lgk,lgr->rk", polar, w).reshape(-1, 2, 2)
 
 
+#: Intervals per kernel width of the quadrature over ρ in :func:`kernel_circle_weights`: trapezoids
+#: then integrate the kernel to about (1/400)² of its mass.
+CIRCLE_GRID = 400
+
+
+def kernel_circle_weights(kernel: Kernel, radii: np.ndarray, points: np.ndarray, r_in: float, r_out: float,
+                          mass: np.ndarray) -> np.ndarray:
+    """``(R / N(R)) ∫_p^{r_out} w(ρ - R) / ρ dρ`` for each point p (rows) and radius R (columns).
+
+    The kernel torque profile of a torque ``T(ρ) = T_in - sum_{r_i < ρ} tau_i``
+    through the circles of the gap is then ``T_in g(r_in) - sum_i tau_i g(r_i)``.
+
+    Parameters
+    ----------
+    kernel : Kernel
+        The radial kernel.
+    radii : numpy.ndarray
+        Where the profile is evaluated (R) [m].
+    points : numpy.ndarray
+        Lower ends p of the integral [m], clipped into the gap.
+    r_in, r_out : float
+        The gap's rings [m].
+    mass : numpy.ndarray
+        The kernel's mass inside the gap at each R (:meth:`Kernel.mass_between`).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_points, n_radii)``.
+    """
+    n = max(1, math.ceil(CIRCLE_GRID * (r_out - r_in) / kernel.width))
+    rho = np.linspace(r_in, r_out, n + 1)
+    f = kernel(rho[:, None] - np.asarray(radii, float)[None, :]) / rho[:, None]
+    steps = 0.5 * (f[1:] + f[:-1]) * np.diff(rho)[:, None]
+    above = np.concatenate([np.cumsum(steps[::-1], axis=0)[::-1], np.zeros((1, f.shape[1]))])  # ∫_rho_k^r_out
+    p = np.clip(np.asarray(points, float), r_in, r_out)
+    k = np.minimum(np.searchsorted(rho, p, side="right") - 1, n - 1)
+    frac = ((p - rho[k]) / (rho[k + 1] - rho[k]))[:, None]
+    # within a grid cell the integrand is taken linear, as the trapezoids take it
+    part = frac * (f[k] + 0.5 * frac * (f[k + 1] - f[k])) * (rho[k + 1] - rho[k])[:, None]
+    return (above[k] - part) * (np.asarray(radii, float) / np.asarray(mass, float))[None, :]
+
+
 class KernelCG(Reducer):
     """Per-snapshot kernel sums at the radii ``radii`` (bin middles in the run analysis).
 
@@ -303,6 +361,41 @@ class KernelCG(Reducer):
         base = -self.stack("base", rows)
         return 2 * np.pi * rho**2 * h * (self.stress(rows)["sigma_tr"] + self.kinetic(rows)["rt"]) + base, base
 
+    def sampled_torque(self, inner: np.ndarray, tz: np.ndarray, r_lo: np.ndarray, r_hi: np.ndarray,
+                       kin: np.ndarray | None = None, rows: np.ndarray | None = None) -> np.ndarray:
+        """The torque profile from the engine's samples, per snapshot interval [N m].
+
+        Contact part (with the floor and lid, monolayer mode): the kernel mean
+        of the circle torque ``T(ρ) = T_in - sum of the chunks' torques inside ρ``
+        (:func:`kernel_circle_weights`, each chunk at its middle); kinetic part:
+        the kernel sums of the chunks' velocity moments ``kin`` where given,
+        else of the snapshots ``rows``.
+
+        Parameters
+        ----------
+        inner : numpy.ndarray
+            ``(n,)`` the inner ring's torque on the particles, interval means [N m].
+        tz : numpy.ndarray
+            ``(n, n_chunks)`` chunk sums of the particles' torques about the axis, interval means [N m].
+        r_lo, r_hi : numpy.ndarray
+            The chunks' radii [m].
+        kin : numpy.ndarray, optional
+            ``(n, n_chunks, 6)`` the chunks' m (1, v_r, v_t, v_r², v_r v_t, v_t²), interval means.
+        rows : numpy.ndarray, optional
+            The snapshots whose kinetic sums stand in where ``kin`` is None.
+        """
+        s = self.scene
+        middle = 0.5 * (np.asarray(r_lo, float) + np.asarray(r_hi, float))
+        g = kernel_circle_weights(self.kernel, self.radii, np.concatenate([[s.inner_radius], middle]),
+                                  s.inner_radius, s.outer_radius, self.mass)
+        contact = np.asarray(inner, float)[:, None] * g[0] - np.asarray(tz, float) @ g[1:]
+        if kin is None:
+            k_rt = self.kinetic(rows)["rt"]
+        else:
+            w = self.kernel(middle[:, None] - self.radii[None, :])  # (n_chunks, n_radii)
+            k_rt = kinetic_stress(np.einsum("ncq,cr->nrq", kin, w), self.areas, s.cell_thickness)["rt"]
+        return contact + 2 * np.pi * self.radii**2 * s.cell_thickness * k_rt
+
     def table(self, idx: np.ndarray, t_from: float) -> pd.DataFrame:
         """bins_cg.csv: the time means over the snapshots ``idx`` and their block errors."""
         s, rho = self.scene, self.radii
@@ -330,6 +423,8 @@ class KernelCG(Reducer):
             "sigma_k_rr": k_rr, "sigma_k_tt": k_tt, "sigma_k_rt": k_rt, "sigma_k_T": k_rr + k_tt,
             "torque_base_inside": base.mean(axis=0),
             "torque_profile": torque.mean, "torque_profile_err": torque.error,
+            # from the engine's samples: the run analysis fills them in where the run has them
+            "torque_sampled": np.nan, "torque_sampled_err": np.nan,
             "n_snapshots": idx.size, "t_from": t_from,
         })
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -31,7 +31,7 @@ from .cg import KernelCG
 from .circle import CircleTorque, circle_radii, sampled_contact
 from .fields import (bin_stress, domain_stresses, kinetic_stress, linearised_errors, local_rheology,
                      local_shear_rate, moving_average, shear_band_width, wall_bins)
-from .profiles import SampledBins
+from .profiles import KINETIC, SampledBins
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
 from .snapshot import Snapshot
 from .summary import RunSummary
@@ -50,6 +50,9 @@ TORQUE_SIGN = 1.0
 PRESSURE_TOLERANCE = 0.02
 #: summary.json's torque_balance keys of the circle torque, from the profile keys of the same rule.
 CIRCLE_BALANCE_KEYS = {"mean": "profile_mean", "mean_err": "profile_mean_err", "chi2_dof": "chi2_dof"}
+#: The torque profiles whose contact part is the inner ring's torque less the engine's chunk sums: every
+#: bin carries the ring's noise, so their flatness is judged on each bin's deviation (torque_balance samples).
+SHARED_NOISE = ("sampled", "cg_sampled")
 #: The profile the torque-balance verdict is taken from: the circle torque with its contact part
 #: sampled in the engine where the run has it (``circle_torque.dat``), else the Lätzel profile.
 SAMPLED_MEASURE, PROFILE_MEASURE = "torque_sampled", "torque_profile"
@@ -178,18 +181,28 @@ class RunAnalysis(SnapshotAnalysis):
         circle = self._circle_torque(window.idx)
         bins["r_circle"] = self.circle.radii
         bins["torque_circle"], bins["torque_circle_err"] = circle[1].mean, circle[1].error
-        sampled = self._sampled_circle(ts, window.idx)
+        # the engine's chunk tables, each interval's means at the snapshots (None where the run has none)
+        t = ts["time"].to_numpy()
+        chunk_sums, chunk_profiles = self.run_dir.circle_sums(t), self.run_dir.profiles(t)
+        sampled = self._sampled_circle(ts, window.idx, chunk_sums)
         bins["torque_sampled"], bins["torque_sampled_err"] = ((sampled[1].mean, sampled[1].error) if sampled
                                                               else (np.nan, np.nan))
         self._timeseries = ts[list(columns.timeseries_names(self.scene.pressure_controlled))]
         self._bins_snapshots = bins[list(BIN_COLUMNS)]
         self._bins_cg = self.cg.table(window.idx, float(ts["time"].iloc[window.idx[0]]))
+        cg = self.cg.torque(window.idx)[0]
+        cg = cg, stats.block_mean(cg)
+        cg_sampled = self._sampled_cg(ts, window.idx, chunk_sums, chunk_profiles)
+        if cg_sampled is not None:
+            self._bins_cg["torque_sampled"] = cg_sampled[1].mean
+            self._bins_cg["torque_sampled_err"] = cg_sampled[1].error
         # the engine's time-averaged profiles are the primary route where the run has them
-        from_profiles = self._sampled_table(ts, window.idx, bins)
+        from_profiles = self._sampled_table(ts, window.idx, bins, chunk_profiles)
         if from_profiles is not None:
             bins, profile = from_profiles
         self._bins = bins[list(BIN_COLUMNS)]
-        self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile, circle, sampled)
+        self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile,
+                                        {"circle": circle, "sampled": sampled, "cg": cg, "cg_sampled": cg_sampled})
         self._summary.profiles_from = layout.PROFILES if from_profiles is not None else SNAPSHOTS
 
     # ---- the steps of the conclusion ---------------------------------------------------
@@ -276,26 +289,54 @@ class RunAnalysis(SnapshotAnalysis):
         circle_snap = self.circle.torque(idx)
         return circle_snap, stats.block_mean(circle_snap)
 
-    def _sampled_circle(self, ts: pd.DataFrame, idx: np.ndarray) -> tuple[np.ndarray, stats.MeanError] | None:
+    def _sampled_circle(self, ts: pd.DataFrame, idx: np.ndarray, got: tuple[Any, np.ndarray] | None
+                        ) -> tuple[np.ndarray, stats.MeanError] | None:
         """The circle torque with its contact part from the engine's samples, per steady snapshot, and its mean.
 
         The contact part (with the floor's, monolayer mode) is the inner ring's
         torque less the shell-weighted chunk sums of ``circle_torque.dat``, both
         averaged over the same samples of each interval (:func:`.circle.sampled_contact`);
         the kinetic part is the snapshots' (:class:`.circle.CircleTorque`). None
-        where the run has no chunk sums.
+        where the run has no chunk sums (``got``: :meth:`shearcell.runs.Run.circle_sums`).
         """
-        got = self.run_dir.circle_sums(ts["time"].to_numpy())
-        if got is None:
+        rows = self._sampled_rows(ts, idx, got)
+        if rows is None:
             return None
         table, tz = got
-        inner = ts["torque_inner"].to_numpy()
-        rows = idx[np.isfinite(tz[idx]).all(axis=1) & np.isfinite(inner[idx])]
-        if rows.size < 2:
-            return None
         inside = sampled_contact(tz[rows], table.r_lo, table.r_hi, self.circle.radii, self.circle.delta)
-        snap = TORQUE_SIGN * (inner[rows, None] - inside) + self.circle.parts(rows)["kinetic"]
+        snap = TORQUE_SIGN * (ts["torque_inner"].to_numpy()[rows, None] - inside) + self.circle.parts(rows)["kinetic"]
         return snap, stats.block_mean(snap)
+
+    def _sampled_cg(self, ts: pd.DataFrame, idx: np.ndarray, got: tuple[Any, np.ndarray] | None,
+                    profiles: tuple[Any, dict[str, np.ndarray]] | None) -> tuple[np.ndarray, stats.MeanError] | None:
+        """The kernel-CG torque profile from the engine's samples, per steady interval, and its mean.
+
+        Contact part from the chunk sums (:meth:`.cg.KernelCG.sampled_torque`),
+        kinetic part from the engine's velocity moments (``profiles``) where the
+        run has them, else from the snapshots. None where the run has no chunk sums.
+        """
+        rows = self._sampled_rows(ts, idx, got)
+        if rows is None:
+            return None
+        table, tz = got
+        kin = None
+        if profiles is not None:
+            means = profiles[1]
+            rows = rows[np.isfinite(means["count"][rows]).all(axis=1)]
+            if rows.size < 2:
+                return None
+            kin = np.stack([means[k][rows] for k in KINETIC], axis=-1)
+        snap = self.cg.sampled_torque(ts["torque_inner"].to_numpy()[rows], tz[rows], table.r_lo, table.r_hi, kin, rows)
+        return snap, stats.block_mean(snap)
+
+    @staticmethod
+    def _sampled_rows(ts: pd.DataFrame, idx: np.ndarray, got: tuple[Any, np.ndarray] | None) -> np.ndarray | None:
+        """The steady snapshots whose interval has chunk sums and a ring torque (None: fewer than two)."""
+        if got is None:
+            return None
+        tz, inner = got[1], ts["torque_inner"].to_numpy()
+        rows = idx[np.isfinite(tz[idx]).all(axis=1) & np.isfinite(inner[idx])]
+        return rows if rows.size >= 2 else None
 
     def _bin_table(self, sums: "BinSums", m_all: np.ndarray, snap: dict[str, np.ndarray], ts: pd.DataFrame,
                    idx: np.ndarray) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError]]:
@@ -344,16 +385,16 @@ class RunAnalysis(SnapshotAnalysis):
             bins["kinetic_fraction"] = bins["sigma_k_T"] / (bins["sigma_T"] + bins["sigma_k_T"])
         return bins, (profile_snap, profile)
 
-    def _sampled_table(self, ts: pd.DataFrame, idx: np.ndarray, bins: pd.DataFrame
+    def _sampled_table(self, ts: pd.DataFrame, idx: np.ndarray, bins: pd.DataFrame,
+                       got: tuple[Any, dict[str, np.ndarray]] | None
                        ) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError]] | None:
         """The bin table and torque profile from the engine's interval profiles, over the same window.
 
         Every interval that ends at an averaged snapshot is averaged; the
         circle-torque columns are the snapshot table's (``bins``). None where
         the run has no profiles (LIGGGHTS, the monolayer mode, older decks) or
-        fewer than two such intervals.
+        fewer than two such intervals (``got``: :meth:`shearcell.runs.Run.profiles`).
         """
-        got = self.run_dir.profiles(ts["time"].to_numpy())
         if got is None:
             return None
         sb = SampledBins(*got, self.edges, self.scene.weights, 0.5 * self.scene.mean_diameter)
@@ -382,9 +423,13 @@ class RunAnalysis(SnapshotAnalysis):
     def _summarise(self, bins: pd.DataFrame, ts: pd.DataFrame, window: Window,
                    spike_list: list[dict[str, float]], rings_sampled: bool,
                    profile: tuple[np.ndarray, stats.MeanError],
-                   circle: tuple[np.ndarray, stats.MeanError],
-                   sampled: tuple[np.ndarray, stats.MeanError] | None) -> RunSummary:
-        """The run summary: steady state, balance, spikes, shear band, area means."""
+                   measured: dict[str, tuple[np.ndarray, stats.MeanError] | None]) -> RunSummary:
+        """The run summary: steady state, balance, spikes, shear band, area means.
+
+        ``measured``: the other torque profiles by their summary prefix (per
+        snapshot or interval, and the mean): ``circle``, ``sampled``, ``cg``,
+        ``cg_sampled``; None where the run has no such profile.
+        """
         s, idx, areas = self.scene, window.idx, self.areas
         t = ts["time"].to_numpy()
         profile_snap, profile_mean = profile
@@ -401,20 +446,20 @@ class RunAnalysis(SnapshotAnalysis):
         out.torque_balance = {**torque_balance(profile_mean, inner, outer, late, base,
                                                  gap_torque(profile_snap, profile_mean)),
                               "ring_torques_from": layout.TORQUE if rings_sampled else "snapshots"}
-        # the circle torques' means and flatness by the same rule as the profile's, where that rule
-        # has them (two bins with an error bar); the verdict is the sampled circle torque's where the
-        # run has it: it alone sees every contact next to a dilute layer
-        for prefix, measured in (("circle", circle), ("sampled", sampled)):
-            if measured is None:
+        # the other torque profiles' means and flatness by the same rule as the profile's, where that
+        # rule has them (two bins with an error bar); the verdict is the sampled circle torque's where
+        # the run has it: it alone sees every contact next to a dilute layer
+        for prefix, got in measured.items():
+            if got is None:
                 continue
-            # the sampled circles share the inner ring's noise: their flatness is judged on deviations
-            by = torque_balance(measured[1], inner, outer, late, base, gap_torque(*measured),
-                                what=f"{prefix} torque", samples=measured[0] if prefix == "sampled" else None)
+            # the sampled profiles share the inner ring's noise: their flatness is judged on deviations
+            by = torque_balance(got[1], inner, outer, late, base, gap_torque(*got), what=f"{prefix} torque",
+                                samples=got[0] if prefix in SHARED_NOISE else None)
             out.torque_balance.update({f"{prefix}_{k}": by[key] for k, key in CIRCLE_BALANCE_KEYS.items()
                                        if key in by})
             if prefix == "sampled":
                 out.torque_balance.update(balance=by["balance"], reasons=by["reasons"])
-        out.torque_balance["measure"] = SAMPLED_MEASURE if sampled is not None else PROFILE_MEASURE
+        out.torque_balance["measure"] = SAMPLED_MEASURE if measured["sampled"] is not None else PROFILE_MEASURE
         out.spikes = spike_list
         out.shear_band_width_d = shear_band_width(bins["x_over_d"].to_numpy(), bins["u_theta_norm"].to_numpy())
         gamma = bins["shear_rate_local"].to_numpy()
