@@ -65,6 +65,9 @@ def test_servo_wall_follows_the_stated_rule():
     assert s.pressure_time == pytest.approx(t_p)
     assert s.wall_drag == pytest.approx(s.wall_mass / t_p)
     assert s.max_outer_radius == pytest.approx(s.inner_radius + 2 * s.gap)
+    assert s.speed_ratio == pytest.approx(s.omega * s.inner_radius / np.sqrt(s.pressure * s.cell_thickness
+                                                                           / s.grain_areal_density))
+    assert s.to_json()["derived"]["speed_ratio"] == s.speed_ratio
     deck = render_deck(s)
     assert "fix             servo wall addforce v_F_wall 0.0 0.0" in deck
     assert "neigh_modify    delay 0 exclude type 1 2" in deck
@@ -149,6 +152,8 @@ def test_extremes(pressure, omega, agitation, expected, tmp_path):
     if expected == "unstable":
         assert summary["status"] == "unstable"
         assert "servo wall grew to the largest outer radius" in summary["reason"]
+        # with the number that sorts held from gas runs (held up to 20.3, gas from 25.4 on this cell)
+        assert scene.speed_ratio > 100 and f"= {scene.speed_ratio:.3g}; above about 25" in summary["reason"]
         return
     assert summary["status"] == "ok", summary["reason"]
     pc = summary["pressure_control"]

@@ -133,6 +133,17 @@ class Scene:
         return self.mean_diameter * math.sqrt(self.grain_areal_density / (self.pressure * self.cell_thickness))
 
     @property
+    def speed_ratio(self) -> float:
+        """The ring's speed over the pressure's velocity scale, Ω R_in / sqrt(P h / ρ₂) = Ω R_in t_P / d̄ [-].
+
+        Above some value the ring drives a granular gas whose own pressure
+        exceeds the target at any density the cell allows, and the servo wall
+        grows to its limit. On the test cell of tests/test_pressure.py
+        (R = 5 d, H = 6 d, ±20 %) 20.3 held and 25.4 did not (docs/rheology.md).
+        """
+        return self.ring_speed * self.pressure_time / self.mean_diameter
+
+    @property
     def wall_mass(self) -> float:
         """Mass of the servo wall [kg]: one layer of grains along the outer ring, (2π R_o / d̄) m̄.
 
@@ -482,7 +493,8 @@ class Scene:
             "small_diameter": self.small_diameter,
             "lid": self.lid,
             **({"max_outer_radius": self.max_outer_radius, "pressure_time": self.pressure_time,
-                "wall_mass": self.wall_mass, "wall_drag": self.wall_drag} if self.pressure_controlled else {}),
+                "wall_mass": self.wall_mass, "wall_drag": self.wall_drag, "speed_ratio": self.speed_ratio}
+               if self.pressure_controlled else {}),
             **engines.get(self.engine).derived(self),
         }
 

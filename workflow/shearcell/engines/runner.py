@@ -20,7 +20,7 @@ from typing import Any, Protocol, TextIO
 from .. import __version__, atomic, layout, lock, resume
 from . import alarms
 from .base import Engine, EngineError
-from .lammps import Lammps
+from .lammps import GAS_SPEED_RATIO, SERVO_LIMIT, Lammps
 from .liggghts import Liggghts
 
 #: The adapters, by the config's ``engine`` value.
@@ -338,6 +338,10 @@ def _plan_from_scene(run_dir: Path) -> int | None:
 def _unstable_reason(adapter: Engine, seg: _Segment, run_dir: Path) -> str | None:
     """Why a finished run is numerically unstable (its error line, or a non-finite thermo line), or None."""
     reason = adapter.numerical_reason(seg.errors) if _failed(seg) else None
+    ratio = _derived(run_dir, "speed_ratio", float)
+    if reason is not None and ratio is not None and reason.startswith(SERVO_LIMIT):
+        reason = (f"{SERVO_LIMIT} (speed ratio Omega R_in / sqrt(P h / rho_2) = {ratio:.3g}; above about "
+                  f"{GAS_SPEED_RATIO:g} the ring drives a granular gas, docs/rheology.md){reason[len(SERVO_LIMIT):]}")
     if reason is None:
         # the log segments, before resume.finish joins them into log.lammps
         text = resume.engine_log(run_dir)
