@@ -29,7 +29,7 @@ include: "workflow/rules/figures.smk"
 # binning) stay cluster jobs.
 localrules:
     share_run,
-    link_run,
+    copy_run,
     study_table,
     shear_rate_curves,
     rheology_table,

@@ -2,14 +2,19 @@
 
 from pathlib import Path
 
-from shearcell import atomic
+from shearcell import atomic, layout
 from shearcell.runs import Run
 from shearcell.smk import logged
 from shearcell.analysis import RunAnalysis
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "bin_run") as log:
-    run = Run(Path(smk.input.scene).parent, analysis=dict(smk.params.analysis))
+    run_dir = Path(smk.input.scene).parent
+    stale = run_dir / layout.SHARED
+    if "shared" not in smk.input.keys() and stale.exists():  # left from a config that shared this run
+        stale.unlink()
+        log.info("removed a stale %s: the run has its own simulation now", layout.SHARED)
+    run = Run(run_dir, analysis=dict(smk.params.analysis))
     analysis = RunAnalysis(run).run()
     summary = analysis.summary.to_json()
     atomic.write_csv(smk.output.timeseries, analysis.timeseries)

@@ -218,6 +218,34 @@ def test_a_constant_circle_torque_comes_back_within_the_kernel_weighting():
     assert abs(got[2] / 2.0 - 1) < (d / radii[2]) ** 2 and got[0] < 2.0
 
 
+def test_the_kinetic_part_from_chunk_moments_is_the_kernel_kinetic_stress():
+    """Particles at their chunks' middles: the chunks' velocity moments give the kernel sums of the particles,
+    so the sampled torque's kinetic part is 2 pi R^2 h sigma^k_rt of the particles themselves."""
+    from shearcell.analysis.fields import kinetic_stress
+
+    scene = make_scene()
+    R, R_out, d = scene.inner_radius, scene.outer_radius, scene.diameter
+    edges = np.arange(R, R_out + 1e-12, 0.1 * d)
+    lo, hi = edges[:-1], edges[1:]
+    rng = np.random.default_rng(11)
+    n_int, n_p = 3, 400
+    chunk = rng.integers(0, lo.size, size=(n_int, n_p))
+    m, v_r, v_t = rng.uniform(1, 2, (n_int, n_p)), rng.normal(0, 0.1, (n_int, n_p)), rng.normal(0.2, 0.1, (n_int, n_p))
+    moments = np.stack([m, m * v_r, m * v_t, m * v_r**2, m * v_r * v_t, m * v_t**2], axis=-1)
+    kin = np.zeros((n_int, lo.size, 6))
+    for k in range(n_int):
+        np.add.at(kin[k], chunk[k], moments[k])
+    radii = np.linspace(R + 0.5 * d, R_out - 0.5 * d, 9)
+    cg = KernelCG(scene, radii)
+    got = cg.sampled_torque(np.zeros(n_int), np.zeros((n_int, lo.size)), lo, hi, kin)
+    w = cg.kernel(0.5 * (lo + hi)[chunk][..., None] - radii)  # (n_int, n_p, n_radii), at the particles
+    per_particle = np.einsum("npq,npr->nrq", moments, w)
+    want = 2 * np.pi * radii**2 * scene.cell_thickness * kinetic_stress(per_particle, cg.areas,
+                                                                        scene.cell_thickness)["rt"]
+    assert np.abs(want).max() > 0
+    assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
 # ---- a real run -----------------------------------------------------------------------------
 def test_tiny_run_gives_finite_cg_columns(tiny_run):
     a = RunAnalysis(load_run(tiny_run, TINY_ANALYSIS)).run()

@@ -31,7 +31,7 @@ from shearcell.engines import DumpError as EnginesDumpError
 from shearcell.engines.dumps import DumpError
 from shearcell.errors import RunDirError, ShearcellError
 from shearcell.resume import chunk_blocks
-from shearcell.runs import link_simulation
+from shearcell.runs import copy_simulation
 from shearcell.study.status import one_run_status, run_status
 from shearcell.study.tables import study_summary, study_table
 
@@ -415,21 +415,23 @@ def _share(run_copy: Path, name: str = "s", study: str = "test", source: str = "
     return d
 
 
-def test_shared_runs_read_their_source(run_copy):
-    """A good shared run (a sibling of the same study, as the workflow shares) loads."""
+def test_shared_runs_read_their_source(run_copy, monkeypatch):
+    """A good shared run (a sibling of the same study, as the workflow shares) loads, also by a relative path."""
     d = _share(run_copy)
     run = load_run(d)
-    assert run.data_path == run_copy and run.meta["status"] == "ok"
+    assert run.data_path == run_copy and run.meta["status"] == "ok" and run.simulated_in == "test/r"
     assert len(list(run.frames())) == len(list(load_run(run_copy).frames()))
     assert one_run_status(d) == ("ok", None)
+    monkeypatch.chdir(d.parent)
+    assert load_run(Path("s")).data_path.resolve() == run_copy.resolve()
 
 
-#: The engine's outputs a linked run holds as links (run.json is its own copy).
-LINKED_FILES = layout.DUMPS + (layout.ENGINE_LOG, layout.TORQUE, layout.CIRCLE, layout.PROFILES)
+#: The engine's outputs a copied run holds (run.json is the source's plus simulated_in).
+COPIED_FILES = tuple(f for k, f in layout.ENGINE_OUTPUTS.items() if k != "meta")
 
 
-def _linked(run_copy: Path, study: str = "other") -> Path:
-    """A run of another study identical to run_copy: its own rendered inputs, then link_simulation."""
+def _copied(run_copy: Path, study: str = "other") -> Path:
+    """A run of another study identical to run_copy: its own rendered inputs, then copy_simulation."""
     d = run_copy.parent.parent / study / run_copy.name
     d.mkdir(parents=True, exist_ok=True)
     for f in (layout.DECK, layout.RESUME_DECK, layout.DATA):
@@ -437,35 +439,45 @@ def _linked(run_copy: Path, study: str = "other") -> Path:
             shutil.copy(run_copy / f, d / f)
     record = json.loads((run_copy / layout.SCENE).read_text())
     atomic.write_json(d / layout.SCENE, {**record, "study": study})
-    link_simulation(run_copy, d, {run_copy / f: d / f for f in LINKED_FILES}, f"test/{run_copy.name}")
+    copy_simulation(run_copy, d, {run_copy / f: d / f for f in COPIED_FILES}, f"test/{run_copy.name}")
     return d
 
 
-def test_a_linked_run_holds_its_own_simulation(run_copy):
-    """A run linked from another study reads only its own folder: removing the source's study harms nothing."""
+def test_a_copied_run_holds_its_own_simulation(run_copy):
+    """A run copied from another study reads only its own folder: removing the source's study harms nothing."""
     (run_copy.parent.parent / "other" / run_copy.name).mkdir(parents=True)
     (run_copy.parent.parent / "other" / run_copy.name / layout.SHARED).write_text('{"source": "test/r"}')
-    d = _linked(run_copy)  # and a shared.json of an older config goes
+    d = _copied(run_copy)  # and a shared.json of an older config goes
     assert not (d / layout.SHARED).exists()
-    for f in LINKED_FILES:
-        assert (d / f).samefile(run_copy / f), f
+    for f in COPIED_FILES:
+        assert (d / f).read_bytes() == (run_copy / f).read_bytes() and not (d / f).samefile(run_copy / f), f
     meta = json.loads((d / layout.META).read_text())
     assert meta["simulated_in"] == "test/r"
     assert {k: v for k, v in meta.items() if k != "simulated_in"} == json.loads((run_copy / layout.META).read_text())
     n = len(list(load_run(run_copy).frames()))
     shutil.rmtree(run_copy.parent)  # the source's whole study
     run = load_run(d)
-    assert run.data_path == d and len(list(run.frames())) == n
+    assert run.data_path == d and run.simulated_in == "test/r" and len(list(run.frames())) == n
     assert one_run_status(d)[0] == "simulated"  # not binned yet: the workflow bins it like any other run
+
+
+@pytest.mark.parametrize("value", [42, "/etc/passwd", "../x/r", "test/r/x", "test\nr", ["test", "r"]])
+def test_a_damaged_simulated_in_is_refused_when_the_run_is_opened(run_copy, value):
+    d = _copied(run_copy)
+    edit_json("run.json", setitem("simulated_in", value))(d)
+    with pytest.raises(RunDirError, match=r"run.json: simulated_in is .*; expected \"<study>/<run>\"") as info:
+        load_run(d)
+    assert "\n" not in str(info.value)
 
 
 @pytest.mark.parametrize("what, pattern", [
     ("hash", r"scene.json: scene hash 111111111111, test/r has"),
     ("deck", r"deck.lmp: differs from the deck.lmp that test/r ran \(run.json deck_sha256\)"),
     ("data", r"atoms.data: differs from the atoms.data that test/r ran"),
+    ("no-deck", r"deck.lmp: missing, so not the deck.lmp that test/r ran"),
 ])
-def test_a_link_to_another_scene_or_deck_is_refused(run_copy, what, pattern):
-    """Linking needs the very scene and the very files the source ran; nothing is linked otherwise."""
+def test_a_copy_of_another_scene_or_deck_is_refused(run_copy, what, pattern):
+    """Copying needs the very scene and the very files the source ran; nothing is copied otherwise."""
     d = run_copy.parent.parent / "other" / run_copy.name
     d.mkdir(parents=True)
     for f in (layout.DECK, layout.DATA):
@@ -473,15 +485,16 @@ def test_a_link_to_another_scene_or_deck_is_refused(run_copy, what, pattern):
     record = json.loads((run_copy / layout.SCENE).read_text())
     if what == "hash":
         record["hash"] = "111111111111"
+    elif what == "no-deck":
+        (d / layout.DECK).unlink()
     else:
         name = layout.DECK if what == "deck" else layout.DATA
         (d / name).write_text((d / name).read_text() + "# edited\n")
-        record["rendered"][name] = atomic.sha256(d / name)
     atomic.write_json(d / layout.SCENE, record)
     with pytest.raises(RunDirError, match=pattern) as info:
-        link_simulation(run_copy, d, {run_copy / f: d / f for f in LINKED_FILES}, "test/r")
+        copy_simulation(run_copy, d, {run_copy / f: d / f for f in COPIED_FILES}, "test/r")
     assert "\n" not in str(info.value)
-    assert not any((d / f).exists() for f in LINKED_FILES + (layout.META,))
+    assert not any((d / f).exists() for f in COPIED_FILES + (layout.META,))
 
 
 SHARED_CASES = [
@@ -535,9 +548,9 @@ FAILED_ATTEMPT = ("$ lmp -in resume.lmp -log log.lammps.part400\nERROR: Lost ato
                   "shearcell.engines.base.EngineError: lammps run in r failed: ERROR: Lost atoms\n")
 
 
-def append_log(text: str) -> Damage:
+def append_log(text: str, rule: str = "simulate") -> Damage:
     def damage(d: Path) -> None:
-        log = d / "logs" / "simulate.log"
+        log = d / "logs" / f"{rule}.log"
         with open(log, "a") as f:
             f.write(text)
         os.utime(log, (T_LATER, T_LATER))
@@ -591,6 +604,11 @@ STATUS_CASES: list[tuple[str, Damage, str, str | None]] = [
     ("scene-garbage", chain(write("scene.json", "{"), touch("summary.json")), "damaged",
      "scene.json: not valid JSON"),
     ("not-analysed", chain(*(delete(n) for n in ANALYSIS_FILES)), "simulated", None),
+    # a run that copies an earlier study's simulation: copy_run's refusal is its state
+    ("copy-refused", chain(*(delete(n) for n in ANALYSIS_FILES + ("run.json",)), append_log(
+        "2026-01-01 00:01:00,000 ERROR Traceback (most recent call last):\n"
+        "shearcell.errors.RunDirError: deck.lmp: differs from the deck.lmp that a/r ran\n", "copy_run")),
+     "failed", "deck.lmp: differs from the deck.lmp that a/r ran"),
     ("nothing-run", chain(*(delete(n) for n in ANALYSIS_FILES + ("run.json", "atoms.dump", "contacts.dump",
                                                                  "ring_torque.dat")),
                           lambda d: shutil.rmtree(d / "logs")), "pending", None),

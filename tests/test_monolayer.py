@@ -6,7 +6,7 @@ import shutil
 import numpy as np
 import pytest
 
-from shearcell import load_run
+from shearcell import load_run, stats
 from shearcell.analysis import snapshot_table
 from shearcell.analysis import RunAnalysis, analyse
 
@@ -122,10 +122,12 @@ def test_circle_torque_sampled_with_the_floor_on_lammps_only(mono_runs):
         err = np.hypot(bins["torque_sampled_err"], bins["torque_circle_err"])
         known = np.isfinite(err)
         assert (np.abs(bins["torque_sampled"] - bins["torque_circle"])[known] <= 3 * err[known]).all()
-        # the kernel torque from the same samples (kinetic part from the snapshots here): floor included
-        err = np.hypot(cg["torque_sampled_err"], bins["torque_sampled_err"])
+        # the kernel torque from the same samples (kinetic part from the snapshots here), floor included:
+        # both carry the inner ring's torque, so their difference is judged against its own error
+        kernel, circle = (a.torque_profiles[k][0] for k in ("cg_sampled", "sampled"))
+        diff = stats.block_mean(kernel - circle)
         assert np.isfinite(cg["torque_sampled"]).all() and "cg_sampled_chi2_dof" in tb
-        assert (np.abs(cg["torque_sampled"] - bins["torque_sampled"])[known] <= 3 * err[known]).all()
+        assert (np.abs(diff.mean) <= 3.5 * diff.error).all(), (diff.mean / diff.error)
     else:
         assert np.isnan(bins["torque_sampled"]).all() and tb["measure"] == "torque_profile"
         assert np.isnan(cg["torque_sampled"]).all() and "cg_sampled_mean" not in tb and "cg_mean" in tb

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from shearcell import binning, layout, load_run, stress
+from shearcell import binning, layout, load_run, stats, stress
 from shearcell.analysis import RunAnalysis
 from shearcell.analysis.profiles import KINETIC, SampledBins, chunk_weights
 from shearcell.engines import ChunkProfiles, DumpError, read_profiles
@@ -218,8 +218,12 @@ def test_the_kernel_torque_from_the_engine_closes_the_balance(sheared_run):
     passes the balance where the kernel CG of the snapshots has error bars several times wider."""
     cg, bins = sheared_run.bins_cg, sheared_run.bins
     tb = sheared_run.summary.torque_balance
-    z = (cg["torque_sampled"] - bins["torque_sampled"]) / np.hypot(cg["torque_sampled_err"], bins["torque_sampled_err"])
-    assert np.isfinite(cg["torque_sampled"]).all() and (np.abs(z) < 2).all(), z.to_numpy()
+    # both carry the inner ring's torque: their difference, interval by interval, against its own error
+    kernel, circle = (sheared_run.torque_profiles[k][0] for k in ("cg_sampled", "sampled"))
+    assert kernel.shape == circle.shape
+    diff = stats.block_mean(kernel - circle)
+    z = diff.mean / diff.error
+    assert np.isfinite(cg["torque_sampled"]).all() and (np.abs(z) < 3.5).all(), z
     assert tb["cg_sampled_chi2_dof"] < 1 + 3 * np.sqrt(2 / tb["dof"]), tb
     assert abs(tb["cg_sampled_mean"] - tb["torque_inner"]) < 3 * np.hypot(tb["cg_sampled_mean_err"],
                                                                           tb["torque_inner_err"]), tb

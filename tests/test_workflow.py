@@ -242,9 +242,9 @@ def test_engine_error_in_one_run_fails_only_that_run(tmp_path):
 
 
 def test_shared_runs_monolayer_and_packing_figures(tmp_path):
-    """An identical run is simulated once: shared within its study, linked into a later study (whose
-    folder then needs no other); the quasi-2D mode and the packing figures go through the same rules;
-    a finished workflow reruns nothing."""
+    """An identical run is simulated once: shared within its study, copied into later studies (whose
+    folders then need no other); the quasi-2D mode and the packing figures go through the same rules;
+    a finished workflow reruns nothing, whatever the file sizes."""
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
     cfg["scene"]["time"] = 0.02
     cfg["studies"] = {
@@ -256,6 +256,7 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
                             "packing": "random"},
                            {"name": "confined", "mode": "monolayer", "size_distribution": "bimodal",
                             "packing": "random", "confine": True}]},
+        "more": {"runs": [{"name": "again"}]},
     }
     path = tmp_path / "modes.yaml"
     path.write_text(yaml.safe_dump(cfg))
@@ -267,16 +268,18 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     assert not stale.exists()
     res = tmp_path / "results"
-    # one simulation for the three identical runs
+    # one simulation for the four identical runs
     assert (res / "first" / "base" / "log.lammps").exists()
-    for run in ("first/twin", "modes/same"):
+    for run in ("first/twin", "modes/same", "more/again"):
         assert not (res / run / "logs" / "simulate.log").exists(), run
-    # within the study: shared.json; in another study: the files themselves, linked
+    # within the study: shared.json; in other studies: copies of the files themselves
     assert yaml.safe_load((res / "first" / "twin" / "shared.json").read_text())["source"] == "first/base"
-    assert not (res / "modes" / "same" / "shared.json").exists()
-    for name in ("atoms.dump", "contacts.dump", "log.lammps", "ring_torque.dat", "profiles.dat"):
-        assert (res / "modes" / "same" / name).samefile(res / "first" / "base" / name), name
-    assert yaml.safe_load((res / "modes" / "same" / "run.json").read_text())["simulated_in"] == "first/base"
+    for run in ("modes/same", "more/again"):
+        assert not (res / run / "shared.json").exists()
+        for name in ("atoms.dump", "contacts.dump", "log.lammps", "ring_torque.dat", "profiles.dat"):
+            assert (res / run / name).read_bytes() == (res / "first" / "base" / name).read_bytes(), (run, name)
+            assert not (res / run / name).samefile(res / "first" / "base" / name), (run, name)
+        assert yaml.safe_load((res / run / "run.json").read_text())["simulated_in"] == "first/base"
     # identical scenes render identical decks, whatever the study and run
     assert (res / "modes" / "same" / "deck.lmp").read_bytes() == (res / "first" / "base" / "deck.lmp").read_bytes()
     a = pd.read_csv(res / "first" / "base" / "bins.csv")
@@ -292,8 +295,11 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
         assert (res / "modes" / run / "packing.png").stat().st_size > 0
     assert "fix             gravity" in (res / "modes" / "free" / "deck.lmp").read_text()
     assert "gravity" not in (res / "modes" / "same" / "deck.lmp").read_text()
-    again = _smk(tmp_path, path, "-n")
-    assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
+    # by modification times alone (no checksums, as for dumps over 1 MB): still nothing to do
+    again = _smk(tmp_path, path, "-n", "--max-checksum-file-size", "0")
+    assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr, again.stdout[-2000:]
+    for study, runs in (("first", ["base", "twin"]), ("modes", ["same", "free", "confined"]), ("more", ["again"])):
+        assert list(run_status([res / study / r for r in runs])["status"]) == ["ok"] * len(runs), study
     # the second study's folder holds all its data: the first's removal harms no run of it
     shutil.rmtree(res / "first")
     assert list(run_status([res / "modes" / r for r in ("same", "free", "confined")])["status"]) == ["ok"] * 3

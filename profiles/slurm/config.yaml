@@ -3,7 +3,7 @@
 #   snakemake --profile profiles/slurm --configfile studies/thesis.yaml
 # The jobs of render_deck, simulate and bin_run (and plot_packing, which reads
 # every snapshot) are submitted with sbatch, each with a log
-# .snakemake/slurm-<rule>-<jobid>.log; the cheap rules (share_run, the study
+# .snakemake/slurm-<rule>-<jobid>.log; the cheap rules (share_run, copy_run, the study
 # tables, the other figures) are localrules (Snakefile) and run in the
 # submitting Snakemake process. Resources come from the rules: simulate asks for
 # {resources.tasks} tasks (MPI ranks), memory and a runtime estimated from its

@@ -37,9 +37,9 @@ SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}
 # thesis standard case appears in several studies) is simulated once. A later
 # run of the same study names that run in its shared.json (rule share_run) and
 # is binned from its dumps with its own analysis parameters; the first such run
-# of a later study hard-links the simulation's files into its own folder (rule
-# link_run), so that each study folder holds its own data. Each keeps its deck.
-SHARED, LINKED = sc_config.reused_simulations(STUDIES)
+# of a later study copies the simulation's files into its own folder (rule
+# copy_run), so that each study folder holds its own data. Each keeps its deck.
+SHARED, COPIED = sc_config.reused_simulations(STUDIES)
 
 wildcard_constraints:
     study=r"[A-Za-z][A-Za-z0-9_-]*",
@@ -56,11 +56,6 @@ DECK_TEMPLATES = {
     for name, adapter in engines.ENGINES.items()
 }
 
-#: What an engine run writes into its run directory (rule simulate; rule link_run links them).
-SIMULATION_OUTPUTS = {
-    "atoms": layout.ATOMS_DUMP, "contacts": layout.CONTACTS_DUMP, "engine_log": layout.ENGINE_LOG,
-    "meta": layout.META, "torques": layout.TORQUE, "circle": layout.CIRCLE, "profiles": layout.PROFILES,
-}
 
 
 def run_file(name):
@@ -131,7 +126,7 @@ def shared_source(wildcards):
 
 
 def simulation_dir(wildcards):
-    """The run directory that holds a run's simulation: its own (also when linked), or the sibling it shares."""
+    """The run directory that holds a run's simulation: its own (also when copied), or the sibling it shares."""
     study, run = SHARED.get((wildcards.study, wildcards.run), (wildcards.study, wildcards.run))
     return f"{RESULTS}/{study}/{run}"
 
@@ -142,33 +137,29 @@ def source_files(wildcards):
     return {"meta": f"{d}/{layout.META}", "scene": f"{d}/{layout.SCENE}"}
 
 
-def linked_pattern():
-    """The ``linked`` wildcard's pattern: exactly the ``<study>/<run>`` of the linked runs (none: matches nothing)."""
-    return "|".join(re.escape(f"{study}/{run}") for study, run in LINKED) or "(?!)"
+def copied_pattern():
+    """The ``copied`` wildcard's pattern: exactly the ``<study>/<run>`` of the copied runs (none: matches nothing)."""
+    return "|".join(re.escape(f"{study}/{run}") for study, run in COPIED) or "(?!)"
 
 
-def linked_source(wildcards):
-    """``<study>/<run>`` of the run of an earlier study whose simulation a linked run links."""
-    study, run = LINKED[tuple(wildcards.linked.split("/"))]
+def copied_source(wildcards):
+    """``<study>/<run>`` of the run of an earlier study whose simulation a copied run copies."""
+    study, run = COPIED[tuple(wildcards.copied.split("/"))]
     return f"{study}/{run}"
 
 
-def linked_source_dir(wildcards):
-    """The run directory whose simulation a linked run (``<study>/<run>``) links."""
-    return f"{RESULTS}/{linked_source(wildcards)}"
-
-
-def linked_inputs(wildcards):
-    """The source run's simulation files and scene.json, and the linked run's own scene.json."""
-    d = linked_source_dir(wildcards)
-    return {**{name: f"{d}/{file}" for name, file in SIMULATION_OUTPUTS.items()},
-            "source_scene": f"{d}/{layout.SCENE}", "scene": f"{RESULTS}/{wildcards.linked}/{layout.SCENE}"}
+def copied_inputs(wildcards):
+    """The source run's simulation files and scene.json; the copied run's own rendered deck, data and scene.json."""
+    d, mine = f"{RESULTS}/{copied_source(wildcards)}", f"{RESULTS}/{wildcards.copied}"
+    return {**{name: f"{d}/{file}" for name, file in layout.ENGINE_OUTPUTS.items()},
+            "source_scene": f"{d}/{layout.SCENE}", "scene": f"{mine}/{layout.SCENE}",
+            "deck": f"{mine}/{layout.DECK}", "data": f"{mine}/{layout.DATA}"}
 
 
 def simulation_files(wildcards):
     """The dumps, sampled torques and metadata a run is binned from (plus shared.json for a shared run)."""
     d = simulation_dir(wildcards)
-    files = {name: f"{d}/{file}" for name, file in SIMULATION_OUTPUTS.items() if name != "engine_log"}
+    files = {name: f"{d}/{file}" for name, file in layout.ENGINE_OUTPUTS.items() if name != "engine_log"}
     if (wildcards.study, wildcards.run) in SHARED:
         files["shared"] = run_path(wildcards.study, wildcards.run, layout.SHARED)
     return files

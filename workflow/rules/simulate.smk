@@ -10,7 +10,7 @@ rule simulate:
         data=rules.render_deck.output.data,
         scene=rules.render_deck.output.scene,
     output:
-        **{name: run_file(file) for name, file in SIMULATION_OUTPUTS.items()},
+        **{name: run_file(file) for name, file in layout.ENGINE_OUTPUTS.items()},
     params:
         engine=scene_engine,
     resources:
@@ -42,23 +42,25 @@ rule share_run:
         "../../scripts/share_run.py"
 
 
-# The first run of a study identical to a run of an earlier study hard-links
-# that run's simulation files into its own folder (a copy where the file
-# system has no hard links) instead of simulating: the study folder then holds
-# its own data. Its run.json says where the simulation ran.
-ruleorder: link_run > simulate
+# The first run of a study identical to a run of an earlier study copies that
+# run's simulation files into its own folder instead of simulating: the study
+# folder then holds its own data. (Copies, not hard links: Snakemake resets
+# the modification times of a job's outputs, which through a link would make
+# the source and every other copy look newer than their analysis.) Its
+# run.json says where the simulation ran.
+ruleorder: copy_run > simulate
 
 
-rule link_run:
+rule copy_run:
     input:
-        unpack(linked_inputs),
+        unpack(copied_inputs),
     output:
-        **{name: f"{RESULTS}/{{linked}}/{file}" for name, file in SIMULATION_OUTPUTS.items()},
+        **{name: f"{RESULTS}/{{copied}}/{file}" for name, file in layout.ENGINE_OUTPUTS.items()},
     wildcard_constraints:
-        linked=linked_pattern(),
+        copied=copied_pattern(),
     params:
-        source=linked_source,
+        source=copied_source,
     log:
-        f"{RESULTS}/{{linked}}/{layout.LOGS}/link_run.log",
+        f"{RESULTS}/{{copied}}/{layout.LOGS}/copy_run.log",
     script:
-        "../../scripts/link_run.py"
+        "../../scripts/copy_run.py"

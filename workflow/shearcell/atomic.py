@@ -25,19 +25,15 @@ def write_csv(path: str | Path, table: pd.DataFrame) -> None:
     write_text(path, table.to_csv(index=False, float_format="%.10g"))
 
 
-def link(source: str | Path, path: str | Path) -> None:
-    """Hard-link ``source`` as ``path`` (a copy where the file system has no hard links), replacing ``path``.
+def copy(source: str | Path, path: str | Path) -> None:
+    """Copy ``source``'s content to ``path``, replacing it: a temporary file beside ``path``, then renamed.
 
-    The new name is made beside ``path`` and renamed into place, so a reader
-    sees the old file or the whole new one.
+    A reader sees the old file or the whole new one. The copy gets its own
+    modification time (not the source's), as a file just written does.
     """
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.unlink(missing_ok=True)
-    try:
-        os.link(source, tmp)
-    except OSError:  # no hard links here (another file system, FAT, some network mounts)
-        shutil.copy2(source, tmp)
+    shutil.copyfile(source, tmp)
     os.replace(tmp, path)
 
 

@@ -314,7 +314,7 @@ STUDY_SUMMARY: tuple[Column, ...] = (
     Column("wall_time_s", "s", "wall time of the engine run"),
     Column("atom_steps_per_s", "atom-steps/s", "engine throughput: particles × steps / wall time"),
     Column("shared_with", "-", "`study/run` whose simulation the run reuses, through shared.json (a run of "
-                               "the same study) or linked files (run.json `simulated_in`, a run of an earlier "
+                               "the same study) or copied files (run.json `simulated_in`, a run of an earlier "
                                "study); its wall time is not spent again; empty otherwise"),
 )
 

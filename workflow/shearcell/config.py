@@ -504,23 +504,25 @@ def reused_simulations(studies: dict[str, list[Scene]]) -> tuple[dict[RunKey, Ru
     engine and simulation parameters (the scene hash) and need one simulation.
     The first such run in config order is simulated. Within a study the later
     ones read it through shared.json; in a later study the first such run
-    hard-links the simulation's files into its own folder and that study's
-    other ones share it, so that every study folder holds its own data: one
-    can be moved, archived or removed without damaging another.
+    copies the simulation's files into its own folder and that study's other
+    ones share it, so that every study folder holds its own data: one can be
+    moved, archived or removed without damaging another. Config order
+    decides which run is simulated: reordering or removing studies can turn a
+    copy into a run of its own (simulated again) or the reverse.
 
     Returns
     -------
     shared : dict
         (study, run) -> (study, run) of the earlier run of the same study
         whose simulation it reads (shared.json).
-    linked : dict
+    copied : dict
         (study, run) -> (study, run) of the run of an earlier study whose
-        simulation files it links (rule link_run).
+        simulation files it copies (rule copy_run).
     """
     simulated: dict[tuple[str, str], RunKey] = {}
     in_study: dict[tuple[str, str, str], RunKey] = {}
     shared: dict[RunKey, RunKey] = {}
-    linked: dict[RunKey, RunKey] = {}
+    copied: dict[RunKey, RunKey] = {}
     for scenes in studies.values():
         for s in scenes:
             key, same = (s.study, s.name), (s.engine, s.hash)
@@ -529,10 +531,10 @@ def reused_simulations(studies: dict[str, list[Scene]]) -> tuple[dict[RunKey, Ru
                 continue
             in_study[(s.study, *same)] = key
             if same in simulated:
-                linked[key] = simulated[same]
+                copied[key] = simulated[same]
             else:
                 simulated[same] = key
-    return shared, linked
+    return shared, copied
 
 
 #: Parameters named in figure subtitles: a format, or a function giving the text (None: say nothing).

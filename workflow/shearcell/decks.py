@@ -82,7 +82,7 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     }
     values: dict[str, Any] = {k: number(v, k) for k, v in n.items()}
     # the study and run names are not rendered (identical scenes give identical
-    # decks, which a linked run relies on), but a scene with unsafe ones is refused here too
+    # decks, which a copied run relies on), but a scene with unsafe ones is refused here too
     identifier(scene.study, "study")
     identifier(scene.name, "name")
     values["hash"] = identifier(scene.hash, "hash")

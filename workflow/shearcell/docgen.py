@@ -186,7 +186,7 @@ RUN_FOLDER = (
     ("deck.lmp, atoms.data, resume.lmp", "the rendered deck, the initial packing, the deck that resumes "
                                          "from a restart file"),
     ("log.lammps, logs/*.log", "the engine's log; one log per rule"),
-    ("run.json", "engine version, command, wall time, atom-steps/s, git commit; in a linked run "
+    ("run.json", "engine version, command, wall time, atom-steps/s, git commit; in a copied run "
                  "`simulated_in`, the run of an earlier study whose simulation it holds"),
     ("atoms.dump", "per-atom snapshots: id type radius mass x y vx vy omegaz, stress/atom (xx yy xy), "
                    "tqz, ring forces"),
@@ -202,8 +202,8 @@ RUN_FOLDER = (
     ("timeseries.png, packing.png", "time development of σ_D with its 0.4 s moving average, steady start "
                                     "and spikes; with `snapshots`: first and last snapshot coloured by stress"),
     ("shared.json", "only in a run identical to an earlier run of its study: names that run, whose simulation "
-                    "it reads (a run identical to one of an earlier study holds that simulation's files as hard "
-                    "links instead, so that each study folder holds its own data)"),
+                    "it reads (a run identical to one of an earlier study holds a copy of that simulation's files "
+                    "instead, so that each study folder holds its own data)"),
 )
 
 

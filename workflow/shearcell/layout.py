@@ -56,6 +56,9 @@ RUN_FILES = (SCENE, DECK, RESUME_DECK, DATA, ATOMS_DUMP, CONTACTS_DUMP, ENGINE_L
              CIRCLE, PROFILES, BINS, BINS_SNAPSHOTS, BINS_CG, TIMESERIES, SUMMARY, SHARED, TIMESERIES_PNG, PACKING_PNG)
 #: The engine's outputs: what an unstable run leaves as empty placeholders.
 DUMPS = (ATOMS_DUMP, CONTACTS_DUMP)
+#: What an engine run writes into its run directory, by the simulate rule's output names.
+ENGINE_OUTPUTS = {"atoms": ATOMS_DUMP, "contacts": CONTACTS_DUMP, "engine_log": ENGINE_LOG, "meta": META,
+                  "torques": TORQUE, "circle": CIRCLE, "profiles": PROFILES}
 
 # ---- a study folder ------------------------------------------------------------
 STUDY_BINS = "bins.csv"

@@ -16,8 +16,8 @@ Layout of a run directory (written by the workflow)::
                     {"source": "<study>/<run>", "hash": ...}, another run of the same
                     study with the same scene hash; dumps, log and run.json are read there
 
-A run identical to a run of another study holds that run's simulation files
-as hard links (:func:`link_simulation`); its run.json names the run in
+A run identical to a run of another study holds a copy of that run's
+simulation files (:func:`copy_simulation`); its run.json names the run in
 ``simulated_in``.
 
 Every file is checked as it is read: a missing, damaged or inconsistent one
@@ -183,12 +183,27 @@ _STUDY_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
 _RUN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
+def source_parts(source: Any) -> tuple[str, str] | None:
+    """``(study, run)`` of a ``"<study>/<run>"`` of plain names (the workflow's patterns), else None.
+
+    Plain names hold no ``/``, no ``..`` and no absolute path: joined to a
+    results folder they never lead out of it.
+    """
+    if not isinstance(source, str):
+        return None
+    parts = source.split("/")
+    if (len(parts) != 2 or not _STUDY_NAME.fullmatch(parts[0]) or not _RUN_NAME.fullmatch(parts[1])
+            or ".." in parts[1]):
+        return None
+    return parts[0], parts[1]
+
+
 def simulation_path(run_dir: str | Path) -> Path:
     """Where a run directory's simulation lives: itself, or the run its shared.json names.
 
     The source is ``<study>/<run>``, a sibling of the same study (``run_dir/..``):
     the workflow shares the simulation of the study's first identical run
-    (a run identical to one of another study holds its own links to that
+    (a run identical to one of another study holds its own copy of that
     run's files instead, so that no study depends on another's folder). Both
     parts are plain names (the workflow's study and run patterns: no ``..``,
     no ``/``, no absolute path), so a shared.json can never lead out of the
@@ -215,13 +230,12 @@ def simulation_path(run_dir: str | Path) -> Path:
     expect = "expected {\"source\": \"<study>/<run>\"} naming another run of this study"
     if not isinstance(source, str):
         raise RunDirError(f"{shared}: source is {one_line(json.dumps(source))[:60]}; {expect}")
-    parts = source.split("/")
-    if (len(parts) != 2 or not _STUDY_NAME.fullmatch(parts[0]) or not _RUN_NAME.fullmatch(parts[1])
-            or parts[1] in (".", "..") or ".." in parts[1]):
+    parts = source_parts(source)
+    if parts is None or parts[1] == ".":
         raise RunDirError(f"{shared}: source {source!r} is not of the form <study>/<run> (plain names); {expect}")
-    if parts[0] != run_dir.parent.name:
-        raise RunDirError(f"{shared}: source {source!r} is in study {parts[0]}, this run in "
-                          f"{run_dir.parent.name}; {expect}")
+    study = run_dir.resolve().parent.name  # resolved: a run directory given as "r" from inside its study
+    if parts[0] != study:
+        raise RunDirError(f"{shared}: source {source!r} is in study {parts[0]}, this run in {study}; {expect}")
     target = run_dir.parent / parts[1]
     if target == run_dir or (target.exists() and run_dir.exists() and target.samefile(run_dir)):
         raise RunDirError(f"{shared}: source {source!r} is this run itself; {expect}")
@@ -233,22 +247,24 @@ def simulation_path(run_dir: str | Path) -> Path:
     return target
 
 
-def link_simulation(source: Path, run_dir: Path, files: dict[str, Path], source_name: str) -> None:
+def copy_simulation(source: Path, run_dir: Path, files: dict[Path, Path], source_name: str) -> None:
     """Give ``run_dir`` the simulation of the identical run ``source`` (of another study) as its own files.
 
-    The engine's outputs are hard-linked (copied where the file system cannot
-    link); run.json is a copy that names the source in ``simulated_in``. The
-    two runs must have the same scene hash and the same rendered deck and
-    data file, so that the files are exactly what this run's deck would give.
+    The engine's outputs are copied (not hard-linked: Snakemake resets the
+    modification times of a job's outputs, which through a link would make
+    the source and every other copy stale); run.json is the source's plus
+    ``simulated_in``, the source. The two runs must have the same scene hash
+    and the same rendered deck and data file, so that the files are exactly
+    what this run's deck would give.
 
     Parameters
     ----------
     source : Path
         The run directory that was simulated.
     run_dir : Path
-        The linked run's directory (its scene.json, deck and data file rendered).
+        The run's directory (its scene.json, deck and data file rendered).
     files : dict
-        Source file -> the linked run's file, for every engine output but run.json.
+        Source file -> this run's file, for every engine output but run.json.
     source_name : str
         ``<study>/<run>`` of the source, recorded in run.json.
 
@@ -260,18 +276,21 @@ def link_simulation(source: Path, run_dir: Path, files: dict[str, Path], source_
     """
     mine = read_scene_record(run_dir / layout.SCENE)
     theirs = read_scene_record(source / layout.SCENE)
-    if mine["hash"] != theirs["hash"] or mine.get("rendered", {}).get(layout.DECK) is None:
+    if mine["hash"] != theirs["hash"]:
         raise RunDirError(f"{run_dir / layout.SCENE}: scene hash {mine['hash']}, {source_name} has "
-                          f"{theirs['hash']}; only an identical, rendered run can link its simulation")
+                          f"{theirs['hash']}; only an identical run can copy its simulation")
     meta = read_json(source / layout.META)
     for name, key in ((layout.DECK, "deck_sha256"), (layout.DATA, "data_sha256")):
-        if meta.get(key) != mine["rendered"].get(name):
-            raise RunDirError(f"{run_dir / name}: differs from the {name} that {source_name} ran "
-                              f"({layout.META} {key}); render both from the same shearcell and rerun")
-    # a shared.json left from a config that shared within this study would override the links
+        # the files on disk, as the runner checks them before an engine starts
+        here = atomic.sha256(run_dir / name) if (run_dir / name).is_file() else None
+        if here is None or meta.get(key) != here:
+            raise RunDirError(f"{run_dir / name}: {'differs from' if here else 'missing, so not'} the {name} "
+                              f"that {source_name} ran ({layout.META} {key}); render both from the same "
+                              "shearcell and rerun")
+    # a shared.json left from a config that shared within this study would override the copies
     (run_dir / layout.SHARED).unlink(missing_ok=True)
     for src, dst in files.items():
-        atomic.link(src, dst)
+        atomic.copy(src, dst)
     atomic.write_json(run_dir / layout.META, {**meta, "simulated_in": source_name})
 
 
@@ -310,7 +329,7 @@ class Run:
         if self.data_path != self.path:
             self._check_shared()
         if (self.data_path / layout.META).exists():
-            self.meta  # noqa: B018 (read now: a damaged run.json is refused when the run is opened)
+            self.simulated_in  # noqa: B018 (read run.json now: a damaged one is refused when the run is opened)
             self._check_rendered()
         if self.scene.pressure_controlled:
             radius = self._binned_radius()
@@ -357,12 +376,11 @@ class Run:
 
     @cached_property
     def simulated_in(self) -> str | None:
-        """``<study>/<run>`` whose simulation this run reuses (shared.json or linked files); None if its own."""
+        """``<study>/<run>`` whose simulation this run reuses (shared.json or copied files); None if its own."""
         if self.data_path != self.path:
             return f"{self.data_path.parent.name}/{self.data_path.name}"
         source = self.meta.get("simulated_in")
-        if source is not None and not (isinstance(source, str) and "/" in source
-                                       and all(map(_RUN_NAME.fullmatch, source.split("/", 1)))):
+        if source is not None and source_parts(source) is None:
             raise RunDirError(f"{self.data_path / layout.META}: simulated_in is {one_line(json.dumps(source))[:60]}; "
                               "expected \"<study>/<run>\" or no such key")
         return source

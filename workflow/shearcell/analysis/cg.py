@@ -239,7 +239,8 @@ def contact_sums(start: np.ndarray, end: np.ndarray, force: np.ndarray, radii: n
 
 
 #: Intervals per kernel width of the quadrature over ρ in :func:`kernel_circle_weights`: trapezoids
-#: then integrate the kernel to about (1/400)² of its mass.
+#: then integrate a Lucy kernel to about (1/400)² of its mass (1e-6 measured); a Gaussian's jump at its
+#: cut makes the error first order, 1e-5.
 CIRCLE_GRID = 400
 
 

@@ -117,6 +117,10 @@ class RunAnalysis(SnapshotAnalysis):
         self._bins_snapshots: pd.DataFrame | None = None
         self._timeseries: pd.DataFrame | None = None
         self._summary: RunSummary | None = None
+        #: The torque profiles besides the Lätzel one, per steady snapshot (or interval) with their means,
+        #: by the summary's prefix (circle, sampled, cg, cg_sampled; None where the run has none); empty
+        #: until computed and in an unstable run.
+        self.torque_profiles: dict[str, tuple[np.ndarray, stats.MeanError] | None] = {}
 
     # ---- results -----------------------------------------------------------------
     @property
@@ -190,7 +194,7 @@ class RunAnalysis(SnapshotAnalysis):
         self._timeseries = ts[list(columns.timeseries_names(self.scene.pressure_controlled))]
         self._bins_snapshots = bins[list(BIN_COLUMNS)]
         self._bins_cg = self.cg.table(window.idx, float(ts["time"].iloc[window.idx[0]]))
-        cg = self.cg.torque(window.idx)[0]
+        cg = self.cg.torque(window.idx)[0]  # per snapshot (the table holds only its mean)
         cg = cg, stats.block_mean(cg)
         cg_sampled = self._sampled_cg(ts, window.idx, chunk_sums, chunk_profiles)
         if cg_sampled is not None:
@@ -201,8 +205,8 @@ class RunAnalysis(SnapshotAnalysis):
         if from_profiles is not None:
             bins, profile = from_profiles
         self._bins = bins[list(BIN_COLUMNS)]
-        self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile,
-                                        {"circle": circle, "sampled": sampled, "cg": cg, "cg_sampled": cg_sampled})
+        self.torque_profiles = {"circle": circle, "sampled": sampled, "cg": cg, "cg_sampled": cg_sampled}
+        self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile, self.torque_profiles)
         self._summary.profiles_from = layout.PROFILES if from_profiles is not None else SNAPSHOTS
 
     # ---- the steps of the conclusion ---------------------------------------------------
@@ -322,10 +326,10 @@ class RunAnalysis(SnapshotAnalysis):
         kin = None
         if profiles is not None:
             means = profiles[1]
-            rows = rows[np.isfinite(means["count"][rows]).all(axis=1)]
-            if rows.size < 2:
-                return None
-            kin = np.stack([means[k][rows] for k in KINETIC], axis=-1)
+            with_profiles = rows[np.isfinite(means["count"][rows]).all(axis=1)]
+            if with_profiles.size >= 2:  # else the snapshots' kinetic part, as without profiles
+                rows = with_profiles
+                kin = np.stack([means[k][rows] for k in KINETIC], axis=-1)
         snap = self.cg.sampled_torque(ts["torque_inner"].to_numpy()[rows], tz[rows], table.r_lo, table.r_hi, kin, rows)
         return snap, stats.block_mean(snap)
 

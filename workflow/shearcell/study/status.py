@@ -22,7 +22,7 @@ _EXCEPTION = re.compile(r"^(?:[A-Za-z_][\w.]*\.)?([A-Za-z_]\w*(?:Error|Exception
 #: What the engine's own output lines of a file look like when they are errors.
 _ENGINE_ERROR = re.compile(r"^ERROR")
 #: The simulation's outputs: summary.json older than any of them describes another simulation.
-_SIMULATION_OUTPUTS = (layout.ATOMS_DUMP, layout.CONTACTS_DUMP, layout.TORQUE, layout.CIRCLE, layout.PROFILES)
+_SIMULATION_OUTPUTS = tuple(f for k, f in layout.ENGINE_OUTPUTS.items() if k not in ("engine_log", "meta"))
 
 
 def last_failure(log_path: Path) -> str | None:
@@ -79,7 +79,8 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
 
     The rule, in order (S = the run's summary.json, M = run.json, D = the
     simulation's outputs atoms.dump, contacts.dump, ring_torque.dat, circle_torque.dat, L =
-    logs/simulate.log; M, D and L in the simulation folder, which is the
+    logs/simulate.log, or logs/copy_run.log where that is newer (a run that copies an
+    earlier study's simulation); M, D and L in the simulation folder, which is the
     shared run's for a run with shared.json; "newer" compares modification times):
 
     1. ``damaged``: shared.json, run.json or S cannot be read or is
@@ -117,7 +118,9 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
         return "damaged", str(exc)
     summary_path, meta_path = run_dir / layout.SUMMARY, d / layout.META
     t_summary, t_meta = _mtime(summary_path), _mtime(meta_path)
-    log = layout.log_file(d, "simulate")
+    # the engine's log, or copy_run's for a run that copies an earlier study's simulation: the newer
+    logs = [log for rule in ("simulate", "copy_run") if (log := layout.log_file(d, rule)).exists()]
+    log = max(logs, key=lambda p: _mtime(p) or 0.0) if logs else layout.log_file(d, "simulate")
     failure = last_failure(log) if log.exists() else None
     if failure is not None and (t_meta is None or t_meta < (_mtime(log) or 0.0)):
         return "failed", failure
