@@ -11,7 +11,7 @@ smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "bin_run") as log:
     run_dir = Path(smk.input.scene).parent
     stale = run_dir / layout.SHARED
-    if "shared" not in smk.input.keys() and stale.exists():  # left from a config that shared this run
+    if not hasattr(smk.input, "shared") and stale.exists():  # left from a config that shared this run
         stale.unlink()
         log.info("removed a stale %s: the run has its own simulation now", layout.SHARED)
     run = Run(run_dir, analysis=dict(smk.params.analysis))

@@ -2,11 +2,13 @@
 
 import numpy as np
 import pandas as pd
+import pytest
 from numpy.testing import assert_allclose
 
 from shearcell import binning, stats
-from shearcell.analysis.fields import bin_sums, kinetic_stress, local_shear_rate, shear_band_width
-from shearcell.analysis.torque import gap_torque, torque_balance
+from shearcell.analysis.fields import (angular_momentum, bin_sums, kinetic_stress, local_shear_rate,
+                                      shear_band_width)
+from shearcell.analysis.torque import angular_momentum_rate, gap_torque, torque_balance
 
 from conftest import make_scene
 
@@ -27,6 +29,22 @@ def test_shear_band_width_of_exponential_profile():
     x = np.arange(13) + 0.5
     assert_allclose(shear_band_width(x, 0.3 * np.exp(-x / 2.5)), 2.5, rtol=1e-9)
     assert np.isnan(shear_band_width(x, np.full(13, 1e-4)))
+
+
+def test_angular_momentum_of_a_rigid_rotation():
+    """Discs turning with the cell as one body at w: L = w sum (m r^2 + I), I = m a^2 / 2 (sphere 2/5)."""
+    rng = np.random.default_rng(3)
+    n, w = 50, 2.5
+    r, phi = rng.uniform(0.05, 0.11, n), rng.uniform(0, 2 * np.pi, n)
+    a, m = rng.uniform(0.002, 0.004, n), rng.uniform(1e-3, 2e-3, n)
+    x, y = r * np.cos(phi), r * np.sin(phi)
+    atoms = pd.DataFrame({"x": x, "y": y, "vx": -w * y, "vy": w * x, "omega": np.full(n, w), "mass": m, "radius": a})
+    for inertia, k in (("disc", 0.5), ("sphere", 0.4)):
+        assert_allclose(angular_momentum(atoms, inertia), w * np.sum(m * r ** 2 + k * m * a ** 2), rtol=1e-12)
+    # an outward flow carries none; a counter-rotation flips the sign
+    assert angular_momentum(atoms.assign(vx=w * x, vy=w * y, omega=0.0), "disc") == pytest.approx(0, abs=1e-18)
+    flipped = atoms.assign(vx=w * y, vy=-w * x, omega=-w)
+    assert_allclose(angular_momentum(flipped, "disc"), -angular_momentum(atoms, "disc"), rtol=1e-12)
 
 
 def test_kinetic_stress_of_velocity_fluctuations():
@@ -76,6 +94,24 @@ def test_torque_balance_passes_a_flat_profile_and_fails_a_step():
     few = torque_balance(stats.MeanError(flat, np.full(13, 0.05), np.full(13, 3.0), np.ones(13, int)),
                          _me(1.0, 0.05), _me(-1.0, 0.05), False)
     assert "too few independent samples" in " ".join(few["reasons"])
+
+
+def test_angular_momentum_rate_names_a_spin_down():
+    """A flow losing angular momentum at the rate the rings fail to cancel by: the reason says so."""
+    rng = np.random.default_rng(4)
+    t = np.linspace(2.0, 10.0, 161)
+    noise = 2e-6
+    L = 1e-4 - 1.6e-6 * t + noise * rng.normal(size=t.size)  # spinning down at 1.6 uN m
+    rate, err = angular_momentum_rate(t, L)
+    assert_allclose(err, np.sqrt(2) * noise / 8.0, rtol=0.2)
+    assert abs(rate + 1.6e-6) < 3 * err
+    flat = np.full(13, 9e-6)
+    out = torque_balance(_me(flat, np.full(13, 3e-7)), _me(9e-6, 2e-7), _me(-7.4e-6, 2e-7), False,
+                         spin=(rate, err))
+    assert out["angular_momentum_rate"] == rate and out["angular_momentum_rate_err"] == err
+    (why,) = out["reasons"]
+    assert why.startswith("ring torques do not cancel") and "angular momentum changes at -1.6e-06" in why
+    assert np.isnan(angular_momentum_rate(t[:2], L[:2])).all()  # too few snapshots
 
 
 def test_gap_torque_keeps_the_correlation_between_bins():

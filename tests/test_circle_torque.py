@@ -25,7 +25,7 @@ from shearcell.analysis.snapshot import Snapshot
 from shearcell.engines import Frame, Wall
 from shearcell.runs import load_run
 
-from conftest import TINY, TINY_ANALYSIS, make_scene, record_edits
+from conftest import TINY, TINY_ANALYSIS, analysis_of, make_scene, record_edits, run_scene
 
 SCENE = make_scene(inner_radius=0.1, gap=0.15, n_bins=13)
 WALL_COLUMNS = ("id", "wall", "fx", "fy", "cx", "cy")
@@ -268,6 +268,33 @@ def test_tiny_run_has_finite_circle_torques(tiny_run):
         assert (f"sampled_{key}" in tb) == ("chi2_dof" in tb)
     # the engine samples the circles, so the verdict is on them
     assert tb["measure"] == "torque_sampled"
+
+
+@pytest.mark.parametrize("monolayer", [False, True], ids=["2d", "monolayer"])
+def test_angular_momentum_changes_by_the_wall_torques(tmp_path, monolayer):
+    """dL/dt = torque_inner + torque_outer (+ torque_base): the walls are the only outside torques.
+
+    A snapshot and a ring-torque sample at every step of a real run: velocity
+    Verlet advances L from step k-1 to k by dt (T_{k-1} + T_k) / 2, so the
+    trapezoid of the sampled torques must give L(t) - L(0). Checks the
+    angular momentum (orbital plus spin; without the spin it fails), the
+    torques' signs and contact points, and that contacts between particles
+    leave L unchanged. What is left, 2e-4 of the change, is the contact points
+    taken on the wall's surface rather than inside the overlap.
+    """
+    dt = make_scene(**TINY).timestep
+    over = dict(TINY, time=300 * dt, sample_interval=dt, transient=10 * dt)
+    if monolayer:
+        over.update(mode="monolayer", floor_friction=0.5)
+    scene = make_scene(**over)
+    run = run_scene(scene, tmp_path / "run")
+    ts = RunAnalysis(load_run(run, analysis_of(scene))).run().timeseries
+    t, L = ts["time"].to_numpy(), ts["angular_momentum"].to_numpy()
+    torque = np.nan_to_num((ts["torque_inner"] + ts["torque_outer"] + ts["torque_base"]).to_numpy())
+    integral = np.concatenate([[0.0], np.cumsum(0.5 * (torque[:-1] + torque[1:]) * np.diff(t))])
+    change = L - L[0]
+    assert np.abs(change).max() > 1e-6  # the inner ring has spun the grains up
+    assert np.abs(change - integral).max() < 1e-3 * np.abs(change).max()
 
 
 def test_sampled_contact_is_the_snapshots_at_the_snapshot_steps(tmp_path):

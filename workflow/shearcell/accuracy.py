@@ -8,10 +8,10 @@ the analysis of one segment, not of the whole run so far) and
 :func:`decide` answers with the tests of :mod:`shearcell.steady`, in this order:
 
 1. numerical trouble in the snapshots → stop, ``unstable``;
-2. the steady state (MSER-5 on sigma_D, sigma_T, kinetic energy and ring
-   torque, the latest start) starts in the last 55 % of the snapshots → go on
-   ("not yet steady");
-3. any of the four drifts over the kept window (``|z| > 2``), or a third of
+2. the steady state (MSER-5 on sigma_D, sigma_T, kinetic energy, the
+   particles' angular momentum and the ring torque, the latest start) starts
+   in the last 55 % of the snapshots → go on ("not yet steady");
+3. any of the five drifts over the kept window (``|z| > 2``), or a third of
    the window is too short to test → go on;
 4. every target met by :func:`shearcell.steady.stopping_rule` (at least 100
    effective samples and 20 blocks of 6 tau_int, and met at the last two
@@ -270,6 +270,7 @@ class Controller:
                             if self._m else (np.zeros(0), np.zeros(0)))
         series = {"sigma_D": sigma_d, "sigma_T": sigma_t,
                   "kinetic_energy": np.asarray([r["kinetic_energy"] for r in rows], float),
+                  "angular_momentum": np.asarray([r["angular_momentum"] for r in rows], float),
                   "torque_inner": self._ring_torques(time)}
         ends = segment_ends(np.asarray(self._steps), self.every, end)
         reasons = self._watch.reasons()

@@ -232,6 +232,8 @@ TIMESERIES: tuple[Column, ...] = (
     Column("sigma_D_ma", "Pa", "trailing 0.4 s moving average of sigma_D (thesis fig 4.1)"),
     Column("sigma_T_ma", "Pa", "trailing 0.4 s moving average of sigma_T"),
     Column("kinetic_energy", "J", "translational plus rotational kinetic energy of all particles"),
+    Column("angular_momentum", "kg·m²/s", "z angular momentum of all particles about the axis, orbital plus "
+                                           "spin; its rate is torque_inner + torque_outer + torque_base"),
     Column("n_contacts", "-", "particle–particle contacts"),
     Column("n_wall_contacts", "-", "particle–wall contacts (rings; floor and lid in the monolayer mode)"),
     Column("torque_inner", "N·m", "z torque of the inner ring on the particles about the axis; " + _RING),
@@ -360,6 +362,12 @@ TORQUE_BALANCE: tuple[Column, ...] = (
     Column("dof", "-", "degrees of freedom of that χ² (bins with an error bar − 1)"),
     Column("torque_base", "N·m", "mean torque of floor and lid on the particles (monolayer mode only)"),
     Column("torque_base_err", "N·m", "its standard error (monolayer mode only)"),
+    Column("angular_momentum_rate", "N·m", "mean rate of change of the particles' angular momentum over the "
+                                           "averaging window, (L_last − L_first) / (t_last − t_first) from "
+                                           "timeseries.csv's `angular_momentum`: what the ring (and base) "
+                                           "torques sum to; 0 in a steady state"),
+    Column("angular_momentum_rate_err", "N·m", "its error, from the two end values' noise about the window's "
+                                               "linear trend"),
     Column("balance", "-", "`ok`, `fails`, or `not computed` (unstable run): the verdict on the profile "
                            "`measure` names"),
     Column("reasons", "-", "why it fails: a profile not constant (χ²/dof above 1 + 3√(2/dof)); ring "
@@ -392,8 +400,8 @@ TORQUE_BALANCE: tuple[Column, ...] = (
 
 #: Keys of ``summary.json["steady"]`` (:func:`shearcell.steady.report`).
 STEADY: tuple[Column, ...] = (
-    Column("start", "s", "steady-state start: the latest of the MSER-5 starts of σ_D, σ_T, the kinetic energy "
-                         "and the inner-ring torque (domain series of timeseries.csv, after the first snapshot)"),
+    Column("start", "s", "steady-state start: the latest of the MSER-5 starts of σ_D, σ_T, the kinetic energy, "
+                         "the particles' angular momentum and the inner-ring torque (domain series of timeseries.csv, after the first snapshot)"),
     Column("set_by", "-", "the observable whose start that is"),
     Column("starts", "s", "each observable's own MSER-5 start, a mapping"),
     Column("drift_z", "-", "each observable's drift test over the averaging window: (mean of its first third − "

@@ -4,9 +4,9 @@ The statistical foundation of accuracy on demand (issue 20; methods and their
 measured error rates in docs/statistics.md, "Steady state and stopping"):
 
 * :func:`steady_start` — MSER-5 (:func:`shearcell.stats.mser_start`) on several
-  observables (sigma_D, sigma_T, kinetic energy, ring torque); the steady
-  window starts at the latest of their starts, and the result says which
-  observable set it.
+  observables (sigma_D, sigma_T, kinetic energy, the particles' angular
+  momentum, ring torque); the steady window starts at the latest of their
+  starts, and the result says which observable set it.
 * :func:`drift_test` — a Geweke-type z on the kept window: the mean of its
   first third against the mean of its last third, each with the standard
   error ``s_part sqrt(2 tau_int / n_part)`` (the part's own standard
@@ -415,7 +415,7 @@ def drift_test(x: np.ndarray, first: float = DRIFT_FIRST, last: float = DRIFT_LA
 
 
 #: The observables of a run's steady-state check (:func:`report`), timeseries.csv columns.
-OBSERVABLES = ("sigma_D", "sigma_T", "kinetic_energy", "torque_inner")
+OBSERVABLES = ("sigma_D", "sigma_T", "kinetic_energy", "angular_momentum", "torque_inner")
 
 
 def report(time: np.ndarray, series: Mapping[str, np.ndarray], window: np.ndarray,

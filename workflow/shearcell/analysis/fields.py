@@ -111,6 +111,20 @@ def kinetic_energy(atoms: pd.DataFrame, inertia: str) -> float:
     return float(0.5 * (atoms["mass"] * v2 + moment * w2).sum())
 
 
+def angular_momentum(atoms: pd.DataFrame, inertia: str) -> float:
+    """Angular momentum of a snapshot's particles about the cell's axis [kg m^2/s] (z component).
+
+    ``L = sum_p m (x v_y - y v_x) + I omega_z``: orbital plus spin. The walls
+    are the only outside torques on the particles (contact forces come in
+    pairs), so ``dL/dt = torque_inner + torque_outer + torque_base``; a
+    window whose L drifts is not a steady state, and its ring torques cannot
+    balance.
+    """
+    orbital = atoms["mass"] * (atoms["x"] * atoms["vy"] - atoms["y"] * atoms["vx"])
+    spin = INERTIA_FACTOR[inertia] * atoms["mass"] * atoms["radius"] ** 2 * atoms["omega"]
+    return float((orbital + spin).sum())
+
+
 def moving_average(t: np.ndarray, v: np.ndarray, window: float) -> np.ndarray:
     """Trailing moving average of v over the samples with ``t - window < t' <= t``."""
     c = np.concatenate([[0.0], np.cumsum(v)])

@@ -17,7 +17,7 @@ from .. import stability
 from ..engines import Wall
 from ..scene import Scene
 from .base import Reducer
-from .fields import bin_sums, kinetic_energy
+from .fields import angular_momentum, bin_sums, kinetic_energy
 from .snapshot import Snapshot
 
 
@@ -50,7 +50,7 @@ class DomainSeries(Reducer):
     Attributes
     ----------
     rows : list of dict
-        ``time, kinetic_energy, n_contacts, n_wall_contacts, torque_inner,
+        ``time, kinetic_energy, angular_momentum, n_contacts, n_wall_contacts, torque_inner,
         torque_outer, torque_base`` per snapshot (ring torques from the
         snapshot's own wall contacts; the analysis replaces them by the
         sampled ``ring_torque.dat`` where the run has it).
@@ -64,6 +64,7 @@ class DomainSeries(Reducer):
         """Add one snapshot's row."""
         frame = snapshot.frame
         self.rows.append({"time": frame.time, "kinetic_energy": float(kinetic_energy(frame.atoms, self.inertia)),
+                          "angular_momentum": angular_momentum(frame.atoms, self.inertia),
                           "n_contacts": len(frame.contacts), "n_wall_contacts": len(frame.walls),
                           "torque_inner": snapshot.wall_torque_sum(Wall.INNER),
                           "torque_outer": snapshot.wall_torque_sum(Wall.OUTER),

@@ -35,7 +35,7 @@ from .profiles import KINETIC, SampledBins
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
 from .snapshot import Snapshot
 from .summary import RunSummary
-from .torque import LATE_START_FRACTION, gap_torque, torque_balance
+from .torque import LATE_START_FRACTION, angular_momentum_rate, gap_torque, torque_balance
 
 if TYPE_CHECKING:
     from ..runs import Run
@@ -237,7 +237,7 @@ class RunAnalysis(SnapshotAnalysis):
         s, t = self.scene, ts["time"].to_numpy()
         i_steady = 1 + stats.mser_start(ts["sigma_D"].to_numpy()[1:], batch=MSER_BATCH)
         if s.adaptive:
-            # the window the segment controller judged (shearcell.accuracy): the latest start of four observables
+            # the window the segment controller judged (shearcell.accuracy): the latest start of the five observables
             i_steady = steady.steady_start({k: ts[k].to_numpy() for k in steady.OBSERVABLES}, skip=1).index
         i_steady_ke = 1 + stats.mser_start(ts["kinetic_energy"].to_numpy()[1:], batch=MSER_BATCH)
         t_steady = float(t[i_steady])
@@ -441,6 +441,9 @@ class RunAnalysis(SnapshotAnalysis):
         inner, outer = (stats.block_mean(ts[c].to_numpy()[rings]) for c in ("torque_inner", "torque_outer"))
         base = stats.block_mean(ts["torque_base"].to_numpy()[rings]) if s.monolayer else None
         late = window.i_steady >= LATE_START_FRACTION * t.size
+        # from the snapshot that opens the first averaged ring-torque interval to the last
+        ends = np.r_[rings[0] - 1, rings] if rings.size and rings[0] > 0 else rings
+        spin = angular_momentum_rate(t[ends], ts["angular_momentum"].to_numpy()[ends])
         out = RunSummary.start(s)
         out.n_snapshots, out.n_steady = int(t.size), int(idx.size)
         out.steady_state_start, out.steady_state_start_ke = window.t_steady, float(t[window.i_steady_ke])
@@ -448,7 +451,7 @@ class RunAnalysis(SnapshotAnalysis):
         out.cut = window.t_cut
         out.n_eff_median = float(np.nanmedian(bins["n_eff"].to_numpy()))
         out.torque_balance = {**torque_balance(profile_mean, inner, outer, late, base,
-                                                 gap_torque(profile_snap, profile_mean)),
+                                                 gap_torque(profile_snap, profile_mean), spin=spin),
                               "ring_torques_from": layout.TORQUE if rings_sampled else "snapshots"}
         # the other torque profiles' means and flatness by the same rule as the profile's, where that
         # rule has them (two bins with an error bar); the verdict is the sampled circle torque's where
@@ -458,7 +461,7 @@ class RunAnalysis(SnapshotAnalysis):
                 continue
             # the sampled profiles share the inner ring's noise: their flatness is judged on deviations
             by = torque_balance(got[1], inner, outer, late, base, gap_torque(*got), what=f"{prefix} torque",
-                                samples=got[0] if prefix in SHARED_NOISE else None)
+                                samples=got[0] if prefix in SHARED_NOISE else None, spin=spin)
             out.torque_balance.update({f"{prefix}_{k}": by[key] for k, key in CIRCLE_BALANCE_KEYS.items()
                                        if key in by})
             if prefix == "sampled":

@@ -50,10 +50,40 @@ def gap_torque(samples: np.ndarray, profile: stats.MeanError) -> stats.MeanError
     return stats.block_mean(samples[:, good] @ wt / wt.sum())
 
 
+def angular_momentum_rate(time: np.ndarray, momentum: np.ndarray) -> tuple[float, float]:
+    """The mean rate of change of the particles' angular momentum over a window, with its error [N m].
+
+    ``(L_last - L_first) / (t_last - t_first)``: by ``dL/dt = torque_inner +
+    torque_outer + torque_base`` it is the window's mean sum of the wall
+    torques (exactly, for the ring torques' intervals from the first
+    snapshot's to the last's), so it says how much of a ring imbalance is the
+    flow spinning up or down. The error is that of the two end values:
+    ``sqrt(2) s / (t_last - t_first)`` with ``s`` the standard deviation of L
+    about its straight-line fit over the window.
+
+    Parameters
+    ----------
+    time, momentum : numpy.ndarray
+        Snapshot times [s] and timeseries.csv's ``angular_momentum`` over the window.
+
+    Returns
+    -------
+    tuple of float
+        The rate and its error; NaN for fewer than 3 snapshots.
+    """
+    t, L = np.asarray(time, float), np.asarray(momentum, float)
+    if t.size < 3 or t[-1] <= t[0]:
+        return float("nan"), float("nan")
+    residual = L - np.polyval(np.polyfit(t, L, 1), t)
+    span = t[-1] - t[0]
+    return float((L[-1] - L[0]) / span), float(np.sqrt(2.0) * residual.std(ddof=2) / span)
+
+
 def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stats.MeanError,
                    late_start: bool, base: stats.MeanError | None = None,
                    gap: stats.MeanError | None = None, what: str = "torque profile",
-                   samples: np.ndarray | None = None) -> dict[str, Any]:
+                   samples: np.ndarray | None = None,
+                   spin: tuple[float, float] | None = None) -> dict[str, Any]:
     """Torque-balance figures of a run: ring torques, the profile's mean, spread and chi^2/dof, a verdict.
 
     The balance ``fails`` with reasons when the profile is not flat within
@@ -73,6 +103,10 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     whose bins share a large common noise (the sampled circle torque: every
     circle's carries the inner ring's), which the bins' own errors would
     count once per bin and so hide any slope.
+
+    ``spin`` is :func:`angular_momentum_rate` over the window: reported as
+    ``angular_momentum_rate(_err)``, and named in the reason when the rings do
+    not cancel (a flow spinning up or down is not steady).
     """
     p = profile.mean
     good, wt = _profile_weights(profile)
@@ -103,9 +137,14 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     if base is not None:
         out.update(torque_base=float(base.mean), torque_base_err=float(base.error))
         ring_sum, ring_err = ring_sum + base.mean, float(np.hypot(ring_err, base.error))
+    if spin is not None:
+        out.update(angular_momentum_rate=spin[0], angular_momentum_rate_err=spin[1])
     if np.isfinite(ring_err) and abs(ring_sum) > BALANCE_SIGMAS * ring_err:
-        reasons.append(f"ring{' and base' if base is not None else ''} torques do not cancel within "
-                       f"{BALANCE_SIGMAS:g} standard errors")
+        why = (f"ring{' and base' if base is not None else ''} torques do not cancel within "
+               f"{BALANCE_SIGMAS:g} standard errors (sum {ring_sum:.3g} ± {ring_err:.2g} N·m")
+        if spin is not None and np.isfinite(spin[0]):
+            why += f"; the grains' angular momentum changes at {spin[0]:.3g} ± {spin[1]:.2g} N·m"
+        reasons.append(why + ")")
     n_eff = float(np.nanmedian(profile.n_eff)) if profile.n_eff.size else 0.0
     if n_eff < MIN_EFFECTIVE_SAMPLES:
         reasons.append(f"too few independent samples (n_eff = {n_eff:.1f})")
