@@ -36,7 +36,9 @@ def _ar1(n, tau, rng, mean=10.0, rel_sd=0.5):
 def _series(n, rng, relax=0.0, T=1.0):
     t = np.arange(n) * 0.05
     shape = 1 + relax * np.exp(-t / T)
-    return t, {k: _ar1(n, 0.8, rng) * shape for k in steady.OBSERVABLES}
+    # the angular momentum drawn last, so that the other observables keep the series of their seeds
+    drawn = {k: _ar1(n, 0.8, rng) * shape for k in sorted(steady.OBSERVABLES, key=lambda k: k == "angular_momentum")}
+    return t, {k: drawn[k] for k in steady.OBSERVABLES}
 
 
 def test_a_steady_series_meets_its_targets_with_the_stopping_rules_numbers():

@@ -5,10 +5,10 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from shearcell import binning, stats
+from shearcell import binning, stats, steady
 from shearcell.analysis.fields import (angular_momentum, bin_sums, kinetic_stress, local_shear_rate,
                                       shear_band_width)
-from shearcell.analysis.torque import angular_momentum_rate, gap_torque, torque_balance
+from shearcell.analysis.torque import gap_torque, torque_balance
 
 from conftest import make_scene
 
@@ -102,16 +102,19 @@ def test_angular_momentum_rate_names_a_spin_down():
     t = np.linspace(2.0, 10.0, 161)
     noise = 2e-6
     L = 1e-4 - 1.6e-6 * t + noise * rng.normal(size=t.size)  # spinning down at 1.6 uN m
-    rate, err = angular_momentum_rate(t, L)
+    tr = steady.trend(t, L)
+    rate, err = tr.rate, tr.error
     assert_allclose(err, np.sqrt(2) * noise / 8.0, rtol=0.2)
     assert abs(rate + 1.6e-6) < 3 * err
+    assert tr.z == -rate / err and tr.z > 2  # first minus last, as the drift test's
     flat = np.full(13, 9e-6)
     out = torque_balance(_me(flat, np.full(13, 3e-7)), _me(9e-6, 2e-7), _me(-7.4e-6, 2e-7), False,
                          spin=(rate, err))
     assert out["angular_momentum_rate"] == rate and out["angular_momentum_rate_err"] == err
     (why,) = out["reasons"]
     assert why.startswith("ring torques do not cancel") and "angular momentum changes at -1.6e-06" in why
-    assert np.isnan(angular_momentum_rate(t[:2], L[:2])).all()  # too few snapshots
+    assert np.isnan(steady.trend(t[:2], L[:2]).z)  # too few snapshots
+    assert steady.trend(t, np.ones_like(t)).z == 0  # a constant window has not changed
 
 
 def test_gap_torque_keeps_the_correlation_between_bins():

@@ -155,6 +155,33 @@ def test_drift_power_on_the_alpha077_relaxation():
     assert bias_flagged > bias_passed > 0  # flagged windows are the more biased ones; passing ones still are
 
 
+def trend_false_alarm_rate(tau, n, seed):
+    x, t = ar1(tau, n, REPLICAS, seed), DT * np.arange(n)
+    return float(np.mean([not abs(steady.trend(t, x[:, k]).z) <= steady.DRIFT_Z for k in range(REPLICAS)]))
+
+
+@pytest.mark.parametrize("tau, n, seed, low, high", [
+    (TAU_SIGMA_T, 40, 21, 0.025, 0.075), (2.0, 180, 22, 0.025, 0.075), (5.0, 400, 23, 0.025, 0.075),
+    (5.0, 40, 24, 0.10, 0.19), (20.0, 100, 25, 0.15, 0.24)])
+def test_trend_false_alarm_rate_on_stationary_ar1(tau, n, seed, low, high):
+    """Nominal (4.6 %) on windows of 80 tau_int and more; a slow mode as long as the window reads as a change.
+
+    Measured 5.0, 4.4, 6.3 %; 12.4 % at n = 8 tau_int, 17.9 % at n = 5 tau_int (docs/statistics.md).
+    """
+    assert low <= trend_false_alarm_rate(tau, n, seed) <= high
+
+
+def test_trend_reports_rate_error_and_z():
+    t = DT * np.arange(100)
+    noise = 0.01 * np.random.default_rng(8).normal(size=t.size)
+    tr = steady.trend(t, 1.0 - 0.02 * t + noise)
+    assert_allclose(tr.rate, (noise[-1] - noise[0]) / (t[-1] - t[0]) - 0.02)
+    assert_allclose(tr.error, np.sqrt(2) * 0.01 / (t[-1] - t[0]), rtol=0.2)
+    assert tr.z == -tr.rate / tr.error > 2  # falling: positive, as drift_test's first-minus-last
+    assert np.isnan(steady.trend(t[:steady.TREND_MIN - 1], t[:steady.TREND_MIN - 1]).z)  # too short
+    assert steady.trend(t, np.full(t.size, 3.0)).z == 0.0
+
+
 # ---------------------------------------------------------------- stopping rule
 def test_stopping_rule_decides_with_its_numbers():
     x = 10 * (1 + 0.5 * ar1(0.73, 400, 1, 2)[:, 0])
@@ -197,6 +224,8 @@ if __name__ == "__main__":
     for t0, t1 in [(0.3, 6), (1, 6), (2, 6), (0.3, 10), (1, 10), (2, 10), (3, 10), (4, 10)]:
         print(f"power window {t0}-{t1} s: {power(t0, t1):.3f}")
     print("after MSER-5 (flagged, bias passed, bias flagged): %.3f %.3f %.3f" % after_mser())
+    for tau, n, seed, *_ in [(TAU_SIGMA_T, 40, 21), (2.0, 180, 22), (5.0, 400, 23), (5.0, 40, 24), (20.0, 100, 25)]:
+        print(f"trend false alarms tau {tau} n {n}: {trend_false_alarm_rate(tau, n, seed):.3f}")
     for name, rule in [("honest", {}), ("naive", NAIVE)]:
         for t in COVERAGE_TAUS:
             c1, c2, budget, length = coverage(t, rule)
@@ -229,6 +258,11 @@ def test_report_finds_the_drifting_observable_and_the_latest_start():
     rec = steady.report(t, {**flat, "kinetic_energy": falling}, window)
     assert rec["drifting"] == ["kinetic_energy"] and rec["verdict"] == "drifting"
     assert rec["drift_z"]["kinetic_energy"] > 4
+    # grains spinning down by 2 % over the window: tested end to end (its thirds would need 80 tau_int)
+    spinning = 1e-4 * (1 - 0.02 * t / t[-1]) + 1e-7 * rng.normal(size=n)
+    rec = steady.report(t, {**flat, "angular_momentum": spinning}, window)
+    assert rec["drifting"] == ["angular_momentum"]
+    assert_allclose(rec["drift_z"]["angular_momentum"], steady.trend(t[window], spinning[window]).z)
     # too short to test: each third at most 4 tau_int
     short = steady.report(t[:12], {k: v[:12] for k, v in flat.items()}, np.arange(1, 12))
     assert short["verdict"] == "too short" and all(z is None for z in short["drift_z"].values())

@@ -401,12 +401,16 @@ TORQUE_BALANCE: tuple[Column, ...] = (
 #: Keys of ``summary.json["steady"]`` (:func:`shearcell.steady.report`).
 STEADY: tuple[Column, ...] = (
     Column("start", "s", "steady-state start: the latest of the MSER-5 starts of σ_D, σ_T, the kinetic energy, "
-                         "the particles' angular momentum and the inner-ring torque (domain series of timeseries.csv, after the first snapshot)"),
+                         "the particles' angular momentum and the inner-ring torque (domain series of "
+                         "timeseries.csv, after the first snapshot)"),
     Column("set_by", "-", "the observable whose start that is"),
     Column("starts", "s", "each observable's own MSER-5 start, a mapping"),
     Column("drift_z", "-", "each observable's drift test over the averaging window: (mean of its first third − "
                            "mean of its last third) / their combined standard error (τ_int of the detrended "
-                           "window); null where a third holds at most 4 τ_int"),
+                           "window); null where a third holds at most 4 τ_int. The angular momentum's is its "
+                           "end-to-end change instead, (L_first − L_last) / (√2 s), s its standard deviation "
+                           "about the window's straight-line fit (`shearcell.steady.trend`; null below 20 "
+                           "snapshots)"),
     Column("drift_threshold", "-", "|z| above it is a drift (2)"),
     Column("drifting", "-", "the observables with |drift_z| above the threshold"),
     Column("verdict", "-", "`steady`, `drifting` or `too short` (no observable could be tested); the balance "

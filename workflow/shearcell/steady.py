@@ -416,6 +416,65 @@ def drift_test(x: np.ndarray, first: float = DRIFT_FIRST, last: float = DRIFT_LA
 
 #: The observables of a run's steady-state check (:func:`report`), timeseries.csv columns.
 OBSERVABLES = ("sigma_D", "sigma_T", "kinetic_energy", "angular_momentum", "torque_inner")
+#: Observables whose drift is tested end to end (:func:`trend`) instead of by thirds: the particles'
+#: angular momentum, whose change over a window is what the wall torques fail to cancel by, and whose slow
+#: modes outlast the thirds' tau_int (on slow runs it was untestable by thirds while changing at 5-7 sigma).
+TREND_OBSERVABLES = ("angular_momentum",)
+
+
+#: Fewest samples of a window :func:`trend` tests (the noise s from at least 18 degrees of freedom).
+TREND_MIN = 20
+
+
+@dataclass(frozen=True)
+class Trend:
+    """The end-to-end change of one window.
+
+    Attributes
+    ----------
+    rate, error : float
+        ``(x_last - x_first) / (t_last - t_first)`` and its error
+        ``sqrt(2) s / (t_last - t_first)``, s the standard deviation of x about
+        its straight-line fit over the window (NaN for fewer than
+        :data:`TREND_MIN` samples).
+    z : float
+        ``-rate / error``: the sign of :func:`drift_test`'s z (first minus last);
+        0 for a constant window, NaN for a change without noise (nothing to test it against).
+    """
+
+    rate: float
+    error: float
+    z: float
+
+
+def trend(time: np.ndarray, x: np.ndarray) -> Trend:
+    """Has a window's observable changed from its start to its end, against the ends' own noise?
+
+    The ends' difference has the variance ``2 s^2 (1 - rho)``, rho their
+    correlation, so ``sqrt(2) s`` is an upper bound on its error wherever the
+    fluctuations are stationary; a slow mode as long as the window reads as a
+    change, which for the angular momentum it is (the window's wall torques do
+    not cancel). Under a stationary window with short correlations z is close
+    to a standard normal (docs/statistics.md).
+
+    Parameters
+    ----------
+    time, x : numpy.ndarray
+        The window's times [s] and values, finite, shape ``(n,)``.
+
+    Returns
+    -------
+    Trend
+    """
+    t, x = np.asarray(time, float), np.asarray(x, float)
+    if t.size < TREND_MIN or t[-1] <= t[0]:
+        return Trend(float("nan"), float("nan"), float("nan"))
+    span, change = t[-1] - t[0], x[-1] - x[0]
+    s = float((x - np.polyval(np.polyfit(t, x, 1), t)).std(ddof=2))
+    error = np.sqrt(2.0) * s / span
+    if change == 0:
+        return Trend(0.0, float(error), 0.0)
+    return Trend(float(change / span), float(error), float(-change / span / error) if error > 0 else float("nan"))
 
 
 def report(time: np.ndarray, series: Mapping[str, np.ndarray], window: np.ndarray,
@@ -440,7 +499,8 @@ def report(time: np.ndarray, series: Mapping[str, np.ndarray], window: np.ndarra
     dict
         ``start`` (the latest of the observables' MSER-5 starts [s]),
         ``set_by`` (its observable), ``starts`` and ``drift_z`` (per
-        observable; z over the window, null where too short), ``drifting``
+        observable; z over the window by :func:`drift_test`, or :func:`trend`
+        for :data:`TREND_OBSERVABLES`; null where too short), ``drifting``
         (the observables with |z| > threshold) and ``verdict``: ``steady``,
         ``drifting``, or ``too short`` (no observable could be tested).
     """
@@ -449,7 +509,11 @@ def report(time: np.ndarray, series: Mapping[str, np.ndarray], window: np.ndarra
     drift: dict[str, float | None] = {}
     for name, x in series.items():
         x = np.asarray(x, dtype=float)[window]
-        z = drift_test(x[np.isfinite(x)], threshold=threshold).z
+        ok = np.isfinite(x)
+        if name in TREND_OBSERVABLES:
+            z = trend(time[window][ok], x[ok]).z
+        else:
+            z = drift_test(x[ok], threshold=threshold).z
         drift[name] = float(z) if np.isfinite(z) else None
     drifting = [k for k, z in drift.items() if z is not None and abs(z) > threshold]
     verdict = "drifting" if drifting else ("too short" if all(z is None for z in drift.values()) else "steady")

@@ -50,35 +50,6 @@ def gap_torque(samples: np.ndarray, profile: stats.MeanError) -> stats.MeanError
     return stats.block_mean(samples[:, good] @ wt / wt.sum())
 
 
-def angular_momentum_rate(time: np.ndarray, momentum: np.ndarray) -> tuple[float, float]:
-    """The mean rate of change of the particles' angular momentum over a window, with its error [N m].
-
-    ``(L_last - L_first) / (t_last - t_first)``: by ``dL/dt = torque_inner +
-    torque_outer + torque_base`` it is the window's mean sum of the wall
-    torques (exactly, for the ring torques' intervals from the first
-    snapshot's to the last's), so it says how much of a ring imbalance is the
-    flow spinning up or down. The error is that of the two end values:
-    ``sqrt(2) s / (t_last - t_first)`` with ``s`` the standard deviation of L
-    about its straight-line fit over the window.
-
-    Parameters
-    ----------
-    time, momentum : numpy.ndarray
-        Snapshot times [s] and timeseries.csv's ``angular_momentum`` over the window.
-
-    Returns
-    -------
-    tuple of float
-        The rate and its error; NaN for fewer than 3 snapshots.
-    """
-    t, L = np.asarray(time, float), np.asarray(momentum, float)
-    if t.size < 3 or t[-1] <= t[0]:
-        return float("nan"), float("nan")
-    residual = L - np.polyval(np.polyfit(t, L, 1), t)
-    span = t[-1] - t[0]
-    return float((L[-1] - L[0]) / span), float(np.sqrt(2.0) * residual.std(ddof=2) / span)
-
-
 def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stats.MeanError,
                    late_start: bool, base: stats.MeanError | None = None,
                    gap: stats.MeanError | None = None, what: str = "torque profile",
@@ -104,9 +75,11 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     circle's carries the inner ring's), which the bins' own errors would
     count once per bin and so hide any slope.
 
-    ``spin`` is :func:`angular_momentum_rate` over the window: reported as
+    ``spin`` is the rate of change of the particles' angular momentum over the
+    window and its error (:func:`shearcell.steady.trend`; by dL/dt = the sum
+    of the wall torques, what the rings fail to cancel by): reported as
     ``angular_momentum_rate(_err)``, and named in the reason when the rings do
-    not cancel (a flow spinning up or down is not steady).
+    not cancel.
     """
     p = profile.mean
     good, wt = _profile_weights(profile)
