@@ -443,8 +443,8 @@ class RunAnalysis(SnapshotAnalysis):
         late = window.i_steady >= LATE_START_FRACTION * t.size
         # from the snapshot that opens the first averaged ring-torque interval to the last
         ends = np.r_[rings[0] - 1, rings] if rings.size and rings[0] > 0 else rings
-        spin = steady.trend(t[ends], ts["angular_momentum"].to_numpy()[ends])
-        spin = spin.rate, spin.error
+        spun = steady.trend(t[ends], ts["angular_momentum"].to_numpy()[ends])
+        spin = spun.rate, spun.error
         out = RunSummary.start(s)
         out.n_snapshots, out.n_steady = int(t.size), int(idx.size)
         out.steady_state_start, out.steady_state_start_ke = window.t_steady, float(t[window.i_steady_ke])
