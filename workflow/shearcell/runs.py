@@ -231,7 +231,7 @@ def simulation_path(run_dir: str | Path) -> Path:
     if not isinstance(source, str):
         raise RunDirError(f"{shared}: source is {one_line(json.dumps(source))[:60]}; {expect}")
     parts = source_parts(source)
-    if parts is None or parts[1] == ".":
+    if parts is None:
         raise RunDirError(f"{shared}: source {source!r} is not of the form <study>/<run> (plain names); {expect}")
     study = run_dir.resolve().parent.name  # resolved: a run directory given as "r" from inside its study
     if parts[0] != study:

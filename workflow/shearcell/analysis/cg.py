@@ -399,7 +399,7 @@ class KernelCG(Reducer):
 
     def table(self, idx: np.ndarray, t_from: float) -> pd.DataFrame:
         """bins_cg.csv: the time means over the snapshots ``idx`` and their block errors."""
-        s, rho = self.scene, self.radii
+        s = self.scene
         snap = self.stress(idx)
         m = self.stack("m", idx)
         inv = bin_stress(m.mean(axis=0), self.areas, s.cell_thickness)

@@ -100,6 +100,11 @@ def domain_stresses(m: np.ndarray, areas: np.ndarray, thickness: float) -> tuple
     return snap["sigma_D"] @ areas / areas.sum(), snap["sigma_T"] @ areas / areas.sum()
 
 
+def moment_of_inertia(atoms: pd.DataFrame, inertia: str) -> pd.Series:
+    """Each particle's moment of inertia about its own axis [kg m^2]: I = k m r^2, k of :data:`INERTIA_FACTOR`."""
+    return INERTIA_FACTOR[inertia] * atoms["mass"] * atoms["radius"] ** 2
+
+
 def kinetic_energy(atoms: pd.DataFrame, inertia: str) -> float:
     """Translational plus rotational kinetic energy of a snapshot [J] (z parts where dumped)."""
     v2 = atoms["vx"] ** 2 + atoms["vy"] ** 2
@@ -107,8 +112,7 @@ def kinetic_energy(atoms: pd.DataFrame, inertia: str) -> float:
     if "vz" in atoms:
         v2 = v2 + atoms["vz"] ** 2
         w2 = w2 + atoms["omega_x"] ** 2 + atoms["omega_y"] ** 2
-    moment = INERTIA_FACTOR[inertia] * atoms["mass"] * atoms["radius"] ** 2
-    return float(0.5 * (atoms["mass"] * v2 + moment * w2).sum())
+    return float(0.5 * (atoms["mass"] * v2 + moment_of_inertia(atoms, inertia) * w2).sum())
 
 
 def angular_momentum(atoms: pd.DataFrame, inertia: str) -> float:
@@ -121,8 +125,7 @@ def angular_momentum(atoms: pd.DataFrame, inertia: str) -> float:
     balance.
     """
     orbital = atoms["mass"] * (atoms["x"] * atoms["vy"] - atoms["y"] * atoms["vx"])
-    spin = INERTIA_FACTOR[inertia] * atoms["mass"] * atoms["radius"] ** 2 * atoms["omega"]
-    return float((orbital + spin).sum())
+    return float((orbital + moment_of_inertia(atoms, inertia) * atoms["omega"]).sum())
 
 
 def moving_average(t: np.ndarray, v: np.ndarray, window: float) -> np.ndarray:
