@@ -619,9 +619,15 @@ STATUS_CASES: list[tuple[str, Damage, str, str | None]] = [
 def test_status_comes_from_the_current_state(run_copy, damage, status, reason):
     damage(run_copy)
     table = run_status([str(run_copy)])
-    assert list(table.columns) == ["run", "status", "reason"] and len(table) == 1
+    assert list(table.columns) == ["run", "status", "reason", "verdict", "verdict_reason"] and len(table) == 1
     got_status, got_reason = table.loc[0, "status"], table.loc[0, "reason"]
     assert got_status == status, (got_status, got_reason)
+    # only an analysed run has a verdict; the tiny run is too short to test for drift
+    got_verdict = table.loc[0, "verdict"]
+    if status in ("ok", "unstable"):
+        assert got_verdict in ("too short", "unstable"), got_verdict
+    else:
+        assert got_verdict is None or pd.isna(got_verdict), got_verdict
     if reason is None:
         assert got_reason is None or pd.isna(got_reason), got_reason
     else:

@@ -103,7 +103,7 @@ def test_column_names_are_unique_and_described():
             assert c.unit and c.meaning, c.name
     assert columns.names(columns.STUDY_BINS_FRONT) == (
         "study", "run", "hash", "target_solid_fraction", "packing_solid_fraction", "omega", "friction", "packing")
-    assert columns.names(columns.STATUS) == ("run", "status", "reason")
+    assert columns.names(columns.STATUS) == ("run", "status", "reason", "verdict", "verdict_reason")
     with pytest.raises(dataclasses.FrozenInstanceError):
         columns.BINS[0].name = "x"
 

@@ -32,7 +32,28 @@ def smoke(tmp_path_factory):
     shutil.copy(ROOT / "studies" / "smoke.yaml", cfg)
     out = _smk(work, cfg)
     assert out.returncode == 0, out.stderr[-3000:]
+    (work / "terminal.log").write_text(out.stderr)
     return work, cfg
+
+
+def test_a_too_short_run_reads_too_short_everywhere(smoke):
+    """The smoke runs (0.04 s) cannot be tested for drift: status.csv, summary.csv, summary.json and the
+    terminal's last screen all say so, while the process status stays ok."""
+    work, _ = smoke
+    study = work / "results" / "smoke"
+    status = pd.read_csv(study / "status.csv")
+    assert list(status["status"]) == ["ok", "ok"] and list(status["verdict"]) == ["too short"] * 2
+    assert status["verdict_reason"].str.contains("too short to test any observable for drift").all()
+    summary = pd.read_csv(study / "summary.csv")
+    assert list(summary["verdict"]) == ["too short"] * 2
+    assert load_run(study / "alpha0.7").summary["verdict"] == "too short"
+    screen = (work / "terminal.log").read_text().rstrip().splitlines()
+    at = max(i for i, line in enumerate(screen) if line.startswith("shearcell: what the runs' own checks say"))
+    rows = [line.split() for line in screen[at:] if line.startswith("  alpha")]
+    assert [r[:4] for r in rows[:2]] == [["alpha0.7", "ok", "too", "short"], ["alpha0.75", "ok", "too", "short"]]
+    assert "2 too short" in screen[at:]
+    # after the screen only Snakemake's own two closing lines
+    assert len(screen) - screen.index("2 too short") <= 4, screen[-6:]
 
 
 def test_smoke_outputs(smoke):

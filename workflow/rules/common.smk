@@ -301,12 +301,20 @@ def all_targets():
 
 
 def write_status():
-    """Write results/<study>/status.csv for every study (see shearcell.study.status.run_status)."""
+    """Write results/<study>/status.csv for every study (see shearcell.study.status.run_status),
+    then print every run's verdict as the invocation's last screen (shearcell.study.verdicts)."""
     from shearcell import atomic
     from shearcell.study.status import run_status
+    from shearcell.study.verdicts import screen
 
+    written = {}
     for study, scenes in STUDIES.items():
         folder = Path(RESULTS) / study
         if folder.exists():
-            dirs = [str(folder / s.name) for s in scenes]
-            atomic.write_csv(folder / layout.STATUS, run_status(dirs))
+            status = run_status([str(folder / s.name) for s in scenes])
+            atomic.write_csv(folder / layout.STATUS, status)
+            written[study] = (folder, status)
+    text = screen(written) + "\n"
+    # a terminal that cannot show σ or ± gets a replacement character, not a traceback
+    sys.stderr.buffer.write(text.encode(sys.stderr.encoding or "utf-8", errors="replace"))
+    sys.stderr.flush()

@@ -48,10 +48,8 @@ from .analysis.snapshot import Snapshot
 from .analysis.torque import LATE_START_FRACTION
 from .config import scene_defaults
 from .scene import ANALYSIS_KEYS, Scene
-
-#: What ended a run (summary.json ``accuracy.stopped_because``).
-TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE = "targets met", "max_time", "fixed time", "unstable"
-STOPPED_BECAUSE = (TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE)
+# what ended a run (summary.json ``accuracy.stopped_because``), defined with the verdicts that read it
+from .verdict import FIXED_TIME, MAX_TIME, STOPPED_BECAUSE, TARGETS_MET, UNSTABLE  # noqa: F401
 
 
 @dataclass(frozen=True)

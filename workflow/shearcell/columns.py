@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from . import verdict
+
 
 @dataclass(frozen=True)
 class Column:
@@ -267,6 +269,9 @@ STUDY_BINS_FRONT: tuple[Column, ...] = (
 #: All columns of the study's bins.csv: every run's bin table in one long table.
 STUDY_BINS: tuple[Column, ...] = STUDY_BINS_FRONT + BINS
 
+#: The verdicts, as the docs list them.
+VERDICT_VALUES = ", ".join(f"`{v}`" for v in verdict.VERDICTS)
+
 #: Columns of the study's summary.csv (one row per run), in order.
 STUDY_SUMMARY: tuple[Column, ...] = (
     Column("study", "-", "study name"),
@@ -274,6 +279,8 @@ STUDY_SUMMARY: tuple[Column, ...] = (
     Column("hash", "-", "stable hash of the run's simulation parameters"),
     Column("status", "-", "`ok` or `unstable`"),
     Column("reason", "-", "why the run is unstable (empty when ok)"),
+    Column("verdict", "-", "whether the numbers can be quoted: " + VERDICT_VALUES + " (summary.json `verdict`)"),
+    Column("verdict_reason", "-", "why, in one line (summary.json `verdict_reason`)"),
     Column("solid_fraction", "-", "target global solid fraction α"),
     Column("packing_solid_fraction", "-", "solid fraction the initial packing reached"),
     Column("omega", "rad/s", "inner ring angular velocity Ω"),
@@ -344,6 +351,9 @@ STATUS: tuple[Column, ...] = (
                           "run cannot be read, `pending` when not run yet (the rule: "
                           "`shearcell.study.status.one_run_status`)"),
     Column("reason", "-", "the engine's error line, the instability, or the damaged file's one-line error"),
+    Column("verdict", "-", "once analysed, whether the numbers can be quoted: " + VERDICT_VALUES +
+                           " (summary.json `verdict`); empty before"),
+    Column("verdict_reason", "-", "why, in one line"),
 )
 
 # ---- summary.json of one run -------------------------------------------------------
@@ -477,6 +487,10 @@ SUMMARY_JSON: tuple[Column, ...] = (
     Column("accuracy", "-", "targets, what was achieved and why the run stopped, a mapping (keys below)"),
     Column("pressure_control", "-", "the servo wall's pressure and radius, a mapping (keys below); only under "
                                     "`control: pressure`"),
+    Column("verdict", "-", "whether the numbers can be quoted: " + VERDICT_VALUES + " (the rule: "
+                           "`shearcell.verdict.judge`, docs/statistics.md)"),
+    Column("verdict_reason", "-", "why, in one line (the drifting observables and their z, the unmet targets, "
+                                  "the balance's reasons, ...)"),
 )
 
 

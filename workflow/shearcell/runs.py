@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import atomic, columns, layout, resume
+from . import atomic, columns, layout, resume, verdict
 from .config import scene_defaults
 from .engines import (ChunkProfiles, ChunkTable, CircleSums, Frame, read_circle_sums, read_profiles,
                       read_ring_torques)
@@ -57,6 +57,8 @@ SCENE_RECORD_KEYS = ("study", "name", "hash", "parameters", "derived")
 #: Keys of summary.json's ``torque_balance`` that every summary has (the others only where computed:
 #: the profile fit with two bins holding an error bar, the base torque in monolayer mode, ...).
 _REQUIRED_TORQUE_KEYS = ("balance", "reasons")
+#: summary.json's verdict keys: optional on reading (older summaries are judged as they are read).
+VERDICT_KEYS = ("verdict", "verdict_reason")
 
 
 def json_kind(value: Any) -> str:
@@ -645,7 +647,7 @@ class Run:
         summary = read_json(path)
         # read while the run is opened (its analysis keys), before the scene exists: the record says
         expected = columns.summary_names(self.record["parameters"].get("control") == "pressure")
-        _check_keys(path, summary, expected, "")
+        _check_keys(path, summary, expected, "", optional=VERDICT_KEYS)
         if summary["status"] not in STATUSES:
             raise RunDirError(f"{path}: status is {one_line(json.dumps(summary['status']))[:40]}; "
                               f"expected {' or '.join(STATUSES)}")
@@ -666,6 +668,10 @@ class Run:
         if not (isinstance(tb["reasons"], list) and all(isinstance(r, str) for r in tb["reasons"])):
             raise RunDirError(f"{path}: torque_balance.reasons is {one_line(json.dumps(tb['reasons']))[:40]}; "
                               "expected a JSON array of strings")
+        # judged as it is read, by the rule that wrote it: a summary.json from before the verdict
+        # (shearcell 0.4) gets one, and an edited one cannot claim what its own checks deny
+        judged = verdict.judge(summary)
+        summary.update(zip(VERDICT_KEYS, (judged.verdict, judged.reason)))
         return summary
 
 

@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from ..scene import Scene
+from ..verdict import judge
 
 
 @dataclass
@@ -56,8 +57,11 @@ class RunSummary:
         return out
 
     def to_json(self) -> dict[str, Any]:
-        """The record written to ``summary.json`` (``pressure_control`` only under pressure control)."""
+        """The record written to ``summary.json`` (``pressure_control`` only under pressure control), with the
+        run's verdict on it (:func:`shearcell.verdict.judge`) last."""
         record = asdict(self)
         if record["pressure_control"] is None:
             del record["pressure_control"]
+        judged = judge(record)
+        record["verdict"], record["verdict_reason"] = judged.verdict, judged.reason
         return record

@@ -153,7 +153,8 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
 def run_status(run_dirs: list[str]) -> pd.DataFrame:
     """Where every run of a study stands, readable even when some runs failed.
 
-    Columns: ``run``, ``status`` and ``reason``, by the rule of
+    Columns: ``run``, ``status``, ``reason``, ``verdict`` and ``verdict_reason``
+    (:func:`run_verdict`), by the rule of
     :func:`one_run_status`: ``ok`` or ``unstable`` once analysed (and the
     analysis is of the simulation that is there now), ``simulated`` before the
     analysis, ``stale`` when summary.json describes a simulation that is gone
@@ -166,5 +167,20 @@ def run_status(run_dirs: list[str]) -> pd.DataFrame:
     rows = []
     for run_dir in map(Path, run_dirs):
         status, reason = one_run_status(run_dir)
-        rows.append({"run": run_dir.name, "status": status, "reason": reason})
+        rows.append({"run": run_dir.name, "status": status, "reason": reason, **run_verdict(run_dir, status)})
     return pd.DataFrame(rows, columns=list(columns.names(columns.STATUS)))
+
+
+def run_verdict(run_dir: str | Path, status: str) -> dict[str, str | None]:
+    """status.csv's ``verdict`` and ``verdict_reason`` of a run whose status is ``status``.
+
+    Only an analysed run (``ok`` or ``unstable``, its summary.json describing
+    the simulation that is there) has a verdict; the others have none yet.
+    """
+    if status not in ("ok", "unstable"):
+        return {"verdict": None, "verdict_reason": None}
+    try:
+        summary = Run(run_dir).summary
+    except ShearcellError:  # changed since one_run_status read it: the next status says so
+        return {"verdict": None, "verdict_reason": None}
+    return {"verdict": summary["verdict"], "verdict_reason": summary["verdict_reason"]}

@@ -87,6 +87,7 @@ def study_summary(run_dirs: list[Run] | list[str]) -> pd.DataFrame:
         rows.append(_as_specified({
             "study": run.scene.study, "run": run.scene.name, "hash": run.scene.hash,
             "status": s["status"], "reason": s["reason"],
+            "verdict": s["verdict"], "verdict_reason": s["verdict_reason"],
             "solid_fraction": p["solid_fraction"],
             "packing_solid_fraction": run.record.get("packing", {}).get("solid_fraction"),
             "omega": p["omega"], "friction": p["friction"], "packing": p["packing"],

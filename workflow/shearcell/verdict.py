@@ -1,0 +1,136 @@
+"""Whether a run's numbers can be quoted: one verdict per run, from its summary.json.
+
+The process status (``ok``, ``unstable``, ``failed``, ...) says what the
+pipeline did; the verdict says what the numbers are worth. It is read from the
+checks the analysis already made, in this order, the first that applies
+deciding:
+
+==================  =====================================================================
+``unstable``        the engine run went numerically bad: nothing was averaged
+``too short``       no observable's drift could be tested over the averaging window, or
+                    a fixed-time run has no error bar for σ_T or the inner-ring torque
+``drifting``        an observable drifts over the averaging window (``steady.drifting``)
+``budget reached``  accuracy on demand stopped at its time budget with a target unmet
+``unbalanced``      the torque balance fails (``torque_balance.reasons``)
+``pressure off``    under pressure control, the wall's mean pressure missed its target
+``converged``       steady on every observable, targets met (or, for a fixed time, errors
+                    reported) and the torque balance holds
+==================  =====================================================================
+
+This module imports nothing from the package, so that the analysis, the run
+reader and the study tables can all use it. The stop reasons a verdict reads
+(``accuracy.stopped_because``) are defined here too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+#: What ended a run (summary.json ``accuracy.stopped_because``).
+TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE = "targets met", "max_time", "fixed time", "unstable"
+STOPPED_BECAUSE = (TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE)
+
+#: The verdicts, best first.
+CONVERGED, TOO_SHORT, DRIFTING, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF = (
+    "converged", "too short", "drifting", "budget reached", "unbalanced", "pressure off")
+VERDICTS = (CONVERGED, TOO_SHORT, DRIFTING, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, UNSTABLE)
+
+#: What the accuracy block calls each target's observable, in words.
+_OBSERVABLE = {"sigma_T": "σ_T", "torque_inner": "inner-ring torque"}
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A run's verdict and its one-line reason.
+
+    Attributes
+    ----------
+    verdict : str
+        One of :data:`VERDICTS`.
+    reason : str
+        Why, in one line a user can act on.
+    """
+
+    verdict: str
+    reason: str
+
+    @property
+    def converged(self) -> bool:
+        """True when the numbers can be quoted with their error bars."""
+        return self.verdict == CONVERGED
+
+
+def _pct(x: Any) -> str:
+    return f"{100 * x:.1f} %" if _finite(x) else "no error"
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def judge(summary: Mapping[str, Any]) -> Verdict:
+    """The verdict of one run from its summary record (summary.json, with or without the verdict keys).
+
+    Parameters
+    ----------
+    summary : mapping
+        A run's summary.json: ``status``, ``reason``, ``steady``, ``accuracy``,
+        ``torque_balance`` and, under pressure control, ``pressure_control``.
+
+    Returns
+    -------
+    Verdict
+        The first rule of the module's table that applies.
+
+    Examples
+    --------
+    >>> judge({"status": "unstable", "reason": "lost atoms"}).verdict
+    'unstable'
+    """
+    if summary.get("status") == UNSTABLE:
+        return Verdict(UNSTABLE, f"unstable run: {summary.get('reason') or 'no reason recorded'}")
+    steady = summary.get("steady") or {}
+    acc = summary.get("accuracy") or {}
+    window = f"{summary.get('n_steady', 0)} snapshots from {_seconds(summary.get('cut'))}"
+    simulated = acc.get("simulated_time")
+    if steady.get("verdict", TOO_SHORT) == TOO_SHORT:
+        return Verdict(TOO_SHORT, f"the averaging window ({window}) is too short to test any observable for "
+                                  f"drift{_after(simulated)}: simulate longer")
+    if steady.get("verdict") == DRIFTING:
+        z = steady.get("drift_z") or {}
+        drifting = ", ".join(f"{k} (z = {z[k]:+.1f})" if _finite(z.get(k)) else k
+                             for k in steady.get("drifting", []))
+        return Verdict(DRIFTING, f"drifting over the averaging window ({window}): {drifting}")
+    achieved, targets = acc.get("achieved") or {}, acc.get("targets") or {}
+    if acc.get("stopped_because") == MAX_TIME:
+        unmet = [f"{_OBSERVABLE.get(k, k)} {_pct(achieved.get(k))} (target {_pct(t)})"
+                 for k, t in targets.items() if not (_finite(achieved.get(k)) and achieved[k] <= t)]
+        return Verdict(BUDGET_REACHED, f"time budget of {_seconds(simulated)} reached with "
+                                       f"{', '.join(unmet) or 'a target unmet'}")
+    missing = [_OBSERVABLE.get(k, k) for k in ("sigma_T", "torque_inner")
+               if k in achieved and not _finite(achieved.get(k))]
+    if missing:
+        return Verdict(TOO_SHORT, f"no error bar for {' and '.join(missing)} over the averaging window "
+                                  f"({window}): simulate longer")
+    tb = summary.get("torque_balance") or {}
+    if tb.get("balance") != "ok":
+        why = "; ".join(tb.get("reasons") or []) or f"torque balance {tb.get('balance', 'missing')}"
+        return Verdict(UNBALANCED, f"torque balance fails: {why}")
+    pc = summary.get("pressure_control")
+    if pc and not pc.get("held"):
+        return Verdict(PRESSURE_OFF, f"wall pressure {pc.get('mean', float('nan')):.4g} Pa against the target "
+                                     f"{pc.get('target', float('nan')):.4g} Pa ({_pct(pc.get('deviation'))} off)")
+    errors = ", ".join(f"{_OBSERVABLE.get(k, k)} to {_pct(v)}" for k, v in achieved.items())
+    how = "targets met" if acc.get("stopped_because") == TARGETS_MET else "fixed time"
+    return Verdict(CONVERGED, f"steady on every observable, {how}{': ' + errors if errors else ''}, "
+                              "torque balanced")
+
+
+def _seconds(t: Any) -> str:
+    return f"{t:.3g} s" if _finite(t) else "?"
+
+
+def _after(simulated: Any) -> str:
+    return f" after {_seconds(simulated)} simulated" if _finite(simulated) else ""
