@@ -1,5 +1,8 @@
 """Snakemake entry point: study bin table -> profile figures."""
 
+import json
+from pathlib import Path
+
 import pandas as pd
 
 from shearcell import plots
@@ -7,7 +10,12 @@ from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_study"):
-    table = pd.read_csv(smk.input[0])
+    table = pd.read_csv(smk.input.bins)
+    summaries = {Path(p).parent.name: json.loads(Path(p).read_text()) for p in smk.input.summaries}
+    # summary.json's verdict (shearcell.verdict), and the parameter values for the legends
+    verdicts = {run: s.get("verdict") for run, s in summaries.items()}
+    converged = {run: v == "converged" for run, v in verdicts.items()}
+    labels = dict(smk.params.labels)
     study, sub, fig = smk.wildcards.study, smk.params.subtitle, dict(smk.params.figures)
     groups = dict(smk.params.groups)
     n = max(len(v) for v in groups.values())
@@ -18,9 +26,11 @@ with logged(smk.log[0], "plot_study"):
     def title(what, kind):
         return plots.title(study, what, fig.get(kind), sub)
 
+    style = {"labels": labels, "converged": converged}
     plots.save(plots.profile(table, "deviatoric_fraction", r"deviatoric fraction $\sigma_D/\sigma_T$ [-]",
-                             title("deviatoric fraction", "deviatoric_fraction")), smk.output.deviatoric)
+                             title("deviatoric fraction", "deviatoric_fraction"), **style), smk.output.deviatoric)
     plots.save(plots.profile(table, "sigma_T", r"trace $\sigma_T$ [Pa]", title("trace of the stress", "sigma_T"),
-                             log=True), smk.output.trace)
-    plots.save(plots.velocity(table, title("velocity profile", "velocity")), smk.output.velocity)
-    plots.save(plots.torque(table, title("torque balance", "torque")), smk.output.torque)
+                             log=True, **style), smk.output.trace)
+    plots.save(plots.velocity(table, title("velocity profile", "velocity"), **style), smk.output.velocity)
+    plots.save(plots.torque(table, {run: s["torque_balance"] for run, s in summaries.items()},
+                            title("torque balance", "torque"), labels=labels, verdicts=verdicts), smk.output.torque)

@@ -45,10 +45,9 @@ def test_profile_velocity_and_torque_one_series_per_run(tmp_path):
     _labelled(ax)
     assert ax.get_title() == "study: deviatoric fraction"
     assert len(_errorbars(ax)) == 3 and [t.get_text() for t in ax.get_legend().get_texts()] == ["a", "b", "c"]
-    for fig_kind in (plots.velocity, plots.torque):
-        ax = fig_kind(table, "t")
-        _labelled(ax)
-        assert ax.get_yscale() == "log" and len(_errorbars(ax)) == 3
+    ax = plots.velocity(table, "t")
+    _labelled(ax)
+    assert ax.get_yscale() == "log" and len(_errorbars(ax)) == 3
     # drawn into a given Axes, saved separately
     fig, given = plt.subplots()
     assert plots.profile(table, "deviatoric_fraction", "f [-]", "t", ax=given) is given
@@ -63,11 +62,73 @@ def _timeseries():
     return ts
 
 
+def test_profile_legend_names_values_and_marks_unconverged_runs():
+    table = _bins()
+    labels = {"a": "α = 0.73", "b": "α = 0.77", "c": "α = 0.81"}
+    ax = plots.profile(table, "deviatoric_fraction", "f [-]", "t", labels=labels,
+                       converged={"a": True, "b": False, "c": True})
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["α = 0.73", "α = 0.77 (not converged)",
+                                                                   "α = 0.81"]
+    lines = [c.lines[0] for c in _errorbars(ax)]
+    assert [ln.get_linestyle() for ln in lines] == ["-", "--", "-"]
+    assert lines[1].get_markerfacecolor() == "none" and lines[0].get_markerfacecolor() != "none"
+
+
+def _balances():
+    return {"a": {"torque_inner": 1e-3, "torque_inner_err": 5e-5, "torque_outer": -0.9e-3,
+                  "torque_outer_err": 4e-5, "measure": "torque_sampled"},
+            "b": {"torque_inner": 2e-3, "torque_inner_err": 1e-4, "torque_outer": -2e-3,
+                  "torque_outer_err": 1e-4, "measure": "torque_profile"}}
+
+
+def test_torque_balance_panel_per_run_linear_with_ring_bands_and_verdicts():
+    table = _bins(runs=("a", "b"))
+    table["torque_profile_err"] = 0.05
+    table["torque_sampled"], table["torque_sampled_err"] = 2.0e-3, 1e-4
+    axes = plots.torque(table, _balances(), "study: torque balance", labels={"a": "μ = 0.2", "b": "μ = 0.8"},
+                        verdicts={"a": "converged", "b": "drifting"})
+    assert len(axes) == 2
+    for ax in axes:
+        _labelled(ax)
+        assert ax.get_yscale() == "linear" and len(_errorbars(ax)) == 1
+        assert len(ax.patches) == 2  # the inner and outer ring bands
+    assert axes[0].get_title() == "μ = 0.2: converged" and axes[1].get_title() == "μ = 0.8: drifting"
+    # each run's own measure, in mN m: a's sampled circles (2e-3 N m), b's torque profile (1 N m)
+    np.testing.assert_allclose(np.asarray(_errorbars(axes[0])[0].lines[0].get_ydata(), float), 2.0)
+    np.testing.assert_allclose(np.asarray(_errorbars(axes[1])[0].lines[0].get_ydata(), float), 1e3)
+    # the outer band is minus the outer torque, ± its error
+    outer = axes[0].patches[1]
+    np.testing.assert_allclose([outer.get_y(), outer.get_y() + outer.get_height()], [0.86, 0.94])
+    legend = [t.get_text() for t in axes[0].get_legend().get_texts()]
+    assert sorted(legend) == ["inner ring 1 ± 0.05 mN m", "outer ring, sign flipped 0.9 ± 0.04 mN m",
+                              "through circles, sampled every few steps in the engine"], legend
+    assert _errorbars(axes[1])[0].lines[0].get_linestyle() == "--"  # not converged
+
+
 def test_time_development_lines_cut_and_spikes():
-    ax = plots.time_development(_timeseries(), {"status": "ok", "steady_state_start": 0.2, "cut": 0.3}, "run: t")
+    steady = {"verdict": "steady"}
+    ax = plots.time_development(_timeseries(), {"status": "ok", "steady_state_start": 0.2, "cut": 0.3,
+                                                "steady": steady, "verdict": "converged"}, "run: t")
     _labelled(ax)
-    assert ax.get_title() == "run: t"
+    assert ax.get_title() == "verdict: converged\nrun: t"
     assert len(ax.lines) == 5  # snapshots, moving average, steady start, cut, spikes
+
+
+def test_time_development_claims_no_steady_start_for_an_unsteady_window():
+    for window in ("too short", "drifting"):
+        ax = plots.time_development(_timeseries(), {"status": "ok", "steady_state_start": 0.2, "cut": 0.3,
+                                                    "steady": {"verdict": window}, "verdict": window}, "run: t")
+        legend = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert not any("steady from" in t for t in legend), legend
+        assert f"averages from 0.3 s (window {window})" in legend
+        assert len(ax.lines) == 4  # no steady-start line
+        assert ax.get_title().startswith(f"verdict: {window}")
+
+
+def test_time_development_wraps_a_long_subtitle():
+    sub = "alpha = 0.7, mu = 0.8, Omega = 10 rad/s, triangular, monodisperse, planar, 0.04 s, lammps, more, more"
+    ax = plots.time_development(_timeseries(), {"status": "ok", "steady_state_start": 0.2, "cut": 0.3}, sub)
+    assert max(len(line) for line in ax.get_title().splitlines()) <= 80
     unstable = plots.time_development(_timeseries(), {"status": "unstable", "reason": "lost atoms"}, "run: t")
     assert len(unstable.lines) == 3 and "lost atoms" in unstable.texts[0].get_text()
 
@@ -220,8 +281,9 @@ def test_torque_cg_five_profiles_and_the_ring_torques():
     lines = [ln for ln in ax.lines if ln.get_label().startswith(("inner", "outer"))]
     assert len(lines) == 2 and len(ax.patches) == 1  # inner and outer ring; the inner ring's error band
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert {"Lätzel bins", "kernel CG, snapshots", "kernel CG, sampled in the engine", "circle, snapshots",
-            "circle, sampled in the engine"} <= set(labels)
+    assert {"stress in radial bins (Lätzel), snapshots", "smoothed stress (kernel CG), snapshots",
+            "smoothed stress (kernel CG), engine samples", "force across circles, snapshots",
+            "force across circles, engine samples"} <= set(labels)
     assert len(labels) == 7
     assert any(t.startswith("inner ring 1 mN m") for t in labels)
     # an unstable run: no ring torques, the profiles (NaN) still drawn

@@ -191,6 +191,11 @@ def study_subtitle(wildcards):
     return sc_config.describe(study_scenes(wildcards))
 
 
+def study_labels(wildcards):
+    """Run name -> the parameter values that set it apart, for figure legends (``α = 0.77``)."""
+    return sc_config.legend_labels(study_scenes(wildcards))
+
+
 def study_diameter(wildcards):
     """Particle diameter of a study [m] (its first run's; the shear-rate curves scale by it)."""
     return study_scenes(wildcards)[0].diameter

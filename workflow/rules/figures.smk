@@ -3,7 +3,9 @@
 
 rule plot_study:
     input:
-        rules.study_table.output.bins,
+        bins=rules.study_table.output.bins,
+        # each run's verdict and ring torques
+        summaries=lambda wc: study_run_files(wc, layout.SUMMARY),
     output:
         deviatoric=report(
             study_file(layout.DEVIATORIC_PNG),
@@ -29,6 +31,7 @@ rule plot_study:
         subtitle=study_subtitle,
         figures=thesis_figures,
         groups=replica_groups,
+        labels=study_labels,
     log:
         study_log("plot_study"),
     script:

@@ -562,6 +562,33 @@ def describe(scenes: list[Scene]) -> str:
     return ", ".join(parts)
 
 
+#: Legend symbols and units of the parameters a study may vary; any other key is named as it is.
+_SYMBOLS: dict[str, tuple[str, str]] = {
+    "solid_fraction": ("α", ""), "friction": ("μ", ""), "omega": ("Ω", " rad/s"), "pressure": ("P", " Pa"),
+    "diameter": ("d", " m"), "youngs_modulus": ("E", " Pa"), "wall_friction_inner": ("μ_inner", ""),
+    "wall_friction_outer": ("μ_outer", ""), "gap": ("H", " m"), "inner_radius": ("R", " m"), "time": ("t", " s"),
+}
+
+
+def legend_labels(scenes: list[Scene]) -> dict[str, str]:
+    """Run name -> the values that set it apart from the other runs of its study, for figure legends.
+
+    Example: ``{"alpha0.77": "α = 0.77", "mu0.2": "μ = 0.2"}``; two keys that
+    vary give ``α = 0.77, μ = 0.2``. A study whose runs differ in no parameter
+    (one run) is labelled by run name.
+    """
+    params = {s.name: s.parameters() for s in scenes}
+    first = next(iter(params.values()), {})
+    varied = [k for k in first if len({repr(p.get(k)) for p in params.values()}) > 1]
+
+    def text(key: str, value: Any) -> str:
+        symbol, unit = _SYMBOLS.get(key, (key, ""))
+        shown = f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+        return f"{symbol} = {shown}{unit}"
+
+    return {name: ", ".join(text(k, p[k]) for k in varied) or name for name, p in params.items()}
+
+
 def read(path: str | Path) -> dict[str, Any]:
     """A config file (YAML, or JSON) as a mapping; :class:`ConfigError` naming the file otherwise.
 

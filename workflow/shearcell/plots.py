@@ -62,8 +62,32 @@ def save(drawn: Axes | np.ndarray, path: str | Path) -> None:
     plt.close(fig)
 
 
+#: Appended to the legend entry of a run whose verdict is not ``converged`` (shearcell.verdict).
+NOT_CONVERGED = " (not converged)"
+
+
+def run_style(run: str, labels: dict[str, str] | None, converged: dict[str, bool] | None) -> dict[str, Any]:
+    """Legend label and line style of one run: its parameter values, and dashed with hollow markers
+    (and ``(not converged)`` in the legend) where its verdict is not ``converged``.
+
+    Parameters
+    ----------
+    run : str
+        The run's name.
+    labels : dict, optional
+        Run name -> legend label (:func:`shearcell.config.legend_labels`); default the run name.
+    converged : dict, optional
+        Run name -> whether its verdict is ``converged``; default every run is drawn as converged.
+    """
+    label = (labels or {}).get(run, str(run))
+    if converged is None or converged.get(run, True):
+        return {"label": label, "ls": "-"}
+    return {"label": label + NOT_CONVERGED, "ls": "--", "mfc": "none"}
+
+
 def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, ax: Axes | None = None,
-            log: bool = False) -> Axes:
+            log: bool = False, labels: dict[str, str] | None = None,
+            converged: dict[str, bool] | None = None) -> Axes:
     """One curve per run of ``column`` against x/d, with error bars where the table has them.
 
     Parameters
@@ -75,12 +99,15 @@ def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, ax: Axes 
         The y-axis label, with its unit.
     ax : Axes, optional
         Where to draw; default a new figure.
+    labels, converged : dict, optional
+        Legend labels and verdicts by run (:func:`run_style`).
     """
     ax = _axes(ax, (6, 4))
     err = f"{column}_err"
     for run, part in table.groupby("run", sort=False):
         yerr = part[err] if err in part else None
-        ax.errorbar(part["x_over_d"], part[column], yerr=yerr, marker="o", ms=4, capsize=2, label=str(run))
+        ax.errorbar(part["x_over_d"], part[column], yerr=yerr, marker="o", ms=4, capsize=2,
+                    **run_style(run, labels, converged))
     ax.set_xlabel(X_OVER_D)
     ax.set_ylabel(ylabel)
     if log:
@@ -91,39 +118,119 @@ def profile(table: pd.DataFrame, column: str, ylabel: str, title: str, ax: Axes 
     return ax
 
 
+def _wrapped(text: str, width: int = 80) -> str:
+    """A title whose every line fits the figure: long lines wrapped at ``width`` characters."""
+    return "\n".join(textwrap.fill(line, width) for line in text.splitlines())
+
+
 def time_development(ts: pd.DataFrame, summary: dict[str, Any], title: str, ax: Axes | None = None) -> Axes:
-    """Domain-averaged sigma_D per snapshot, its 0.4 s moving average, the cut and the spikes (fig 4.1)."""
+    """Domain-averaged sigma_D per snapshot, its 0.4 s moving average, the cut and the spikes (fig 4.1).
+
+    The steady start is marked only where the drift test found the averaging
+    window steady (``summary["steady"]["verdict"]``); the run's verdict
+    (:func:`shearcell.verdict.judge`) heads the title.
+    """
     ax = _axes(ax, (6, 4))
     ax.plot(ts["time"], ts["sigma_D"], color="0.7", lw=0.8, label=r"$\sigma_D$ snapshot")
     ax.plot(ts["time"], ts["sigma_D_ma"], color="C0", lw=1.8, label=r"$\sigma_D$, 0.4 s moving average")
+    steady = (summary.get("steady") or {}).get("verdict")
     if summary.get("status", "ok") != "ok":
         ax.text(0.5, 0.5, f"unstable run:\n{summary['reason']}", transform=ax.transAxes, ha="center",
                 va="center", wrap=True, color="C3")
     else:
-        ax.axvline(summary["steady_state_start"], color="C2", ls="-", lw=1,
-                   label=f"steady from {summary['steady_state_start']:.2g} s (MSER-5)")
-        ax.axvline(summary["cut"], color="C3", ls="--", lw=1, label=f"averages from {summary['cut']:.2g} s")
+        if steady == "steady":
+            ax.axvline(summary["steady_state_start"], color="C2", ls="-", lw=1,
+                       label=f"steady from {summary['steady_state_start']:.2g} s (MSER-5, drift test passed)")
+        ax.axvline(summary["cut"], color="C3", ls="--", lw=1,
+                   label=f"averages from {summary['cut']:.2g} s" + ("" if steady == "steady" else
+                                                                    f" (window {steady or 'not tested'})"))
     if "spike" in ts and ts["spike"].any():
         sp = ts[ts["spike"] == 1]
         ax.plot(sp["time"], sp["sigma_D"], "v", color="C1", ms=5, label=f"spikes ({len(sp)})")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(r"domain mean $\sigma_D$ [Pa]")
-    ax.set_title(title, fontsize=9)
+    head = f"verdict: {summary['verdict']}\n" if summary.get("verdict") else ""
+    ax.set_title(_wrapped(head + title), fontsize=9)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     return ax
 
 
-def velocity(table: pd.DataFrame, title: str, ax: Axes | None = None) -> Axes:
+def velocity(table: pd.DataFrame, title: str, ax: Axes | None = None, labels: dict[str, str] | None = None,
+             converged: dict[str, bool] | None = None) -> Axes:
     """u_theta / (Omega R) against x/d on a log scale, one curve per run, with error bars."""
-    return profile(table, "u_theta_norm", r"$u_\theta / (\Omega R)$ [-]", title, ax, log=True)
+    return profile(table, "u_theta_norm", r"$u_\theta / (\Omega R)$ [-]", title, ax, log=True, labels=labels,
+                   converged=converged)
 
 
-def torque(table: pd.DataFrame, title: str, ax: Axes | None = None) -> Axes:
-    """Torque carried across each radius (contacts + streaming) per run: flat when balanced."""
-    return profile(table, "torque_profile", r"$2\pi r^2 h\,(\sigma_{r\theta}+\sigma^k_{r\theta})$ [N m]",
-                   title, ax, log=True)
+def torque(table: pd.DataFrame, balances: dict[str, dict[str, Any]], title: str, axes: np.ndarray | None = None,
+           labels: dict[str, str] | None = None, verdicts: dict[str, str] | None = None) -> np.ndarray:
+    """The torque balance of every run: the torque carried through each radius, and both ring torques.
+
+    One panel per run, on a linear axis in mN·m: the profile the balance
+    judges (``torque_balance.measure``: the circle torque the engine samples,
+    else the Lätzel torque profile) with its error bars, the inner ring's
+    torque and minus the outer ring's as bands of ± one standard error; in
+    steady state all three agree. Each panel's title holds the run's legend
+    label and its verdict.
+
+    Parameters
+    ----------
+    table : DataFrame
+        The study's long bin table (``run``, ``x_over_d``, the measure's column and its ``_err``).
+    balances : dict
+        Run name -> ``summary.json["torque_balance"]``.
+    axes : array of Axes, optional
+        One per run (flattened in run order); default a new figure of up to three columns.
+    labels, verdicts : dict, optional
+        Run name -> legend label and verdict.
+
+    Returns
+    -------
+    numpy.ndarray
+        The Axes, one per run.
+    """
+    runs = list(dict.fromkeys(table["run"]))
+    ncol = min(3, max(1, len(runs)))
+    nrow = -(-len(runs) // ncol) or 1
+    if axes is None:
+        axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.2 * nrow + 0.6), squeeze=False,
+                            layout="constrained")[1]
+    flat = np.ravel(np.asarray(axes, dtype=object))
+    for ax in flat[len(runs):]:
+        ax.set_visible(False)
+    for ax, run in zip(flat, runs):
+        part, tb = table[table["run"] == run], balances.get(run, {})
+        measure = tb.get("measure", "torque_profile")
+        if measure not in part or not np.isfinite(part[measure]).any():
+            measure = "torque_profile"
+        verdict = (verdicts or {}).get(run)
+        style = {"ls": "-"} if verdict in (None, "converged") else {"ls": "--", "mfc": "none"}
+        ax.errorbar(part["x_over_d"], 1e3 * part[measure], yerr=1e3 * part[f"{measure}_err"], marker="o", ms=4,
+                    capsize=2, color="C0", label=_MEASURE_LABELS.get(measure, measure), **style)
+        for key, sign, color, text in (("torque_inner", 1, "k", "inner ring"),
+                                       ("torque_outer", -1, "C3", "outer ring, sign flipped")):
+            mean, err = tb.get(key), tb.get(f"{key}_err")
+            if not _finite(mean):
+                continue
+            m, e = 1e3 * sign * mean, 1e3 * err if _finite(err) else 0.0
+            ax.axhline(m, color=color, lw=1, ls="-" if sign > 0 else "--")
+            ax.axhspan(m - e, m + e, color=color, alpha=0.15, lw=0, label=f"{text} {m:.3g} ± {e:.2g} mN m")
+        ax.set_xlabel(X_OVER_D, fontsize=8)
+        ax.set_ylabel("torque through radius r [mN m]", fontsize=8)
+        ax.set_title(f"{(labels or {}).get(run, run)}: {verdict or 'no verdict'}", fontsize=9)
+        ax.legend(fontsize=6)
+        ax.grid(alpha=0.3)
+    flat[0].figure.suptitle(_wrapped(title), fontsize=9)
+    return flat[:len(runs)]
+
+
+#: Plain-language names of the torque profiles (bins.csv and bins_cg.csv columns).
+_MEASURE_LABELS = {
+    "torque_sampled": "through circles, sampled every few steps in the engine",
+    "torque_profile": "from the stress in radial bins (snapshots)",
+}
 
 
 def torque_cg(bins: pd.DataFrame, bins_cg: pd.DataFrame, balance: dict[str, Any], title: str,
@@ -151,11 +258,12 @@ def torque_cg(bins: pd.DataFrame, bins_cg: pd.DataFrame, balance: dict[str, Any]
         a line with its error band, minus the outer-ring torque as a dashed line.
     """
     ax = _axes(ax, (6, 4))
-    for table, column, label, marker in ((bins, "torque_profile", "Lätzel bins", "o"),
-                                         (bins_cg, "torque_profile", "kernel CG, snapshots", "s"),
-                                         (bins_cg, "torque_sampled", "kernel CG, sampled in the engine", "v"),
-                                         (bins, "torque_circle", "circle, snapshots", "^"),
-                                         (bins, "torque_sampled", "circle, sampled in the engine", "D")):
+    for table, column, label, marker in ((bins, "torque_profile", "stress in radial bins (Lätzel), snapshots", "o"),
+                                         (bins_cg, "torque_profile", "smoothed stress (kernel CG), snapshots", "s"),
+                                         (bins_cg, "torque_sampled", "smoothed stress (kernel CG), engine samples",
+                                          "v"),
+                                         (bins, "torque_circle", "force across circles, snapshots", "^"),
+                                         (bins, "torque_sampled", "force across circles, engine samples", "D")):
         if column == "torque_sampled" and (column not in table or not np.isfinite(table[column]).any()):
             continue  # no engine samples (LIGGGHTS, older runs)
         ax.errorbar(table["x_over_d"], 1e3 * table[column], yerr=1e3 * table[f"{column}_err"], marker=marker,
