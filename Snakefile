@@ -16,6 +16,10 @@ if not workflow.overwrite_configfiles:
     configfile: "config.yaml"
 
 
+# The HTML report (snakemake --report report.html) opens on every study's verdict table.
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/decks.smk"
 include: "workflow/rules/simulate.smk"
@@ -31,6 +35,7 @@ localrules:
     share_run,
     copy_run,
     study_table,
+    verdict_table,
     shear_rate_curves,
     rheology_table,
     tradeoff_table,

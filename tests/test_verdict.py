@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from shearcell import columns, verdict
-from shearcell.study.verdicts import screen, study_screen
+from shearcell.study.verdicts import counts, plus_minus, screen, study_screen, to_html, verdict_table
 
 #: A converged adaptive run: steady on every observable, targets met, balanced.
 GOOD = {
@@ -57,7 +57,8 @@ def test_unstable_first():
 def test_too_short(steady):
     v = verdict.judge(changed(steady=steady, torque_balance={"balance": "fails", "reasons": ["x"]}))
     assert v.verdict == "too short"
-    assert "300 snapshots from 2.5 s" in v.reason and "15 s simulated" in v.reason
+    assert v.reason == "averaging window (300 snapshots from 2.5 s) too short for a drift test (15 s simulated): " \
+                       "simulate longer"
 
 
 def test_drifting_names_observables_and_z():
@@ -121,11 +122,22 @@ def test_screen_counts_and_reasons(tmp_path):
         {"run": "c", "status": "failed", "reason": "ERROR: Lost atoms", "verdict": None, "verdict_reason": None},
         {"run": "d", "status": "pending", "reason": None, "verdict": None, "verdict_reason": None},
     ])
-    lines, counts = study_screen("s", tmp_path / "s", status)
-    assert counts == {"converged": 1, "drifting": 1, "failed": 1, "pending": 1}
-    text = "\n".join(lines)
+    table = verdict_table(tmp_path / "s", status)
+    assert list(table.columns) == list(columns.names(columns.VERDICT_TABLE))
+    assert list(table["verdict"]) == ["converged", "drifting", "failed", "pending"]
+    assert counts(table) == {"converged": 1, "drifting": 1, "failed": 1, "pending": 1}
+    text = "\n".join(study_screen("s", tmp_path / "s", table))
     assert "b: drifting: torque_inner" in text and "a: converged" not in text
     assert "c: failed: ERROR: Lost atoms (log: " in text and "simulate.log" in text
     out = screen({"s": (tmp_path / "s", status)})
     assert out.splitlines()[-2] == "1 converged, 1 drifting, 1 failed, 1 pending"
     assert "summary.csv" in out
+    page = to_html("s", table)
+    assert page.count("<tr>") == 5 and "1 converged, 1 drifting" in page and "#d9f2d9" in page
+
+
+@pytest.mark.parametrize("mean, err, scale, text", [
+    (1.2743e-3, 3.81e-5, 1e3, "1.274 +- 0.038"), (6.34, 0.247, 1.0, "6.34 +- 0.25"), (374.2, 96.0, 1.0, "374 +- 96"),
+    (50.49, None, 1.0, "50.49"), (None, 0.1, 1.0, "-"), (float("nan"), 0.1, 1.0, "-")])
+def test_plus_minus_rounds_to_the_error(mean, err, scale, text):
+    assert plus_minus(mean, err, scale) == text

@@ -43,14 +43,17 @@ def test_a_too_short_run_reads_too_short_everywhere(smoke):
     study = work / "results" / "smoke"
     status = pd.read_csv(study / "status.csv")
     assert list(status["status"]) == ["ok", "ok"] and list(status["verdict"]) == ["too short"] * 2
-    assert status["verdict_reason"].str.contains("too short to test any observable for drift").all()
+    assert status["verdict_reason"].str.contains("too short for a drift test").all()
     summary = pd.read_csv(study / "summary.csv")
     assert list(summary["verdict"]) == ["too short"] * 2
     assert load_run(study / "alpha0.7").summary["verdict"] == "too short"
     screen = (work / "terminal.log").read_text().rstrip().splitlines()
     at = max(i for i, line in enumerate(screen) if line.startswith("shearcell: what the runs' own checks say"))
     rows = [line.split() for line in screen[at:] if line.startswith("  alpha")]
-    assert [r[:4] for r in rows[:2]] == [["alpha0.7", "ok", "too", "short"], ["alpha0.75", "ok", "too", "short"]]
+    assert [r[:3] for r in rows[:2]] == [["alpha0.7", "too", "short"], ["alpha0.75", "too", "short"]]
+    verdicts = pd.read_csv(study / "verdicts.csv")
+    assert list(verdicts["verdict"]) == ["too short"] * 2 and verdicts["torque_inner"].str.contains(r"\+-").all()
+    assert "too short" in (study / "verdicts.html").read_text()
     assert "2 too short" in screen[at:]
     # after the screen only Snakemake's own two closing lines
     assert len(screen) - screen.index("2 too short") <= 4, screen[-6:]
@@ -75,6 +78,20 @@ def test_smoke_outputs(smoke):
                 "sigma_D", "deviatoric_fraction", "u_theta", "n_snapshots"):
         assert col in table.columns, col
     assert (study / runs[0] / "logs" / "simulate.log").read_text().count("LAMMPS (") == 1
+
+
+def test_report_opens_on_the_verdict_table(smoke):
+    """snakemake --report: the landing page (workflow/report/workflow.rst) embeds each study's verdicts.csv,
+    and verdicts.html is a result of its own. (The page seen in a browser: docs/development.md.)"""
+    work, cfg = smoke
+    out = _smk(work, cfg, "--report", "report.html")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "ERROR/" not in out.stderr, out.stderr[-2000:]  # docutils errors in a caption
+    page = (work / "report.html").read_text()
+    start = page.index("workflow_desc")
+    desc = page[start:start + 20000]
+    assert "Study" in desc and "smoke" in desc and "too short" in desc and "alpha0.75" in desc
+    assert "verdicts.html" in page
 
 
 def test_bins_recomputed_independently_from_snapshots(smoke):

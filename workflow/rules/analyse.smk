@@ -38,6 +38,27 @@ rule study_table:
         "../../scripts/study_table.py"
 
 
+rule verdict_table:
+    input:
+        # the study table's inputs are what the verdicts read: each run's summary.json and records
+        unpack(study_table_inputs),
+        summary=rules.study_table.output.summary,
+    output:
+        table=study_file(layout.VERDICTS_CSV),
+        page=report(
+            study_file(layout.VERDICTS_HTML),
+            caption="../report/verdicts.rst",
+            category="{study}",
+            subcategory="0 verdicts",
+        ),
+    params:
+        run_dirs=run_dirs,
+    log:
+        study_log("verdict_table"),
+    script:
+        "../../scripts/verdict_table.py"
+
+
 rule shear_rate_curves:
     input:
         rules.study_table.output.summary,

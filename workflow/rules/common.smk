@@ -288,7 +288,7 @@ def all_targets():
     out = []
     for study, scenes in STUDIES.items():
         spec, runs = config["studies"][study], [s.name for s in scenes]
-        per_study = [rules.study_table, rules.plot_study, rules.plot_torque_cg]
+        per_study = [rules.study_table, rules.verdict_table, rules.plot_study, rules.plot_torque_cg]
         per_run = [rules.plot_timeseries]
         if spec.get("snapshots"):
             per_run.append(rules.plot_packing)

@@ -9,7 +9,7 @@ properties:
     type: string
     enum: [lammps, liggghts]
     default: lammps
-    description: DEM engine that runs the decks - LAMMPS from PyPI, or LIGGGHTS 3.8 from Debian (apt-get install liggghts; needs inertia disc).
+    description: DEM engine that runs the decks - LAMMPS from PyPI, or LIGGGHTS 3.8 from Debian (apt-get install liggghts; takes inertia disc, the only one it has in 2D).
   results:
     type: string
     pattern: "^[A-Za-z0-9_/][A-Za-z0-9_./-]{0,127}$"
@@ -315,10 +315,14 @@ properties:
           Width of the coarse-graining kernel in particle diameters: the Lucy cut-off or the Gaussian
           standard deviation (analysis only).
       inertia:
-        type: string
-        enum: [sphere, disc]
-        default: sphere
-        description: Rotational inertia of a particle - solid sphere (2/5 m r^2, as the thesis) or disc (1/2 m r^2).
+        type: [string, "null"]
+        enum: [sphere, disc, null]
+        default: null
+        description: >
+          Rotational inertia of a particle - solid sphere (2/5 m r^2, as the thesis) or disc (1/2 m r^2).
+          null (or left out) takes the engine's - sphere with lammps, disc with liggghts (the only one its 2D
+          nve/sphere has), sphere in the monolayer mode on either; an explicit sphere with engine liggghts
+          in the planar mode is refused.
   studies:
     type: object
     minProperties: 1

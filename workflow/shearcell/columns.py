@@ -356,6 +356,19 @@ STATUS: tuple[Column, ...] = (
     Column("verdict_reason", "-", "why, in one line"),
 )
 
+#: Columns of a study's verdicts.csv (and verdicts.html, the report's first page; the terminal's last
+#: screen shows the same rows): one row per run, as text.
+VERDICT_TABLE: tuple[Column, ...] = (
+    Column("run", "-", "run name"),
+    Column("verdict", "-", "status.csv `verdict`: whether the numbers can be quoted; where the run has none yet, "
+                           "its `status` (`failed`, `pending`, `simulated`, `stale`, `damaged`)"),
+    Column("sigma_T", "Pa", "area-mean σ_T ± its standard error (`sigma_T_mean` × `sigma_T_rel_err` of summary.csv)"),
+    Column("torque_inner", "mN·m", "the inner ring's mean torque ± its standard error"),
+    Column("time", "s", "time simulated (`accuracy.simulated_time`)"),
+    Column("reason", "-", "the verdict's reason; for a run without one its status's reason, with the path of a "
+                          "failed run's simulate log"),
+)
+
 # ---- summary.json of one run -------------------------------------------------------
 #: Keys of ``summary.json["torque_balance"]``.
 TORQUE_BALANCE: tuple[Column, ...] = (

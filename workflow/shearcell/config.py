@@ -11,6 +11,7 @@ packing can reach, a transient shorter than the run) are checked in
 from __future__ import annotations
 
 import copy
+import difflib
 import itertools
 import math
 import os
@@ -182,8 +183,9 @@ def _key(path: list[Any] | tuple[Any, ...]) -> str:
 def _allowed(schema: dict[str, Any]) -> str:
     parts = []
     if "enum" in schema:
-        parts.append("one of " + ", ".join(map(str, schema["enum"])))
-    if "type" in schema:
+        # the values say it all: "one of lammps, liggghts", not "..., string"
+        parts.append("one of " + ", ".join("null" if v is None else str(v) for v in schema["enum"]))
+    elif "type" in schema:
         t = schema["type"]
         parts.append(" or ".join(t) if isinstance(t, list) else t)
     for word, op in (("exclusiveMinimum", ">"), ("minimum", ">="),
@@ -197,13 +199,26 @@ def _allowed(schema: dict[str, Any]) -> str:
     return ", ".join(parts) or "see workflow/schemas/config.schema.yaml"
 
 
+def _did_you_mean(unknown: list[str], allowed: list[str]) -> str:
+    """`` (did you mean `solid_fraction`?)`` for the unknown keys close to an allowed one (difflib), else ''."""
+    close = {k: difflib.get_close_matches(str(k), allowed, n=1) for k in unknown}
+    close = {k: m[0] for k, m in close.items() if m}
+    if not close:
+        return ""
+    if len(unknown) == 1:
+        return f" (did you mean `{close[unknown[0]]}`?)"
+    return " (did you mean " + ", ".join(f"`{m}` for {k!r}" for k, m in close.items()) + "?)"
+
+
 def _one_line(err: jsonschema.ValidationError, prefix: tuple[Any, ...] = ()) -> str:
     path = prefix + tuple(err.absolute_path)
     sch = err.schema if isinstance(err.schema, dict) else {}
     if err.validator == "additionalProperties":
-        extra = sorted(set(err.instance) - set(sch.get("properties", {})))
+        allowed = list(sch.get("properties", {}))
+        extra = sorted(set(err.instance) - set(allowed))
         names = ", ".join(map(repr, extra))
-        return f"config key {_key(path + (extra[0],)) if extra else _key(path)}: unknown key {names}; allowed keys: {', '.join(sch.get('properties', {}))}"
+        return (f"config key {_key(path + (extra[0],)) if extra else _key(path)}: unknown key {names}"
+                f"{_did_you_mean(extra, allowed)}; allowed keys: {', '.join(allowed)}")
     if err.validator == "propertyNames":
         return (f"config key {_key(path)}: name {err.instance!r} is not allowed; "
                 f"allowed: names matching {sch['propertyNames']['pattern']}")
@@ -239,9 +254,29 @@ def scene_defaults() -> dict[str, Any]:
     return with_defaults({"studies": {}})["scene"]
 
 
+def engine_defaults(params: dict[str, Any], engine: str) -> dict[str, Any]:
+    """Scene parameters with the defaults that depend on the engine filled in (the one place they are).
+
+    ``inertia`` left out (the schema's null) becomes the first rotational
+    inertia of the engine's 2D integrator (:attr:`~shearcell.engines.base.Engine.planar_inertias`):
+    sphere on LAMMPS, disc on LIGGGHTS, whose 2D ``nve/sphere`` has nothing
+    else; sphere in the monolayer mode (3D spheres) on either. A LAMMPS scene
+    thus has sphere inertia, as before the default depended on the engine, and
+    the same hash. An explicit inertia is kept: the engine's refusal
+    (:meth:`~shearcell.engines.base.Engine.refuse`) judges it.
+    """
+    if params.get("inertia") is not None:
+        return params
+    monolayer = params.get("mode") == "monolayer"
+    return {**params, "inertia": "sphere" if monolayer else engines.get(engine).planar_inertias[0]}
+
+
 def scene_from(study: str, name: str, params: dict[str, Any]) -> Scene:
-    """A Scene from a (possibly partial) parameter mapping; missing keys take the schema defaults."""
-    return Scene(study=study, name=name, **{**scene_defaults(), **params})
+    """A Scene from a (possibly partial) parameter mapping; missing keys take the schema (and engine) defaults."""
+    defaults = with_defaults({"studies": {}})
+    params = {**defaults["scene"], **params}
+    engine = params.pop("engine", defaults["engine"])
+    return Scene(study=study, name=name, engine=engine, **engine_defaults(params, engine))
 
 
 def check(config: dict[str, Any], schema: dict[str, Any] | None = None) -> None:
@@ -477,7 +512,8 @@ def expand(config: dict[str, Any]) -> dict[str, list[Scene]]:
                 raise ConfigError(
                     f"config key studies.{study}.replicas = {spec.get('replicas', 1)}: run {name} would need seed "
                     f"{params['seed']}; allowed: seed + replicas - 1 <= {MAX_SEED}")
-            scene = Scene(study=study, name=name, engine=spec.get("engine", config["engine"]), **params)
+            engine = spec.get("engine", config["engine"])
+            scene = Scene(study=study, name=name, engine=engine, **engine_defaults(params, engine))
             _physics_checks(scene, f"config key studies.{study} run {name}: ")
             scenes.append(scene)
         _check_reference(config, study)

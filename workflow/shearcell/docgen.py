@@ -168,11 +168,17 @@ def _columns_table(columns: tuple[col.Column, ...]) -> list[str]:
 STUDY_FOLDER = (
     ("bins.csv", "all runs' bin tables in one long table (columns below)"),
     ("summary.csv", "one row per run (columns below)"),
-    ("status.csv", "where each run stands, written after every invocation, also a failed one"),
-    ("deviatoric_fraction.png, sigma_T.png, velocity.png, torque.png",
-     "σ_D/σ_T, σ_T (log scale), u_θ/(ΩR) and the torque profile against x/d, one curve per run"),
-    ("torque_cg.png", "one panel per run: the Lätzel, kernel-CG and circle torque profiles against x/d with the "
-                      "inner and outer ring torques"),
+    ("status.csv", "where each run stands and its verdict, written after every invocation, also a failed one"),
+    ("verdicts.csv, verdicts.html", "each run's verdict with σ_T and the inner-ring torque ± errors (columns "
+                                    "below); the HTML report opens on it"),
+    ("deviatoric_fraction.png, sigma_T.png, velocity.png",
+     "σ_D/σ_T, σ_T (log scale) and u_θ/(ΩR) against x/d, one curve per run, labelled by its parameter values; "
+     "a run whose verdict is not `converged` dashed with hollow markers, \"(not converged)\" in the legend"),
+    ("torque.png", "the torque balance, one panel per run: the torque carried through each radius by the "
+                   "balance's own measure, with the inner and (sign-flipped) outer ring torques as ± 1 "
+                   "standard-error bands and the verdict in the panel's title"),
+    ("torque_cg.png", "one panel per run: the torque through each radius by every route (stress in bins, "
+                      "kernel coarse-graining, force across circles) with the inner and outer ring torques"),
     ("curves.csv, fits.json, shear_rate.png, mu_I.png",
      "with `shear_rate_curve`: stress against shear rate, slope fits, μ(I) ([curves.md](curves.md))"),
     ("tradeoff.csv, pareto.png, tradeoff_profiles.csv, tradeoff_profiles.png",
@@ -199,8 +205,10 @@ RUN_FOLDER = (
                      "times of each chunk's polar force moments, disc areas, radii and velocity moments "
                      "(bins.csv's source); LAMMPS, planar mode"),
     ("bins.csv, bins_snapshots.csv, bins_cg.csv, timeseries.csv, summary.json", "the analysis (below)"),
-    ("timeseries.png, packing.png", "time development of σ_D with its 0.4 s moving average, steady start "
-                                    "and spikes; with `snapshots`: first and last snapshot coloured by stress"),
+    ("timeseries.png, packing.png", "time development of σ_D with its 0.4 s moving average, the averaging "
+                                    "window's start, the steady start (only where the drift test found the "
+                                    "window steady), spikes and the verdict; with `snapshots`: first and last "
+                                    "snapshot coloured by stress"),
     ("shared.json", "only in a run identical to an earlier run of its study: names that run, whose simulation "
                     "it reads (a run identical to one of an earlier study holds a copy of that simulation's files "
                     "instead, so that each study folder holds its own data)"),
@@ -243,6 +251,10 @@ OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
      col.STUDY_BINS_FRONT),
     ("## The study's `summary.csv`", "", col.STUDY_SUMMARY),
     ("## The study's `status.csv`", "", col.STATUS),
+    ("## The study's `verdicts.csv`",
+     "One row per run, as text: the table the terminal prints at the end of every invocation and the HTML "
+     "report opens on (`verdicts.html`); the verdict's rule: [statistics.md](statistics.md#the-verdict).",
+     col.VERDICT_TABLE),
     ("## The study's `rheology.csv` (with `rheology`)",
      "Every bin of every run; `rheology.json` holds the flowing-bin rule (`I_min`, `wall_bin_diameters`), "
      "`flowing_bins`, `runs`, and the fits `mu_of_I` (`mu_s`, `mu_2`, `I_0`) and `phi_of_I` (`phi_max`, `a`), "

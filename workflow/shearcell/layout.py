@@ -64,6 +64,9 @@ ENGINE_OUTPUTS = {"atoms": ATOMS_DUMP, "contacts": CONTACTS_DUMP, "engine_log": 
 STUDY_BINS = "bins.csv"
 STUDY_SUMMARY = "summary.csv"
 STATUS = "status.csv"
+#: Every run's verdict and headline numbers (shearcell.study.verdicts), and the same as a page.
+VERDICTS_CSV = "verdicts.csv"
+VERDICTS_HTML = "verdicts.html"
 #: With ``shear_rate_curve``: stress against shear rate, and the fits.
 CURVES = "curves.csv"
 FITS = "fits.json"
@@ -87,8 +90,8 @@ STABILITY_PNG = "stability.png"
 #: The Lätzel, kernel-CG and circle torque profiles with the ring torques, one panel per run.
 TORQUE_CG_PNG = "torque_cg.png"
 #: Names a run may not take: they would collide with the study's own files and folders.
-STUDY_FILES = (STUDY_BINS, STUDY_SUMMARY, STATUS, LOGS, CURVES, FITS, TRADEOFF, TRADEOFF_PROFILES,
-               DEVIATORIC_PNG, SIGMA_T_PNG, VELOCITY_PNG, TORQUE_PNG, SHEAR_RATE_PNG, MU_I_PNG, PARETO_PNG,
+STUDY_FILES = (STUDY_BINS, STUDY_SUMMARY, STATUS, VERDICTS_CSV, VERDICTS_HTML, LOGS, CURVES, FITS, TRADEOFF,
+               TRADEOFF_PROFILES, DEVIATORIC_PNG, SIGMA_T_PNG, VELOCITY_PNG, TORQUE_PNG, SHEAR_RATE_PNG, MU_I_PNG, PARETO_PNG,
                TRADEOFF_PROFILES_PNG, STABILITY_PNG, TORQUE_CG_PNG, RHEOLOGY_CSV, RHEOLOGY_JSON, RHEOLOGY_PNG)
 
 

@@ -96,8 +96,8 @@ def judge(summary: Mapping[str, Any]) -> Verdict:
     window = f"{summary.get('n_steady', 0)} snapshots from {_seconds(summary.get('cut'))}"
     simulated = acc.get("simulated_time")
     if steady.get("verdict", TOO_SHORT) == TOO_SHORT:
-        return Verdict(TOO_SHORT, f"the averaging window ({window}) is too short to test any observable for "
-                                  f"drift{_after(simulated)}: simulate longer")
+        return Verdict(TOO_SHORT, f"averaging window ({window}) too short for a drift test"
+                                  f"{_after(simulated)}: simulate longer")
     if steady.get("verdict") == DRIFTING:
         z = steady.get("drift_z") or {}
         drifting = ", ".join(f"{k} (z = {z[k]:+.1f})" if _finite(z.get(k)) else k
@@ -133,4 +133,4 @@ def _seconds(t: Any) -> str:
 
 
 def _after(simulated: Any) -> str:
-    return f" after {_seconds(simulated)} simulated" if _finite(simulated) else ""
+    return f" ({_seconds(simulated)} simulated)" if _finite(simulated) else ""

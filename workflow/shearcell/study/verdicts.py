@@ -1,12 +1,17 @@
-"""The last screen of an invocation: every run's verdict and headline numbers, then the counts.
+"""Every run's verdict and headline numbers: the invocation's last screen, verdicts.csv and the report's table.
 
-Printed by the Snakefile's ``onsuccess`` and ``onerror`` handlers after the
-status tables are written, so that what a user reads last is whether the
-numbers can be quoted, not Snakemake's "100% done".
+:func:`verdict_table` builds one row per run from the study's status table
+(:func:`shearcell.study.status.run_status`) and each analysed run's
+summary.json; :func:`screen` prints it after every invocation (the
+Snakefile's ``onsuccess`` and ``onerror``), so that what a user reads last is
+whether the numbers can be quoted, not Snakemake's "100% done"; the rule
+``verdict_table`` writes it as ``verdicts.csv`` and ``verdicts.html``, the HTML
+report's first page.
 """
 
 from __future__ import annotations
 
+import html
 import math
 from collections import Counter
 from pathlib import Path
@@ -14,28 +19,34 @@ from typing import Any, Mapping
 
 import pandas as pd
 
-from .. import layout
+from .. import columns, layout
 from ..errors import ShearcellError
 from ..runs import Run, simulation_path
 from ..verdict import CONVERGED
 
-#: The table's columns: header and width.
-_HEAD = (("run", 14), ("status", 9), ("verdict", 15), ("sigma_T [Pa]", 19), ("inner torque [mN m]", 21),
-         ("time [s]", 9), ("stopped", 12))
+#: The screen's columns: table column -> (header, width).
+_SCREEN = {"run": ("run", 14), "verdict": ("verdict", 15), "sigma_T": ("sigma_T [Pa]", 19),
+           "torque_inner": ("inner torque [mN m]", 21), "time": ("time [s]", 9)}
 
 
-def _pm(mean: Any, err: Any, scale: float = 1.0) -> str:
-    """``mean ± err`` with the error's precision (two significant digits), ``-`` where there is no mean."""
+def _finite(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def plus_minus(mean: Any, err: Any, scale: float = 1.0) -> str:
+    """``mean +- err`` rounded to the error's second significant digit; ``-`` where there is no mean.
+
+    Examples
+    --------
+    >>> plus_minus(1.2743e-3, 3.81e-5, 1e3)
+    '1.274 +- 0.038'
+    """
     if not _finite(mean):
         return "-"
     if not _finite(err) or err <= 0:
         return f"{scale * mean:.4g}"
     digits = max(0, 1 - math.floor(math.log10(abs(scale * err))))
     return f"{scale * mean:.{digits}f} +- {scale * err:.{digits}f}"
-
-
-def _finite(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def _numbers(run_dir: Path) -> dict[str, str]:
@@ -45,56 +56,13 @@ def _numbers(run_dir: Path) -> dict[str, str]:
     rel = (acc.get("achieved") or {}).get("sigma_T")
     sigma_err = rel * abs(s["sigma_T_mean"]) if _finite(rel) and _finite(s["sigma_T_mean"]) else None
     t = acc.get("simulated_time")
-    return {"sigma_T [Pa]": _pm(s["sigma_T_mean"], sigma_err),
-            "inner torque [mN m]": _pm(tb.get("torque_inner"), tb.get("torque_inner_err"), 1e3),
-            "time [s]": f"{t:.3g}" if _finite(t) else "-", "stopped": acc.get("stopped_because") or "-"}
+    return {"sigma_T": plus_minus(s["sigma_T_mean"], sigma_err),
+            "torque_inner": plus_minus(tb.get("torque_inner"), tb.get("torque_inner_err"), 1e3),
+            "time": f"{t:.3g}" if _finite(t) else "-"}
 
 
-def study_screen(study: str, folder: str | Path, status: pd.DataFrame) -> tuple[list[str], Counter]:
-    """The lines of one study: a row per run, then each unconverged or failed run's reason.
-
-    Parameters
-    ----------
-    study : str
-        The study's name.
-    folder : str or Path
-        Its results folder (``<results>/<study>``).
-    status : DataFrame
-        Its status.csv as :func:`shearcell.study.status.run_status` returned it.
-
-    Returns
-    -------
-    lines : list of str
-        The study's block of the screen.
-    counts : Counter
-        Runs by verdict (by status where a run has no verdict: failed, pending, ...).
-    """
-    folder = Path(folder)
-    lines = [f"{study}  ({folder})", ("  " + " ".join(f"{h:<{w}}" for h, w in _HEAD)).rstrip()]
-    notes, counts = [], Counter()
-    for row in status.to_dict("records"):
-        run_dir, verdict = folder / row["run"], row.get("verdict")
-        cells = {"run": row["run"], "status": row["status"], "verdict": verdict or "-"}
-        if isinstance(verdict, str):
-            try:
-                cells.update(_numbers(run_dir))
-            except ShearcellError:
-                pass  # changed since the status was read: the numbers stay blank
-            counts[verdict] += 1
-            if verdict != CONVERGED:
-                notes.append(f"  {row['run']}: {verdict}: {row['verdict_reason']}")
-        else:
-            counts[row["status"]] += 1
-            if isinstance(row.get("reason"), str) and row["reason"]:
-                notes.append(f"  {row['run']}: {row['status']}: {row['reason']}{_log_hint(run_dir, row['status'])}")
-        lines.append("  " + " ".join(f"{str(cells.get(h, '')):<{w}}" for h, w in _HEAD).rstrip())
-    return lines + notes, counts
-
-
-def _log_hint(run_dir: Path, status: str) -> str:
+def _log_hint(run_dir: Path) -> str:
     """`` (log: ...)`` naming the simulate log of a failed run."""
-    if status != "failed":
-        return ""
     try:
         d = simulation_path(run_dir)
     except ShearcellError:
@@ -102,8 +70,65 @@ def _log_hint(run_dir: Path, status: str) -> str:
     return f" (log: {layout.log_file(d, 'simulate')})"
 
 
+def verdict_table(folder: str | Path, status: pd.DataFrame) -> pd.DataFrame:
+    """One row per run: its verdict, σ_T and the inner-ring torque with errors, the simulated time, why.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The study's results folder (``<results>/<study>``).
+    status : DataFrame
+        Its status table as :func:`shearcell.study.status.run_status` returns it.
+
+    Returns
+    -------
+    DataFrame
+        The columns of :data:`shearcell.columns.VERDICT_TABLE`, as text. A run
+        without a verdict (failed, pending, ...) has its status there and its
+        status's reason, with its log for a failed run.
+    """
+    rows = []
+    for row in status.to_dict("records"):
+        run_dir, verdict = Path(folder) / row["run"], row.get("verdict")
+        cells = {"run": row["run"], "verdict": row["status"], "sigma_T": "-", "torque_inner": "-", "time": "-",
+                 "reason": ""}
+        if isinstance(verdict, str):
+            cells.update(verdict=verdict, reason=row.get("verdict_reason") or "")
+            try:
+                cells.update(_numbers(run_dir))
+            except ShearcellError:
+                pass  # changed since the status was read: the numbers stay blank
+        elif isinstance(row.get("reason"), str) and row["reason"]:
+            cells["reason"] = row["reason"] + (_log_hint(run_dir) if row["status"] == "failed" else "")
+        rows.append(cells)
+    return pd.DataFrame(rows, columns=list(columns.names(columns.VERDICT_TABLE)))
+
+
+def counts(table: pd.DataFrame) -> Counter:
+    """Runs by verdict (by status where a run has none: failed, pending, ...)."""
+    return Counter(table["verdict"])
+
+
+def count_line(counted: Counter) -> str:
+    """``3 converged, 1 drifting``: converged first, then the others by name."""
+    order = sorted(counted, key=lambda k: (k != CONVERGED, k))
+    return ", ".join(f"{counted[k]} {k}" for k in order) or "no runs"
+
+
+def study_screen(study: str, folder: str | Path, table: pd.DataFrame) -> list[str]:
+    """The lines of one study: a row per run, then each unconverged or failed run's reason."""
+    def line(cells: Mapping[str, Any]) -> str:
+        return ("  " + " ".join(f"{str(cells[k]):<{w}}" for k, (_, w) in _SCREEN.items())).rstrip()
+
+    lines = [f"{study}  ({folder})", line({k: h for k, (h, _) in _SCREEN.items()})]
+    lines += [line(row) for row in table.to_dict("records")]
+    lines += [f"  {row['run']}: {row['verdict']}: {row['reason']}"
+              for row in table.to_dict("records") if row["verdict"] != CONVERGED and row["reason"]]
+    return lines
+
+
 def screen(studies: Mapping[str, tuple[str | Path, pd.DataFrame]]) -> str:
-    """The whole last screen: each study's block, the counts and where the tables are.
+    """The whole last screen: each study's block, the counts and where the tables and the report are.
 
     Parameters
     ----------
@@ -113,14 +138,37 @@ def screen(studies: Mapping[str, tuple[str | Path, pd.DataFrame]]) -> str:
     Returns
     -------
     str
-        Lines to print, ending with e.g. ``3 converged, 1 drifting``.
+        Lines to print, the counts (``3 converged, 1 drifting``) second to last.
     """
     out, total = ["", "shearcell: what the runs' own checks say (docs/statistics.md#the-verdict)"], Counter()
     for study, (folder, status) in studies.items():
-        lines, counts = study_screen(study, folder, status)
-        out += lines + [f"  tables: {Path(folder) / layout.STUDY_SUMMARY}, {Path(folder) / layout.STATUS}", ""]
-        total += counts
-    order = sorted(total, key=lambda k: (k != CONVERGED, k))
-    out.append(", ".join(f"{total[k]} {k}" for k in order) or "no runs")
-    out.append("figures and verdicts in one page: snakemake --report report.html (with the same --configfile)")
+        table = verdict_table(folder, status)
+        out += study_screen(study, folder, table)
+        out += [f"  tables: {Path(folder) / layout.STUDY_SUMMARY}, {Path(folder) / layout.STATUS}", ""]
+        total += counts(table)
+    out.append(count_line(total))
+    out.append("figures and verdicts on one page: snakemake --report report.html (with the same --configfile)")
     return "\n".join(out)
+
+
+#: Background colours of the verdict cells in verdicts.html.
+_COLOURS = {CONVERGED: "#d9f2d9"}
+
+
+def to_html(study: str, table: pd.DataFrame) -> str:
+    """verdicts.html: the study's verdict table as a page of its own, converged runs green, the others amber."""
+    head = "".join(f"<th>{html.escape(c.name + (f' [{c.unit}]' if c.unit != '-' else ''))}</th>"
+                   for c in columns.VERDICT_TABLE)
+    body = []
+    for row in table.to_dict("records"):
+        colour = _COLOURS.get(row["verdict"], "#ffe0b3")
+        cells = "".join(f"<td style='background:{colour}'>{html.escape(str(row[k]))}</td>" if k == "verdict"
+                        else f"<td>{html.escape(str(row[k]))}</td>" for k in row)
+        body.append(f"<tr>{cells}</tr>")
+    return ("<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>"
+            f"{html.escape(study)}: verdicts</title><style>body{{font-family:sans-serif}}"
+            "table{border-collapse:collapse}td,th{border:1px solid #999;padding:3px 6px;text-align:left;"
+            "font-size:13px}</style></head><body>"
+            f"<h2>{html.escape(study)}: can the numbers be quoted?</h2>"
+            f"<p>{html.escape(count_line(counts(table)))}. The rule: docs/statistics.md, the verdict.</p>"
+            f"<table><tr>{head}</tr>{''.join(body)}</table></body></html>\n")
