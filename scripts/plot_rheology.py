@@ -13,4 +13,6 @@ with logged(smk.log[0], "plot_rheology"):
     table = pd.read_csv(smk.input.table)
     fits = json.loads(Path(smk.input.fits).read_text())
     title = plots.title(smk.wildcards.study, "local rheology", None, smk.params.subtitle)
-    plots.save(plots.rheology(table, fits, title), smk.output[0])
+    verdicts = pd.read_csv(smk.input.summary).set_index("run")["verdict"]
+    plots.save(plots.rheology(table, fits, title, labels=dict(smk.params.labels),
+                              converged={run: v == "converged" for run, v in verdicts.items()}), smk.output[0])

@@ -21,8 +21,9 @@ with logged(smk.log[0], "plot_torque_cg"):
                  fontsize=9)
     for ax, run, bins, cg, summary in zip(axes.ravel(), runs, smk.input.bins, smk.input.bins_cg, smk.input.summaries):
         with open(summary) as fh:
-            balance = json.load(fh)["torque_balance"]
-        plots.torque_cg(pd.read_csv(bins), pd.read_csv(cg), balance, run, ax=ax)
+            record = json.load(fh)
+        plots.torque_cg(pd.read_csv(bins), pd.read_csv(cg), record["torque_balance"],
+                        f"{smk.params.labels.get(run, run)}: {record.get('verdict', 'no verdict')}", ax=ax)
     for ax in axes.ravel()[len(runs):]:
         ax.set_visible(False)
     plots.save(axes, smk.output[0])

@@ -202,6 +202,19 @@ def test_shear_rate_and_mu_of_i():
     assert len(ax.lines) == 2 + (fits["mu_of_I"] is not None)
 
 
+def test_shear_rate_and_mu_of_i_draw_unconverged_runs_hollow():
+    from shearcell.study import curves
+
+    table = _curves()
+    table["verdict"] = "converged"
+    table.loc[[1, 6], "verdict"] = ["drifting", "too short"]
+    fits = curves.fits(table)
+    for ax in (*plots.shear_rate(table, fits, "s"), plots.mu_of_i(table, fits, "s")):
+        hollow = [ln for ln in ax.lines if ln.get_markerfacecolor() == "white" and len(ln.get_xdata())]
+        assert sum(len(ln.get_xdata()) for ln in hollow) == 2
+        assert "hollow: run not converged" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
 def _tradeoff_table():
     """Five ok settings (three cost bases) and one unstable one, each measure's columns filled."""
     rng = np.random.default_rng(3)

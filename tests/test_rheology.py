@@ -158,6 +158,14 @@ def test_the_rheology_figure_draws_bins_fits_and_bands(tmp_path):
     assert "a" in labels and "b" in labels and any("μ_s" in t for t in labels)
     plots.save(axes, tmp_path / "rheology.png")
     assert (tmp_path / "rheology.png").stat().st_size > 10_000
+    # legends by parameter value; an unconverged run in crosses and named so
+    axes = plots.rheology(table, fits, "s", labels={"a": "α = 0.77", "b": "α = 0.81"},
+                          converged={"a": True, "b": False})
+    for ax in axes[[0, 2]]:
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert "α = 0.77" in labels and "α = 0.81 (not converged)" in labels
+    markers = {c.get_label(): c.lines[0].get_marker() for c in axes[2].containers}
+    assert markers == {"α = 0.77": "o", "α = 0.81 (not converged)": "x"}
 
 
 # ---------------------------------------------------------------- the nonlocal fluidity model

@@ -104,6 +104,8 @@ rule plot_rheology:
     input:
         table=rules.rheology_table.output.table,
         fits=rules.rheology_table.output.fits,
+        # each run's verdict
+        summary=rules.study_table.output.summary,
     output:
         report(
             study_file(layout.RHEOLOGY_PNG),
@@ -112,6 +114,7 @@ rule plot_rheology:
         ),
     params:
         subtitle=study_subtitle,
+        labels=study_labels,
     log:
         study_log("plot_rheology"),
     script:
@@ -178,6 +181,7 @@ rule plot_torque_cg:
     params:
         runs=lambda wc: [s.name for s in study_scenes(wc)],
         subtitle=study_subtitle,
+        labels=study_labels,
     log:
         study_log("plot_torque_cg"),
     # cheap: runs in the main Snakemake process, also with a cluster profile

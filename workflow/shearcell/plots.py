@@ -448,13 +448,15 @@ def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.
         for k, (alpha, part) in enumerate(curves.groupby("solid_fraction")):
             x, y = part[f"shear_rate_{rate}"], part["tau"]
             f = slopes.get((alpha, rate), {})
-            lab = f"alpha={alpha:g}"
+            lab = f"α = {alpha:g}"
             if _finite(f.get("n")):
                 lab += f": n = {f['n']:.2f}" + (f" [{f['n_lo']:.2f}, {f['n_hi']:.2f}]"
                                                   if _finite(f.get("n_lo")) else "")
                 xs = np.logspace(np.log10(x.min()), np.log10(x.max()), 20)
                 ax.plot(xs, f["A"] * xs ** f["n"], color=f"C{k}", lw=1, alpha=0.7)
             ax.plot(x, y, "o", color=f"C{k}", label=lab)
+            _hollow_unconverged(ax, part, x, y)
+        _not_converged_key(ax, curves)
         _regime_guides(ax, curves[f"shear_rate_{rate}"], curves["tau"])
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -466,11 +468,34 @@ def shear_rate(curves: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.
     return axes
 
 
+def _unconverged(table: pd.DataFrame) -> np.ndarray:
+    """Rows of a per-run table (a ``verdict`` column) whose run is not converged; none without the column."""
+    if "verdict" not in table:
+        return np.zeros(len(table), bool)
+    return (table["verdict"].fillna("converged") != "converged").to_numpy()
+
+
+def _hollow_unconverged(ax: Axes, part: pd.DataFrame, x: pd.Series, y: pd.Series) -> None:
+    """Redraw the points of unconverged runs hollow (white face over the filled marker)."""
+    bad = _unconverged(part)
+    if bad.any():
+        colour = ax.lines[-1].get_color()
+        ax.plot(np.asarray(x)[bad], np.asarray(y)[bad], "o", color=colour, mfc="white", ms=5.5)
+
+
+def _not_converged_key(ax: Axes, table: pd.DataFrame) -> None:
+    """A legend entry explaining the hollow markers, where some run is not converged."""
+    if _unconverged(table).any():
+        ax.plot([], [], "o", color="0.3", mfc="white", label="hollow: run not converged")
+
+
 def mu_of_i(curves: pd.DataFrame, fits: dict[str, Any], title: str, ax: Axes | None = None) -> Axes:
     """Effective friction tau/P against the inertial number, with the mu(I) fit where there is one."""
     ax = _axes(ax, (6, 4))
     for k, (alpha, part) in enumerate(curves.groupby("solid_fraction")):
-        ax.plot(part["inertial_number_tardos"], part["mu_eff"], "o", color=f"C{k}", label=f"alpha={alpha:g}")
+        ax.plot(part["inertial_number_tardos"], part["mu_eff"], "o", color=f"C{k}", label=f"α = {alpha:g}")
+        _hollow_unconverged(ax, part, part["inertial_number_tardos"], part["mu_eff"])
+    _not_converged_key(ax, curves)
     fit = fits.get("mu_of_I")
     if fit:
         i_num = np.logspace(np.log10(curves["inertial_number_tardos"].min()),
@@ -499,24 +524,29 @@ def _band(ax: Axes, f: Any, fit: dict[str, Any], names: tuple[str, ...], x: np.n
     ax.plot(x, best, "k-", lw=1.2, label=label)
 
 
-def rheology(table: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.ndarray | None = None) -> np.ndarray:
+def rheology(table: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.ndarray | None = None,
+             labels: dict[str, str] | None = None, converged: dict[str, bool] | None = None) -> np.ndarray:
     """μ and Φ of every bin against I (log), coloured by run; the fitted local laws with their bands.
 
     Three panels side by side (``axes`` of shape (3,)): μ(I), Φ(I), and the
     shear rate against x/d per run with the local law's and the nonlocal
     model's (rheology.csv's prediction columns). Filled markers are the
     flowing bins the μ(I) and Φ(I) fits use, hollow ones the rest (wall bins,
-    I below the threshold).
+    I below the threshold). A run that is not converged (``converged``) is
+    drawn with crosses and "(not converged)" in the legend; ``labels`` name
+    the runs by their parameter values.
     """
     from .study.rheology import dilatancy, jop
 
     axes = _grid(axes, (1, 3), (16, 4.2)).ravel()
     ok = table[np.isfinite(table["inertial_number"]) & (table["inertial_number"] > 0)]
     for k, (run, part) in enumerate(ok.groupby("run", sort=False)):
+        run_label = run_style(run, labels, converged)["label"]
+        marker = "x" if run_label.endswith(NOT_CONVERGED) else "o"
         for flowing in (1, 0):
             sel = part[part["flowing"] == flowing]
-            style = dict(color=f"C{k % 10}", ls="none", marker="o", ms=4,
-                         mfc=f"C{k % 10}" if flowing else "none", label=str(run) if flowing else None)
+            style = dict(color=f"C{k % 10}", ls="none", marker=marker, ms=4,
+                         mfc=f"C{k % 10}" if flowing else "none", label=run_label if flowing else None)
             axes[0].errorbar(sel["inertial_number"], sel["mu_local"], yerr=sel["mu_local_err"], **style)
             axes[1].errorbar(sel["inertial_number"], sel["solid_fraction"], yerr=sel["solid_fraction_err"], **style)
     flow = ok[ok["flowing"] == 1]
@@ -537,8 +567,10 @@ def rheology(table: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.nda
     for k, (run, part) in enumerate(table.groupby("run", sort=False)):
         part = part.sort_values("bin")
         good = part["shear_rate"] > 0
+        run_label = run_style(run, labels, converged)["label"]
         axes[2].errorbar(part.loc[good, "x_over_d"], part.loc[good, "shear_rate"], yerr=part.loc[good, "shear_rate_err"],
-                         color=f"C{k % 10}", ls="none", marker="o", ms=4, label=str(run))
+                         color=f"C{k % 10}", ls="none", marker="x" if run_label.endswith(NOT_CONVERGED) else "o",
+                         ms=4, label=run_label)
         if nl:
             axes[2].plot(part["x_over_d"], part["shear_rate_nonlocal"], "-", color=f"C{k % 10}", lw=1)
             axes[2].plot(part["x_over_d"], part["shear_rate_local_law"].where(part["shear_rate_local_law"] > 0),

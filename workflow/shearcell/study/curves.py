@@ -87,8 +87,9 @@ def curve_table(summary: pd.DataFrame, diameter: float, density: float, gravity:
 
     Columns: ``run, solid_fraction, omega [rad/s], shear_rate_tardos,
     shear_rate_local [1/s], tau, pressure [Pa], inertial_number_tardos,
-    inertial_number_local, mu_eff, gravity_rate_tardos, gravity_rate_local``
-    (the last two ``gamma_dot sqrt(d / g)``, dimensionless). Unstable runs
+    inertial_number_local, mu_eff, gravity_rate_tardos, gravity_rate_local, verdict``
+    (``gravity_rate_*`` is ``gamma_dot sqrt(d / g)``, dimensionless; ``verdict``
+    the run's, :mod:`shearcell.verdict`, for the figures). Unstable runs
     (``status != ok``) are left out.
     """
     s = summary[summary["status"] == "ok"]
@@ -106,6 +107,7 @@ def curve_table(summary: pd.DataFrame, diameter: float, density: float, gravity:
     scale = math.sqrt(diameter / gravity)
     out["gravity_rate_tardos"] = out["shear_rate_tardos"] * scale
     out["gravity_rate_local"] = out["shear_rate_local"] * scale
+    out["verdict"] = s["verdict"] if "verdict" in s else None
     return out.reset_index(drop=True)
 
 
