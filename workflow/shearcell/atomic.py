@@ -6,18 +6,52 @@ import hashlib
 import json
 import os
 import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 
+def _file_mode() -> int:
+    """The mode a file created now gets (0666 less the umask), as ``open`` would give it."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_FILE_MODE = _file_mode()
+
+
+@contextmanager
+def _replacing(path: Path) -> Iterator[Path]:
+    """A temporary file of a name of its own beside ``path``, renamed onto it when the block succeeds.
+
+    Two writers of the same file (an orphaned job beside a new one) each have
+    their own temporary file, so neither removes or renames the other's; the
+    last rename wins, and a reader sees one whole file. When the block fails
+    (a full disk: ``OSError``) the temporary file is removed and ``path`` is
+    left as it was.
+    """
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(name)
+    tmp.chmod(_FILE_MODE)  # mkstemp's 0600 would hide results from the user's group
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, then rename it into place."""
+    """Write ``text`` (UTF-8) to a temporary file beside ``path``, then rename it into place."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    with _replacing(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
 
 
 def write_csv(path: str | Path, table: pd.DataFrame) -> None:
@@ -32,9 +66,8 @@ def copy(source: str | Path, path: str | Path) -> None:
     modification time (not the source's), as a file just written does.
     """
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    shutil.copyfile(source, tmp)
-    os.replace(tmp, path)
+    with _replacing(path) as tmp:
+        shutil.copyfile(source, tmp)
 
 
 def sha256(path: str | Path) -> str:
