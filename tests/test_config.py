@@ -59,7 +59,7 @@ CASES = [
     (("scene", "confine"), "yes", "scene.confine"),
     (("studies", "sf", "scene"), {"mode": "monolayer", "lid_height": 0.005}, "scene.lid_height"),
     (("studies", "sf", "scene"), {"mode": "monolayer", "inertia": "disc"}, "scene.inertia"),
-    (("studies", "sf", "engine"), "liggghts", "scene.inertia"),
+    (("studies", "sf"), {"engine": "liggghts", "scene": {"inertia": "sphere"}}, "scene.inertia"),  # explicit
     (("studies", "sf", "scene"), {"packing": "random", "solid_fraction": 0.84}, "scene.solid_fraction"),
     (("scene", "snapshot_stride"), 0, "scene.snapshot_stride"),
     (("studies", "sf", "scene"), {"transient_method": "fixed", "average_until": 1.5}, "scene.average_until"),
@@ -210,3 +210,66 @@ def test_the_accuracy_overlay_makes_every_thesis_run_adaptive_in_its_own_folder(
     assert len(scenes) > 20 and all(s.adaptive and s.targets == {"sigma_T": 0.1, "torque_inner": 0.05}
                                     for s in scenes)
 
+
+
+SCENE_KEYS = ", ".join(sc_config.load_schema()["properties"]["scene"]["properties"])
+
+
+def _message(cfg):
+    with pytest.raises(ConfigError) as info:
+        sc_config.expand(cfg)
+    return str(info.value)
+
+
+def test_an_unknown_key_gets_a_did_you_mean_hint():
+    msg = _message({"studies": {"s": {"vary": {"solid_fractoin": [0.7]}}}})
+    assert msg == ("config key studies.s.vary.solid_fractoin: unknown key 'solid_fractoin' "
+                   f"(did you mean `solid_fraction`?); allowed keys: {SCENE_KEYS}")
+    assert _message({"resluts": "x", "studies": {"s": {}}}) == (
+        "config key resluts: unknown key 'resluts' (did you mean `results`?); "
+        "allowed keys: engine, results, scene, studies")
+    # nothing close: no hint; several unknown keys: each close one named
+    assert _message({"scene": {"xyzzy": 1}, "studies": {"s": {}}}) == (
+        f"config key scene.xyzzy: unknown key 'xyzzy'; allowed keys: {SCENE_KEYS}")
+    assert _message({"scene": {"xyzzy": 1, "omgea": 2}, "studies": {"s": {}}}) == (
+        "config key scene.omgea: unknown keys 'omgea', 'xyzzy' (did you mean `omega` for 'omgea'?); "
+        f"allowed keys: {SCENE_KEYS}")
+
+
+def test_an_enum_names_its_values_not_its_type():
+    assert _message({"engine": "gromacs", "studies": {"s": {}}}) == (
+        "config key engine: 'gromacs' is not allowed; allowed: one of lammps, liggghts")
+    assert _message({"studies": {"s": {"scene": {"inertia": "cube"}}}}) == (
+        "config key studies.s.scene.inertia: 'cube' is not allowed; allowed: one of sphere, disc, null")
+    # without an enum the type is still named
+    assert _message({"scene": {"friction": -1}, "studies": {"s": {}}}) == (
+        "config key scene.friction: -1 is not allowed; allowed: number, >= 0, <= 10")
+
+
+def test_liggghts_takes_disc_inertia_unless_the_config_says_sphere():
+    top = sc_config.expand({"engine": "liggghts", "studies": {"s": {}}})["s"][0]
+    study = sc_config.expand({"studies": {"s": {"engine": "liggghts"}, "t": {}}})
+    assert top.inertia == "disc" and study["s"][0].inertia == "disc"
+    assert study["t"][0].engine == "lammps" and study["t"][0].inertia == "sphere"
+    assert sc_config.scene_from("s", "r", {"engine": "liggghts"}).inertia == "disc"
+    # 3D spheres in the monolayer mode keep sphere inertia on either engine
+    mono = sc_config.expand({"engine": "liggghts", "studies": {"s": {"scene": {"mode": "monolayer"}}}})
+    assert mono["s"][0].inertia == "sphere"
+    # null is the same as leaving the key out
+    assert sc_config.expand({"engine": "liggghts", "scene": {"inertia": None}, "studies": {"s": {}}})[
+        "s"][0].inertia == "disc"
+    refusal = ("config key studies.s run base: scene.inertia = sphere is not available with engine liggghts "
+               "(its 2D nve/sphere integrates discs); allowed: disc")
+    assert _message({"studies": {"s": {"engine": "liggghts", "scene": {"inertia": "sphere"}}}}) == refusal
+    assert _message({"engine": "liggghts", "scene": {"inertia": "sphere"}, "studies": {"s": {}}}) == refusal
+
+
+def test_lammps_runs_keep_their_scene_hash():
+    """The engine-dependent inertia default gives LAMMPS sphere inertia, as before: the same hashes
+    (taken before the default depended on the engine), so no finished run is simulated again."""
+    default = sc_config.scene_from("s", "r", {})
+    assert default.inertia == "sphere" and default.hash == "8f1a5633fbc7"
+    assert default.hash == sc_config.scene_from("s", "r", {"inertia": "sphere"}).hash
+    smoke = sc_config.load(ROOT / "studies" / "smoke.yaml")["smoke"]
+    assert {s.name: s.hash for s in smoke}["alpha0.7"] == "f03895a95a18"
+    assert all(s.inertia == "sphere" for s in smoke)

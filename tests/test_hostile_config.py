@@ -151,7 +151,8 @@ CORPUS = [
     ("omega far too slow", {"scene": {"omega": 1e-6}, **_study()}, ["omega"]),
     ("radius far too small", {"scene": {"inner_radius": 1e-9}, **_study()}, ["inner_radius"]),
     ("diameter far too small", {"scene": {"diameter": 1e-9}, **_study()}, ["diameter"]),
-    ("liggghts with sphere inertia", {"engine": "liggghts", **_study()}, ["inertia"]),
+    ("liggghts with sphere inertia", {"engine": "liggghts", "scene": {"inertia": "sphere"}, **_study()},
+     ["inertia", "allowed: disc"]),
     ("bimodal on a lattice", {"scene": {"size_distribution": "bimodal"}, **_study()}, ["packing"]),
     ("confine in 2D", {"scene": {"confine": True}, **_study()}, ["confine"]),
     ("lid below a particle", {"scene": {"mode": "monolayer", "lid_height": 0.005}, **_study()}, ["lid_height"]),
@@ -240,7 +241,23 @@ def test_snakemake_refuses_at_start_up(tmp_path, case, text, word):
     lines = [line for line in (out.stdout + out.stderr).splitlines() if "invalid config" in line]
     assert len(lines) == 1 and word in lines[0], out.stdout + out.stderr
     assert "Traceback" not in out.stdout + out.stderr
+    assert 'File "' not in out.stdout + out.stderr  # no traceback line of common.smk either
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != ".snakemake") == ["bad.yaml"]
+
+
+@pytest.mark.engine
+def test_snakemake_prints_the_one_line_and_nothing_else(tmp_path):
+    """A misspelt key through the workflow: its one line with the hint is all the user sees, exit status 1."""
+    path = tmp_path / "bad.yaml"
+    path.write_text("studies:\n  s:\n    vary:\n      solid_fractoin: [0.7]\n")
+    out = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--cores", "1", "-s", str(ROOT / "Snakefile"),
+                          "--configfile", str(path)], cwd=tmp_path, capture_output=True, text=True)
+    assert out.returncode == 1
+    keys = ", ".join(SCENE_PROPS)
+    assert out.stderr.splitlines() == [
+        "invalid config: config key studies.s.vary.solid_fractoin: unknown key 'solid_fractoin' "
+        f"(did you mean `solid_fraction`?); allowed keys: {keys}"], out.stderr
+    assert 'File "' not in out.stderr and not out.stdout.strip(), out.stdout
 
 
 def test_a_results_link_to_another_disk_is_allowed(tmp_path):

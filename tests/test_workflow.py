@@ -182,6 +182,7 @@ def test_bad_config_fails_at_start_with_one_line(tmp_path):
     assert out.returncode != 0
     lines = [l for l in (out.stdout + out.stderr).splitlines() if "invalid config" in l]
     assert lines and "scene.friction" in lines[0] and "allowed" in lines[0]
+    assert 'File "' not in out.stdout + out.stderr  # the line alone, no traceback line of common.smk
     assert not (tmp_path / "results").exists()
 
 

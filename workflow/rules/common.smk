@@ -4,7 +4,6 @@ import re
 import sys
 from pathlib import Path
 
-from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 # the package lives in workflow/; importable even without `pip install -e .`
@@ -15,6 +14,19 @@ from shearcell import config as sc_config  # noqa: E402
 from shearcell import engines  # noqa: E402
 from shearcell import layout  # noqa: E402
 
+
+def stop_at_start_up(message):
+    """End the start-up with ``message`` as its one line on stderr, exit status 1.
+
+    Not an exception: Snakemake prints any exception whose traceback passes a
+    .smk file with its class, file and line, and one 'File ".../common.smk",
+    line N, in <module>' line per frame, whatever its type; a SystemExit is
+    no Exception, so it passes Snakemake's handlers and ends the process.
+    """
+    print(message, file=sys.stderr, flush=True)
+    sys.exit(1)
+
+
 try:
     # one line naming the key and the allowed values, before anything runs
     sc_config.check(config)
@@ -23,13 +35,13 @@ try:
     # results stay inside the working directory (or an explicit absolute folder), never in the project's own
     sc_config.results_folder(config["results"], Path.cwd(), workflow.basedir)
 except sc_config.ConfigError as err:
-    raise WorkflowError(f"invalid config: {err}") from None
+    stop_at_start_up(f"invalid config: {err}")
 try:
     # a missing engine is a start-up error with the install command, not a failed job
     for engine in sorted({s.engine for scenes in STUDIES.values() for s in scenes}):
         engines.executable(engine)
 except engines.EngineError as err:
-    raise WorkflowError(str(err)) from None
+    stop_at_start_up(str(err))
 
 RESULTS = config["results"]
 SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}

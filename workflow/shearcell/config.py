@@ -200,7 +200,7 @@ def _allowed(schema: dict[str, Any]) -> str:
 
 
 def _did_you_mean(unknown: list[str], allowed: list[str]) -> str:
-    """`` (did you mean `solid_fraction`?)`` for the unknown keys close to an allowed one (difflib), else ''."""
+    """The hint ' (did you mean `solid_fraction`?)' for unknown keys close to an allowed one (difflib); or ''."""
     close = {k: difflib.get_close_matches(str(k), allowed, n=1) for k in unknown}
     close = {k: m[0] for k, m in close.items() if m}
     if not close:
@@ -217,7 +217,8 @@ def _one_line(err: jsonschema.ValidationError, prefix: tuple[Any, ...] = ()) -> 
         allowed = list(sch.get("properties", {}))
         extra = sorted(set(err.instance) - set(allowed))
         names = ", ".join(map(repr, extra))
-        return (f"config key {_key(path + (extra[0],)) if extra else _key(path)}: unknown key {names}"
+        return (f"config key {_key(path + (extra[0],)) if extra else _key(path)}: "
+                f"unknown key{'s' if len(extra) > 1 else ''} {names}"
                 f"{_did_you_mean(extra, allowed)}; allowed keys: {', '.join(allowed)}")
     if err.validator == "propertyNames":
         return (f"config key {_key(path)}: name {err.instance!r} is not allowed; "
