@@ -46,6 +46,8 @@ DRIFT_FIRST = 1 / 3
 DRIFT_LAST = 1 / 3
 #: Batch of the MSER rule (MSER-5).
 MSER_BATCH = 5
+#: A steady state detected this far into the run (fraction of the snapshots) is "not yet steady".
+LATE_START_FRACTION = 0.45
 #: Stopping rule: fewest blocks of 6 tau_int, fewest effective samples, segment ends that must meet the target.
 MIN_BLOCKS = 20
 MIN_EFF = 100.0

@@ -23,8 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-# accuracy imports this package: its functions are looked up when called
-from .. import accuracy, binning, columns, layout, stats, steady
+from .. import binning, columns, layout, stats, steady, stopping
 from ..errors import DumpError
 from .base import Progress, SnapshotAnalysis
 from .cg import KernelCG
@@ -35,7 +34,7 @@ from .profiles import KINETIC, SampledBins
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
 from .snapshot import Snapshot
 from .summary import RunSummary
-from .torque import LATE_START_FRACTION, gap_torque, torque_balance
+from .torque import gap_torque, torque_balance
 
 if TYPE_CHECKING:
     from ..runs import Run
@@ -237,7 +236,7 @@ class RunAnalysis(SnapshotAnalysis):
         s, t = self.scene, ts["time"].to_numpy()
         i_steady = 1 + stats.mser_start(ts["sigma_D"].to_numpy()[1:], batch=MSER_BATCH)
         if s.adaptive:
-            # the window the segment controller judged (shearcell.accuracy): the latest start of the five observables
+            # the window the segment controller judged (shearcell.stopping): the latest start of the five observables
             i_steady = steady.steady_start({k: ts[k].to_numpy() for k in steady.OBSERVABLES}, skip=1).index
         i_steady_ke = 1 + stats.mser_start(ts["kinetic_energy"].to_numpy()[1:], batch=MSER_BATCH)
         t_steady = float(t[i_steady])
@@ -440,7 +439,7 @@ class RunAnalysis(SnapshotAnalysis):
         rings = idx[np.isfinite(ts["torque_inner"].to_numpy()[idx])]  # the first snapshot has no interval mean
         inner, outer = (stats.block_mean(ts[c].to_numpy()[rings]) for c in ("torque_inner", "torque_outer"))
         base = stats.block_mean(ts["torque_base"].to_numpy()[rings]) if s.monolayer else None
-        late = window.i_steady >= LATE_START_FRACTION * t.size
+        late = window.i_steady >= steady.LATE_START_FRACTION * t.size
         # from the snapshot that opens the first averaged ring-torque interval to the last
         ends = np.r_[rings[0] - 1, rings] if rings.size and rings[0] > 0 else rings
         spun = steady.trend(t[ends], ts["angular_momentum"].to_numpy()[ends])
@@ -475,7 +474,7 @@ class RunAnalysis(SnapshotAnalysis):
         out.sigma_T_mean = float(np.sum(bins["sigma_T"].to_numpy() * areas) / areas.sum())
         out.sigma_D_mean = float(np.sum(bins["sigma_D"].to_numpy() * areas) / areas.sum())
         out.kinetic_fraction_max = float(np.nanmax(bins["kinetic_fraction"]))
-        out.accuracy = accuracy.summary_block(s, t, {k: ts[k].to_numpy() for k in steady.OBSERVABLES}, idx,
+        out.accuracy = stopping.summary_block(s, t, {k: ts[k].to_numpy() for k in steady.OBSERVABLES}, idx,
                                               self._meta(), np.rint(t / s.timestep).astype(int))
         if s.pressure_controlled:
             out.pressure_control = self._pressure_block(ts, idx)
@@ -513,7 +512,7 @@ class RunAnalysis(SnapshotAnalysis):
         self._bins_cg = self.cg.unstable_table()
         self._timeseries = pd.DataFrame({c: [] for c in columns.timeseries_names(s.pressure_controlled)})
         self._summary = RunSummary.unstable(s, reason)
-        self._summary.accuracy = accuracy.unstable_block(s, self._meta())
+        self._summary.accuracy = stopping.unstable_block(s, self._meta())
 
 
 def analyse(run: "Run", progress: Progress | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:

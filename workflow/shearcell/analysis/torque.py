@@ -12,13 +12,12 @@ from typing import Any
 import numpy as np
 
 from .. import stats
+from ..steady import LATE_START_FRACTION
 
 #: chi^2/dof above 1 + BALANCE_SIGMAS * sqrt(2/dof) fails the torque balance.
 BALANCE_SIGMAS = 3.0
 #: Fewer effectively independent samples than this cannot test the balance.
 MIN_EFFECTIVE_SAMPLES = 10
-#: A steady state detected this far into the run (fraction of the snapshots) is "not yet steady".
-LATE_START_FRACTION = 0.45
 
 
 def _profile_weights(profile: stats.MeanError) -> tuple[np.ndarray, np.ndarray]:
