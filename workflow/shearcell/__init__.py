@@ -7,7 +7,7 @@ The data path, one room per stage (docs/architecture.md)::
            -> study (tables, status, curves, trade-off) -> plots
 """
 
-__version__ = "0.4.1"
+from ._version import __version__
 
 
 def load_run(run_dir, analysis=None):

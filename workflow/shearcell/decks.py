@@ -16,7 +16,8 @@ from typing import Any
 import jinja2
 import numpy as np
 
-from . import __version__, atomic, contact, engines, lock
+from . import atomic, contact, engines, lock
+from ._version import __version__
 from .packing import Packing, initial_velocities, pack
 from .resources import read_text
 from .layout import CIRCLE, PROFILES, TORQUE

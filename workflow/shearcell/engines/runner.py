@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, TextIO
 
-from .. import __version__, atomic, layout, lock, resume
+from .. import atomic, layout, lock, resume
+from .._version import __version__
 from . import alarms
 from .base import Engine, EngineError
 from .lammps import GAS_SPEED_RATIO, SERVO_LIMIT, Lammps
