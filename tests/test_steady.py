@@ -5,15 +5,21 @@ and stopping"; ``python tests/test_steady.py`` prints them (fixed seeds, 1000
 replicas each). Tolerances are about 3 binomial standard deviations.
 """
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 from scipy.signal import lfilter
 
 from shearcell import columns, load_run, stats, steady
 from shearcell.analysis import analyse
 
 from conftest import TINY_ANALYSIS
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from stopping_coverage import stopping_rule_batch  # noqa: E402
 
 #: tau_int of sigma_T in the default study's alpha = 0.77 run (steady rows of timeseries.csv, main f28c063), snapshots.
 TAU_SIGMA_T = 0.73
@@ -69,28 +75,47 @@ def coverage(tau, rule, seed=None):
     mu, sd, target, seg = 10.0, 0.5, 0.05, 20
     n_max = int(np.ceil(3 * (sd / target) ** 2 * 2 * tau / seg)) * seg
     x = mu * (1 + sd * ar1(tau, n_max, REPLICAS, int(100 * tau) if seed is None else seed))
-    n, mean, err = steady.stopping_rule_batch(x, seg, target, **rule)
+    n, mean, err = stopping_rule_batch(x, seg, target, **rule)
     d = np.abs(mean - mu)
     return np.mean(d <= err), np.mean(d <= 2 * err), np.mean(n == n_max), np.median(n) / (2 * tau * 100)
 
 
 # ---------------------------------------------------------------- estimators
-def test_vectorised_estimators_match_stats():
+def _block_mean_by_definition(c):
+    """One column the plain way: rho_k summed lag by lag to Sokal's window, blocks of ceil(6 tau_int)."""
+    n, y = c.size, c - c.mean()
+    var, tau, k = np.dot(y, y) / n, 0.5, 0
+    while var > 0 and k < n - 1 and not (k >= 5 * tau and k > 0):
+        k += 1
+        tau += np.dot(y[:-k], y[k:]) / (n * var)
+    tau = max(0.5, tau) if var > 0 else 0.5
+    b = max(1, int(np.ceil(6 * tau)))
+    nb = n // b
+    err = c[: nb * b].reshape(nb, b).mean(axis=1).std(ddof=1) / np.sqrt(nb) if nb >= 2 else np.nan
+    return tau, err, min(n, n / (2 * tau)), b
+
+
+def test_vectorised_estimators_match_their_definition_column_by_column():
     x = ar1(2.0, 300, 40, 1)
     x[:, 0] = 1.0  # constant column
-    be = steady.block_errors(x)
-    ref = stats.block_mean(x)
-    assert_allclose(be.error[1:], ref.error[1:], rtol=1e-10)
-    assert_allclose(be.n_eff, ref.n_eff, rtol=1e-12)
-    assert (be.block == ref.block).all()
-    assert_allclose(steady.autocorrelation_times(x), [stats.autocorrelation_time(c) for c in x.T], rtol=1e-12)
+    ref = [_block_mean_by_definition(c) for c in x.T]
+    be = stats.block_mean(x)
+    assert_allclose(be.error[1:], [r[1] for r in ref[1:]], rtol=1e-10)
+    assert_allclose(be.n_eff, [r[2] for r in ref], rtol=1e-12)
+    assert (be.block == [r[3] for r in ref]).all()
+    assert_allclose(steady.autocorrelation_times(x), [r[0] for r in ref], rtol=1e-12)
     assert steady.autocorrelation_times(np.ones(3)) == 0.5
+    # each column's tau_int and block error are its own series': the same alone as among others, to the last bit
+    alone = [stats.block_mean(c) for c in x.T]
+    for name in ("error", "n_eff", "block"):
+        assert_array_equal(getattr(be, name), [getattr(a, name) for a in alone])
+    assert_array_equal(steady.autocorrelation_times(x), [stats.autocorrelation_time(c) for c in x.T])
 
 
 def test_tau_errors_cover_at_fixed_length_where_block_means_under_cover():
     """tau_int = 5, n = 1000 (n_eff 100), 2000 replicas: 68.3 % expected."""
     x = ar1(5.0, 1000, 2000, 7)
-    te, be = steady.tau_errors(x), steady.block_errors(x)
+    te, be = steady.tau_errors(x), stats.block_mean(x)
     d = np.abs(x.mean(axis=0))
     assert 0.65 <= np.mean(d <= te.error) <= 0.715
     assert 0.93 <= np.mean(d <= 2 * te.error) <= 0.97
@@ -195,7 +220,7 @@ def test_stopping_rule_decides_with_its_numbers():
 
 def test_stopping_rule_agrees_with_its_batch_form():
     x = 10 * (1 + 0.5 * ar1(2.0, 1200, 8, 9))
-    n, mean, err = steady.stopping_rule_batch(x, 20, 0.05)
+    n, mean, err = stopping_rule_batch(x, 20, 0.05)
     for k in range(x.shape[1]):
         ends = np.arange(20, n[k] + 1, 20)
         first = next(e for e in ends if steady.stopping_rule(x[:e, k], ends[ends <= e], 0.05).stop)

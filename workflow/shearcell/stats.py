@@ -47,27 +47,49 @@ MAD_TO_SIGMA = 1.482602218505602
 SPIKE_SIGMAS = 6.0
 
 
-def autocorrelation_time(x: np.ndarray, window: float = 5.0) -> float:
-    """Integrated autocorrelation time of a 1D series, in samples (>= 0.5).
+def autocorrelation_times(x: np.ndarray, window: float = 5.0) -> np.ndarray:
+    """Integrated autocorrelation time of every column of ``x``, in samples (>= 0.5), vectorised.
 
     ``tau_int = 1/2 + sum_{k=1}^{M} rho_k`` with Sokal's window: the smallest
     M with ``M >= window * tau_int``. 0.5 for uncorrelated, constant or too
-    short (< 4 samples) series.
+    short (< 4 samples) series. Each column is reduced as a series of its own
+    (one row per column: the same sums in the same order whatever the other
+    columns), so a column's tau_int does not depend on what it is computed with.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Shape ``(n,)`` or ``(n, m)``, time along axis 0, finite.
+    window : float
+        Sokal's window: the sum runs to the first lag M >= window * tau_int.
+
+    Returns
+    -------
+    numpy.ndarray
+        tau_int in samples, shape ``x.shape[1:]``.
     """
-    x = np.asarray(x, dtype=float)
-    n = x.size
+    a = np.asarray(x, dtype=float)
+    rows = np.ascontiguousarray(a.reshape(a.shape[0], -1).T)
+    m, n = rows.shape
     if n < 4:
-        return 0.5
-    y = x - x.mean()
-    var = np.dot(y, y) / n
-    if var == 0:
-        return 0.5
-    f = np.fft.rfft(y, 2 * n)
-    acf = np.fft.irfft(f * np.conj(f))[:n] / (n * var)
-    tau = 0.5 + np.cumsum(acf[1:])
-    lags = np.arange(1, n)
-    stop = np.flatnonzero(lags >= window * tau)
-    return float(max(0.5, tau[stop[0]] if stop.size else tau[-1]))
+        return np.full(a.shape[1:], 0.5)
+    y = rows - rows.mean(axis=1)[:, None]
+    var = np.einsum("ij,ij->i", y, y) / n
+    f = np.fft.rfft(y, 2 * n, axis=1)
+    acf = np.fft.irfft(f * np.conj(f), axis=1)[:, :n]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        acf = acf / (n * var)[:, None]
+    tau = 0.5 + np.cumsum(acf[:, 1:], axis=1)
+    hit = np.arange(1, n) >= window * tau
+    first = np.argmax(hit, axis=1)
+    out = np.where(hit.any(axis=1), tau[np.arange(m), first], tau[:, -1])
+    out = np.where(var > 0, np.maximum(0.5, out), 0.5)
+    return out.reshape(a.shape[1:])
+
+
+def autocorrelation_time(x: np.ndarray, window: float = 5.0) -> float:
+    """Integrated autocorrelation time of a 1D series, in samples (>= 0.5): :func:`autocorrelation_times`."""
+    return float(autocorrelation_times(np.asarray(x, dtype=float).ravel(), window))
 
 
 #: Block length in units of the integrated autocorrelation time.
@@ -95,7 +117,12 @@ class MeanError:
 
 
 def block_mean(samples: np.ndarray) -> MeanError:
-    """Mean and standard error of each column of ``samples`` (time along axis 0).
+    """Mean and standard error of each column of ``samples`` (time along axis 0), vectorised.
+
+    Blocks of ``ceil(6 tau_int)`` samples (:func:`autocorrelation_times`),
+    the scatter of the block means over sqrt(number of blocks); the effective
+    samples ``min(n, n / (2 tau_int))``. A column with a non-finite sample
+    gets no error (NaN), no effective samples and blocks of 1.
 
     Parameters
     ----------
@@ -115,18 +142,19 @@ def block_mean(samples: np.ndarray) -> MeanError:
     err = np.full(flat.shape[1], np.nan)
     neff = np.zeros(flat.shape[1])
     blocks = np.ones(flat.shape[1], dtype=int)
-    for j in range(flat.shape[1]):
-        col = flat[:, j]
-        if not np.all(np.isfinite(col)):
-            continue
-        tau = autocorrelation_time(col)
-        b = max(1, int(np.ceil(BLOCK_TAUS * tau)))
+    finite = np.flatnonzero(np.isfinite(flat).all(axis=0))
+    if finite.size:
+        tau = autocorrelation_times(flat[:, finite])
+        b = np.maximum(1, np.ceil(BLOCK_TAUS * tau)).astype(int)
+        neff[finite] = np.minimum(n, n / (2 * tau))
+        blocks[finite] = b
         nb = n // b
-        neff[j] = min(n, n / (2 * tau))
-        blocks[j] = b
-        if nb >= 2:
-            means = col[: nb * b].reshape(nb, b).mean(axis=1)
-            err[j] = means.std(ddof=1) / np.sqrt(nb)
+        for size in np.unique(b[nb >= 2]):
+            cols = finite[(b == size) & (nb >= 2)]
+            k = n // size
+            # one row of blocks per column, each block mean and their scatter summed as the column's own series
+            means = np.ascontiguousarray(flat[: k * size, cols].T).reshape(cols.size, k, size).mean(axis=2)
+            err[cols] = means.std(axis=1, ddof=1) / np.sqrt(k)
     shape = a.shape[1:]
     return MeanError(mean.reshape(shape), err.reshape(shape), neff.reshape(shape), blocks.reshape(shape))
 

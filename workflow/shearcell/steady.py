@@ -36,7 +36,7 @@ from typing import Mapping
 import numpy as np
 import scipy.signal
 
-from .stats import BLOCK_TAUS, mser_start
+from .stats import BLOCK_TAUS, autocorrelation_times, mser_start
 
 #: Threshold of the drift test: a window passes when |z| <= DRIFT_Z.
 DRIFT_Z = 2.0
@@ -54,100 +54,7 @@ MIN_EFF = 100.0
 CONFIRM = 2
 
 
-# ---------------------------------------------------------------- vectorised estimators
-def autocorrelation_times(x: np.ndarray, window: float = 5.0) -> np.ndarray:
-    """:func:`shearcell.stats.autocorrelation_time` of every column of ``x`` at once.
-
-    Parameters
-    ----------
-    x : numpy.ndarray
-        Shape ``(n,)`` or ``(n, m)``, time along axis 0, finite.
-    window : float
-        Sokal's window: the sum runs to the first lag M >= window * tau_int.
-
-    Returns
-    -------
-    numpy.ndarray
-        tau_int in samples (>= 0.5), shape ``x.shape[1:]``.
-    """
-    a = np.asarray(x, dtype=float)
-    flat = a.reshape(a.shape[0], -1)
-    n, m = flat.shape
-    if n < 4:
-        return np.full(a.shape[1:], 0.5)
-    y = flat - flat.mean(axis=0)
-    var = np.einsum("ij,ij->j", y, y) / n
-    f = np.fft.rfft(y, 2 * n, axis=0)
-    acf = np.fft.irfft(f * np.conj(f), axis=0)[:n]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        acf = acf / (n * var)
-    tau = 0.5 + np.cumsum(acf[1:], axis=0)
-    lags = np.arange(1, n)[:, None]
-    hit = lags >= window * tau
-    first = np.argmax(hit, axis=0)
-    cols = np.arange(m)
-    out = np.where(hit.any(axis=0), tau[first, cols], tau[-1])
-    out = np.where(var > 0, np.maximum(0.5, out), 0.5)
-    return out.reshape(a.shape[1:])
-
-
-@dataclass(frozen=True)
-class BlockErrors:
-    """Block-averaged means and errors of many columns (as :func:`shearcell.stats.block_mean`).
-
-    Attributes
-    ----------
-    mean, error, n_eff, tau : numpy.ndarray
-        Per column: mean, standard error (NaN with fewer than two blocks),
-        effective samples ``min(n, n / (2 tau_int))`` and tau_int in samples.
-    block, n_blocks : numpy.ndarray
-        Block length (``ceil(6 tau_int)`` samples) and number of whole blocks.
-    """
-
-    mean: np.ndarray
-    error: np.ndarray
-    n_eff: np.ndarray
-    tau: np.ndarray
-    block: np.ndarray
-    n_blocks: np.ndarray
-
-
-def block_errors(x: np.ndarray) -> BlockErrors:
-    """Block-averaged mean and error of every column of ``x`` (time along axis 0), vectorised.
-
-    The same estimate as :func:`shearcell.stats.block_mean` (blocks of
-    ``ceil(6 tau_int)`` samples, the scatter of the block means over
-    sqrt(number of blocks)), computed for all columns at once, with tau_int
-    and the number of blocks returned as well.
-
-    Parameters
-    ----------
-    x : numpy.ndarray
-        Shape ``(n,)`` or ``(n, m)``, finite.
-
-    Returns
-    -------
-    BlockErrors
-        Arrays of shape ``x.shape[1:]``.
-    """
-    a = np.asarray(x, dtype=float)
-    flat = a.reshape(a.shape[0], -1)
-    n = flat.shape[0]
-    tau = autocorrelation_times(flat)
-    b = np.maximum(1, np.ceil(BLOCK_TAUS * tau)).astype(int)
-    nb = n // b
-    err = np.full(flat.shape[1], np.nan)
-    for size in np.unique(b[nb >= 2]):
-        cols = np.flatnonzero((b == size) & (nb >= 2))
-        k = n // size
-        means = flat[: k * size, cols].reshape(k, size, cols.size).mean(axis=1)
-        err[cols] = means.std(axis=0, ddof=1) / np.sqrt(k)
-    shape = a.shape[1:]
-    return BlockErrors(flat.mean(axis=0).reshape(shape), err.reshape(shape),
-                       np.minimum(n, n / (2 * tau)).reshape(shape), tau.reshape(shape),
-                       b.reshape(shape), nb.reshape(shape))
-
-
+# ---------------------------------------------------------------- standard error for stopping
 @dataclass(frozen=True)
 class TauErrors:
     """Means and standard errors from the integrated autocorrelation time (see :func:`tau_errors`).
@@ -161,7 +68,7 @@ class TauErrors:
         Effective samples ``n / (2 tau)`` and the corrected tau_int, in samples.
     n_blocks : numpy.ndarray
         Whole blocks of ``ceil(6 tau)`` samples the series would hold (a guard
-        of the stopping rule, comparable with :func:`block_errors`).
+        of the stopping rule, as :func:`shearcell.stats.block_mean` cuts them).
     """
 
     mean: np.ndarray
@@ -176,9 +83,9 @@ def tau_errors(x: np.ndarray) -> TauErrors:
 
     ``error^2 = s^2 (n - 1) / (n - 2 tau) * 2 tau / n``, with
     ``tau = tau_hat / (1 - (2 M + 1) / n)``: tau_hat is Sokal's estimate
-    (:func:`autocorrelation_times`), low by about ``(2 M + 1) / n`` because
-    every autocorrelation up to its window ``M = ceil(5 tau_hat)`` is
-    measured about the sample mean; ``s^2`` is low by ``(n - 2 tau) / (n - 1)``
+    (:func:`shearcell.stats.autocorrelation_times`, the block means' too), low
+    by about ``(2 M + 1) / n`` because every autocorrelation up to its window
+    ``M = ceil(5 tau_hat)`` is measured about the sample mean; ``s^2`` is low by ``(n - 2 tau) / (n - 1)``
     for the same reason. Block means of ``6 tau_int`` samples
     (:func:`shearcell.stats.block_mean`) are low by a bias of their own: on
     AR(1) with tau_int = 2-5 samples their error is 7-9 % below the true
@@ -619,50 +526,3 @@ def stopping_rule(x: np.ndarray, segment_ends: np.ndarray, target: float, min_bl
         reason = "target met"
     return StopDecision(reason == "target met", reason, mean, err, rel[-1], int(x.size), nb, neff,
                         float(be.tau), tuple(rel), float(target))
-
-
-def stopping_rule_batch(x: np.ndarray, segment: int, target: float, min_blocks: int = MIN_BLOCKS,
-                        min_eff: float = MIN_EFF, confirm: int = CONFIRM) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`stopping_rule` applied to many replicas at once, segment by segment (for studies of the rule).
-
-    Parameters
-    ----------
-    x : numpy.ndarray
-        Shape ``(n_max, m)``: m replicas, each as long as the budget.
-    segment : int
-        Samples per segment; the rule is checked at ``segment, 2 segment, ...``.
-    target, min_blocks, min_eff, confirm
-        As in :func:`stopping_rule`.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        ``(n_stop, mean, error)`` per replica: the sample count where the rule
-        stopped (``n_max`` rounded down to whole segments where it never did:
-        the budget), and the mean and error reported there.
-    """
-    x = np.asarray(x, dtype=float)
-    n_max, m = x.shape
-    ends = np.arange(segment, n_max + 1, segment)
-    n_stop = np.full(m, ends[-1])
-    mean, err = np.full(m, np.nan), np.full(m, np.nan)
-    open_ = np.ones(m, dtype=bool)
-    streak = np.zeros(m, dtype=int)
-    for e in ends:
-        cols = np.flatnonzero(open_)
-        if cols.size == 0:
-            break
-        be = tau_errors(x[:e, cols])
-        ok = (be.n_blocks >= max(2, min_blocks)) & (be.n_eff >= min_eff) & (_rel_error(be) <= target)
-        # the confirmation re-checks the earlier ends' estimates on their own data, which are those of
-        # the earlier loop steps: a streak of consecutive ends meeting the target (the guards included)
-        met = _rel_error(be) <= target
-        streak[cols] = np.where(met, streak[cols] + 1, 0)
-        stop = ok & (streak[cols] >= confirm)
-        last = e == ends[-1]
-        take = cols[stop | last]
-        sel = stop | last
-        n_stop[take] = e
-        mean[take], err[take] = be.mean[sel], be.error[sel]
-        open_[take] = False
-    return n_stop, mean, err
