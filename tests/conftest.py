@@ -1,8 +1,17 @@
-"""Shared fixtures: tiny scenes and real LAMMPS runs."""
+"""Shared fixtures: tiny scenes and real LAMMPS runs; the `engine` tier.
+
+Every test that starts a real engine, Snakemake or an install is marked
+``engine``, so that ``pytest -m "not engine"`` is the inner loop (under a
+minute) and plain ``pytest`` runs everything. A test is marked when it uses a
+fixture of :data:`ENGINE_FIXTURES` (directly or through another fixture) or
+carries ``@pytest.mark.engine`` itself; a guard fails any other test that
+starts one of :data:`ENGINE_PROGRAMS`, so the tier cannot silently go slow.
+"""
 
 from __future__ import annotations
 
 import json
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -58,3 +67,60 @@ def record_edits(run_dir: Path) -> None:
 def tiny_run(tmp_path_factory) -> Path:
     """A real ~300-particle LAMMPS run of 0.01 s."""
     return run_scene(make_scene(**TINY), tmp_path_factory.mktemp("tiny") / "run")
+
+
+# ---- the engine tier -------------------------------------------------------------------
+#: Fixtures that run a real engine or Snakemake (or build and install the wheel).
+ENGINE_FIXTURES = frozenset({
+    "tiny_run", "adaptive_runs", "whole", "killed", "undamped_run", "wheel", "mono_runs", "standard_run",
+    "every_step_run", "sheared_run", "killed_and_resumed", "tiny_tradeoff", "smoke",
+})
+#: Programs a test outside the engine tier may not start (``python -m snakemake`` / ``-m pip`` too).
+ENGINE_PROGRAMS = frozenset({"lmp", "liggghts", "mpirun", "mpiexec", "mpirun.openmpi", "srun", "sbatch",
+                             "snakemake", "pip"})
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if ENGINE_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.engine)
+
+
+def _program(args) -> str | None:
+    """The engine program a Popen call starts, or None."""
+    argv = [str(a) for a in ([args] if isinstance(args, (str, Path)) else list(args))]
+    if not argv:
+        return None
+    argv = argv[0].split() + argv[1:] if len(argv) == 1 else argv
+    name = Path(argv[0]).name
+    if name in ENGINE_PROGRAMS:
+        return name
+    if name.startswith("python") and "-m" in argv[1:-1]:
+        module = argv[argv.index("-m", 1) + 1]
+        return module if module in ENGINE_PROGRAMS else None
+    return None
+
+
+_RUNNING: dict[str, pytest.Item | None] = {"item": None}
+_POPEN_INIT = subprocess.Popen.__init__
+
+
+def _guarded_popen_init(self, args, *more, **kw):
+    item = _RUNNING["item"]
+    program = _program(args)
+    if item is not None and program and item.get_closest_marker("engine") is None:
+        pytest.fail(f"{item.nodeid} starts {program} but is not in the engine tier: use an engine fixture "
+                    "(tests/conftest.py ENGINE_FIXTURES) or mark it @pytest.mark.engine", pytrace=False)
+    _POPEN_INIT(self, args, *more, **kw)
+
+
+subprocess.Popen.__init__ = _guarded_popen_init
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    _RUNNING["item"] = item
+    try:
+        yield
+    finally:
+        _RUNNING["item"] = None

@@ -236,6 +236,7 @@ def test_a_killed_adaptive_run_ends_with_the_same_segments_and_tables(adaptive_r
     assert tables[0].summary.to_json()["accuracy"] == tables[1].summary.to_json()["accuracy"]
 
 
+@pytest.mark.engine
 def test_an_adaptive_study_through_the_workflow(tmp_path):
     cfg = tmp_path / "adaptive.yaml"
     cfg.write_text(yaml.safe_dump({

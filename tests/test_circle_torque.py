@@ -270,6 +270,7 @@ def test_tiny_run_has_finite_circle_torques(tiny_run):
     assert tb["measure"] == "torque_sampled"
 
 
+@pytest.mark.engine
 @pytest.mark.parametrize("monolayer", [False, True], ids=["2d", "monolayer"])
 def test_angular_momentum_changes_by_the_wall_torques(tmp_path, monolayer):
     """dL/dt = torque_inner + torque_outer (+ torque_base): the walls are the only outside torques.
@@ -297,6 +298,7 @@ def test_angular_momentum_changes_by_the_wall_torques(tmp_path, monolayer):
     assert np.abs(change - integral).max() < 1e-3 * np.abs(change).max()
 
 
+@pytest.mark.engine
 def test_sampled_contact_is_the_snapshots_at_the_snapshot_steps(tmp_path):
     """Sampled at the snapshot steps only, the engine's chunk sums give the circle torque of the dumped forces.
 

@@ -325,6 +325,7 @@ EDITS = {
 }
 
 
+@pytest.mark.engine
 @pytest.mark.parametrize("case", EDITS)
 def test_a_run_without_its_planned_frames_is_not_called_finished(case, tmp_path):
     scene = make_scene(**TINY)
@@ -393,6 +394,7 @@ def test_an_edited_rendered_file_is_refused_before_the_engine_starts(case, tmp_p
     assert {p.name: p.read_bytes() for p in run_dir.iterdir()} == before  # nothing touched, no engine log
 
 
+@pytest.mark.engine
 def test_run_json_records_the_hashes_of_what_ran(tmp_path):
     scene = make_scene(**TINY)
     run_dir = tmp_path / "r"

@@ -50,6 +50,7 @@ def _compressed_hex_patch(scene, spacing_d=0.99, rows=2):
                    solid_fraction=x.size * np.pi * scene.radius**2 / scene.annulus_area)
 
 
+@pytest.mark.engine
 def test_static_compressed_hexagonal_packing_gives_the_same_moments(tmp_path):
     moments = {}
     for engine in ENGINES:
@@ -66,6 +67,7 @@ def test_static_compressed_hexagonal_packing_gives_the_same_moments(tmp_path):
     assert np.abs(moments["lammps"] - moments["liggghts"]).max() < 0.01 * scale
 
 
+@pytest.mark.engine
 def test_short_sheared_run_profiles_agree_within_error(tmp_path):
     out = {}
     for engine in ENGINES:

@@ -74,6 +74,7 @@ def test_tiny_run_bins_are_finite(tiny_run):
                     load_run(tiny_run, TINY_ANALYSIS).record["packing"]["solid_fraction"], rtol=0.01)
 
 
+@pytest.mark.engine
 def test_engine_error_line_is_reported(tmp_path):
     (tmp_path / "deck.lmp").write_text("units si\nfrobnicate now\n")
     with pytest.raises(engines.EngineError, match="ERROR: Unknown command"):
@@ -141,6 +142,7 @@ ENGINES = ["lammps", pytest.param("liggghts", marks=pytest.mark.skipif(
     shutil.which("liggghts") is None and not os.environ.get("CI"), reason="LIGGGHTS not installed"))]
 
 
+@pytest.mark.engine
 @pytest.mark.parametrize("engine", ENGINES)
 def test_ring_torque_table_holds_the_dumped_contacts_torques(engine, tmp_path):
     """With one torque sample per snapshot, ring_torque.dat must equal the torque of the dumped ring contacts.
@@ -258,6 +260,7 @@ def test_ring_bands_give_the_run_of_walls_that_see_every_atom(tiny_run, tmp_path
     assert_allclose(torques[0].to_numpy(), torques[1].to_numpy(), rtol=1e-5, atol=1e-12)
 
 
+@pytest.mark.engine
 def test_dumped_ring_forces_are_the_ring_walls_own(tmp_path):
     """The deck's ring force (total minus the force stored before the rings) equals the walls' contact arrays."""
     def with_contact_arrays(deck):
@@ -280,6 +283,7 @@ def test_dumped_ring_forces_are_the_ring_walls_own(tmp_path):
     assert touching.min() > 0  # both rings touched: the comparison can fail
 
 
+@pytest.mark.engine
 def test_an_atom_straying_into_a_ring_band_stops_the_run_as_unstable(tmp_path):
     """The band alarm (fix halt) is plumbed through: an alarm radius beyond the band fires at once."""
     scene = make_scene(**TINY)

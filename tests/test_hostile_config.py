@@ -230,6 +230,7 @@ WORKFLOW = [
 ]
 
 
+@pytest.mark.engine
 @pytest.mark.parametrize("case, text, word", WORKFLOW, ids=[c for c, _, _ in WORKFLOW])
 def test_snakemake_refuses_at_start_up(tmp_path, case, text, word):
     """Through the workflow: a one-line 'invalid config' before any job, no traceback, nothing written."""

@@ -54,6 +54,7 @@ def test_a_continuous_distribution_on_a_lattice_is_refused_in_one_line():
     assert "scene.packing" in str(err.value) and "lognormal" in str(err.value) and "\n" not in str(err.value)
 
 
+@pytest.mark.engine
 def test_a_polydisperse_run_is_analysed(tmp_path):
     from shearcell import load_run
     from shearcell.analysis import analyse

@@ -114,6 +114,7 @@ def test_written_tables_load_back(standard_run, tmp_path):
     assert run.summary["pressure_control"]["held"]
 
 
+@pytest.mark.engine
 def test_accuracy_on_demand_under_pressure_control(tmp_path):
     """An adaptive pressure-controlled run goes in segments and reports both blocks."""
     scene = pressure_scene(time=1.0, target_sigma_T=0.3, target_torque=0.5, min_time=0.2, segment_time=0.1,
@@ -138,6 +139,7 @@ def test_accuracy_on_demand_under_pressure_control(tmp_path):
 # The extremes: 10 x and 0.1 x the standard pressure, omega 0.1 and 100 rad/s. Where the sheared
 # gas's own pressure exceeds the target at the box's largest radius (low pressure, fast ring), the
 # run stops as unstable with that reason, without losing a particle.
+@pytest.mark.engine
 @pytest.mark.parametrize("pressure, omega, agitation, expected", [
     (10 * STANDARD, 0.1, 0.1, "held"),
     (10 * STANDARD, 100.0, 0.1, "held"),

@@ -129,6 +129,7 @@ def test_resumed_results_agree_with_the_uninterrupted_run(killed_and_resumed):
         assert (np.abs(b1[col] - b2[col])[known] <= 3 * err[known]).all(), col
 
 
+@pytest.mark.engine
 def test_a_changed_deck_starts_over(tmp_path):
     kw = _inputs(tmp_path / "r")
     run_dir = tmp_path / "r"
@@ -138,6 +139,7 @@ def test_a_changed_deck_starts_over(tmp_path):
     assert meta["resumed_from_step"] == 0
 
 
+@pytest.mark.engine
 def test_unreadable_restart_falls_back(tmp_path):
     run_dir = tmp_path / "r"
     kw = _inputs(run_dir)

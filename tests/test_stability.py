@@ -12,6 +12,7 @@ from shearcell.analysis import BIN_COLUMNS, analyse
 from conftest import TINY, TINY_ANALYSIS, analysis_of, make_scene
 
 
+@pytest.mark.engine
 def test_time_step_far_above_the_bound_is_flagged_unstable(tmp_path):
     scene = make_scene(**{**TINY, "n_res": 0.3})
     packing = write_run_inputs(scene, tmp_path / "deck.lmp", tmp_path / "atoms.data", tmp_path / "scene.json")

@@ -173,6 +173,7 @@ def test_changing_one_run_reruns_only_that_run(smoke):
     assert not any(rule in ("simulate", "render_deck") for rule, _ in jobs)
 
 
+@pytest.mark.engine
 def test_bad_config_fails_at_start_with_one_line(tmp_path):
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
     cfg["scene"]["friction"] = -1
@@ -186,6 +187,7 @@ def test_bad_config_fails_at_start_with_one_line(tmp_path):
     assert not (tmp_path / "results").exists()
 
 
+@pytest.mark.engine
 def test_unstable_run_is_flagged_and_the_study_goes_on(tmp_path):
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
     cfg["scene"]["time"] = 0.02
@@ -232,6 +234,7 @@ def test_smoke_study_on_liggghts_gives_the_same_files(smoke, tmp_path):
     assert load_run(tmp_path / "results" / "smoke" / "alpha0.7").meta["engine_version"].startswith("LIGGGHTS")
 
 
+@pytest.mark.engine
 def test_missing_engine_fails_at_start_with_the_install_command(tmp_path):
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
     cfg["engine"] = "liggghts"
@@ -245,6 +248,7 @@ def test_missing_engine_fails_at_start_with_the_install_command(tmp_path):
     assert "apt-get install liggghts" in out.stdout + out.stderr
 
 
+@pytest.mark.engine
 def test_failed_runs_are_listed_in_status(tmp_path):
     """An engine that cannot start fails its runs; --keep-going ends, status.csv names them and why."""
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
@@ -259,6 +263,7 @@ def test_failed_runs_are_listed_in_status(tmp_path):
     assert not (tmp_path / "results" / "smoke" / "bins.csv").exists()  # no partial table
 
 
+@pytest.mark.engine
 def test_engine_error_in_one_run_fails_only_that_run(tmp_path):
     """A corrupt data file in one run: LAMMPS stops with an ERROR there; the other run completes."""
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
@@ -280,6 +285,7 @@ def test_engine_error_in_one_run_fails_only_that_run(tmp_path):
     assert not (tmp_path / "results" / "smoke" / "bins.csv").exists()  # no study table missing a run
 
 
+@pytest.mark.engine
 def test_shared_runs_monolayer_and_packing_figures(tmp_path):
     """An identical run is simulated once: shared within its study, copied into later studies (whose
     folders then need no other); the quasi-2D mode and the packing figures go through the same rules;

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import itertools
 import math
 import os
@@ -169,7 +170,14 @@ def normalise(params: dict[str, Any], scene_schema: dict[str, Any] | None = None
 
 
 def load_schema() -> dict[str, Any]:
-    """The config schema as a dict."""
+    """The config schema as a dict (a fresh copy: callers may change it)."""
+    return copy.deepcopy(_parsed_schema())
+
+
+@functools.cache
+def _parsed_schema() -> dict[str, Any]:
+    """The schema file parsed once per process: parsing its YAML costs 50 ms, and a config check reads it
+    several times."""
     return yaml.safe_load(resources.read_text("schemas", SCHEMA))
 
 
