@@ -63,8 +63,13 @@ def power_law_fit(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
     return {"n": n, "n_lo": n - half, "n_hi": n + half, "A": math.exp(fit.intercept), "points": m}
 
 
+def jop(i_num: np.ndarray, mu_s: float, mu_2: float, i_0: float) -> np.ndarray:
+    """μ(I) = μ_s + (μ₂ − μ_s) / (1 + I₀/I) (Jop, Forterre & Pouliquen 2006): the one writing of the law."""
+    return mu_s + (mu_2 - mu_s) / (1.0 + i_0 / i_num)
+
+
 def mu_of_i_fit(i_num: np.ndarray, mu: np.ndarray) -> dict[str, float] | None:
-    """Fit mu(I) = mu_s + (mu_2 - mu_s) / (I_0 / I + 1); None where the data do not allow it."""
+    """Fit mu(I) = mu_s + (mu_2 - mu_s) / (I_0 / I + 1) (:func:`jop`); None where the data do not allow it."""
     i_num, mu = np.asarray(i_num, float), np.asarray(mu, float)
     ok = (i_num > 0) & np.isfinite(i_num) & np.isfinite(mu)
     i_num, mu = i_num[ok], mu[ok]
@@ -72,8 +77,8 @@ def mu_of_i_fit(i_num: np.ndarray, mu: np.ndarray) -> dict[str, float] | None:
         return None
     best = None
     for i0 in np.logspace(math.log10(i_num.min()) - 1, math.log10(i_num.max()) + 1, 400):
-        g = 1.0 / (i0 / i_num + 1.0)
-        a = np.stack([1.0 - g, g], 1)
+        # the law is linear in (mu_s, mu_2): its columns are the law at (1, 0) and at (0, 1)
+        a = np.stack([jop(i_num, 1.0, 0.0, i0), jop(i_num, 0.0, 1.0, i0)], 1)
         coef, *_ = np.linalg.lstsq(a, mu, rcond=None)
         sse = float(((a @ coef - mu) ** 2).sum())
         if best is None or sse < best[0]:

@@ -6,7 +6,7 @@ From the study's long ``bins.csv`` (the per-bin columns of docs/rheology.md):
   columns :data:`shearcell.columns.RHEOLOGY`), flagged ``flowing`` where the
   bin is not next to a ring, its values are finite and I >= :data:`I_MIN`;
 * :func:`fit_mu_of_i` — μ(I) = μ_s + (μ₂ − μ_s) / (1 + I₀/I) (Jop, Forterre &
-  Pouliquen 2006) over the flowing bins;
+  Pouliquen 2006; :func:`shearcell.study.curves.jop`) over the flowing bins;
 * :func:`fit_phi_of_i` — Φ(I) = Φ_max − a I (da Cruz et al. 2005, GDR MiDi
   2004) over the same bins;
 * :func:`nonlocal_fit` — the amplitude A of the nonlocal fluidity model
@@ -34,7 +34,7 @@ import scipy.optimize
 from .. import columns
 from ..analysis.fields import WALL_BIN_DIAMETERS
 from . import fluidity
-from .curves import CONFIDENCE, mu_of_i_fit, t_quantile
+from .curves import CONFIDENCE, jop, mu_of_i_fit, t_quantile  # jop: the mu(I) law, written once (rheology.jop too)
 
 #: The smallest inertial number a bin must have to count as flowing: below it
 #: lies the slow creep far from the ring, where a local law is not expected
@@ -98,11 +98,6 @@ def _usable(x: np.ndarray, *ys: np.ndarray) -> np.ndarray:
     for y in ys:
         ok &= np.isfinite(y)
     return ok
-
-
-def jop(i_num: np.ndarray, mu_s: float, mu_2: float, i_0: float) -> np.ndarray:
-    """μ(I) = μ_s + (μ₂ − μ_s) / (1 + I₀/I)."""
-    return mu_s + (mu_2 - mu_s) / (1.0 + i_0 / i_num)
 
 
 def dilatancy(i_num: np.ndarray, phi_max: float, a: float) -> np.ndarray:
