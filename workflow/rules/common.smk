@@ -28,6 +28,10 @@ def stop_at_start_up(message):
 
 
 try:
+    # the files Snakemake read, read again strictly (its YAML loader keeps the last of a duplicated key
+    # and expands aliases without limit): one line naming the file, key and lines
+    for configfile in workflow.configfiles:
+        sc_config.read(configfile)
     # one line naming the key and the allowed values, before anything runs
     sc_config.check(config)
     validate(config, "../schemas/config.schema.yaml", set_default=True)

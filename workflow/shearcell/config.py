@@ -634,17 +634,79 @@ def legend_labels(scenes: list[Scene]) -> dict[str, str]:
     return {name: ", ".join(text(k, p[k]) for k in varied) or name for name, p in params.items()}
 
 
+#: The largest config file read [bytes], and the most YAML nodes it may expand to (aliases counted
+#: each time they are used): a few nested aliases can stand for billions of values.
+MAX_CONFIG_BYTES, MAX_CONFIG_NODES = 1_000_000, 100_000
+
+
+class _DuplicateKey(yaml.YAMLError):
+    """A mapping names one key twice."""
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """The safe loader, refusing a key given twice in one mapping (PyYAML keeps the last silently)."""
+
+
+def _unique_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+    seen: dict[Any, int] = {}
+    for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue  # a merge key (<<) may override what it merges: that is its meaning
+        key = loader.construct_object(key_node, deep=deep)
+        line = key_node.start_mark.line + 1
+        if key in seen:
+            raise _DuplicateKey(f"key {key!r} given twice, on lines {seen[key]} and {line}; allowed: each key "
+                                "once")
+        seen[key] = line
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
+
+
+def _expanded_nodes(node: yaml.Node) -> int:
+    """How many nodes the YAML tree holds once every alias is expanded (shared nodes counted per use)."""
+    sizes: dict[int, int] = {}
+
+    def size(n: yaml.Node) -> int:
+        if id(n) not in sizes:
+            sizes[id(n)] = 0  # a recursive alias counts once
+            children = ([c for pair in n.value for c in pair] if isinstance(n, yaml.MappingNode)
+                        else n.value if isinstance(n, yaml.SequenceNode) else [])
+            sizes[id(n)] = min(1 + sum(size(c) for c in children), 10 * MAX_CONFIG_NODES)
+        return sizes[id(n)]
+
+    return size(node)
+
+
 def read(path: str | Path) -> dict[str, Any]:
     """A config file (YAML, or JSON) as a mapping; :class:`ConfigError` naming the file otherwise.
 
-    YAML is read with the safe loader: tags such as ``!!python/object`` are refused, never run.
+    YAML is read with the safe loader: tags such as ``!!python/object`` are
+    refused, never run; so are a key given twice in one mapping (naming the key
+    and both lines), a file over :data:`MAX_CONFIG_BYTES` and one whose aliases
+    expand to more than :data:`MAX_CONFIG_NODES` values.
     """
+    path = Path(path)
     try:
-        text = Path(path).read_text()
-    except (OSError, UnicodeDecodeError) as err:
+        if path.stat().st_size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"config file {path}: {path.stat().st_size} bytes; allowed: at most "
+                              f"{MAX_CONFIG_BYTES} bytes")
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError, RuntimeError) as err:  # RuntimeError: a symlink loop
         raise ConfigError(f"config file {path}: cannot be read ({err.__class__.__name__}: {err})") from None
     try:
-        return yaml.safe_load(text)
+        loader = _StrictLoader(text)
+        try:
+            node = loader.get_single_node()
+            if node is not None and (n := _expanded_nodes(node)) > MAX_CONFIG_NODES:
+                raise ConfigError(f"config file {path}: its aliases expand to more than {MAX_CONFIG_NODES} "
+                                  f"values ({n} or more); allowed: a plain config, aliases used sparingly")
+            return loader.construct_document(node) if node is not None else None
+        finally:
+            loader.dispose()
+    except _DuplicateKey as err:
+        raise ConfigError(f"config file {path}: {err}") from None
     except yaml.YAMLError as err:
         first = " ".join(str(err).split())[:200]
         raise ConfigError(f"config file {path}: not valid YAML ({first}); allowed: plain YAML or JSON, "

@@ -1,0 +1,82 @@
+"""Config files read strictly: duplicate keys, alias bombs, oversized files and symlink loops are one line."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import pytest
+
+from shearcell import config as sc_config
+from shearcell.config import ConfigError
+
+from conftest import ROOT
+
+STUDY = "studies:\n  s:\n    vary:\n      omega: [1, 2]\n"
+
+
+@pytest.mark.parametrize("text, key, lines", [
+    ("scene:\n  friction: 0.2\nscene:\n  omega: 3\n" + STUDY, "scene", (1, 3)),
+    (STUDY + "studies:\n  t:\n    vary:\n      omega: [1]\n", "studies", (1, 5)),
+    ("scene: {friction: 0.2, friction: 0.8}\n" + STUDY, "friction", (1, 1)),
+    ("scene:\n  friction: 0.2\n  omega: 2\n  friction: 0.8\n" + STUDY, "friction", (2, 4)),
+], ids=["scene twice", "studies twice", "flow mapping", "nested"])
+def test_a_key_given_twice_is_refused_with_both_lines(tmp_path, text, key, lines):
+    path = tmp_path / "c.yaml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ConfigError) as info:
+        sc_config.read(path)
+    assert str(info.value) == (f"config file {path}: key {key!r} given twice, on lines {lines[0]} and "
+                               f"{lines[1]}; allowed: each key once")
+
+
+def test_a_merge_key_may_override_what_it_merges(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("base: &b {friction: 0.2, omega: 3}\nscene:\n  <<: *b\n  friction: 0.8\n" + STUDY)
+    assert sc_config.read(path)["scene"] == {"friction": 0.8, "omega": 3}
+
+
+def _bomb(levels: int) -> str:
+    lines = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    for k in range(1, levels):
+        lines.append(f"a{k}: &a{k} [{', '.join([f'*a{k - 1}'] * 10)}]")
+    return "\n".join(lines) + "\n" + STUDY
+
+
+def test_nested_aliases_are_refused_before_they_expand(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(_bomb(9))  # 10^9 values in under a kilobyte
+    assert path.stat().st_size < 1000
+    start = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"aliases expand to more than 100000 values"):
+        sc_config.read(path)
+    assert time.perf_counter() - start < 5  # a bound on a hang, not a speed target
+    path.write_text(_bomb(3))  # a thousand values: a config may use aliases
+    assert sc_config.read(path)["a2"][0][0] == [1] * 10
+
+
+def test_an_oversized_file_is_refused(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(STUDY + "#" * (sc_config.MAX_CONFIG_BYTES + 1) + "\n")
+    with pytest.raises(ConfigError, match=r"bytes; allowed: at most 1000000 bytes"):
+        sc_config.read(path)
+
+
+def test_a_symlink_loop_is_one_line(tmp_path):
+    loop = tmp_path / "loop.yaml"
+    loop.symlink_to(tmp_path / "loop.yaml")
+    with pytest.raises(ConfigError, match=r"^config file .*loop.yaml: cannot be read"):
+        sc_config.read(loop)
+
+
+@pytest.mark.engine
+def test_snakemake_refuses_a_duplicated_key_at_start_up(tmp_path):
+    """Snakemake's own loader keeps the last value; the workflow reads its config files again, strictly."""
+    (tmp_path / "c.yaml").write_text("scene:\n  time: 0.01\nscene:\n  time: 0.02\n" + STUDY)
+    out = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--cores", "1", "-s", str(ROOT / "Snakefile"),
+                          "--configfile", "c.yaml"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    assert out.stderr.strip().splitlines()[-1] == (f"invalid config: config file {tmp_path / 'c.yaml'}: key "
+                                                   "'scene' given twice, on lines 1 and 3; allowed: each key once")
+    assert not (tmp_path / "results").exists()
