@@ -17,6 +17,8 @@ Conventions (documented in docs/physics.md):
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
@@ -30,6 +32,58 @@ def rows_of(ids: np.ndarray, query: np.ndarray) -> np.ndarray:
         missing = np.unique(query[rows < 0])[:5]
         raise ValueError(f"contacts name atom ids not in the snapshot: {missing.tolist()}")
     return rows
+
+
+@dataclass(frozen=True)
+class Branches:
+    """A snapshot's pair contacts as arrays, each pair once (:func:`contact_branches`).
+
+    Attributes
+    ----------
+    i, j : numpy.ndarray
+        Rows of the two particles in the snapshot's atoms.
+    force : numpy.ndarray
+        ``(n, 2)`` the force on i [N].
+    branch : numpy.ndarray
+        ``(n, 2)`` the in-plane branch vector ``b = x_i - x_j`` as dumped [m].
+    bz : numpy.ndarray or float
+        Its out-of-plane part (the monolayer mode's dumped ``bz``), else 0.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    force: np.ndarray
+    branch: np.ndarray
+    bz: np.ndarray | float
+
+    @property
+    def distance(self) -> np.ndarray:
+        """The distance between the two centres, along the 3D line in the monolayer mode [m]."""
+        return np.sqrt(self.branch[:, 0] ** 2 + self.branch[:, 1] ** 2 + self.bz**2)
+
+
+def contact_branches(ids: np.ndarray, contacts: pd.DataFrame) -> Branches:
+    """The pair contacts of a snapshot: rows, forces and branch vectors (every consumer of the contacts reads them so).
+
+    Parameters
+    ----------
+    ids : numpy.ndarray
+        The snapshot's atom ids, in row order.
+    contacts : DataFrame
+        Columns ``i, j, fx, fy`` (force on i), ``bx, by`` (x_i - x_j; and ``bz``
+        in the monolayer mode); each pair once.
+
+    Raises
+    ------
+    ValueError
+        A contact names an atom id that the snapshot does not hold.
+    """
+    # columns one at a time: selecting several of a DataFrame costs more than the arithmetic that follows
+    col = lambda *names: np.stack([contacts[n].to_numpy(dtype=float) for n in names], axis=1)  # noqa: E731
+    i = rows_of(ids, contacts["i"].to_numpy().astype(np.int64))
+    j = rows_of(ids, contacts["j"].to_numpy().astype(np.int64))
+    bz = contacts["bz"].to_numpy() if "bz" in contacts else 0.0
+    return Branches(i, j, col("fx", "fy"), col("bx", "by"), bz)
 
 
 def force_moments(atoms: pd.DataFrame, contacts: pd.DataFrame, walls: pd.DataFrame) -> np.ndarray:
@@ -56,13 +110,10 @@ def force_moments(atoms: pd.DataFrame, contacts: pd.DataFrame, walls: pd.DataFra
     out = np.zeros((4, n))
     radius = atoms["radius"].to_numpy()
     if len(contacts):
-        i = rows_of(ids, contacts["i"].to_numpy().astype(np.int64))
-        j = rows_of(ids, contacts["j"].to_numpy().astype(np.int64))
-        f = contacts[["fx", "fy"]].to_numpy()
-        b = contacts[["bx", "by"]].to_numpy()
+        pairs = contact_branches(ids, contacts)
+        i, j, f, b = pairs.i, pairs.j, pairs.force, pairs.branch
         # the line of centres is 3D in the monolayer mode: its in-plane part sets the lever
-        bz = contacts["bz"].to_numpy() if "bz" in contacts else 0.0
-        dist = np.sqrt(b[:, 0] ** 2 + b[:, 1] ** 2 + bz**2)
+        dist = pairs.distance
         nhat = b / dist[:, None]
         overlap = radius[i] + radius[j] - dist
         l_i = -nhat * (radius[i] - 0.5 * overlap)[:, None]

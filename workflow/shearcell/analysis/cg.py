@@ -67,7 +67,7 @@ import pandas as pd
 from .. import columns, stats
 from ..engines import Wall
 from ..scene import Scene
-from ..stress import rows_of
+from ..stress import contact_branches, rows_of
 from .base import Reducer
 from .fields import bin_stress, kinetic_stress, linearised_errors
 from .snapshot import Snapshot
@@ -190,10 +190,10 @@ def branch_lines(snapshot: Snapshot) -> tuple[np.ndarray, np.ndarray, np.ndarray
     pos = col(atoms, "x", "y")
     starts, ends, forces = [np.zeros((0, 2))], [np.zeros((0, 2))], [np.zeros((0, 2))]
     if len(contacts):
-        i = rows_of(ids, contacts["i"].to_numpy().astype(np.int64))
-        starts.append(pos[i] - col(contacts, "bx", "by"))
-        ends.append(pos[i])
-        forces.append(col(contacts, "fx", "fy"))
+        pairs = contact_branches(ids, contacts)
+        starts.append(pos[pairs.i] - pairs.branch)
+        ends.append(pos[pairs.i])
+        forces.append(pairs.force)
     rings = walls["wall"].to_numpy() != Wall.BASE  # floor and lid lie on the axis of their particle
     if rings.any():
         p = rows_of(ids, walls["id"].to_numpy()[rings].astype(np.int64))

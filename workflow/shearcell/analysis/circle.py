@@ -45,7 +45,7 @@ import numpy as np
 
 from ..engines import Wall
 from ..scene import Scene
-from ..stress import rows_of
+from ..stress import contact_branches, rows_of
 from .base import Reducer
 from .fields import INERTIA_FACTOR
 from .snapshot import Snapshot
@@ -148,12 +148,9 @@ def branch_segments(snapshot: Snapshot) -> tuple[np.ndarray, np.ndarray, np.ndar
     r = np.hypot(x, y)
     parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     if len(contacts):
-        i = rows_of(ids, contacts["i"].to_numpy().astype(np.int64))
-        j = rows_of(ids, contacts["j"].to_numpy().astype(np.int64))
-        fx, fy = contacts["fx"].to_numpy(), contacts["fy"].to_numpy()
-        bx, by = contacts["bx"].to_numpy(), contacts["by"].to_numpy()
-        bz = contacts["bz"].to_numpy() if "bz" in contacts else 0.0
-        dist = np.sqrt(bx**2 + by**2 + bz**2)
+        pairs = contact_branches(ids, contacts)
+        i, j, dist = pairs.i, pairs.j, pairs.distance
+        (fx, fy), (bx, by) = pairs.force.T, pairs.branch.T
         # from i's centre to the middle of the overlap, along -b (b = x_i - x_j)
         reach = (radius[i] - 0.5 * (radius[i] + radius[j] - dist)) / dist
         cx, cy = x[i] - reach * bx, y[i] - reach * by
