@@ -32,6 +32,7 @@ include: "workflow/rules/figures.smk"
 # runs, the binning and the packing figure (it reads every snapshot, like the
 # binning) stay cluster jobs.
 localrules:
+    invocation,
     share_run,
     copy_run,
     study_table,
@@ -50,7 +51,19 @@ localrules:
 rule all:
     input:
         all_targets(),
+        INVOCATION_FLAG,
     default_target: True
+
+
+# Runs on every invocation (common.smk removes its flag at start-up): so that even one with nothing
+# else to do rewrites status.csv from the folder as it is and ends with the verdict table.
+rule invocation:
+    output:
+        INVOCATION_FLAG,
+    log:
+        f"{RESULTS}/.shearcell-invocation.log",
+    shell:
+        "touch {output} 2> {log}"
 
 
 # After every invocation, also a failed one (--keep-going), each study gets a

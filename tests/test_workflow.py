@@ -123,10 +123,17 @@ def test_bins_recomputed_independently_from_snapshots(smoke):
             np.testing.assert_allclose(bins[col], sigma[:, k], rtol=1e-6, atol=1e-9 * np.abs(sigma).max())
 
 
+def _nothing_to_do(out) -> bool:
+    """A dry run that plans only the status job of every invocation (rule invocation) and the target."""
+    jobs = {line.split()[1].rstrip(":") for line in (out.stdout + out.stderr).splitlines()
+            if line.startswith(("rule ", "localrule "))}
+    return out.returncode == 0 and jobs == {"invocation", "all"}
+
+
 def test_rerun_does_nothing_and_a_change_reruns_only_its_runs(smoke):
     work, cfg = smoke
     out = _smk(work, cfg, "-n")
-    assert out.returncode == 0 and "Nothing to be done" in out.stdout + out.stderr
+    assert _nothing_to_do(out), out.stdout[-2000:]
     spec = yaml.safe_load(cfg.read_text())
     spec["studies"]["smoke"]["runs"] = [{"name": "slow", "omega": 5}]
     changed = work / "changed.yaml"
@@ -342,9 +349,58 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
     assert "gravity" not in (res / "modes" / "same" / "deck.lmp").read_text()
     # by modification times alone (no checksums, as for dumps over 1 MB): still nothing to do
     again = _smk(tmp_path, path, "-n", "--max-checksum-file-size", "0")
-    assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr, again.stdout[-2000:]
+    assert _nothing_to_do(again), again.stdout[-2000:]
     for study, runs in (("first", ["base", "twin"]), ("modes", ["same", "free", "confined"]), ("more", ["again"])):
         assert list(run_status([res / study / r for r in runs])["status"]) == ["ok"] * len(runs), study
     # the second study's folder holds all its data: the first's removal harms no run of it
     shutil.rmtree(res / "first")
     assert list(run_status([res / "modes" / r for r in ("same", "free", "confined")])["status"]) == ["ok"] * 3
+
+
+def _jobs(out) -> list[str]:
+    """The rules of the jobs an invocation ran (or a dry run planned)."""
+    return [line.split()[1].rstrip(":") for line in (out.stdout + out.stderr).splitlines()
+            if line.startswith(("rule ", "localrule "))]
+
+
+def test_a_results_folder_is_checked_against_its_config(smoke, tmp_path):
+    """Whatever Snakemake's metadata says: a deleted intermediate is rebuilt, status.csv is rewritten on an
+    invocation with nothing else to do, and with .snakemake/ gone a changed analysis key re-bins and a
+    changed simulation parameter re-simulates (shearcell.study.reconcile)."""
+    work, cfg = smoke
+    shutil.copytree(work, tmp_path / "w", symlinks=True)
+    work = tmp_path / "w"
+    study = work / "results" / "smoke"
+    (study / "alpha0.7" / "summary.json").unlink()
+    (study / "status.csv").unlink()
+    out = _smk(work, cfg)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "bin_run" in _jobs(out) and "simulate" not in _jobs(out)
+    assert load_run(study / "alpha0.7").summary["verdict"] == "too short"
+    assert (study / "status.csv").exists()
+    (study / "status.csv").unlink()
+    out = _smk(work, cfg)
+    assert set(_jobs(out)) == {"invocation", "all"} and (study / "status.csv").exists()
+    # another analysis key, no metadata: the runs are re-binned, not re-simulated
+    shutil.rmtree(work / ".snakemake")
+    spec = yaml.safe_load(cfg.read_text())
+    spec["scene"]["n_bins"] = 4
+    other = work / "four_bins.yaml"
+    other.write_text(yaml.safe_dump(spec))
+    out = _smk(work, other)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "was analysed with other analysis keys" in out.stderr
+    assert _jobs(out).count("bin_run") == 2 and "simulate" not in _jobs(out)
+    assert len(pd.read_csv(study / "alpha0.7" / "bins.csv")) == 4
+    # another simulation parameter, no metadata: the runs are simulated again
+    shutil.rmtree(work / ".snakemake")
+    spec["scene"]["omega"] = 5
+    other.write_text(yaml.safe_dump(spec))
+    dry = _smk(work, other, "-n")
+    assert "would be redone (a dry run changes nothing)" in dry.stderr
+    out = _smk(work, other)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "holds simulation" in out.stderr and _jobs(out).count("simulate") == 2
+    summary = pd.read_csv(study / "summary.csv")
+    assert list(summary["omega"]) == [5, 5]
+    assert list(summary["hash"]) == [load_run(study / r).scene.hash for r in ("alpha0.7", "alpha0.75")]

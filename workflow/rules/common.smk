@@ -49,6 +49,29 @@ except engines.EngineError as err:
 
 RESULTS = config["results"]
 SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}
+
+
+def send_back_out_of_date_runs():
+    """Where a run folder holds another config's simulation or analysis, date that record to the epoch
+    so that Snakemake redoes the run from there, whatever its metadata says (shearcell.study.reconcile);
+    a dry run only says which."""
+    from shearcell.study import reconcile
+
+    # Snakemake chooses its dry-run executor after reading the workflow: the command line says
+    dry = workflow.dryrun or any(a in ("--dry-run", "--dryrun") or re.fullmatch(r"-[a-zA-Z]*n[a-zA-Z]*", a)
+                                 for a in sys.argv[1:])
+    for (study, run), scene in SCENES.items():
+        for record, why in reconcile.out_of_date(scene, Path(RESULTS) / study / run):
+            print(f"shearcell: {record} {why}: "
+                  f"{'would be redone (a dry run changes nothing)' if dry else 'redone from there'}",
+                  file=sys.stderr)
+            if not dry:
+                reconcile.send_back(record)
+
+
+# once, in the process that plans the jobs (not again in each job's own)
+if workflow.is_main_process:
+    send_back_out_of_date_runs()
 # A run whose engine and simulation parameters equal an earlier run's (the
 # thesis standard case appears in several studies) is simulated once. A later
 # run of the same study names that run in its shared.json (rule share_run) and
@@ -305,7 +328,9 @@ def all_targets():
     for study, scenes in STUDIES.items():
         spec, runs = config["studies"][study], [s.name for s in scenes]
         per_study = [rules.study_table, rules.verdict_table, rules.plot_study, rules.plot_torque_cg]
-        per_run = [rules.plot_timeseries]
+        # each run's own tables are targets too: a deleted or damaged one is rebuilt even where
+        # every figure made from it is still there
+        per_run = [rules.plot_timeseries, rules.bin_run]
         if spec.get("snapshots"):
             per_run.append(rules.plot_packing)
         if spec.get("tradeoff_reference"):
@@ -318,7 +343,18 @@ def all_targets():
             per_study += [rules.rheology_table, rules.plot_rheology]
         out += [str(f) for r in per_study for f in expand(list(r.output), study=study)]
         out += [str(f) for r in per_run for f in expand(list(r.output), study=study, run=runs)]
+        # and the simulation's files, in each run that holds its own (not in one sharing a sibling's)
+        own = [s.name for s in scenes if (study, s.name) not in SHARED]
+        out += [run_path(study, run, f) for run in own for f in layout.ENGINE_OUTPUTS.values()]
     return out
+
+
+#: A flag removed at every start-up (rule invocation makes it again): its job makes every invocation,
+#: one with nothing else to do included, end in the onsuccess/onerror handlers, which rewrite
+#: status.csv and print the verdicts.
+INVOCATION_FLAG = f"{RESULTS}/.shearcell-invocation"
+if workflow.is_main_process:
+    Path(INVOCATION_FLAG).unlink(missing_ok=True)
 
 
 def write_status():
