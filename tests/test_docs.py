@@ -218,3 +218,31 @@ def test_lint_filter_allows_only_the_conda_container_advice():
                                 "      Without a log ...\n") == ["rule b (line 9, x.smk): No log directive defined"]
     # output that is no lint report (a workflow that fails to parse) never passes
     assert lint.findings("AttributeError in file common.smk, line 27:\n")
+
+
+def _architecture_rows() -> dict[str, str]:
+    """docs/architecture.md's module table: first-column text -> the row."""
+    rows = {}
+    for line in (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8").splitlines():
+        if line.startswith("| `"):
+            first = line.split("|")[1]
+            rows[first] = line
+    return rows
+
+
+def test_the_architecture_table_names_every_module_and_only_modules():
+    """Every module of the package has its row (a subpackage's modules are named in its row), and every
+    module the table names exists."""
+    package = ROOT / "workflow" / "shearcell"
+    rows = _architecture_rows()
+    named = {name for first in rows for name in re.findall(r"`([\w/]+)`", first)}
+    top = {p.stem for p in package.glob("*.py") if p.stem != "__init__"}
+    subpackages = {p.name for p in package.iterdir() if (p / "__init__.py").exists()}
+    assert top - named == set(), f"modules without a row in docs/architecture.md: {sorted(top - named)}"
+    assert {f"{s}/" for s in subpackages} - named == set()
+    assert named - top - {f"{s}/" for s in subpackages} == set(), "rows naming no module"
+    for sub in subpackages:
+        row = rows[f" `{sub}/` "]
+        inside = {p.stem for p in (package / sub).glob("*.py") if p.stem != "__init__"}
+        missing = {m for m in inside if f"`{m}`" not in row}
+        assert not missing, f"{sub}/ modules missing from its row: {sorted(missing)}"

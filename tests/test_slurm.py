@@ -24,8 +24,9 @@ def _cluster_up() -> bool:
     return out.returncode == 0 and any(s in out.stdout for s in ("idle", "mix", "alloc"))
 
 
-pytestmark = pytest.mark.skipif(not os.environ.get("SHEARCELL_SLURM") and not _cluster_up(),
-                                reason="no Slurm cluster (CI starts one with .ci/slurm-up)")
+pytestmark = [pytest.mark.skipif(not os.environ.get("SHEARCELL_SLURM") and not _cluster_up(),
+                                 reason="no Slurm cluster (CI starts one with .ci/slurm-up)"),
+              pytest.mark.engine]
 
 
 def test_smoke_study_through_slurm(tmp_path):
