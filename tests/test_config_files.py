@@ -80,3 +80,21 @@ def test_snakemake_refuses_a_duplicated_key_at_start_up(tmp_path):
     assert out.stderr.strip().splitlines()[-1] == (f"invalid config: config file {tmp_path / 'c.yaml'}: key "
                                                    "'scene' given twice, on lines 1 and 3; allowed: each key once")
     assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize("analysis, words", [
+    ({"n_bins": 0}, "analysis.n_bins: 0 is not allowed"), ({"n_bins": 6.5}, "analysis.n_bins: 6.5"),
+    ({"average_until": float("nan")}, "analysis.average_until: nan"),
+    ({"average_until": -1}, "analysis.average_until: -1"), ({"transient": -1}, "analysis.transient: -1"),
+    ({"snapshot_stride": 0}, "analysis.snapshot_stride: 0"),
+    ({"n_bin": 4}, "unknown key 'n_bin' (did you mean `n_bins`?)"), ([4], "expected a mapping of analysis keys"),
+])
+def test_analysis_overrides_get_the_configs_one_line_errors(analysis, words):
+    """load_run(..., analysis=...) validates its overrides as the config does (shearcell.config.check_analysis)."""
+    with pytest.raises(ConfigError) as info:
+        sc_config.check_analysis(analysis)
+    assert words in str(info.value) and "\n" not in str(info.value)
+
+
+def test_valid_analysis_overrides_pass():
+    sc_config.check_analysis({"n_bins": 6, "transient": 0.5, "snapshot_stride": 2, "average_until": None})

@@ -699,3 +699,12 @@ def test_a_run_re_rendered_after_its_simulation_is_refused(run_copy, name):
     with pytest.raises(RunDirError, match=rf"run.json: the simulation ran another {re.escape(name)} .*re-rendered"):
         load_run(run_copy)
     assert one_run_status(run_copy)[0] == "damaged"
+
+
+@pytest.mark.parametrize("analysis, words", [({"n_bins": 0}, "analysis.n_bins: 0 is not allowed"),
+                                             ({"snapshot_stride": 0}, "analysis.snapshot_stride: 0"),
+                                             ({"transient": -1}, "analysis.transient: -1")])
+def test_load_run_refuses_bad_analysis_overrides_in_one_line(analysed, analysis, words):
+    with pytest.raises(ShearcellError) as info:
+        load_run(analysed, analysis)
+    assert words in str(info.value) and "\n" not in str(info.value)

@@ -369,7 +369,10 @@ def write_status():
         folder = Path(RESULTS) / study
         if folder.exists():
             status = run_status([str(folder / s.name) for s in scenes])
-            atomic.write_csv(folder / layout.STATUS, status)
+            try:
+                atomic.write_csv(folder / layout.STATUS, status)
+            except OSError as err:  # a full disk: the screen below still says where each run stands
+                print(f"shearcell: {folder / layout.STATUS} not written ({err.strerror or err})", file=sys.stderr)
             written[study] = (folder, status)
     text = screen(written) + "\n"
     # a terminal that cannot show σ or ± gets a replacement character, not a traceback

@@ -288,6 +288,32 @@ def scene_from(study: str, name: str, params: dict[str, Any]) -> Scene:
     return Scene(study=study, name=name, engine=engine, **engine_defaults(params, engine))
 
 
+def check_analysis(analysis: Any) -> None:
+    """Refuse analysis overrides (``load_run(..., analysis=...)``) that the config would refuse, in one line.
+
+    Parameters
+    ----------
+    analysis : mapping
+        Analysis keys (``n_bins``, ``transient``, ``snapshot_stride``, ...) and their values.
+
+    Raises
+    ------
+    ConfigError
+        A key that is no analysis key (with a did-you-mean hint), a non-finite
+        number, or a value outside the schema's type and range for that key.
+    """
+    from .scene import ANALYSIS_KEYS
+
+    if not isinstance(analysis, dict):
+        raise ConfigError(f"analysis: a {type(analysis).__name__}; expected a mapping of analysis keys "
+                          f"({', '.join(ANALYSIS_KEYS)})")
+    props = _parsed_schema()["properties"]["scene"]["properties"]
+    schema = {"type": "object", "additionalProperties": False,
+              "properties": {k: props[k] for k in ANALYSIS_KEYS if k in props}}
+    check_values(analysis, ("analysis",))
+    _validate(analysis, schema, ("analysis",))
+
+
 def check(config: dict[str, Any], schema: dict[str, Any] | None = None) -> None:
     """Validate a raw config; raise :class:`ConfigError` with one line on the first problem."""
     schema = schema or load_schema()

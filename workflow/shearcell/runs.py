@@ -43,7 +43,7 @@ import numpy as np
 import pandas as pd
 
 from . import atomic, columns, layout, resume, verdict
-from .config import scene_defaults
+from .config import check_analysis, scene_defaults
 from .engines import (ChunkProfiles, ChunkTable, CircleSums, Frame, read_circle_sums, read_profiles,
                       read_ring_torques)
 from .engines import frames as read_frames
@@ -314,6 +314,8 @@ class Run:
             raise RunDirError(f"{scene_file}: missing; {self.path} is not a shearcell run directory")
         self.record: dict[str, Any] = read_scene_record(scene_file)
         defaults = scene_defaults()
+        if analysis is not None:
+            check_analysis(analysis)  # the config's own limits, one line naming the key
         if analysis is None:
             analysis = self.summary["analysis"] if (self.path / layout.SUMMARY).exists() else {}
         # analysis keys added after a run was analysed take their defaults

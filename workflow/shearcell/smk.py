@@ -11,10 +11,11 @@ from pathlib import Path
 
 from .errors import ShearcellError, one_line
 
-#: Refusals that carry their one-line message (engine errors and a busy run directory included):
-#: the rule fails with that line on stderr and no traceback (the traceback goes to the rule's
-#: log); anything else is a bug and keeps it.
-EXPECTED = (ShearcellError,)
+#: Refusals that carry their one-line message (engine errors and a busy run directory included),
+#: and faults of the machine rather than the code (a full disk, a folder without write permission:
+#: OSError): the rule fails with that line on stderr and no traceback (the traceback goes to the
+#: rule's log); anything else is a bug and keeps it.
+EXPECTED = (ShearcellError, OSError)
 
 
 @contextlib.contextmanager
