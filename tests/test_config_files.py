@@ -98,3 +98,35 @@ def test_analysis_overrides_get_the_configs_one_line_errors(analysis, words):
 
 def test_valid_analysis_overrides_pass():
     sc_config.check_analysis({"n_bins": 6, "transient": 0.5, "snapshot_stride": 2, "average_until": None})
+
+
+def _studies(study: str, run: str):
+    return {study: [sc_config.scene_from(study, run, {})]}
+
+
+def test_study_and_run_folders_stay_out_of_the_project(tmp_path):
+    """A results folder that holds the checkout is allowed, but no study or run folder may be or hold it."""
+    project = tmp_path / "checkout"
+    (project / "workflow").mkdir(parents=True)
+    sc_config.confine_runs(tmp_path, _studies("other", "workflow"), project)  # fine: tmp/other/workflow
+    with pytest.raises(ConfigError, match=r"^config key studies.checkout: its folder .*checkout would be or hold "
+                                          r"the project"):
+        sc_config.confine_runs(tmp_path / "x" / "..", _studies("checkout", "workflow"), project)
+    with pytest.raises(ConfigError, match=r"^config key studies.s run r: .* would be or hold the project"):
+        (tmp_path / "s").mkdir()
+        (tmp_path / "s" / "r").symlink_to(project)  # a link counts where it points
+        sc_config.confine_runs(tmp_path, _studies("s", "r"), project)
+
+
+def test_results_folders_do_not_nest(tmp_path):
+    outer = tmp_path / "results"
+    outer.mkdir()
+    (outer / sc_config.RESULTS_MARKER).touch()
+    with pytest.raises(ConfigError, match=r"lies inside the results folder .*results of another config"):
+        sc_config.confine_runs(outer / "s" / "nested", _studies("t", "r"), tmp_path / "project")
+    inner = outer / "s"
+    inner.mkdir()
+    (inner / sc_config.RESULTS_MARKER).touch()
+    (outer / sc_config.RESULTS_MARKER).unlink()
+    with pytest.raises(ConfigError, match=r"^config key studies.s: its folder .* is another config's results"):
+        sc_config.confine_runs(outer, _studies("s", "r"), tmp_path / "project")

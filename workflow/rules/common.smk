@@ -36,8 +36,10 @@ try:
     sc_config.check(config)
     validate(config, "../schemas/config.schema.yaml", set_default=True)
     STUDIES = sc_config.expand(config)
-    # results stay inside the working directory (or an explicit absolute folder), never in the project's own
-    sc_config.results_folder(config["results"], Path.cwd(), workflow.basedir)
+    # results stay inside the working directory (or an explicit absolute folder), never in the project's own,
+    # and so does every study and run folder under it
+    results_path = sc_config.results_folder(config["results"], Path.cwd(), workflow.basedir)
+    sc_config.confine_runs(results_path, STUDIES, workflow.basedir)
 except sc_config.ConfigError as err:
     stop_at_start_up(f"invalid config: {err}")
 try:
@@ -51,27 +53,36 @@ RESULTS = config["results"]
 SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}
 
 
+#: Whether this is a dry run (-n): Snakemake chooses its dry-run executor after reading the workflow,
+#: so the command line says.
+DRY_RUN = workflow.dryrun or any(a in ("--dry-run", "--dryrun") or re.fullmatch(r"-[a-zA-Z]*n[a-zA-Z]*", a)
+                                 for a in sys.argv[1:])
+
+
 def send_back_out_of_date_runs():
     """Where a run folder holds another config's simulation or analysis, date that record to the epoch
     so that Snakemake redoes the run from there, whatever its metadata says (shearcell.study.reconcile);
     a dry run only says which."""
     from shearcell.study import reconcile
 
-    # Snakemake chooses its dry-run executor after reading the workflow: the command line says
-    dry = workflow.dryrun or any(a in ("--dry-run", "--dryrun") or re.fullmatch(r"-[a-zA-Z]*n[a-zA-Z]*", a)
-                                 for a in sys.argv[1:])
     for (study, run), scene in SCENES.items():
         for record, why in reconcile.out_of_date(scene, Path(RESULTS) / study / run):
             print(f"shearcell: {record} {why}: "
-                  f"{'would be redone (a dry run changes nothing)' if dry else 'redone from there'}",
+                  f"{'would be redone (a dry run changes nothing)' if DRY_RUN else 'redone from there'}",
                   file=sys.stderr)
-            if not dry:
+            if not DRY_RUN:
                 reconcile.send_back(record)
 
 
 # once, in the process that plans the jobs (not again in each job's own)
 if workflow.is_main_process:
     send_back_out_of_date_runs()
+    # the folder says it holds results, so that no other config's results folder nests in it
+    if not DRY_RUN:
+        results_path.mkdir(parents=True, exist_ok=True)
+        (results_path / sc_config.RESULTS_MARKER).touch()
+
+
 # A run whose engine and simulation parameters equal an earlier run's (the
 # thesis standard case appears in several studies) is simulated once. A later
 # run of the same study names that run in its shared.json (rule share_run) and

@@ -151,6 +151,42 @@ def results_folder(results: str, workdir: str | Path, project: str | Path) -> Pa
     return folder
 
 
+#: The file that marks a folder as a shearcell results folder (written at start-up), so that another
+#: config's results folder is not nested inside it, nor it inside another.
+RESULTS_MARKER = ".shearcell-results"
+
+
+def confine_runs(folder: Path, studies: dict[str, list[Scene]], project: str | Path) -> None:
+    """Check that every study and run folder stays clear of the project and of other results folders.
+
+    ``results`` itself is checked by :func:`results_folder`; a results folder
+    that holds the checkout is allowed, so each study and run folder under it
+    (symbolic links resolved) must neither be the project, lie inside it, nor
+    hold it. A results folder may not lie inside another (a folder above it
+    holds :data:`RESULTS_MARKER`), nor hold one in a study or run folder.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the study or run and the folder it would write.
+    """
+    project = Path(project).resolve()
+    for above in Path(folder).resolve().parents:
+        if (above / RESULTS_MARKER).exists():
+            raise _bad(("results",), str(folder), f"a folder of its own: it lies inside the results folder {above} "
+                                                  "of another config")
+    for study, scenes in studies.items():
+        for name, path in ((f"studies.{study}", Path(folder) / study),
+                           *((f"studies.{study} run {s.name}", Path(folder) / study / s.name) for s in scenes)):
+            where = path.resolve()
+            if where == project or where.is_relative_to(project) or project.is_relative_to(where):
+                raise ConfigError(f"config key {name}: its folder {where} would be or hold the project {project}; "
+                                  "allowed: study and run folders outside the project")
+            if (path / RESULTS_MARKER).exists():
+                raise ConfigError(f"config key {name}: its folder {path} is another config's results folder; "
+                                  "allowed: a study or run name that names no other results folder")
+
+
 def _integral(value: Any, schema: dict[str, Any]) -> Any:
     """An integral float as an int where the schema asks for an integer; -0.0 as 0.0."""
     types = schema.get("type")
