@@ -170,3 +170,31 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
     # the second study's folder holds all its data: the first's removal harms no run of it
     shutil.rmtree(res / "first")
     assert list(run_status([res / "modes" / r for r in ("same", "free", "confined")])["status"]) == ["ok"] * 3
+
+
+@pytest.mark.engine
+def test_a_placement_that_cannot_be_made_is_a_failed_run_with_its_reason(tmp_path):
+    """Bimodal discs at alpha 0.81 in a 3 d gap pass the start-up limits but cannot be placed: the render
+    fails in one line, status.csv says failed with the reason, the last screen names the render log."""
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    cfg["scene"].update(gap=0.03, n_bins=3, size_distribution="bimodal", packing="random", solid_fraction=0.81)
+    cfg["studies"] = {"pk": {"vary": {"seed": [1]}}}
+    path = tmp_path / "pk.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = _smk(tmp_path, path)
+    assert out.returncode != 0
+    assert "shearcell render_deck: scene.solid_fraction = 0.81: the random placement kept overlaps" in out.stderr
+    assert "Traceback" not in out.stderr
+    status = pd.read_csv(tmp_path / "results" / "pk" / "status.csv")
+    assert list(status["status"]) == ["failed"] and "kept overlaps" in status.loc[0, "reason"]
+    assert "logs/render_deck.log)" in out.stderr.split("shearcell: what the runs' own checks say")[-1]
+
+
+def test_a_size_distribution_wider_than_the_gap_is_refused_at_start_up():
+    from shearcell import config as sc_config
+
+    cfg = {"scene": {"gap": 0.03, "size_distribution": "lognormal", "size_spread": 0.6, "packing": "random",
+                     "solid_fraction": 0.7}, "studies": {"s": {"vary": {"seed": [1]}}}}
+    with pytest.raises(sc_config.ConfigError, match=r"holds 0.9 of the largest grains \(lognormal, 0.0332 m\); "
+                                                    r"allowed: gap >= 3 x the largest diameter"):
+        sc_config.expand(sc_config.with_defaults(cfg))

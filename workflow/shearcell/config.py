@@ -473,6 +473,13 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.gap = {scene.gap:g} m holds {scene.gap / scene.diameter:.2g} diameters; "
             f"allowed: gap >= {MIN_GAP_DIAMETERS:g} d = {MIN_GAP_DIAMETERS * scene.diameter:g} m")
+    largest = scene.diameter_range[1]
+    if scene.gap < MIN_GAP_DIAMETERS * largest:
+        # a size distribution's largest grains must fit across the gap as the mean one does
+        raise ConfigError(
+            f"{where}scene.gap = {scene.gap:g} m holds {scene.gap / largest:.2g} of the largest grains "
+            f"({scene.size_distribution}, {largest:.3g} m); allowed: gap >= {MIN_GAP_DIAMETERS:g} x the largest "
+            f"diameter = {MIN_GAP_DIAMETERS * largest:.3g} m, or a narrower size distribution")
     fixed = scene.transient_method == "fixed"
     if fixed and scene.transient >= scene.time:
         raise ConfigError(

@@ -12,6 +12,7 @@ bug (a traceback). Messages read ``"<file>: <what is wrong>; <what is expected>"
     ├── DeckError     a value that cannot be rendered into a deck (shearcell.safe)
     ├── RunDirError   a run directory's file is missing, damaged or inconsistent (scene.json, run.json, ...)
     ├── DumpError     an engine output (atoms.dump, contacts.dump, ring_torque.dat) is not complete frames
+    ├── PackingError  the initial placement cannot be made (shearcell.packing)
     ├── EngineError   the engine is missing or a run ended with an error (also a RuntimeError)
     └── RunLocked     another process simulates or renders the run directory (also a RuntimeError)
 """
@@ -30,6 +31,10 @@ class RunDirError(ShearcellError):
 
 class DumpError(ShearcellError):
     """An engine output (a dump or the ring-torque table) that cannot be read as complete frames."""
+
+
+class PackingError(ShearcellError):
+    """The initial placement of a scene cannot be made (a random placement that keeps overlaps)."""
 
 
 def one_line(text: object) -> str:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import PackingError
 from .scene import LOGNORMAL_CUT, Scene
 
 #: Spacings scanned, in units of d (from touching to a dilute gas).
@@ -225,9 +226,9 @@ def random_packing(scene: Scene) -> Packing:
 
     Raises
     ------
-    ValueError
+    PackingError
         If the overlaps are not removed within :data:`RANDOM_MAX_SWEEPS` steps
-        (a target too close to jamming).
+        (a target too close to jamming): one line, a failed render in status.csv.
     """
     rng = np.random.default_rng([scene.seed, 1])  # a stream apart from the velocities'
     n = int(round(scene.solid_fraction * scene.annulus_area / scene.mean_particle_area))
@@ -271,7 +272,7 @@ def random_packing(scene: Scene) -> Packing:
         vx, vy = vx + dt * fx, vy + dt * fy
         x, y = x + dt * vx, y + dt * vy
     else:
-        raise ValueError(
+        raise PackingError(
             f"scene.solid_fraction = {scene.solid_fraction:g}: the random placement kept overlaps after "
             f"{RANDOM_MAX_SWEEPS} relaxation steps; allowed: a lower solid_fraction")
     alpha = float(np.sum(np.pi * radius**2) / scene.annulus_area)

@@ -118,8 +118,10 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
         return "damaged", str(exc)
     summary_path, meta_path = run_dir / layout.SUMMARY, d / layout.META
     t_summary, t_meta = _mtime(summary_path), _mtime(meta_path)
-    # the engine's log, or copy_run's for a run that copies an earlier study's simulation: the newer
+    # the engine's log, or copy_run's for a run that copies an earlier study's simulation, or the run's
+    # own render_deck log (a placement that cannot be made): the newest
     logs = [log for rule in ("simulate", "copy_run") if (log := layout.log_file(d, rule)).exists()]
+    logs += [log for log in (layout.log_file(run_dir, "render_deck"),) if log.exists()]
     log = max(logs, key=lambda p: _mtime(p) or 0.0) if logs else layout.log_file(d, "simulate")
     failure = last_failure(log) if log.exists() else None
     if failure is not None and (t_meta is None or t_meta < (_mtime(log) or 0.0)):

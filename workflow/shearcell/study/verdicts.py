@@ -62,12 +62,16 @@ def _numbers(run_dir: Path) -> dict[str, str]:
 
 
 def _log_hint(run_dir: Path) -> str:
-    """`` (log: ...)`` naming the simulate log of a failed run."""
+    """`` (log: ...)`` naming the newest log of a failed run: its render_deck log, or its simulation's
+    simulate or copy_run log."""
     try:
         d = simulation_path(run_dir)
     except ShearcellError:
         d = run_dir
-    return f" (log: {layout.log_file(d, 'simulate')})"
+    logs = [p for p in (layout.log_file(run_dir, "render_deck"), layout.log_file(d, "simulate"),
+                        layout.log_file(d, "copy_run")) if p.exists()]
+    newest = max(logs, key=lambda p: p.stat().st_mtime) if logs else layout.log_file(d, "simulate")
+    return f" (log: {newest})"
 
 
 def verdict_table(folder: str | Path, status: pd.DataFrame) -> pd.DataFrame:
