@@ -748,6 +748,20 @@ def _expanded_nodes(node: yaml.Node) -> int:
     return size(node)
 
 
+def asked_scene(config: dict[str, Any], study: str, run: str) -> Scene:
+    """The scene a config asks for as run ``run`` of study ``study`` (a job checks its run folder against it).
+
+    Raises
+    ------
+    ConfigError
+        If the config has no such run.
+    """
+    for scene in expand(config).get(study, []):
+        if scene.name == run:
+            return scene
+    raise ConfigError(f"config: no run {run!r} in study {study!r}")
+
+
 def read(path: str | Path) -> dict[str, Any]:
     """A config file (YAML, or JSON) as a mapping; :class:`ConfigError` naming the file otherwise.
 

@@ -19,6 +19,7 @@ from typing import Any, Protocol, TextIO
 
 from .. import atomic, layout, lock, resume
 from .._version import __version__
+from ..errors import one_line
 from . import alarms
 from .base import Engine, EngineError
 from .lammps import GAS_SPEED_RATIO, SERVO_LIMIT, Lammps
@@ -300,6 +301,24 @@ def recorded_inputs(scene_path: str | Path) -> dict[str, str]:
     return dict(rendered)
 
 
+def check_scene_hash(scene_path: Path, asked: str) -> None:
+    """Refuse a run folder whose scene.json records another simulation than the one asked for.
+
+    Raises
+    ------
+    EngineError
+        One line naming scene.json, both hashes and what to do.
+    """
+    try:
+        got = json.loads(Path(scene_path).read_text(encoding="utf-8")).get("hash")
+    except (OSError, ValueError, AttributeError) as exc:
+        raise EngineError(f"{scene_path}: cannot be read ({one_line(exc)}); expected the scene this run "
+                          "rendered") from None
+    if got != asked:
+        raise EngineError(f"{scene_path}: records simulation {got!r}, this invocation asked for {asked!r}: "
+                          "another invocation re-rendered the run; nothing was run, run snakemake again")
+
+
 def check_inputs(run_dir: Path, rendered: dict[str, str], digests: dict[str, str]) -> None:
     """Refuse inputs that are not the ones rendered: each file of ``digests`` (name -> its SHA-256 now,
     None when missing) must have the SHA-256 ``rendered`` records.
@@ -355,7 +374,8 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         n_atoms: int, label: str = "", mpi: str = "", tasks: int = 1,
         meta_path: str | Path | None = None, resume_deck: str | None = None,
         sample_every: int | None = None, rendered: dict[str, str] | None = None,
-        wait: bool = False, control: SegmentControl | None = None) -> dict[str, Any]:
+        wait: bool = False, control: SegmentControl | None = None,
+        scene_hash: str | None = None) -> dict[str, Any]:
     """Run a rendered deck in ``run_dir``; stream the engine's output to ``log_path``.
 
     Progress (percentage, simulated time, kinetic energy, time left) is written
@@ -386,6 +406,11 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         The SHA-256 of the rendered files by name (``scene.json``'s
         ``rendered``, :func:`recorded_inputs`): the deck, the resume deck and
         the data file must match before the engine starts.
+    scene_hash : str, optional
+        The simulation hash the invocation asked for: checked against
+        ``scene.json`` once the lock is held, so that a run re-rendered by
+        another invocation (another config on the same results folder) between
+        this one's render and its simulation is refused, not run.
     control : SegmentControl, optional
         An adaptive run (:class:`shearcell.accuracy.Controller`; needs
         ``resume_deck``): it goes in segments, each resumed from the restart
@@ -404,6 +429,8 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
     run_dir = Path(run_dir)
     try:
         with lock.run_lock(run_dir, wait=wait):
+            if scene_hash is not None:
+                check_scene_hash(run_dir / layout.SCENE, scene_hash)
             return _run_locked(engine, run_dir, deck, log_path, n_steps=n_steps, n_atoms=n_atoms, label=label,
                                mpi=mpi, tasks=tasks, meta_path=meta_path, resume_deck=resume_deck,
                                sample_every=sample_every, rendered=rendered, control=control)
