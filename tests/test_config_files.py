@@ -114,8 +114,10 @@ def test_study_and_run_folders_stay_out_of_the_project(tmp_path):
         sc_config.confine_runs(tmp_path / "x" / "..", _studies("checkout", "workflow"), project)
     with pytest.raises(ConfigError, match=r"^config key studies.s run r: .* would be or hold the project"):
         (tmp_path / "s").mkdir()
-        (tmp_path / "s" / "r").symlink_to(project)  # a link counts where it points
+        (tmp_path / "s" / "r").symlink_to(project / "workflow")  # a link counts where it points
         sc_config.confine_runs(tmp_path, _studies("s", "r"), project)
+    # the usual layout, results inside the checkout (not in its source folders), is fine
+    sc_config.confine_runs(project / "results", _studies("s", "r"), project)
 
 
 def test_results_folders_do_not_nest(tmp_path):

@@ -360,7 +360,7 @@ def all_targets():
     return out
 
 
-#: A flag removed at every start-up (rule invocation makes it again): its job makes every invocation,
+#: A flag removed at every start-up and made again by the `invocation` job, which makes every invocation,
 #: one with nothing else to do included, end in the onsuccess/onerror handlers, which rewrite
 #: status.csv and print the verdicts.
 INVOCATION_FLAG = f"{RESULTS}/.shearcell-invocation"

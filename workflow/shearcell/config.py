@@ -161,8 +161,8 @@ def confine_runs(folder: Path, studies: dict[str, list[Scene]], project: str | P
 
     ``results`` itself is checked by :func:`results_folder`; a results folder
     that holds the checkout is allowed, so each study and run folder under it
-    (symbolic links resolved) must neither be the project, lie inside it, nor
-    hold it. A results folder may not lie inside another (a folder above it
+    (symbolic links resolved) must neither be the project, hold it, nor lie in
+    one of its source folders (:data:`SOURCE_FOLDERS`). A results folder may not lie inside another (a folder above it
     holds :data:`RESULTS_MARKER`), nor hold one in a study or run folder.
 
     Raises
@@ -179,9 +179,9 @@ def confine_runs(folder: Path, studies: dict[str, list[Scene]], project: str | P
         for name, path in ((f"studies.{study}", Path(folder) / study),
                            *((f"studies.{study} run {s.name}", Path(folder) / study / s.name) for s in scenes)):
             where = path.resolve()
-            if where == project or where.is_relative_to(project) or project.is_relative_to(where):
-                raise ConfigError(f"config key {name}: its folder {where} would be or hold the project {project}; "
-                                  "allowed: study and run folders outside the project")
+            if project.is_relative_to(where) or any(where.is_relative_to(project / s) for s in SOURCE_FOLDERS):
+                raise ConfigError(f"config key {name}: its folder {where} would be or hold the project {project}, "
+                                  "or lie in its source folders; allowed: study and run folders outside them")
             if (path / RESULTS_MARKER).exists():
                 raise ConfigError(f"config key {name}: its folder {path} is another config's results folder; "
                                   "allowed: a study or run name that names no other results folder")
