@@ -132,3 +132,11 @@ def test_results_folders_do_not_nest(tmp_path):
     (outer / sc_config.RESULTS_MARKER).unlink()
     with pytest.raises(ConfigError, match=r"^config key studies.s: its folder .* is another config's results"):
         sc_config.confine_runs(outer, _studies("s", "r"), tmp_path / "project")
+
+
+@pytest.mark.parametrize("study_file", ["config.yaml", "studies/smoke.yaml", "studies/thesis.yaml"])
+def test_the_shipped_studies_run_from_the_checkout(study_file):
+    """README command 1 runs in the checkout with results/ inside it: its folders pass the confinement."""
+    cfg = sc_config.read(ROOT / study_file)
+    folder = sc_config.results_folder(cfg["results"], ROOT, ROOT)
+    sc_config.confine_runs(folder, sc_config.expand(sc_config.with_defaults(cfg)), ROOT)
