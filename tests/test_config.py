@@ -198,6 +198,10 @@ def test_describe_names_what_the_runs_share():
     assert "confined" not in sc_config.describe([a]) and "False" not in sc_config.describe([a])
     c = sc_config.scene_from("s", "c", {"mode": "monolayer", "confine": True, "inertia": "sphere"})
     assert "monolayer, confined" in sc_config.describe([c])
+    # with accuracy targets the time is a budget, not what each run simulates
+    d = sc_config.scene_from("s", "d", {"time": 40, "target_sigma_T": 0.1, "min_time": 4, "segment_time": 1})
+    assert "at most 40 s (accuracy targets)" in sc_config.describe([d]) and ", 40 s," not in sc_config.describe([d])
+    assert ", 10 s, " in sc_config.describe([a])
 
 
 def test_the_accuracy_overlay_makes_every_thesis_run_adaptive_in_its_own_folder():

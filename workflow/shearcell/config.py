@@ -668,6 +668,9 @@ def describe(scenes: list[Scene]) -> str:
     """
     parts = []
     for key, fmt in _DESCRIBED:
+        if key == "time" and all(s.adaptive for s in scenes):
+            # with an accuracy target the time is the budget: each run stops at its own time
+            key, fmt = "time", "at most {:g} s (accuracy targets)"
         values = {getattr(s, key) for s in scenes}
         if len(values) == 1:
             text = fmt(values.pop()) if callable(fmt) else fmt.format(values.pop())
