@@ -24,11 +24,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT, TINY_ANALYSIS
+from conftest import ROOT, TINY, TINY_ANALYSIS
 from shearcell import atomic, layout, load_run
 from shearcell.analysis import analyse
 from shearcell.engines import DumpError as EnginesDumpError
 from shearcell.engines.dumps import DumpError
+from shearcell import config as sc_config
 from shearcell.errors import RunDirError, ShearcellError
 from shearcell.resume import chunk_blocks
 from shearcell.runs import copy_simulation
@@ -664,7 +665,8 @@ _ENTRY = textwrap.dedent("""
     snakemake = types.SimpleNamespace(
         log=[{log!r}], input=Files(scene={scene!r}), output=Files([{out!r}], bins={out!r}, summary={out!r},
         timeseries={out!r}), params=types.SimpleNamespace(analysis={analysis!r}, run_dirs=[{run_dir!r}],
-        hash="000000000000", source="test/r"), resources={{}})
+        hash="000000000000", source="test/r"), resources={{}}, config={config!r},
+        wildcards=types.SimpleNamespace(study="test", run="r"))
     runpy.run_path({script!r}, init_globals={{"snakemake": snakemake}})
 """)
 
@@ -679,7 +681,10 @@ def test_entry_points_print_one_line(run_copy, tmp_path, script, damage, name):
     damage(run_copy)
     code = _ENTRY.format(workflow=str(ROOT / "workflow"), log=str(tmp_path / "rule.log"),
                          scene=str(run_copy / "scene.json"), out=str(tmp_path / "out"),
-                         analysis=TINY_ANALYSIS, run_dir=str(run_copy), script=str(ROOT / "scripts" / f"{script}.py"))
+                         analysis=TINY_ANALYSIS, run_dir=str(run_copy), script=str(ROOT / "scripts" / f"{script}.py"),
+                         # the config asking for the tiny run as test/r (bin_run checks the run's scene against it)
+                         config=sc_config.with_defaults({"scene": dict(TINY),
+                                                         "studies": {"test": {"runs": [{"name": "r"}]}}}))
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1, proc.stderr
     lines = proc.stderr.strip().splitlines()
@@ -708,3 +713,17 @@ def test_load_run_refuses_bad_analysis_overrides_in_one_line(analysed, analysis,
     with pytest.raises(ShearcellError) as info:
         load_run(analysed, analysis)
     assert words in str(info.value) and "\n" not in str(info.value)
+
+
+def test_bin_run_refuses_a_run_its_config_did_not_ask_for(run_copy, tmp_path):
+    """The run folder holds another invocation's simulation (its config asks for friction 0.3): one line."""
+    code = _ENTRY.format(workflow=str(ROOT / "workflow"), log=str(tmp_path / "rule.log"),
+                         scene=str(run_copy / "scene.json"), out=str(tmp_path / "out"),
+                         analysis=TINY_ANALYSIS, run_dir=str(run_copy), script=str(ROOT / "scripts" / "bin_run.py"),
+                         config=sc_config.with_defaults({"scene": {**TINY, "friction": 0.3},
+                                                         "studies": {"test": {"runs": [{"name": "r"}]}}}))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "scene.json: records simulation" in lines[0] and "asked for" in lines[0], lines
+    assert not (tmp_path / "out").exists()
