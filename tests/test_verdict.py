@@ -74,6 +74,19 @@ def test_drifting_before_budget():
     assert verdict.judge(s).verdict == "drifting"
 
 
+def test_an_observable_that_could_not_be_tested_is_too_short():
+    """Steady by the four others is not "steady on every observable"."""
+    v = verdict.judge(changed(steady={"verdict": "steady", "drifting": [],
+                                      "drift_z": {"sigma_T": 0.3, "kinetic_energy": None, "torque_inner": 0.1}}))
+    assert v.verdict == "too short" and "drift test of kinetic_energy (15 s simulated)" in v.reason
+
+
+def test_a_fixed_time_run_without_its_errors_is_too_short():
+    v = verdict.judge(changed(accuracy={"targets": {}, "achieved": {}, "stopped_because": "fixed time",
+                                        "simulated_time": 1.0}))
+    assert v.verdict == "too short" and "no error bar for σ_T and inner-ring torque" in v.reason
+
+
 def test_budget_reached_names_unmet_targets():
     v = verdict.judge(changed(accuracy__stopped_because="max_time",
                               accuracy__achieved={"sigma_T": 0.124, "torque_inner": 0.03},

@@ -7,9 +7,10 @@ deciding:
 
 ==================  =====================================================================
 ``unstable``        the engine run went numerically bad: nothing was averaged
-``too short``       no observable's drift could be tested over the averaging window, or
-                    a fixed-time run has no error bar for σ_T or the inner-ring torque
 ``drifting``        an observable drifts over the averaging window (``steady.drifting``)
+``too short``       an observable's drift could not be tested over the averaging window
+                    (``steady.drift_z`` null), or a fixed-time run has no error bar for
+                    σ_T or the inner-ring torque
 ``budget reached``  accuracy on demand stopped at its time budget with a target unmet
 ``unbalanced``      the torque balance fails (``torque_balance.reasons``)
 ``pressure off``    under pressure control, the wall's mean pressure missed its target
@@ -35,7 +36,7 @@ STOPPED_BECAUSE = (TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE)
 #: The verdicts, best first.
 CONVERGED, TOO_SHORT, DRIFTING, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF = (
     "converged", "too short", "drifting", "budget reached", "unbalanced", "pressure off")
-VERDICTS = (CONVERGED, TOO_SHORT, DRIFTING, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, UNSTABLE)
+VERDICTS = (CONVERGED, DRIFTING, TOO_SHORT, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, UNSTABLE)
 
 #: What the accuracy block calls each target's observable, in words.
 _OBSERVABLE = {"sigma_T": "σ_T", "torque_inner": "inner-ring torque"}
@@ -98,19 +99,24 @@ def judge(summary: Mapping[str, Any]) -> Verdict:
     if steady.get("verdict", TOO_SHORT) == TOO_SHORT:
         return Verdict(TOO_SHORT, f"averaging window ({window}) too short for a drift test"
                                   f"{_after(simulated)}: simulate longer")
+    z = steady.get("drift_z") or {}
     if steady.get("verdict") == DRIFTING:
-        z = steady.get("drift_z") or {}
         drifting = ", ".join(f"{k} (z = {z[k]:+.1f})" if _finite(z.get(k)) else k
                              for k in steady.get("drifting", []))
         return Verdict(DRIFTING, f"drifting over the averaging window ({window}): {drifting}")
+    untested = [k for k, v in z.items() if not _finite(v)]
+    if untested:  # steady by the others, but these could not be tested: not "steady on every observable"
+        return Verdict(TOO_SHORT, f"averaging window ({window}) too short for a drift test of "
+                                  f"{', '.join(untested)}{_after(simulated)}: simulate longer")
     achieved, targets = acc.get("achieved") or {}, acc.get("targets") or {}
     if acc.get("stopped_because") == MAX_TIME:
         unmet = [f"{_OBSERVABLE.get(k, k)} {_pct(achieved.get(k))} (target {_pct(t)})"
                  for k, t in targets.items() if not (_finite(achieved.get(k)) and achieved[k] <= t)]
         return Verdict(BUDGET_REACHED, f"time budget of {_seconds(simulated)} reached with "
                                        f"{', '.join(unmet) or 'a target unmet'}")
-    missing = [_OBSERVABLE.get(k, k) for k in ("sigma_T", "torque_inner")
-               if k in achieved and not _finite(achieved.get(k))]
+    # a fixed-time run must report both errors; an adaptive one met its targets by them
+    needed = ("sigma_T", "torque_inner") if acc.get("stopped_because") != TARGETS_MET else tuple(targets)
+    missing = [_OBSERVABLE.get(k, k) for k in needed if not _finite(achieved.get(k))]
     if missing:
         return Verdict(TOO_SHORT, f"no error bar for {' and '.join(missing)} over the averaging window "
                                   f"({window}): simulate longer")
