@@ -7,12 +7,15 @@ import pandas as pd
 
 from shearcell import plots
 from shearcell.smk import logged
+from shearcell.verdict import judge
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_rheology"):
     table = pd.read_csv(smk.input.table)
     fits = json.loads(Path(smk.input.fits).read_text())
     title = plots.title(smk.wildcards.study, "local rheology", None, smk.params.subtitle)
-    verdicts = pd.read_csv(smk.input.summary).set_index("run")["verdict"]
-    plots.save(plots.rheology(table, fits, title, labels=dict(smk.params.labels),
-                              converged={run: v == "converged" for run, v in verdicts.items()}), smk.output[0])
+    # each run judged by the rule that writes summary.json's verdict (also one written before it)
+    converged = {Path(p).parent.name: judge(json.loads(Path(p).read_text(encoding="utf-8"))).converged
+                 for p in smk.input.summaries}
+    plots.save(plots.rheology(table, fits, title, labels=dict(smk.params.labels), converged=converged),
+               smk.output[0])

@@ -7,13 +7,15 @@ import pandas as pd
 
 from shearcell import plots
 from shearcell.smk import logged
+from shearcell.verdict import judge
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_study"):
     table = pd.read_csv(smk.input.bins)
-    summaries = {Path(p).parent.name: json.loads(Path(p).read_text()) for p in smk.input.summaries}
-    # summary.json's verdict (shearcell.verdict), and the parameter values for the legends
-    verdicts = {run: s.get("verdict") for run, s in summaries.items()}
+    summaries = {Path(p).parent.name: json.loads(Path(p).read_text(encoding="utf-8")) for p in smk.input.summaries}
+    # each run judged by the rule that writes summary.json's verdict (also one written before it), and the
+    # parameter values for the legends
+    verdicts = {run: judge(s).verdict for run, s in summaries.items()}
     converged = {run: v == "converged" for run, v in verdicts.items()}
     labels = dict(smk.params.labels)
     study, sub, fig = smk.wildcards.study, smk.params.subtitle, dict(smk.params.figures)

@@ -8,6 +8,7 @@ import pandas as pd
 
 from shearcell import plots
 from shearcell.smk import logged
+from shearcell.verdict import judge
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_torque_cg"):
@@ -20,10 +21,10 @@ with logged(smk.log[0], "plot_torque_cg"):
     fig.suptitle(plots.title(smk.wildcards.study, "torque through each radius", None, smk.params.subtitle),
                  fontsize=9)
     for ax, run, bins, cg, summary in zip(axes.ravel(), runs, smk.input.bins, smk.input.bins_cg, smk.input.summaries):
-        with open(summary) as fh:
+        with open(summary, encoding="utf-8") as fh:
             record = json.load(fh)
         plots.torque_cg(pd.read_csv(bins), pd.read_csv(cg), record["torque_balance"],
-                        f"{smk.params.labels.get(run, run)}: {record.get('verdict', 'no verdict')}", ax=ax)
+                        f"{smk.params.labels.get(run, run)}: {judge(record).verdict}", ax=ax)
     for ax in axes.ravel()[len(runs):]:
         ax.set_visible(False)
     plots.save(axes, smk.output[0])

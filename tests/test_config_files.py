@@ -120,23 +120,37 @@ def test_study_and_run_folders_stay_out_of_the_project(tmp_path):
     sc_config.confine_runs(project / "results", _studies("s", "r"), project)
 
 
-def test_results_folders_do_not_nest(tmp_path):
+def test_a_study_folder_may_not_be_another_configs_results_folder(tmp_path):
     outer = tmp_path / "results"
-    outer.mkdir()
-    (outer / sc_config.RESULTS_MARKER).touch()
-    with pytest.raises(ConfigError, match=r"lies inside the results folder .*results of another config"):
-        sc_config.confine_runs(outer / "s" / "nested", _studies("t", "r"), tmp_path / "project")
     inner = outer / "s"
-    inner.mkdir()
+    inner.mkdir(parents=True)
+    (outer / sc_config.RESULTS_MARKER).touch()
+    # a results folder beside the outer one's studies is fine (results/quick beside results/solid_fraction)
+    sc_config.confine_runs(inner, _studies("t", "r"), tmp_path / "project")
     (inner / sc_config.RESULTS_MARKER).touch()
-    (outer / sc_config.RESULTS_MARKER).unlink()
     with pytest.raises(ConfigError, match=r"^config key studies.s: its folder .* is another config's results"):
         sc_config.confine_runs(outer, _studies("s", "r"), tmp_path / "project")
 
 
-@pytest.mark.parametrize("study_file", ["config.yaml", "studies/smoke.yaml", "studies/thesis.yaml"])
-def test_the_shipped_studies_run_from_the_checkout(study_file):
-    """README command 1 runs in the checkout with results/ inside it: its folders pass the confinement."""
+@pytest.mark.parametrize("study_file", ["config.yaml", *sorted(p.relative_to(ROOT).as_posix()
+                                                             for p in (ROOT / "studies").glob("*.yaml")
+                                                             if p.name != "accuracy.yaml")])
+def test_the_shipped_studies_run_from_the_checkout(study_file, tmp_path):
+    """README command 1 runs in the checkout with results/ inside it: every shipped study file's folders pass the
+    confinement, also after another has marked results/ as its results folder (thesis_quick uses results/quick)."""
     cfg = sc_config.read(ROOT / study_file)
-    folder = sc_config.results_folder(cfg["results"], ROOT, ROOT)
-    sc_config.confine_runs(folder, sc_config.expand(sc_config.with_defaults(cfg)), ROOT)
+    project = tmp_path / "checkout"
+    (project / "workflow").mkdir(parents=True)
+    (project / "results").mkdir()
+    (project / "results" / sc_config.RESULTS_MARKER).touch()
+    folder = sc_config.results_folder(cfg["results"], project, project)
+    sc_config.confine_runs(folder, sc_config.expand(sc_config.with_defaults(cfg)), project)
+
+
+def test_a_json_config_with_tabs_is_read_and_its_duplicate_keys_refused(tmp_path):
+    path = tmp_path / "c.json"
+    path.write_text('{\n\t"scene": {"friction": 0.2},\n\t"studies": {"s": {"vary": {"omega": [1, 2]}}}\n}\n')
+    assert sc_config.read(path)["scene"] == {"friction": 0.2}
+    path.write_text('{"scene": {"friction": 0.2, "friction": 0.8}, "studies": {}}')
+    with pytest.raises(ConfigError, match=r"key 'friction' given twice; allowed: each key once"):
+        sc_config.read(path)

@@ -122,10 +122,10 @@ def test_bins_recomputed_independently_from_snapshots(smoke):
 
 
 def _nothing_to_do(out) -> bool:
-    """A dry run that plans only the status job of every invocation (rule invocation) and the target."""
+    """A dry run that plans nothing but the status job of every invocation (rule invocation) and the target."""
     jobs = {line.split()[1].rstrip(":") for line in (out.stdout + out.stderr).splitlines()
             if line.startswith(("rule ", "localrule "))}
-    return out.returncode == 0 and jobs == {"invocation", "all"}
+    return out.returncode == 0 and jobs <= {"invocation", "all"}
 
 
 def test_rerun_does_nothing_and_a_change_reruns_only_its_runs(smoke):
@@ -242,7 +242,7 @@ def test_a_results_folder_is_checked_against_its_config(smoke, tmp_path):
     spec["scene"]["omega"] = 5
     other.write_text(yaml.safe_dump(spec))
     dry = _smk(work, other, "-n")
-    assert "would be redone (a dry run changes nothing)" in dry.stderr
+    assert "a run would redo it (this invocation changes nothing)" in dry.stderr
     out = _smk(work, other)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "holds simulation" in out.stderr and _jobs(out).count("simulate") == 2

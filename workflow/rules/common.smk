@@ -53,10 +53,14 @@ RESULTS = config["results"]
 SCENES = {(s.study, s.name): s for scenes in STUDIES.values() for s in scenes}
 
 
-#: Whether this is a dry run (-n): Snakemake chooses its dry-run executor after reading the workflow,
-#: so the command line says.
-DRY_RUN = workflow.dryrun or any(a in ("--dry-run", "--dryrun") or re.fullmatch(r"-[a-zA-Z]*n[a-zA-Z]*", a)
-                                 for a in sys.argv[1:])
+#: Whether this invocation builds nothing: a dry run (-n, also combined as -np or -nc1, or --dry-run
+#: abbreviated), or a command that only reports (--lint, --report, --summary, --list, --dag, ...) or
+#: touches. Snakemake chooses its executor after reading the workflow, so the command line says.
+_REPORTING = ("--dry", "--lint", "--report", "--summary", "--detailed-summary", "--list", "--dag", "--rulegraph",
+              "--filegraph", "--unlock", "--touch", "--cleanup-metadata", "--containerize", "--export",
+              "--print-compilation", "--d3dag", "--archive", "--generate-unit-tests")
+DRY_RUN = workflow.dryrun or any(a.startswith(_REPORTING) or re.fullmatch(r"-[a-zA-Z]*n[a-zA-Z0-9]*", a)
+                                 or a in ("-t", "-S") for a in sys.argv[1:])
 
 
 def send_back_out_of_date_runs():
@@ -68,19 +72,22 @@ def send_back_out_of_date_runs():
     for (study, run), scene in SCENES.items():
         for record, why in reconcile.out_of_date(scene, Path(RESULTS) / study / run):
             print(f"shearcell: {record} {why}: "
-                  f"{'would be redone (a dry run changes nothing)' if DRY_RUN else 'redone from there'}",
+                  f"{'a run would redo it (this invocation changes nothing)' if DRY_RUN else 'removed, redone'}",
                   file=sys.stderr)
             if not DRY_RUN:
                 reconcile.send_back(record)
 
 
-# once, in the process that plans the jobs (not again in each job's own)
+# once, in the process that plans the jobs (not again in each job's own), and only where it builds
 if workflow.is_main_process:
-    send_back_out_of_date_runs()
-    # the folder says it holds results, so that no other config's results folder nests in it
-    if not DRY_RUN:
-        results_path.mkdir(parents=True, exist_ok=True)
-        (results_path / sc_config.RESULTS_MARKER).touch()
+    try:
+        send_back_out_of_date_runs()
+        if not DRY_RUN:
+            # the folder says it holds results, so that no other config's study folder is it
+            results_path.mkdir(parents=True, exist_ok=True)
+            (results_path / sc_config.RESULTS_MARKER).touch()
+    except OSError as err:  # a results folder without write permission: one line, not a traceback
+        stop_at_start_up(f"results folder {results_path}: {err.strerror or err} ({getattr(err, 'filename', '')})")
 
 
 # A run whose engine and simulation parameters equal an earlier run's (the
@@ -364,8 +371,11 @@ def all_targets():
 #: one with nothing else to do included, end in the onsuccess/onerror handlers, which rewrite
 #: status.csv and print the verdicts.
 INVOCATION_FLAG = f"{RESULTS}/.shearcell-invocation"
-if workflow.is_main_process:
-    Path(INVOCATION_FLAG).unlink(missing_ok=True)
+if workflow.is_main_process and not DRY_RUN:
+    try:
+        Path(INVOCATION_FLAG).unlink(missing_ok=True)
+    except OSError as err:
+        stop_at_start_up(f"results folder {RESULTS}: {err.strerror or err} ({INVOCATION_FLAG})")
 
 
 def write_status():

@@ -104,8 +104,8 @@ rule plot_rheology:
     input:
         table=rules.rheology_table.output.table,
         fits=rules.rheology_table.output.fits,
-        # each run's verdict
-        summary=rules.study_table.output.summary,
+        # each run's summary.json, for its verdict
+        summaries=lambda wc: study_run_files(wc, layout.SUMMARY),
     output:
         report(
             study_file(layout.RHEOLOGY_PNG),

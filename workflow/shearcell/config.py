@@ -14,6 +14,7 @@ import copy
 import difflib
 import functools
 import itertools
+import json
 import math
 import os
 import re
@@ -162,8 +163,11 @@ def confine_runs(folder: Path, studies: dict[str, list[Scene]], project: str | P
     ``results`` itself is checked by :func:`results_folder`; a results folder
     that holds the checkout is allowed, so each study and run folder under it
     (symbolic links resolved) must neither be the project, hold it, nor lie in
-    one of its source folders (:data:`SOURCE_FOLDERS`). A results folder may not lie inside another (a folder above it
-    holds :data:`RESULTS_MARKER`), nor hold one in a study or run folder.
+    one of its source folders (:data:`SOURCE_FOLDERS`), nor be another
+    config's results folder (it holds :data:`RESULTS_MARKER`): the outer
+    config's tables would overwrite the inner one's. A results folder inside
+    another one's own folder, beside its studies (``results/quick`` beside
+    ``results/solid_fraction``), is allowed.
 
     Raises
     ------
@@ -171,10 +175,6 @@ def confine_runs(folder: Path, studies: dict[str, list[Scene]], project: str | P
         One line naming the study or run and the folder it would write.
     """
     project = Path(project).resolve()
-    for above in Path(folder).resolve().parents:
-        if (above / RESULTS_MARKER).exists():
-            raise _bad(("results",), str(folder), f"a folder of its own: it lies inside the results folder {above} "
-                                                  "of another config")
     for study, scenes in studies.items():
         for name, path in ((f"studies.{study}", Path(folder) / study),
                            *((f"studies.{study} run {s.name}", Path(folder) / study / s.name) for s in scenes)):
@@ -736,6 +736,16 @@ def _unique_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = 
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
 
 
+def _unique_pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object's pairs as a dict, refusing a key given twice (json keeps the last silently)."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(f"key {key!r} given twice; allowed: each key once")
+        out[key] = value
+    return out
+
+
 def _expanded_nodes(node: yaml.Node) -> int:
     """How many nodes the YAML tree holds once every alias is expanded (shared nodes counted per use)."""
     sizes: dict[int, int] = {}
@@ -781,6 +791,13 @@ def read(path: str | Path) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError, RuntimeError) as err:  # RuntimeError: a symlink loop
         raise ConfigError(f"config file {path}: cannot be read ({err.__class__.__name__}: {err})") from None
+    if text.lstrip().startswith("{"):  # JSON (Snakemake reads it as JSON first: tabs are fine there)
+        try:
+            return json.loads(text, object_pairs_hook=_unique_pairs)
+        except _DuplicateKey as err:
+            raise ConfigError(f"config file {path}: {err}") from None
+        except ValueError:
+            pass  # a YAML flow mapping: read as YAML below
     try:
         loader = _StrictLoader(text)
         try:

@@ -6,15 +6,15 @@ folder made by another config or checkout, or one whose metadata was removed
 (the usual cure for a stale lock), is taken as up to date. So at start-up each
 run folder's records are compared with the config (:func:`out_of_date`):
 scene.json's simulation hash, and summary.json's analysis keys. A record that
-differs, or cannot be read, is dated to the epoch (:func:`send_back`): older
-than its rule's inputs, so that Snakemake redoes the run from that step
-(rendering and all after it, or the analysis).
+differs, or cannot be read, is removed (:func:`send_back`): its rule's output is
+missing, so that Snakemake redoes the run from that step (rendering and all
+after it, or the analysis). It described another config's run, which the next
+step would overwrite anyway.
 """
 
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 from .. import layout
@@ -62,5 +62,6 @@ def out_of_date(scene: Scene, run_dir: str | Path) -> list[tuple[Path, str]]:
 
 
 def send_back(record: Path) -> None:
-    """Date ``record`` to the epoch, so that the rule that writes it is older than its inputs and reruns."""
-    os.utime(record, (0, 0))
+    """Remove ``record``, so that the rule that writes it runs again (a missing output always reruns; an
+    older date would not where Snakemake's metadata vouches for the inputs' checksums)."""
+    record.unlink()
