@@ -143,7 +143,8 @@ def test_rerun_does_nothing_and_a_change_reruns_only_its_runs(smoke):
     dry = _smk(work, changed, "-n")
     log = dry.stdout + dry.stderr
     assert "smoke/slow/deck.lmp" in log
-    assert "alpha0.7/deck.lmp" not in log
+    # (the target rule lists every run's files as its inputs: only the jobs planned count)
+    assert not any(d.endswith("/alpha0.7") and r in ("render_deck", "simulate") for r, d in _planned(work, changed))
 
 
 def _planned(work, cfg_path):

@@ -346,9 +346,9 @@ def all_targets():
     for study, scenes in STUDIES.items():
         spec, runs = config["studies"][study], [s.name for s in scenes]
         per_study = [rules.study_table, rules.verdict_table, rules.plot_study, rules.plot_torque_cg]
-        # each run's own tables are targets too: a deleted or damaged one is rebuilt even where
-        # every figure made from it is still there
-        per_run = [rules.plot_timeseries, rules.bin_run]
+        # each run's rendered inputs and own tables are targets too: a deleted one (or one that
+        # shearcell.study.reconcile removed) is rebuilt even where every figure made from it is still there
+        per_run = [rules.plot_timeseries, rules.render_deck, rules.bin_run]
         if spec.get("snapshots"):
             per_run.append(rules.plot_packing)
         if spec.get("tradeoff_reference"):
