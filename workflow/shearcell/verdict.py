@@ -64,11 +64,13 @@ class Verdict:
 
 
 def _pct(x: Any) -> str:
-    return f"{100 * x:.1f} %" if _finite(x) else "no error"
+    return f"{100 * x:.1f} %" if finite_number(x) else "no error"
 
 
-def _finite(x: Any) -> bool:
+def finite_number(x: Any) -> bool:
+    """True for a finite int or float (summary.json writes NaN as null; a bool is no number here)."""
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
 
 
 def judge(summary: Mapping[str, Any]) -> Verdict:
@@ -101,22 +103,22 @@ def judge(summary: Mapping[str, Any]) -> Verdict:
                                   f"{_after(simulated)}: simulate longer")
     z = steady.get("drift_z") or {}
     if steady.get("verdict") == DRIFTING:
-        drifting = ", ".join(f"{k} (z = {z[k]:+.1f})" if _finite(z.get(k)) else k
+        drifting = ", ".join(f"{k} (z = {z[k]:+.1f})" if finite_number(z.get(k)) else k
                              for k in steady.get("drifting", []))
         return Verdict(DRIFTING, f"drifting over the averaging window ({window}): {drifting}")
-    untested = [k for k, v in z.items() if not _finite(v)]
+    untested = [k for k, v in z.items() if not finite_number(v)]
     if untested:  # steady by the others, but these could not be tested: not "steady on every observable"
         return Verdict(TOO_SHORT, f"averaging window ({window}) too short for a drift test of "
                                   f"{', '.join(untested)}{_after(simulated)}: simulate longer")
     achieved, targets = acc.get("achieved") or {}, acc.get("targets") or {}
     if acc.get("stopped_because") == MAX_TIME:
         unmet = [f"{_OBSERVABLE.get(k, k)} {_pct(achieved.get(k))} (target {_pct(t)})"
-                 for k, t in targets.items() if not (_finite(achieved.get(k)) and achieved[k] <= t)]
+                 for k, t in targets.items() if not (finite_number(achieved.get(k)) and achieved[k] <= t)]
         return Verdict(BUDGET_REACHED, f"time budget of {_seconds(simulated)} reached with "
                                        f"{', '.join(unmet) or 'a target unmet'}")
     # a fixed-time run must report both errors; an adaptive one met its targets by them
     needed = ("sigma_T", "torque_inner") if acc.get("stopped_because") != TARGETS_MET else tuple(targets)
-    missing = [_OBSERVABLE.get(k, k) for k in needed if not _finite(achieved.get(k))]
+    missing = [_OBSERVABLE.get(k, k) for k in needed if not finite_number(achieved.get(k))]
     if missing:
         return Verdict(TOO_SHORT, f"no error bar for {' and '.join(missing)} over the averaging window "
                                   f"({window}): simulate longer")
@@ -135,8 +137,8 @@ def judge(summary: Mapping[str, Any]) -> Verdict:
 
 
 def _seconds(t: Any) -> str:
-    return f"{t:.3g} s" if _finite(t) else "?"
+    return f"{t:.3g} s" if finite_number(t) else "?"
 
 
 def _after(simulated: Any) -> str:
-    return f" ({_seconds(simulated)} simulated)" if _finite(simulated) else ""
+    return f" ({_seconds(simulated)} simulated)" if finite_number(simulated) else ""

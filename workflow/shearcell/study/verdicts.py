@@ -22,15 +22,11 @@ import pandas as pd
 from .. import columns, layout
 from ..errors import ShearcellError
 from ..runs import Run, simulation_path
-from ..verdict import CONVERGED
+from ..verdict import CONVERGED, finite_number
 
 #: The screen's columns: table column -> (header, width).
 _SCREEN = {"run": ("run", 14), "verdict": ("verdict", 15), "sigma_T": ("sigma_T [Pa]", 19),
            "torque_inner": ("inner torque [mN m]", 21), "time": ("time [s]", 9)}
-
-
-def _finite(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def plus_minus(mean: Any, err: Any, scale: float = 1.0) -> str:
@@ -41,9 +37,9 @@ def plus_minus(mean: Any, err: Any, scale: float = 1.0) -> str:
     >>> plus_minus(1.2743e-3, 3.81e-5, 1e3)
     '1.274 +- 0.038'
     """
-    if not _finite(mean):
+    if not finite_number(mean):
         return "-"
-    if not _finite(err) or err <= 0:
+    if not finite_number(err) or err <= 0:
         return f"{scale * mean:.4g}"
     digits = max(0, 1 - math.floor(math.log10(abs(scale * err))))
     return f"{scale * mean:.{digits}f} +- {scale * err:.{digits}f}"
@@ -54,11 +50,11 @@ def _numbers(run_dir: Path) -> dict[str, str]:
     s = Run(run_dir).summary
     acc, tb = s.get("accuracy") or {}, s["torque_balance"]
     rel = (acc.get("achieved") or {}).get("sigma_T")
-    sigma_err = rel * abs(s["sigma_T_mean"]) if _finite(rel) and _finite(s["sigma_T_mean"]) else None
+    sigma_err = rel * abs(s["sigma_T_mean"]) if finite_number(rel) and finite_number(s["sigma_T_mean"]) else None
     t = acc.get("simulated_time")
     return {"sigma_T": plus_minus(s["sigma_T_mean"], sigma_err),
             "torque_inner": plus_minus(tb.get("torque_inner"), tb.get("torque_inner_err"), 1e3),
-            "time": f"{t:.3g}" if _finite(t) else "-"}
+            "time": f"{t:.3g}" if finite_number(t) else "-"}
 
 
 def _log_hint(run_dir: Path) -> str:
