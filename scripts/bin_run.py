@@ -4,7 +4,7 @@ from pathlib import Path
 
 from shearcell import atomic, layout
 from shearcell.config import asked_scene
-from shearcell.errors import RunDirError
+from shearcell.engines.runner import check_scene_hash
 from shearcell.runs import Run
 from shearcell.smk import logged
 from shearcell.analysis import RunAnalysis
@@ -17,10 +17,8 @@ with logged(smk.log[0], "bin_run") as log:
         stale.unlink()
         log.info("removed a stale %s: the run has its own simulation now", layout.SHARED)
     run = Run(run_dir, analysis=dict(smk.params.analysis))
-    asked = asked_scene(smk.config, smk.wildcards.study, smk.wildcards.run).hash
-    if run.scene.hash != asked:  # re-rendered by another invocation since this one simulated it
-        raise RunDirError(f"{run_dir / layout.SCENE}: records simulation {run.scene.hash!r}, this invocation "
-                          f"asked for {asked!r}: another invocation re-rendered the run; run snakemake again")
+    # re-rendered by another invocation since this one simulated it: the simulate step's own check
+    check_scene_hash(run_dir / layout.SCENE, asked_scene(smk.config, smk.wildcards.study, smk.wildcards.run).hash)
     analysis = RunAnalysis(run).run()
     summary = analysis.summary.to_json()
     atomic.write_csv(smk.output.timeseries, analysis.timeseries)

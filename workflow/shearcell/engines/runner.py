@@ -302,7 +302,8 @@ def recorded_inputs(scene_path: str | Path) -> dict[str, str]:
 
 
 def check_scene_hash(scene_path: Path, asked: str) -> None:
-    """Refuse a run folder whose scene.json records another simulation than the one asked for.
+    """Refuse a run folder whose scene.json records another simulation than the one asked for (the simulate
+    step, under the run's lock, and the analysis both ask).
 
     Raises
     ------
@@ -316,7 +317,7 @@ def check_scene_hash(scene_path: Path, asked: str) -> None:
                           "rendered") from None
     if got != asked:
         raise EngineError(f"{scene_path}: records simulation {got!r}, this invocation asked for {asked!r}: "
-                          "another invocation re-rendered the run; nothing was run, run snakemake again")
+                          "another invocation re-rendered the run; run snakemake again")
 
 
 def check_inputs(run_dir: Path, rendered: dict[str, str], digests: dict[str, str]) -> None:
