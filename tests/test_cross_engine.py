@@ -95,4 +95,9 @@ def test_short_sheared_run_profiles_agree_within_error(tmp_path):
     # the bins: from the engine's time-averaged profiles on LAMMPS, from the snapshots on LIGGGHTS
     assert (s1["profiles_from"], s2["profiles_from"]) == ("profiles.dat", "snapshots")
     assert (tmp_path / "liggghts" / "profiles.dat").read_text().startswith("# not sampled")
+    # each run folder's engine log is named for its engine, and is that engine's
+    for engine, banner in (("lammps", "LAMMPS ("), ("liggghts", "LIGGGHTS (")):
+        logs = sorted(p.name for p in (tmp_path / engine).glob("log.*"))
+        assert logs == [f"log.{engine}"], logs
+        assert banner in (tmp_path / engine / logs[0]).read_text()
     assert abs(t1["sampled_mean"] - t2["circle_mean"]) <= 3 * np.hypot(t1["sampled_mean_err"], t2["circle_mean_err"])

@@ -26,5 +26,5 @@ def test_a_scene_of_another_invocation_is_refused_before_the_engine_starts(tmp_p
     message = str(info.value)
     assert f"records simulation {theirs.hash!r}, this invocation asked for {ours.hash!r}" in message
     assert "\n" not in message
-    assert not (tmp_path / layout.ENGINE_LOG).exists() and not (tmp_path / layout.META).exists()
+    assert not (tmp_path / layout.ENGINE_LOGS["lammps"]).exists() and not (tmp_path / layout.META).exists()
     assert json.loads((tmp_path / layout.SCENE).read_text())["hash"] == theirs.hash  # nothing touched

@@ -91,7 +91,8 @@ def test_resumed_run_continues_from_its_restart(killed_and_resumed):
     before = t_whole[:, 0] <= meta["resumed_from_step"]
     assert before.sum() >= 2 and np.array_equal(t_killed[before], t_whole[before])
     assert not list(killed.glob("ring_torque*.part"))
-    banners = [l for l in (killed / "log.lammps").read_text().splitlines()
+    log = killed / engines.get(meta["engine"]).log_name  # named for the engine: log.lammps, log.liggghts
+    banners = [l for l in log.read_text().splitlines()
                if l.startswith(("LAMMPS (", "LIGGGHTS ("))]
     assert len(banners) >= 2  # one per segment
 

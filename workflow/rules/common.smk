@@ -216,7 +216,7 @@ def copied_inputs(wildcards):
 def simulation_files(wildcards):
     """The dumps, sampled torques and metadata a run is binned from (plus shared.json for a shared run)."""
     d = simulation_dir(wildcards)
-    files = {name: f"{d}/{file}" for name, file in layout.ENGINE_OUTPUTS.items() if name != "engine_log"}
+    files = {name: f"{d}/{file}" for name, file in layout.ENGINE_OUTPUTS.items()}
     if (wildcards.study, wildcards.run) in SHARED:
         files["shared"] = run_path(wildcards.study, wildcards.run, layout.SHARED)
     return files

@@ -191,7 +191,7 @@ RUN_FOLDER = (
                    "achieved packing"),
     ("deck.lmp, atoms.data, resume.lmp", "the rendered deck, the initial packing, the deck that resumes "
                                          "from a restart file"),
-    ("log.lammps, logs/*.log", "the engine's log; one log per rule"),
+    ("log.lammps or log.liggghts, logs/*.log", "the engine's log, named for the engine; one log per rule"),
     ("run.json", "engine version, command, wall time, atom-steps/s, git commit; in a copied run "
                  "`simulated_in`, the run of an earlier study whose simulation it holds"),
     ("atoms.dump", "per-atom snapshots: id type radius mass x y vx vy omegaz, stress/atom (xx yy xy), "

@@ -23,8 +23,9 @@ DATA = "atoms.data"
 #: Per-atom snapshots and pair contacts per snapshot.
 ATOMS_DUMP = "atoms.dump"
 CONTACTS_DUMP = "contacts.dump"
-#: The engine's log (both engines write it under this name).
-ENGINE_LOG = "log.lammps"
+#: The engine's log, named for the engine that wrote it (an adapter's ``log_name``). Not a
+#: declared output of the simulate rule: a rule's outputs cannot depend on the run's engine.
+ENGINE_LOGS = {"lammps": "log.lammps", "liggghts": "log.liggghts"}
 #: Engine version, command, wall time, atom-steps/s, git commit.
 META = "run.json"
 #: Ring torques, one row per snapshot interval (fix ave/time).
@@ -52,12 +53,13 @@ TIMESERIES_PNG = "timeseries.png"
 PACKING_PNG = "packing.png"
 
 #: Every file name a run directory can hold (besides ``logs/`` and the resume parts).
-RUN_FILES = (SCENE, DECK, RESUME_DECK, DATA, ATOMS_DUMP, CONTACTS_DUMP, ENGINE_LOG, META, TORQUE,
+RUN_FILES = (SCENE, DECK, RESUME_DECK, DATA, ATOMS_DUMP, CONTACTS_DUMP, *ENGINE_LOGS.values(), META, TORQUE,
              CIRCLE, PROFILES, BINS, BINS_SNAPSHOTS, BINS_CG, TIMESERIES, SUMMARY, SHARED, TIMESERIES_PNG, PACKING_PNG)
 #: The engine's outputs: what an unstable run leaves as empty placeholders.
 DUMPS = (ATOMS_DUMP, CONTACTS_DUMP)
-#: What an engine run writes into its run directory, by the simulate rule's output names.
-ENGINE_OUTPUTS = {"atoms": ATOMS_DUMP, "contacts": CONTACTS_DUMP, "engine_log": ENGINE_LOG, "meta": META,
+#: What an engine run writes into its run directory, by the simulate rule's output names
+#: (and its log, one of ENGINE_LOGS).
+ENGINE_OUTPUTS = {"atoms": ATOMS_DUMP, "contacts": CONTACTS_DUMP, "meta": META,
                   "torques": TORQUE, "circle": CIRCLE, "profiles": PROFILES}
 
 # ---- a study folder ------------------------------------------------------------

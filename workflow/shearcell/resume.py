@@ -1,7 +1,8 @@
 """Restart and resume: a killed run goes on from its latest restart file.
 
 While a run goes, the engine writes its dumps to ``*.part`` files, its log to
-``log.lammps.part<step>`` (one per segment) and a restart file
+``<log>.part<step>`` (one per segment; ``<log>`` is the engine's, ``log.lammps`` or
+``log.liggghts``) and a restart file
 ``restart.<step>.bin`` every 10 % of the run. None of these is a declared
 Snakemake output, so a killed job leaves them in place. When the job runs
 again with the same deck, the runner resumes from the newest restart file whose
@@ -11,7 +12,7 @@ cuts the partial dumps to those frames and resumes; a restart the parts do not
 reach is passed over for an older one, and with none the run starts over. A
 run that has ended must hold every planned frame and row (:func:`missing`)
 before the parts are renamed to their final names, the log segments joined
-into ``log.lammps`` and the restart files removed. The sampled tables
+into the engine's log and the restart files removed. The sampled tables
 (:data:`TABLES`: ``ring_torque.dat``, which LIGGGHTS's fix ave/time cannot
 append to, and ``circle_torque.dat``) go to separate files in a resumed
 segment, ``<table>.resumed.part``, joined to the first at the next resume or
@@ -39,7 +40,7 @@ TABLES = (layout.TORQUE, layout.CIRCLE, layout.PROFILES)
 CHUNK_TABLES = (layout.CIRCLE, layout.PROFILES)
 DIGEST_FILE = "restart.deck.sha256"
 _RESTART = re.compile(r"^restart\.(\d+)\.bin$")
-_SEGMENT = re.compile(rf"^{re.escape(layout.ENGINE_LOG)}\.part(\d+)$")
+_SEGMENT = re.compile(rf"^({'|'.join(map(re.escape, layout.ENGINE_LOGS.values()))})\.part(\d+)$")
 
 
 def deck_digest(run_dir: Path, deck: str) -> str:
@@ -59,7 +60,7 @@ def restart_files(run_dir: Path) -> list[tuple[int, Path]]:
 
 
 def _segments(run_dir: Path) -> list[tuple[int, Path]]:
-    return sorted((int(m.group(1)), p) for p in Path(run_dir).iterdir() if (m := _SEGMENT.match(p.name)))
+    return sorted((int(m.group(2)), p) for p in Path(run_dir).iterdir() if (m := _SEGMENT.match(p.name)))
 
 
 def clear(run_dir: Path) -> None:
@@ -419,13 +420,15 @@ def continue_at(run_dir: Path, step: int) -> None:
 
 
 def engine_log(run_dir: Path) -> str | None:
-    """The engine's log of a run: its segments joined (as :func:`finish` will), else ``log.lammps``; None if neither."""
+    """The engine's log of a run: its segments joined (as :func:`finish` will), else the log; None if neither."""
     run_dir = Path(run_dir)
     segments = _segments(run_dir)
     if segments:
         return "".join(p.read_text(errors="replace") for _, p in segments)
-    log = run_dir / layout.ENGINE_LOG
-    return log.read_text(errors="replace") if log.exists() else None
+    for name in layout.ENGINE_LOGS.values():
+        if (log := run_dir / name).exists():
+            return log.read_text(errors="replace")
+    return None
 
 
 def finish(run_dir: Path) -> list[int]:
@@ -446,7 +449,9 @@ def finish(run_dir: Path) -> list[int]:
             part.replace(run_dir / name)
     segments = _segments(run_dir)
     if segments:
-        atomic.write_text(run_dir / layout.ENGINE_LOG, "".join(p.read_text() for _, p in segments))
+        # the segments' own name less ".part<step>": the engine's log
+        log = _SEGMENT.match(segments[0][1].name).group(1)  # type: ignore[union-attr]
+        atomic.write_text(run_dir / log, "".join(p.read_text() for _, p in segments))
         for _, p in segments:
             p.unlink()
     for _, p in restart_files(run_dir):

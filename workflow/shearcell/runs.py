@@ -293,6 +293,10 @@ def copy_simulation(source: Path, run_dir: Path, files: dict[Path, Path], source
     (run_dir / layout.SHARED).unlink(missing_ok=True)
     for src, dst in files.items():
         atomic.copy(src, dst)
+    # the engine's log is no declared output (its name is the engine's), but it is the run's provenance
+    for log in layout.ENGINE_LOGS.values():
+        if (source / log).is_file():
+            atomic.copy(source / log, run_dir / log)
     atomic.write_json(run_dir / layout.META, {**meta, "simulated_in": source_name})
 
 

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import pandas as pd
 
+from .. import layout
 from ..errors import ShearcellError
 from . import alarms
 
@@ -93,6 +94,11 @@ class Engine:
     #: Why the deck does not sum the contact torques in radial chunks (``circle_torque.dat``);
     #: None where it does. The run then writes the file with this as its one comment line.
     no_circle_sums: ClassVar[str | None] = None
+
+    @property
+    def log_name(self) -> str:
+        """The engine log's file name in a run directory (``layout.ENGINE_LOGS``)."""
+        return layout.ENGINE_LOGS[self.name]
 
     # ---- start-up -----------------------------------------------------------
     def refuse(self, scene: "Scene") -> str | None:

@@ -46,15 +46,15 @@ def executable(engine: str) -> str:
     return get(engine).executable()
 
 
-def command(engine: str, deck: str, mpi: str = "", tasks: int = 1, log: str = layout.ENGINE_LOG,
+def command(engine: str, deck: str, mpi: str = "", tasks: int = 1, log: str | None = None,
             variables: dict[str, str] | None = None) -> list[str]:
     """The command line that runs ``deck`` (serial, or ``mpi -n tasks`` when mpi is set).
 
     ``variables`` become ``-var NAME VALUE`` (names and values chosen by the
-    runner, never taken from a config).
+    runner, never taken from a config). ``log`` defaults to the engine's log name.
     """
     adapter = get(engine)
-    cmd = [adapter.executable(), "-in", deck, "-log", log]
+    cmd = [adapter.executable(), "-in", deck, "-log", log or adapter.log_name]
     for name, value in (variables or {}).items():
         cmd += ["-var", name, value]
     if mpi and tasks > 1:
@@ -205,7 +205,7 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
         if attempt is None:
             start = 0
             resume.prepare_resume(run_dir, 0)
-            cmd = command(engine, deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part0",
+            cmd = command(engine, deck, mpi=mpi, tasks=tasks, log=f"{adapter.log_name}.part0",
                           variables=_until(control, 0))
         else:
             start, restart_file = attempt
@@ -213,7 +213,7 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
                 # the run had reached its end here when it was stopped
                 return None, [], start
             resume.prepare_resume(run_dir, start)
-            cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part{start}",
+            cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{adapter.log_name}.part{start}",
                           variables={"restart_file": restart_file.name, **_until(control, start)})
         seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line, progress)
         if not _failed(seg) or adapter.numerical_reason(seg.errors):
@@ -263,7 +263,7 @@ def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n
         if not restart_file.exists():
             raise EngineError(f"{engine} run in {run_dir}: the segment that ended at step {end} wrote no "
                               f"{restart_file.name}; expected one at every segment end")
-        cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{layout.ENGINE_LOG}.part{end}",
+        cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{adapter.log_name}.part{end}",
                       variables={"restart_file": restart_file.name, **_until(control, end)})
         seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line, progress)
         if _failed(seg) and not adapter.numerical_reason(seg.errors):
@@ -364,7 +364,7 @@ def _unstable_reason(adapter: Engine, seg: _Segment, run_dir: Path) -> str | Non
         reason = (f"{SERVO_LIMIT} (speed ratio Omega R_in / sqrt(P h / rho_2) = {ratio:.3g}; above about "
                   f"{GAS_SPEED_RATIO:g} the ring drives a granular gas, docs/rheology.md){reason[len(SERVO_LIMIT):]}")
     if reason is None:
-        # the log segments, before resume.finish joins them into log.lammps
+        # the log segments, before resume.finish joins them into the engine's log
         text = resume.engine_log(run_dir)
         if text is not None:
             reason = alarms.thermo_reason(text)
@@ -483,7 +483,7 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
     if reason is not None:
         # numerical trouble is a result, not a failure: the run is marked and
         # left out of averages, and the rest of the study goes on
-        for name in layout.DUMPS + resume.TABLES + (layout.ENGINE_LOG,):
+        for name in layout.DUMPS + resume.TABLES + (get(engine).log_name,):
             (run_dir / name).touch()
         sys.stderr.write(f"[{label}] unstable: {reason}\n")
     meta = {
@@ -527,7 +527,8 @@ def _stopped_unstable(control: SegmentControl) -> str | None:
 
 def _logged_version(adapter: Engine, run_dir: Path) -> str | None:
     """The engine version in the run's log (a run that only had to finish ran no engine in this process)."""
-    text = (run_dir / layout.ENGINE_LOG).read_text(errors="replace") if (run_dir / layout.ENGINE_LOG).exists() else ""
+    log = run_dir / adapter.log_name
+    text = log.read_text(errors="replace") if log.exists() else ""
     for line in text.splitlines():
         if m := adapter.version_line.match(line):
             return m.group(1)
