@@ -452,6 +452,9 @@ def finish(run_dir: Path) -> list[int]:
         # the segments' own name less ".part<step>": the engine's log
         log = _SEGMENT.match(segments[0][1].name).group(1)  # type: ignore[union-attr]
         atomic.write_text(run_dir / log, "".join(p.read_text() for _, p in segments))
+        for other in set(layout.ENGINE_LOGS.values()) - {log}:
+            # the log of an earlier run of this folder on the other engine describes another simulation
+            (run_dir / other).unlink(missing_ok=True)
         for _, p in segments:
             p.unlink()
     for _, p in restart_files(run_dir):
