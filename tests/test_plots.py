@@ -154,6 +154,23 @@ def test_stability_map_panel_per_parameter_with_units():
     assert [p.get_ydata()[0] for p in modulus.lines] == [1, 0, 1]  # soft ok, stiff unstable, ref ok
     assert modulus.get_xscale() == "log"
     assert axes[0, 0].figure.get_suptitle().startswith("stability")
+    assert all(ax.get_legend() is None for ax in axes[:, 0])  # no verdicts: nothing to key
+
+
+def test_stability_map_draws_ok_runs_that_are_not_converged_hollow_with_a_key():
+    summary = pd.DataFrame({"run": ["ref", "soft", "stiff", "fast"], "status": ["ok", "ok", "unstable", "ok"],
+                            "verdict": ["converged", "drifting", "unstable", "too short"]})
+    overrides = {"ref": {}, "soft": {"youngs_modulus": 6e6}, "stiff": {"youngs_modulus": 6e10},
+                 "fast": {"omega": 20.0}}
+    values = {"ref": {"youngs_modulus": 6e8, "omega": 5.0}}
+    omega, modulus = plots.stability_map(summary, overrides, values, "stability")[:, 0]
+    # one point per run still: soft hollow, stiff its own unstable cross, ref filled
+    faces = {(ln.get_xdata()[0], ln.get_marker()): ln.get_markerfacecolor() for ln in modulus.lines}
+    assert faces[(6e6, "o")] == "white" and faces[(6e10, "X")] != "white" and faces[(6e8, "o")] != "white"
+    assert [ln.get_markerfacecolor() == "white" for ln in omega.lines] == [True, False]  # fast, ref
+    key = [t.get_text() for t in omega.get_legend().get_texts()]
+    assert key == ["ok", "ok (not converged)", "unstable"]
+    assert "hollow" in omega.figure.get_suptitle()
 
 
 def _snapshot(n, seed):
@@ -173,6 +190,16 @@ def test_packing_two_panels_of_particles_in_metres():
         assert len(ax.collections) == 2 and len(ax.patches) == 2  # grey and coloured particles; the two rings
     colourbar = axes[0].figure.axes[-1]
     assert "[Pa]" in colourbar.get_ylabel()
+
+
+def test_packing_title_names_the_verdict_of_a_run_that_is_not_converged():
+    frames = (0.0, _snapshot(30, 1)), (1.0, _snapshot(30, 2))
+    head = "s/run: initial and final packing"
+    axes = plots.packing(*frames, 0.05, 0.11, 0.004, head + "\nα = 0.8", verdict="too short")
+    assert axes[0].figure.get_suptitle() == head + " — not converged: too short\nα = 0.8"
+    for verdict in ("converged", None):  # converged, or not analysed: the title as given
+        axes = plots.packing(*frames, 0.05, 0.11, 0.004, head, verdict=verdict)
+        assert axes[0].figure.get_suptitle() == head
 
 
 def _curves():
@@ -250,6 +277,25 @@ def test_pareto_plot_labels_every_panel_and_numbers_the_settings():
                    "4  every2: snapshot_stride=2", "5  half: average_until=0.1"]
 
 
+def _crosses(ax):
+    return [ln for ln in ax.lines if ln.get_marker() == "x"]
+
+
+def test_pareto_plot_crosses_out_the_settings_that_are_not_converged():
+    axes = plots.tradeoff(_tradeoff_table(), "t")
+    assert not any(_crosses(ax) for ax in axes.flat)  # no verdict column: none marked
+    plt.close("all")
+    table = _tradeoff_table().assign(verdict="converged")
+    table.loc[1, "verdict"] = "drifting (1 of 3)"  # coarse
+    axes = plots.tradeoff(table, "t")
+    for ax, m in zip(axes.flat, MEASURES):
+        (cross,) = _crosses(ax)  # one series, over coarse's point only
+        assert cross.get_xdata().tolist() == [2.0] and cross.get_ydata()[0] == pytest.approx(abs(table.loc[1, m.value]))
+    assert "×: not converged" in [t.get_text() for t in axes.flat[0].get_legend().get_texts()]
+    key = [t.get_text() for t in axes.flat[0].figure.legends[0].get_texts()]
+    assert key[1] == "2  coarse: n_res=12 (not converged)" and not any("not converged" in k for k in key[:1] + key[2:])
+
+
 def test_pareto_numbers_of_coincident_points_share_one_label():
     table = _tradeoff_table()
     table.loc[[3, 4], "speedup_steps"] = 1.0
@@ -260,14 +306,18 @@ def test_pareto_numbers_of_coincident_points_share_one_label():
     assert sorted(labels) == sorted(["1,4,5", "2", "3"])
 
 
-def test_tradeoff_profiles_means_and_differences():
+def _tradeoff_profiles():
     x = np.linspace(0.5, 9.5, 5)
     frames = [pd.DataFrame({"setting": s, "bin": range(5), "x_over_d": x, "deviatoric_fraction": 0.2 + k * 0.01,
                             "deviatoric_fraction_err": 0.01, "d_deviatoric_fraction": k * 0.01,
                             "d_deviatoric_fraction_err": 0.01, "u_theta_norm": np.exp(-x) * (1 + k / 10),
                             "u_theta_norm_err": 1e-3, "d_u_theta_norm": k * 1e-3, "d_u_theta_norm_err": 1e-3})
               for k, s in enumerate(("ref", "coarse", "soft"))]
-    axes = plots.tradeoff_profiles(pd.concat(frames, ignore_index=True), "ref", "study: profiles")
+    return pd.concat(frames, ignore_index=True)
+
+
+def test_tradeoff_profiles_means_and_differences():
+    axes = plots.tradeoff_profiles(_tradeoff_profiles(), "ref", "study: profiles")
     assert axes.shape == (2, 2)
     for ax in axes.flat:
         _labelled(ax)
@@ -275,6 +325,20 @@ def test_tradeoff_profiles_means_and_differences():
     assert all(len(_errorbars(ax)) == 2 and len(ax.collections) >= 1 for ax in axes[1])  # differences, band
     assert "reference" in axes[1, 0].get_ylabel() and axes[0, 1].get_yscale() == "log"
     assert axes[0, 0].figure.get_suptitle().startswith("study: profiles")
+    assert [t.get_text() for t in axes[0, 0].get_legend().get_texts()] == ["ref (reference)", "coarse", "soft"]
+
+
+def test_tradeoff_profiles_draw_settings_that_are_not_converged_dashed_and_hollow():
+    axes = plots.tradeoff_profiles(_tradeoff_profiles(), "ref", "t", converged={"ref": False, "coarse": True,
+                                                                                 "soft": False})
+    assert [t.get_text() for t in axes[0, 0].get_legend().get_texts()] == [
+        "ref (reference) (not converged)", "coarse", "soft (not converged)"]
+    hollow = {"ref": True, "coarse": False, "soft": True}
+    for row, shown in ((0, ["ref", "coarse", "soft"]), (1, ["coarse", "soft"])):  # no difference for the reference
+        for ax in axes[row]:
+            lines = [c.lines[0] for c in _errorbars(ax)]
+            assert [ln.get_linestyle() == "--" for ln in lines] == [hollow[s] for s in shown]
+            assert [ln.get_markerfacecolor() == "none" for ln in lines] == [hollow[s] for s in shown]
 
 
 def test_torque_cg_five_profiles_and_the_ring_torques():

@@ -168,6 +168,56 @@ def test_the_rheology_figure_draws_bins_fits_and_bands(tmp_path):
     assert markers == {"α = 0.77": "o", "α = 0.81 (not converged)": "x"}
 
 
+def _two_law_table():
+    """Run a on the laws with μ_s = 0.25, run b on a stiffer law (μ_s = 0.6): 40 flowing bins each."""
+    parts = []
+    for run, seed, mu_s, mu_2 in (("a", 2, 0.25, 0.65), ("b", 3, 0.6, 1.0)):
+        i_num, mu, mu_err, phi, phi_err = _law_bins(seed, mu_s=mu_s, mu_2=mu_2)
+        parts.append(pd.DataFrame({"study": "s", "run": run, "bin": range(i_num.size), "x_over_d": 1.0,
+                                   "r_mid": 0.1 + 0.001 * np.arange(i_num.size), "inertial_number": i_num,
+                                   "inertial_number_err": 0.0, "mu_local": mu, "mu_local_err": mu_err,
+                                   "solid_fraction": phi, "solid_fraction_err": phi_err, "pressure": 1.0,
+                                   "pressure_err": 0.0, "shear_rate": 1.0, "shear_rate_err": 0.0, "wall_bin": 0,
+                                   "flowing": (i_num >= rheo.I_MIN).astype(int)}))
+    table = pd.concat(parts, ignore_index=True)
+    table["shear_rate_local_law"] = table["shear_rate_nonlocal"] = np.nan
+    return table
+
+
+def test_the_fits_leave_the_bins_of_unconverged_runs_out():
+    table = _two_law_table()
+    both = rheo.rheology_fits(table, 0.01)  # no verdicts: every run counts as converged
+    assert both["runs"] == ["a", "b"] and both["unconverged"] == [] and both["includes_unconverged"] is False
+    # the two laws together pull μ_s well away from run a's 0.25: leaving b out must show
+    assert not both["mu_of_I"]["mu_s_lo"] <= 0.25 <= both["mu_of_I"]["mu_s_hi"]
+    fits = rheo.rheology_fits(table, 0.01, {"a": True, "b": False})
+    assert fits["runs"] == ["a"] and fits["unconverged"] == ["b"] and fits["includes_unconverged"] is False
+    assert fits["flowing_bins"] == int(table.loc[table["run"] == "a", "flowing"].sum())
+    mu = fits["mu_of_I"]
+    assert mu["mu_s_lo"] <= 0.25 <= mu["mu_s_hi"] and abs(mu["mu_s"] - both["mu_of_I"]["mu_s"]) > 0.05
+    assert fits["phi_of_I"]["points"] == fits["flowing_bins"]
+    # no converged run: every run fitted, and rheology.json says so
+    none = rheo.rheology_fits(table, 0.01, {"a": False, "b": False})
+    assert none["runs"] == ["a", "b"] and none["unconverged"] == ["a", "b"] and none["includes_unconverged"] is True
+    assert none["mu_of_I"]["mu_s"] == pytest.approx(both["mu_of_I"]["mu_s"])
+    # a converged run without flowing bins fits nothing: every run fitted then, flagged
+    creeping = table.assign(flowing=np.where(table["run"] == "a", 0, table["flowing"]))
+    flagged = rheo.rheology_fits(creeping, 0.01, {"a": True, "b": False})
+    assert flagged["runs"] == ["b"] and flagged["includes_unconverged"] is True and flagged["mu_of_I"]
+
+
+def test_the_rheology_figure_says_when_the_fits_include_unconverged_runs():
+    from shearcell import plots
+
+    table = _two_law_table()
+    for verdicts, caveat in (({"a": True, "b": False}, False), ({"a": False, "b": False}, True)):
+        fits = rheo.rheology_fits(table, 0.01, verdicts)
+        axes = plots.rheology(rheo.with_predictions(table, fits), fits, "s", converged=verdicts)
+        for ax in axes[:2]:
+            fitted = [t.get_text() for t in ax.get_legend().get_texts() if t.get_text().startswith(("μ_s", "Φ_max"))]
+            assert len(fitted) == 1 and fitted[0].endswith("(fit includes unconverged runs)") == caveat
+
+
 # ---------------------------------------------------------------- the nonlocal fluidity model
 from shearcell.study import fluidity  # noqa: E402
 

@@ -186,7 +186,7 @@ def test_tradeoff_table_averages_independent_replicas(tiny_tradeoff):
 
 
 def _fake_run(rng, name, path, n_bins=13, amp=1.0, trace=1e4, e=6e8, data_path=None, until=None,
-             status="ok", wall=100.0, steps=1e5, n_steady=40, source="ring_torque.dat"):
+             status="ok", wall=100.0, steps=1e5, n_steady=40, source="ring_torque.dat", verdict="converged"):
     x = np.linspace(0.5, 14.5, n_bins)
     noise = lambda s: 1 + s * rng.normal(size=n_bins)  # noqa: E731
     bins = pd.DataFrame({"x_over_d": x,
@@ -197,7 +197,7 @@ def _fake_run(rng, name, path, n_bins=13, amp=1.0, trace=1e4, e=6e8, data_path=N
     ts = pd.DataFrame({"steady": np.r_[np.zeros(10), np.ones(n_steady)],
                        "sigma_T": trace * amp * (1 + 0.05 * rng.normal(size=10 + n_steady))})
     tq = amp * (1 + 0.05 * rng.normal())
-    summary = {"status": status, "n_steady": n_steady,
+    summary = {"status": status, "n_steady": n_steady, "verdict": "unstable" if status == "unstable" else verdict,
                "torque_balance": {"torque_inner": tq, "torque_inner_err": 0.03, "profile_mean": tq * 1.01,
                                   "profile_mean_err": 0.02, "ring_torques_from": source}}
     scene = SimpleNamespace(youngs_modulus=e, average_until=until, time=0.3)
@@ -209,7 +209,8 @@ def _fake_run(rng, name, path, n_bins=13, amp=1.0, trace=1e4, e=6e8, data_path=N
 
 def _fake_study(seed=1):
     """ref (4 seeds), coarse (4, 7 bins), soft (4, E/100), every2 and half (paired re-analyses),
-    bins3 (paired, 3 bins), few (2 seeds: mixed), broken (one replica unstable), big (2 seeds, scaled)."""
+    bins3 (paired, 3 bins), few (2 seeds: mixed; one drifting), broken (one replica unstable), big (2 seeds,
+    scaled)."""
     rng = np.random.default_rng(seed)
     runs, groups = {}, {}
 
@@ -223,7 +224,9 @@ def _fake_study(seed=1):
                 over["data_path"] = f"/fake/ref{'' if k == 0 else f'_r{k + 1}'}"
                 amp = runs[groups["ref"][k]].amp
             status = over.pop("statuses", ["ok"] * n)[k]
-            run = _fake_run(rng, name, f"/fake/{name}", amp=amp * over.pop("scale", 1.0), status=status, **over)
+            verdict = over.pop("verdicts", ["converged"] * n)[k]
+            run = _fake_run(rng, name, f"/fake/{name}", amp=amp * over.pop("scale", 1.0), status=status,
+                            verdict=verdict, **over)
             run.amp = amp
             runs[name] = run
 
@@ -233,7 +236,7 @@ def _fake_study(seed=1):
     add("every2", 4, shared=True, wall=400.0, steps=4e5, n_steady=20)
     add("half", 4, shared=True, until=0.15, wall=400.0, steps=4e5)
     add("bins3", 4, shared=True, n_bins=3, wall=400.0, steps=4e5)
-    add("few", 2, wall=150.0, steps=1.5e5, source="snapshots")
+    add("few", 2, wall=150.0, steps=1.5e5, source="snapshots", verdicts=["converged", "drifting"])
     add("broken", 3, statuses=["ok", "unstable", "ok"])
     add("big", 3, scale=1.3, wall=100.0, steps=1e5)
     study = object.__new__(StudyRuns)
@@ -248,7 +251,7 @@ def _fake_study(seed=1):
 
 #: tradeoff.csv's columns, in order: the layout docs and users read (the registry must reproduce it).
 TABLE_COLUMNS = [
-    "run", "changed", "n_replicas", "status", "noise_basis", "cost_s", "cost_basis", "speedup", "atom_steps",
+    "run", "changed", "n_replicas", "status", "verdict", "noise_basis", "cost_s", "cost_basis", "speedup", "atom_steps",
     "speedup_steps", "atom_steps_per_s", "n_particles", "n_steady", "l2_profile", "l2_profile_noise",
     "l2_velocity", "l2_velocity_noise", "sigma_T_rel", "sigma_T_rel_err", "sigma_T_err_block",
     "sigma_T_err_scatter", "sigma_T_scaled_rel", "sigma_T_scaled_rel_err", "torque_rel", "torque_rel_err",
@@ -265,6 +268,9 @@ def test_constructed_study_table_columns_and_tests():
     assert [m.key for m in MEASURES] == ["profile", "velocity", "sigma_T", "sigma_T_scaled", "torque", "torque_gap"]
     assert table.loc["every2", "noise_basis"] == "paired (4 seeds)" and table.loc["few", "noise_basis"] == "mixed"
     assert table.loc["broken", "status"] == "unstable (1 of 3)" and np.isnan(table.loc["broken", "p_profile"])
+    # a setting is converged only when every replica is; else the first other verdict, counted
+    assert table.loc["few", "verdict"] == "drifting (1 of 2)" and table.loc["broken", "verdict"] == "unstable (1 of 3)"
+    assert (table.loc[["ref", "coarse", "soft", "big"], "verdict"] == "converged").all()
     # exact permutation tests: 4 seeds against 4 in comb(8, 4) = 70 labellings, 4 pairs in 2^4 = 16
     for run, n in (("coarse", 70), ("soft", 70), ("every2", 16), ("half", 16), ("bins3", 16), ("big", 35)):
         p = table.loc[run, [m.p for m in MEASURES]].to_numpy(float)

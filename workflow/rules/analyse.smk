@@ -77,7 +77,9 @@ rule shear_rate_curves:
 
 rule rheology_table:
     input:
-        rules.study_table.output.bins,
+        bins=rules.study_table.output.bins,
+        # each run's summary.json, for its verdict: the fits leave unconverged runs out
+        summaries=lambda wc: study_run_files(wc, layout.SUMMARY),
     output:
         table=study_file(layout.RHEOLOGY_CSV),
         fits=study_file(layout.RHEOLOGY_JSON),

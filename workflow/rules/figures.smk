@@ -126,6 +126,9 @@ rule plot_packing:
         # dumps from the run's own simulation, or from the run it shares
         unpack(simulation_files),
         scene=rules.render_deck.output.scene,
+        # the run's verdict for the title: waits for the binning, which reruns when the dumps or the
+        # analysis change, as this figure does already (no cycle: the binning reads no figure)
+        summary=rules.bin_run.output.summary,
     output:
         report(
             run_file(layout.PACKING_PNG),

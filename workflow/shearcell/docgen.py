@@ -184,7 +184,8 @@ STUDY_FOLDER = (
     ("tradeoff.csv, pareto.png, tradeoff_profiles.csv, tradeoff_profiles.png",
      "with `tradeoff_reference`: cost and errors of every setting against the reference "
      "(columns below; [tradeoff.md](tradeoff.md))"),
-    ("stability.png", "with `stability_map`: parameter space coloured ok / unstable ([stability.md](stability.md))"),
+    ("stability.png", "with `stability_map`: parameter space coloured ok / unstable, an ok run that is not "
+                      "`converged` hollow ([stability.md](stability.md))"),
 )
 RUN_FOLDER = (
     ("scene.json", "simulation parameters, derived values (time step, restitution, …), parameter hash, "
@@ -208,7 +209,8 @@ RUN_FOLDER = (
     ("timeseries.png, packing.png", "time development of σ_D with its 0.4 s moving average, the averaging "
                                     "window's start, the steady start (only where the drift test found the "
                                     "window steady), spikes and the verdict; with `snapshots`: first and last "
-                                    "snapshot coloured by stress"),
+                                    "snapshot coloured by stress, the verdict in the title where it is not "
+                                    "`converged`"),
     ("shared.json", "only in a run identical to an earlier run of its study: names that run, whose simulation "
                     "it reads (a run identical to one of an earlier study holds a copy of that simulation's files "
                     "instead, so that each study folder holds its own data)"),
@@ -257,9 +259,12 @@ OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
      col.VERDICT_TABLE),
     ("## The study's `rheology.csv` (with `rheology`)",
      "Every bin of every run; `rheology.json` holds the flowing-bin rule (`I_min`, `wall_bin_diameters`), "
-     "`flowing_bins`, `runs`, and the fits `mu_of_I` (`mu_s`, `mu_2`, `I_0`) and `phi_of_I` (`phi_max`, `a`), "
-     "each parameter with `_lo`/`_hi` (95 %), `chi2_dof`, `points`, `weighted`; null where fewer than 5 "
-     "flowing bins or less than a decade of I ([rheology.md](rheology.md)).", col.RHEOLOGY),
+     "`flowing_bins` and `runs` (the flowing bins fitted and their runs), `unconverged` (the runs whose "
+     "verdict is not `converged`), `includes_unconverged` (false: their bins are left out; true only where no "
+     "converged run has a flowing bin, so every run is fitted), and the fits `mu_of_I` (`mu_s`, `mu_2`, "
+     "`I_0`) and `phi_of_I` (`phi_max`, `a`), each parameter with `_lo`/`_hi` (95 %), `chi2_dof`, `points`, "
+     "`weighted`; null where fewer than 5 flowing bins or less than a decade of I "
+     "([rheology.md](rheology.md)).", col.RHEOLOGY),
     ("## The study's `tradeoff.csv` (with `tradeoff_reference`)",
      "One row per setting, the reference included; every value is the average over the setting's "
      "replicas. The `p_*` columns are absent when no setting has enough seeds.", table_columns()),

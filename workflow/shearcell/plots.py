@@ -309,10 +309,15 @@ def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]], v
                   title: str, axes: np.ndarray | None = None, units: dict[str, str] | None = None) -> np.ndarray:
     """Each run placed at the value of the parameter it changes: ok (green, top row) or unstable (red X, bottom).
 
+    An ok run whose verdict is not ``converged`` is a hollow green circle,
+    keyed "ok (not converged)" in the legend of the top panel: it ran stably,
+    but its numbers cannot be quoted.
+
     Parameters
     ----------
     summary : DataFrame
-        The study's summary table (columns ``run, status, reason``).
+        The study's summary table (columns ``run, status, reason`` and
+        optionally ``verdict``; a run without one is drawn as before the verdict).
     overrides : dict
         Run name -> the parameters it sets on top of the study's base scene; a
         run setting none is the reference and appears on every panel.
@@ -330,6 +335,12 @@ def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]], v
     """
     keys = sorted({k for over in overrides.values() for k in over}) or ["(none)"]
     status = dict(zip(summary["run"], summary["status"]))
+    unconverged = set(summary["run"][_unconverged(summary)])
+    # the three kinds of point, and the legend key of those drawn (an unstable run is its own kind already)
+    kinds = {"ok": {"marker": "o", "color": "C2"},
+             "ok" + NOT_CONVERGED: {"marker": "o", "color": "C2", "mfc": "white"},
+             "unstable": {"marker": "X", "color": "C3"}}
+    drawn = set()
     axes = _grid(axes, (len(keys), 1), (6, 1.4 + 1.1 * len(keys)))
     for ax, key in zip(axes[:, 0], keys):
         points = [(over[key], run) for run, over in overrides.items() if key in over]
@@ -337,7 +348,9 @@ def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]], v
         numbers = [v for v, _ in points if isinstance(v, (int, float))]
         for value, run in points:
             ok = status.get(run) == "ok"
-            ax.plot(value, int(ok), "o" if ok else "X", ms=9, color="C2" if ok else "C3")
+            kind = ("ok" + NOT_CONVERGED if run in unconverged else "ok") if ok else "unstable"
+            drawn.add(kind)
+            ax.plot(value, int(ok), ls="none", ms=9, **kinds[kind])
             ax.annotate(run, (value, int(ok)), textcoords="offset points", xytext=(0, 8), ha="center", fontsize=7)
         if numbers and min(numbers) > 0 and max(numbers) / min(numbers) > 20:
             ax.set_xscale("log")
@@ -346,7 +359,11 @@ def stability_map(summary: pd.DataFrame, overrides: dict[str, dict[str, Any]], v
         ax.set_ylabel("outcome", fontsize=8)
         unit = (units or {}).get(key)
         ax.set_xlabel(f"{key} [{unit}]" if unit else key, fontsize=8)
-    axes[0, 0].figure.suptitle(title + "  (green: ok, red X: unstable)", fontsize=9)
+    if "ok" + NOT_CONVERGED in drawn:  # handles of their own: the panels' lines stay one per run
+        handles = [plt.Line2D([], [], ls="none", ms=7, **kinds[k]) for k in kinds if k in drawn]
+        axes[0, 0].legend(handles, [k for k in kinds if k in drawn], fontsize=7, loc="upper right")
+    note = ", hollow: ok, not converged" if "ok" + NOT_CONVERGED in drawn else ""
+    axes[0, 0].figure.suptitle(title + f"  (green: ok, red X: unstable{note})", fontsize=9)
     return axes
 
 
@@ -374,15 +391,25 @@ def lifted(atoms: pd.DataFrame) -> np.ndarray:
     return (atoms["z"] - atoms["radius"]).to_numpy() > LIFT_FRACTION * 2 * atoms["radius"].to_numpy()
 
 
+def verdict_note(verdict: str | None) -> str:
+    """What a per-run figure's title adds for the run's verdict: ``" — not converged: drifting"``, or nothing.
+
+    Nothing for a converged run or one without a verdict (not analysed).
+    """
+    return "" if verdict in (None, "converged") else f" — not converged: {verdict}"
+
+
 def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame], inner: float, outer: float,
-            thickness: float, title: str, axes: np.ndarray | None = None, lid: float | None = None) -> np.ndarray:
+            thickness: float, title: str, axes: np.ndarray | None = None, lid: float | None = None,
+            verdict: str | None = None) -> np.ndarray:
     """Particles of the first and last snapshot, coloured by their stress trace (thesis figs 4.8, 4.11, cover).
 
     The particle stress trace is ``-(M_xx + M_yy) / (pi r^2 h)`` [Pa] (compression
     positive), on a log colour scale; particles without compression are grey.
     In the monolayer mode, particles lifted off the floor by more than
     :data:`LIFT_FRACTION` of their diameter (climbing a neighbour, thesis fig 4.11a) are outlined in red
-    and counted.
+    and counted. The run's ``verdict`` (:mod:`shearcell.verdict`), where it is
+    not ``converged``, ends the title's first line (:func:`verdict_note`).
 
     Returns
     -------
@@ -429,7 +456,8 @@ def packing(first: tuple[float, pd.DataFrame], last: tuple[float, pd.DataFrame],
         ax.tick_params(labelsize=7)
     sm = plt.cm.ScalarMappable(norm=norm, cmap="inferno")
     fig.colorbar(sm, ax=list(axes), shrink=0.8, label=r"particle stress trace $\sigma^p_T$ [Pa]")
-    fig.suptitle(title, fontsize=9)
+    head, _, rest = title.partition("\n")  # on the head line, not after a long subtitle
+    fig.suptitle(head + verdict_note(verdict) + (f"\n{rest}" if rest else ""), fontsize=9)
     return axes
 
 
@@ -533,8 +561,10 @@ def rheology(table: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.nda
     model's (rheology.csv's prediction columns). Filled markers are the
     flowing bins the μ(I) and Φ(I) fits use, hollow ones the rest (wall bins,
     I below the threshold). A run that is not converged (``converged``) is
-    drawn with crosses and "(not converged)" in the legend; ``labels`` name
-    the runs by their parameter values.
+    drawn with crosses and "(not converged)" in the legend: the fits leave its
+    bins out where some run is converged, and where none is (rheology.json
+    ``includes_unconverged``) the fits' legend entries say they include them;
+    ``labels`` name the runs by their parameter values.
     """
     from .study.rheology import dilatancy, jop
 
@@ -550,13 +580,16 @@ def rheology(table: pd.DataFrame, fits: dict[str, Any], title: str, axes: np.nda
             axes[0].errorbar(sel["inertial_number"], sel["mu_local"], yerr=sel["mu_local_err"], **style)
             axes[1].errorbar(sel["inertial_number"], sel["solid_fraction"], yerr=sel["solid_fraction_err"], **style)
     flow = ok[ok["flowing"] == 1]
+    caveat = " (fit includes unconverged runs)" if fits.get("includes_unconverged") else ""
     if len(flow):
         x = np.logspace(np.log10(flow["inertial_number"].min()), np.log10(flow["inertial_number"].max()), 200)
         if (mu := fits.get("mu_of_I")):
             _band(axes[0], jop, mu, ("mu_s", "mu_2", "I_0"), x,
-                  f"μ_s = {mu['mu_s']:.3f}, μ₂ = {mu['mu_2']:.3f}, I₀ = {mu['I_0']:.3g}", positive=("I_0",))
+                  f"μ_s = {mu['mu_s']:.3f}, μ₂ = {mu['mu_2']:.3f}, I₀ = {mu['I_0']:.3g}{caveat}",
+                  positive=("I_0",))
         if (phi := fits.get("phi_of_I")):
-            _band(axes[1], dilatancy, phi, ("phi_max", "a"), x, f"Φ_max = {phi['phi_max']:.3f}, a = {phi['a']:.3g}")
+            _band(axes[1], dilatancy, phi, ("phi_max", "a"), x,
+                  f"Φ_max = {phi['phi_max']:.3f}, a = {phi['a']:.3g}{caveat}")
     finite = ok["mu_local"].to_numpy(float)
     finite = finite[np.isfinite(finite)]
     if finite.size:  # a creeping or wall bin can carry a huge ratio: the scale follows the bulk of the bins
@@ -620,7 +653,8 @@ def _number_labels(ax: Axes, x: np.ndarray, y: np.ndarray, numbers: np.ndarray) 
 
 
 def _pareto_panel(ax: Axes, ok: pd.DataFrame, measure: Any, numbers: np.ndarray) -> None:
-    """One measure's error against the speed-up; filled: resolved, open: inside the noise."""
+    """One measure's error against the speed-up; filled: resolved, open: inside the noise; a black cross
+    over a setting that is not converged (open markers already mean something here)."""
     from .study.tradeoff import pareto_front  # lazily: the other figures need no run reading
 
     x, y, e = ok["speedup_steps"].to_numpy(), np.abs(ok[measure.value].to_numpy()), ok[measure.noise].to_numpy()
@@ -634,6 +668,9 @@ def _pareto_panel(ax: Axes, ok: pd.DataFrame, measure: Any, numbers: np.ndarray)
                 ax.errorbar(x[sel], y[sel], yerr=e[sel], fmt=marker, ms=5, capsize=2, color=f"C{i}", mfc=face,
                             label=label)
                 label = None
+    bad = _unconverged(ok)
+    if bad.any():
+        ax.plot(x[bad], y[bad], "x", color="k", ms=7, mew=1.2, label="×: not converged")
     front = pareto_front(1 / x, y)
     order = np.argsort(x[front])
     ax.plot(x[front][order], y[front][order], "-", color="C3", lw=1, alpha=0.6, label="Pareto front")
@@ -666,7 +703,9 @@ def tradeoff(table: pd.DataFrame, title: str, axes: np.ndarray | None = None) ->
     across the gap) against the speed-up in atom-steps. The settings on the
     Pareto front (none faster and more accurate) are joined. Points carry
     their setting's number; the key beside the panels maps numbers to
-    settings and what they change.
+    settings and what they change. A setting whose ``verdict`` column is not
+    ``converged`` (a replica not converged) is crossed out in black and
+    marked "(not converged)" in the key.
 
     Returns
     -------
@@ -686,7 +725,8 @@ def tradeoff(table: pd.DataFrame, title: str, axes: np.ndarray | None = None) ->
     axes.flat[0].legend(fontsize=7)
     fig = axes.flat[0].figure
     changed = ok["changed"] if "changed" in ok else pd.Series("", index=ok.index)
-    key = [f"{n}  {run}: {what}" for n, run, what in zip(numbers, ok["run"], changed)]
+    late = np.where(_unconverged(ok), NOT_CONVERGED, "")
+    key = [f"{n}  {run}: {what}{note}" for n, run, what, note in zip(numbers, ok["run"], changed, late)]
     handles = [plt.Line2D([], [], linestyle="none") for _ in key]
     outside = fig.get_layout_engine() is not None  # 'outside' needs a layout engine to make room
     fig.legend(handles, key, loc="outside right upper" if outside else "center right", fontsize=7,
@@ -700,14 +740,15 @@ def tradeoff(table: pd.DataFrame, title: str, axes: np.ndarray | None = None) ->
 
 
 def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str,
-                      axes: np.ndarray | None = None) -> np.ndarray:
+                      axes: np.ndarray | None = None, converged: dict[str, bool] | None = None) -> np.ndarray:
     """Where each setting's profiles differ from the reference's: means on top, differences below.
 
     Two columns, sigma_D/sigma_T and u_theta/(Omega R) (log scale) against
     x/d. Top: each setting's replica mean with its error bars, the reference in black.
     Bottom: setting minus reference with the noise of that difference; the
     grey band is the reference's own error, so a difference inside it is
-    noise.
+    noise. A setting that is not converged is drawn dashed with hollow
+    markers and "(not converged)" in the legend (:func:`run_style`).
 
     Parameters
     ----------
@@ -717,6 +758,9 @@ def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str,
         The reference setting's name.
     axes : array of Axes, optional
         Shape ``(2, 2)``; default a new figure.
+    converged : dict, optional
+        Setting name -> whether it is converged (tradeoff.csv's ``verdict``);
+        default every setting is drawn as converged.
 
     Returns
     -------
@@ -735,17 +779,18 @@ def tradeoff_profiles(profiles: pd.DataFrame, reference: str, title: str,
         for i, name in enumerate(settings):
             part = profiles[profiles["setting"] == name]
             x = part["x_over_d"].to_numpy()
+            style = run_style(name, None, converged)  # dashed and hollow where not converged
             if name == reference:
-                top.errorbar(x, part[col], yerr=part[col + "_err"], fmt="-o", color="k", ms=4, lw=2, capsize=2,
-                             label=f"{name} (reference)", zorder=3)
+                top.errorbar(x, part[col], yerr=part[col + "_err"], fmt="o", color="k", ms=4, lw=2, capsize=2,
+                             zorder=3, **{**style, "label": f"{name} (reference)" + style["label"][len(name):]})
                 band = part["d_" + col + "_err"].to_numpy()
                 bottom.fill_between(x, -band, band, color="0.8", label=f"{name}'s own error")
                 continue
             colour = colours((i % 20) / 20 + 0.025)
-            top.errorbar(x, part[col], yerr=part[col + "_err"], fmt="-o", color=colour, ms=3, lw=1, capsize=2,
-                         label=name)
-            bottom.errorbar(x, part["d_" + col], yerr=part["d_" + col + "_err"], fmt="-o", color=colour, ms=3,
-                            lw=1, capsize=2)
+            top.errorbar(x, part[col], yerr=part[col + "_err"], fmt="o", color=colour, ms=3, lw=1, capsize=2,
+                         **style)
+            bottom.errorbar(x, part["d_" + col], yerr=part["d_" + col + "_err"], fmt="o", color=colour, ms=3,
+                            lw=1, capsize=2, **{**style, "label": None})
         bottom.axhline(0.0, color="k", lw=1)
         top.set_ylabel(f"{label} [-]")
         bottom.set_ylabel(f"{label} − reference [-]")

@@ -12,7 +12,8 @@ From the study's long ``bins.csv`` (the per-bin columns of docs/rheology.md):
 * :func:`nonlocal_fit` — the amplitude A of the nonlocal fluidity model
   (:mod:`.fluidity`) fitted to every non-wall bin's shear rate, with the
   μ(I) fit as the local law;
-* :func:`rheology_fits` — all three, for ``rheology.json``.
+* :func:`rheology_fits` — all three, for ``rheology.json``, over the bins
+  of the converged runs (:func:`fitted_runs`).
 
 The fits are weighted least squares (:func:`scipy.optimize.curve_fit` with
 the bins' errors as sigma). Their 95 % intervals are Student's t (dof = bins
@@ -25,7 +26,7 @@ interval cover what the law does not explain.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
@@ -210,16 +211,75 @@ def with_predictions(table: pd.DataFrame, fits: dict[str, Any]) -> pd.DataFrame:
     return out
 
 
-def rheology_fits(table: pd.DataFrame, diameter: float) -> dict[str, Any]:
+def fitted_runs(table: pd.DataFrame, converged: Mapping[str, bool] | None) -> tuple[list[str], list[str], bool]:
+    """Which runs' bins the local laws are fitted to: the converged runs', unless none of them flows.
+
+    A run that is not converged (:mod:`shearcell.verdict`) has means that
+    drift or errors that cannot be trusted, so its bins are left out wherever
+    a converged run has flowing bins to fit; where none has, every run is
+    fitted, and the fits say so (``includes_unconverged``) rather than
+    vanishing.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        rheology.csv's rows (:func:`rheology_table`).
+    converged : mapping, optional
+        Run name -> whether its verdict is ``converged``; a run it does not
+        name, and every run without it, counts as converged.
+
+    Returns
+    -------
+    tuple
+        ``(fitted, unconverged, includes_unconverged)``: the names of the
+        runs fitted, of the table's runs that are not converged (both
+        sorted), and whether the fitted ones include those.
+    """
+    runs = sorted(map(str, table["run"].unique()))
+    unconverged = [r for r in runs if not (converged or {}).get(r, True)]
+    flowing = set(map(str, table.loc[table["flowing"] == 1, "run"]))
+    good = [r for r in runs if r not in unconverged]
+    if unconverged and any(r in flowing for r in good):
+        return good, unconverged, False
+    return runs, unconverged, bool(unconverged)
+
+
+def rheology_fits(table: pd.DataFrame, diameter: float,
+                  converged: Mapping[str, bool] | None = None) -> dict[str, Any]:
     """``rheology.json``: the flowing-bin rule, the μ(I) and Φ(I) fits over the flowing bins, the nonlocal A.
 
-    ``diameter`` is the study's mean particle diameter d̄ [m] (the nonlocal length ξ = A d̄ / √|μ − μ_s|).
+    The fits take the bins of the runs :func:`fitted_runs` picks: the
+    converged runs' where one of them has flowing bins, else every run's.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        rheology.csv's rows (:func:`rheology_table`).
+    diameter : float
+        The study's mean particle diameter d̄ [m] (the nonlocal length ξ = A d̄ / √|μ − μ_s|).
+    converged : mapping, optional
+        Run name -> whether its verdict is ``converged``
+        (:func:`shearcell.verdict.judge` of its summary.json); default every
+        run counts as converged.
+
+    Returns
+    -------
+    dict
+        ``I_min, wall_bin_diameters`` (the flowing-bin rule), ``flowing_bins``
+        and ``runs`` (the flowing bins fitted and their runs), ``unconverged``
+        (the study's runs that are not converged), ``includes_unconverged``
+        (whether the fits use their bins: only where no converged run flows),
+        ``mean_diameter``, and the fits ``mu_of_I``, ``phi_of_I``, ``nonlocal``
+        (each None where there are too few bins).
     """
+    fitted, unconverged, includes = fitted_runs(table, converged)
+    table = table[table["run"].astype(str).isin(fitted)]
     flow = table[table["flowing"] == 1]
     i_num = flow["inertial_number"].to_numpy(float)
     mu_fit = fit_mu_of_i(i_num, flow["mu_local"].to_numpy(float), flow["mu_local_err"].to_numpy(float))
     return {"I_min": I_MIN, "wall_bin_diameters": WALL_BIN_DIAMETERS, "flowing_bins": int(len(flow)),
-            "runs": sorted(map(str, flow["run"].unique())), "mean_diameter": float(diameter),
+            "runs": sorted(map(str, flow["run"].unique())), "unconverged": unconverged,
+            "includes_unconverged": includes, "mean_diameter": float(diameter),
             "mu_of_I": mu_fit,
             "phi_of_I": fit_phi_of_i(i_num, flow["solid_fraction"].to_numpy(float),
                                      flow["solid_fraction_err"].to_numpy(float)),

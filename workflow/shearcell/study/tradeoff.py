@@ -30,6 +30,7 @@ import pandas as pd
 from .. import stats
 from ..columns import Column, names
 from ..runs import Run
+from ..verdict import CONVERGED
 
 #: A difference counts as resolved when its permutation test gives a p-value below this.
 SIGNIFICANCE = 0.05
@@ -439,6 +440,9 @@ FRONT_COLUMNS = (
     Column("changed", "-", "the parameters it sets on top of the study (\"(study scene)\" for none)"),
     Column("n_replicas", "-", "runs averaged (independent seeds)"),
     Column("status", "-", "ok, or the status of its first failed replica (\"unstable (k of n)\"): no errors then"),
+    Column("verdict", "-", "`converged` when every replica is (summary.json `verdict`), else the verdict of its "
+                           "first replica that is not (with replicas \"drifting (k of n)\"); the figures mark "
+                           "such a setting"),
     Column("noise_basis", "-", "how the noise columns were found: `replica scatter (n seeds)`, `block errors`, "
                                "`mixed` (one of each) or `paired (n seeds)`"),
     Column("cost_s", "s", "wall time of the simulation one run stands for (median over the replicas)"),
@@ -484,7 +488,7 @@ def tradeoff_table(run_dirs: list[str] | StudyRuns, reference: str, overrides: d
     for name, members in groups.items():
         bad = [m for m in members if runs[m].summary["status"] != "ok"]
         row: dict[str, Any] = {"run": name, "changed": _changed(overrides.get(name, {})),
-                               "n_replicas": len(members)}
+                               "n_replicas": len(members), "verdict": _verdict([runs[m] for m in members])}
         if bad:
             if name == reference:
                 raise ValueError(f"reference run(s) {', '.join(bad)} not ok; the trade-off table needs a reference")
@@ -504,6 +508,15 @@ def tradeoff_table(run_dirs: list[str] | StudyRuns, reference: str, overrides: d
     if unspecified:  # a column added to the table but not to table_columns()
         raise RuntimeError(f"tradeoff.csv columns without a specification: {', '.join(unspecified)}")
     return out[order]
+
+
+def _verdict(replicas: list[Run]) -> str:
+    """A setting's verdict: ``converged`` when every replica is, else its first other one, counted as status is."""
+    verdicts = [r.summary["verdict"] for r in replicas]  # judged as the run's summary.json was read
+    other = [v for v in verdicts if v != CONVERGED]
+    if not other:
+        return CONVERGED
+    return other[0] if len(replicas) == 1 else f"{other[0]} ({len(other)} of {len(replicas)})"
 
 
 def _noise_basis(st: Setting, ref: Setting, paired: bool) -> str:
