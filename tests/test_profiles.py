@@ -228,3 +228,27 @@ def test_the_kernel_torque_from_the_engine_closes_the_balance(sheared_run):
     assert abs(tb["cg_sampled_mean"] - tb["torque_inner"]) < 3 * np.hypot(tb["cg_sampled_mean_err"],
                                                                           tb["torque_inner_err"]), tb
     assert np.nanmedian(cg["torque_profile_err"] / cg["torque_sampled_err"]) > 2
+
+
+def test_the_routes_are_paired_over_the_same_intervals(sheared_run):
+    """summary.json ``routes``: the paired difference of the area means is exactly the difference of the two
+    tables' area means where every averaged snapshot has its interval, and the routes agree on this flow."""
+    s, snap, samp = sheared_run.summary, sheared_run.bins_snapshots, sheared_run.bins
+    r = s.routes
+    assert r["n_intervals"] == s.n_steady == int(samp["n_snapshots"].iloc[0])
+    a = samp["area"].to_numpy()
+    expect = np.sum((snap["sigma_T"] - samp["sigma_T"]).to_numpy() * a) / a.sum()
+    assert r["sigma_T"]["difference"] == pytest.approx(expect, rel=1e-9, abs=1e-12)
+    assert r["sigma_T"]["error"] > 0 and r["torque_profile"]["error"] > 0
+    assert r["agree"] is True and r["reason"] is None, r
+    assert sheared_run.summary.to_json()["verdict"] != "routes disagree"
+
+
+def test_the_area_mean_error_lies_between_independent_and_locked_bins(sheared_run):
+    """sigma_T_mean_err, the block error of the area mean's own series: at most the area-weighted sum of the
+    bins' errors (bins moving together) and at least their quadrature sum (bins independent), within the
+    block estimates' own scatter."""
+    s, samp = sheared_run.summary, sheared_run.bins
+    a, e = samp["area"].to_numpy() / samp["area"].sum(), samp["sigma_T_err"].to_numpy()
+    assert np.isfinite(e).all()
+    assert 0.7 * np.sqrt(np.sum((a * e) ** 2)) < s.sigma_T_mean_err < 1.3 * np.sum(a * e), (s.sigma_T_mean_err, e)

@@ -120,6 +120,18 @@ def test_pressure_not_held():
     assert verdict.judge(s).converged
 
 
+def test_routes_that_disagree_are_named():
+    reason = "area-mean σ_T of the snapshots differs from the engine profiles' by +17.7 ± 7.3 (z = +2.4)"
+    v = verdict.judge(changed(routes={"agree": False, "reason": reason}))
+    assert v.verdict == "routes disagree" and v.reason.endswith(reason)
+    # agreement, or no z to tell (null), or a run with one route (null routes) leaves it converged
+    for routes in ({"agree": True, "reason": None}, {"agree": None, "reason": None}, None):
+        assert verdict.judge(changed(routes=routes)).converged
+    # an earlier check decides first
+    assert verdict.judge(changed(routes={"agree": False, "reason": reason},
+                                 torque_balance={"balance": "fails", "reasons": ["x"]})).verdict == "unbalanced"
+
+
 def test_every_verdict_documented():
     # the generated docs list exactly the verdicts the rule can give
     for v in verdict.VERDICTS:

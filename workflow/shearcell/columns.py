@@ -304,12 +304,16 @@ STUDY_SUMMARY: tuple[Column, ...] = (
     Column("sigma_T_rel_err", "-", "relative standard error of sigma_T_mean by τ_int (`accuracy.achieved`)"),
     Column("torque_rel_err", "-", "relative standard error of torque_inner by τ_int (`accuracy.achieved`)"),
     Column("sigma_T_mean", "Pa", "σ_T, area-weighted over the gap"),
+    Column("sigma_T_mean_err", "Pa", "its standard error (summary.json `sigma_T_mean_err`)"),
     Column("sigma_D_mean", "Pa", "σ_D, area-weighted over the gap"),
     Column("torque_inner", "N·m", "mean inner-ring torque on the particles"),
+    Column("torque_inner_err", "N·m", "its standard error (`torque_balance.torque_inner_err`)"),
     Column("torque_outer", "N·m", "mean outer-ring torque on the particles"),
     Column("torque_profile", "N·m", "torque carried across the gap (`torque_balance.profile_mean`)"),
     Column("torque_balance", "-", "`ok`, `fails` or `not computed`"),
     Column("reasons", "-", "why the torque balance fails, `; `-separated"),
+    Column("routes_agree", "-", "`routes.agree` of summary.json: the snapshots and the engine's profiles agree "
+                                "over the same intervals (empty where bins.csv comes from the snapshots)"),
     Column("n_spikes", "-", "spike snapshots flagged"),
     Column("shear_band_width_d", "-", "e-folding length of u_θ/(ΩR) from the ring outwards, in diameters"),
     Column("shear_rate_tardos", "1/s", "Ω R / H (eq 2.16)"),
@@ -362,7 +366,8 @@ VERDICT_TABLE: tuple[Column, ...] = (
     Column("run", "-", "run name"),
     Column("verdict", "-", "status.csv `verdict`: whether the numbers can be quoted; where the run has none yet, "
                            "its `status` (`failed`, `pending`, `simulated`, `stale`, `damaged`)"),
-    Column("sigma_T", "Pa", "area-mean σ_T ± its standard error (`sigma_T_mean` × `sigma_T_rel_err` of summary.csv)"),
+    Column("sigma_T", "Pa", "area-mean σ_T ± its standard error (`sigma_T_mean` ± `sigma_T_mean_err` of summary.csv; for a "
+                          "summary.json from before that key, `sigma_T_mean` × `sigma_T_rel_err`)"),
     Column("torque_inner", "mN·m", "the inner ring's mean torque ± its standard error"),
     Column("time", "s", "time simulated (`accuracy.simulated_time`)"),
     Column("reason", "-", "the verdict's reason; for a run without one its status's reason, with the path of a "
@@ -466,6 +471,22 @@ SPIKE: tuple[Column, ...] = (
     Column("x_over_d", "-", "x/d of the bin where σ_D peaked in that snapshot"),
 )
 
+#: Keys of summary.json ``routes``: bins_snapshots.csv's route against bins.csv's (the engine's profiles).
+ROUTES: tuple[Column, ...] = (
+    Column("n_intervals", "-", "snapshot intervals compared: each averaged snapshot against the interval that "
+                               "ends at it"),
+    Column("sigma_T", "-", "the area-mean σ_T: `difference` (snapshots − profiles, mean over the intervals) "
+                           "[Pa], `error` (its block error) [Pa], `z`"),
+    Column("torque_profile", "-", "the gap torque, both routes' torque profiles averaged over the bins with the "
+                                  "weights 1/err² of bins.csv's: `difference` [N·m], `error` [N·m], `z`"),
+    Column("agree", "-", "true when every finite |z| ≤ 2 (the drift test's threshold); null when neither "
+                         "has a z"),
+    Column("reason", "-", "where they disagree, the quantity, difference, error and z in one line; else null"),
+)
+
+#: Keys a summary.json written by an earlier shearcell may lack (it is judged and read without them).
+SUMMARY_ADDED = ("sigma_T_mean_err", "routes", "verdict", "verdict_reason")
+
 #: Top-level keys of a run's summary.json, in the order the analysis writes them.
 SUMMARY_JSON: tuple[Column, ...] = (
     Column("study", "-", "study name"),
@@ -492,11 +513,17 @@ SUMMARY_JSON: tuple[Column, ...] = (
     Column("shear_rate_tardos", "1/s", "Ω R / H (eq 2.16)"),
     Column("shear_rate_local_mean", "1/s", "area mean of the local shear rate (eq 2.15)"),
     Column("sigma_T_mean", "Pa", "σ_T, area-weighted over the gap"),
+    Column("sigma_T_mean_err", "Pa", "its standard error: the block error of the area mean's own series, on the "
+                                     "route bins.csv takes (the engine's intervals or the snapshots); null "
+                                     "without one"),
     Column("sigma_D_mean", "Pa", "σ_D, area-weighted over the gap"),
     Column("kinetic_fraction_max", "-", "largest kinetic_fraction over the bins"),
     Column("profiles_from", "-", "what bins.csv was averaged from: `profiles.dat` (the engine's time-averaged "
                                  "profiles, LAMMPS in the planar mode) or `snapshots` (then bins.csv equals "
                                  "bins_snapshots.csv); null for an unstable run"),
+    Column("routes", "-", "the snapshots' route against the engine profiles', paired over the same intervals, "
+                          "a mapping (keys below; `shearcell.analysis.routes`); null where bins.csv comes from "
+                          "the snapshots"),
     Column("accuracy", "-", "targets, what was achieved and why the run stopped, a mapping (keys below)"),
     Column("pressure_control", "-", "the servo wall's pressure and radius, a mapping (keys below); only under "
                                     "`control: pressure`"),

@@ -653,7 +653,7 @@ class Run:
         summary = read_json(path)
         # read while the run is opened (its analysis keys), before the scene exists: the record says
         expected = columns.summary_names(self.record["parameters"].get("control") == "pressure")
-        _check_keys(path, summary, expected, "", optional=VERDICT_KEYS)
+        _check_keys(path, summary, expected, "", optional=columns.SUMMARY_ADDED)
         if summary["status"] not in STATUSES:
             raise RunDirError(f"{path}: status is {one_line(json.dumps(summary['status']))[:40]}; "
                               f"expected {' or '.join(STATUSES)}")

@@ -14,6 +14,8 @@ deciding:
 ``budget reached``  accuracy on demand stopped at its time budget with a target unmet
 ``unbalanced``      the torque balance fails (``torque_balance.reasons``)
 ``pressure off``    under pressure control, the wall's mean pressure missed its target
+``routes disagree`` the snapshots and the engine's profiles, paired over the same intervals,
+                    differ beyond their error (``routes.agree`` false)
 ``converged``       steady on every observable, targets met (or, for a fixed time, errors
                     reported) and the torque balance holds
 ==================  =====================================================================
@@ -34,9 +36,9 @@ TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE = "targets met", "max_time", "fixed 
 STOPPED_BECAUSE = (TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE)
 
 #: The verdicts, best first.
-CONVERGED, TOO_SHORT, DRIFTING, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF = (
-    "converged", "too short", "drifting", "budget reached", "unbalanced", "pressure off")
-VERDICTS = (CONVERGED, DRIFTING, TOO_SHORT, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, UNSTABLE)
+CONVERGED, TOO_SHORT, DRIFTING, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, ROUTES_DISAGREE = (
+    "converged", "too short", "drifting", "budget reached", "unbalanced", "pressure off", "routes disagree")
+VERDICTS = (CONVERGED, DRIFTING, TOO_SHORT, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, ROUTES_DISAGREE, UNSTABLE)
 
 #: What the accuracy block calls each target's observable, in words.
 _OBSERVABLE = {"sigma_T": "σ_T", "torque_inner": "inner-ring torque"}
@@ -80,7 +82,7 @@ def judge(summary: Mapping[str, Any]) -> Verdict:
     ----------
     summary : mapping
         A run's summary.json: ``status``, ``reason``, ``steady``, ``accuracy``,
-        ``torque_balance`` and, under pressure control, ``pressure_control``.
+        ``torque_balance``, ``routes`` and, under pressure control, ``pressure_control``.
 
     Returns
     -------
@@ -130,6 +132,9 @@ def judge(summary: Mapping[str, Any]) -> Verdict:
     if pc and not pc.get("held"):
         return Verdict(PRESSURE_OFF, f"wall pressure {pc.get('mean', float('nan')):.4g} Pa against the target "
                                      f"{pc.get('target', float('nan')):.4g} Pa ({_pct(pc.get('deviation'))} off)")
+    routes = summary.get("routes") or {}
+    if routes.get("agree") is False:
+        return Verdict(ROUTES_DISAGREE, f"two routes of one trajectory disagree: {routes.get('reason')}")
     errors = ", ".join(f"{_OBSERVABLE.get(k, k)} to {_pct(v)}" for k, v in achieved.items())
     how = "targets met" if acc.get("stopped_because") == TARGETS_MET else "fixed time"
     return Verdict(CONVERGED, f"steady on every observable, {how}{': ' + errors if errors else ''}, "

@@ -30,6 +30,7 @@ from .cg import KernelCG
 from .circle import CircleTorque, circle_radii, sampled_contact
 from .fields import (bin_stress, domain_stresses, kinetic_stress, linearised_errors, local_rheology,
                      local_shear_rate, moving_average, shear_band_width, wall_bins)
+from . import routes
 from .profiles import KINETIC, SampledBins
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
 from .snapshot import Snapshot
@@ -201,12 +202,23 @@ class RunAnalysis(SnapshotAnalysis):
             self._bins_cg["torque_sampled_err"] = cg_sampled[1].error
         # the engine's time-averaged profiles are the primary route where the run has them
         from_profiles = self._sampled_table(ts, window.idx, bins, chunk_profiles)
+        compared = None
+        # the reported area-mean sigma_T per snapshot (or interval) of the route bins.csv takes
+        reported, used = snap["sigma_T"], window.idx
         if from_profiles is not None:
-            bins, profile = from_profiles
+            table, sampled_profile, rows, sampled_sigma_t = from_profiles
+            at = np.searchsorted(window.idx, rows)  # the compared intervals among the snapshots' window
+            compared = routes.compare((snap["sigma_T"][rows], sampled_sigma_t[rows]),
+                                      (profile[0][at], sampled_profile[0]), self.areas,
+                                      _inverse_variance(sampled_profile[1].error))
+            bins, profile, reported, used = table, sampled_profile, sampled_sigma_t, rows
         self._bins = bins[list(BIN_COLUMNS)]
         self.torque_profiles = {"circle": circle, "sampled": sampled, "cg": cg, "cg_sampled": cg_sampled}
         self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile, self.torque_profiles)
         self._summary.profiles_from = layout.PROFILES if from_profiles is not None else SNAPSHOTS
+        self._summary.sigma_T_mean_err = _finite_or_none(
+            stats.block_mean(routes.area_mean(reported[used], self.areas)).error)
+        self._summary.routes = compared
 
     # ---- the steps of the conclusion ---------------------------------------------------
     def _series(self, snap: dict[str, np.ndarray]) -> tuple[pd.DataFrame, bool]:
@@ -390,13 +402,16 @@ class RunAnalysis(SnapshotAnalysis):
 
     def _sampled_table(self, ts: pd.DataFrame, idx: np.ndarray, bins: pd.DataFrame,
                        got: tuple[Any, dict[str, np.ndarray]] | None
-                       ) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError]] | None:
+                       ) -> tuple[pd.DataFrame, tuple[np.ndarray, stats.MeanError], np.ndarray, np.ndarray] | None:
         """The bin table and torque profile from the engine's interval profiles, over the same window.
 
         Every interval that ends at an averaged snapshot is averaged; the
-        circle-torque columns are the snapshot table's (``bins``). None where
-        the run has no profiles (LIGGGHTS, the monolayer mode, older decks) or
-        fewer than two such intervals (``got``: :meth:`shearcell.runs.Run.profiles`).
+        circle-torque columns are the snapshot table's (``bins``). Also returns
+        the averaged snapshots (``rows``, those with an interval) and every
+        interval's per-bin σ_T (NaN where it has none), for the paired
+        comparison with the snapshots (:mod:`.routes`). None where the run has
+        no profiles (LIGGGHTS, the monolayer mode, older decks) or fewer than
+        two such intervals (``got``: :meth:`shearcell.runs.Run.profiles`).
         """
         if got is None:
             return None
@@ -410,7 +425,7 @@ class RunAnalysis(SnapshotAnalysis):
         table, profile = self._bin_table(sb, m_all, snap, ts, rows)
         for col in CIRCLE_COLUMNS:
             table[col] = bins[col].to_numpy()
-        return table, profile
+        return table, profile, rows, snap["sigma_T"]
 
     def _nan_bins(self) -> pd.DataFrame:
         """The bin table's geometry with every average NaN and no snapshot."""
@@ -513,6 +528,17 @@ class RunAnalysis(SnapshotAnalysis):
         self._timeseries = pd.DataFrame({c: [] for c in columns.timeseries_names(s.pressure_controlled)})
         self._summary = RunSummary.unstable(s, reason)
         self._summary.accuracy = stopping.unstable_block(s, self._meta())
+
+
+def _inverse_variance(error: np.ndarray) -> np.ndarray:
+    """Weights ``1/err²`` of a profile's bins, zero where a bin has no error bar (as gap_torque weighs them)."""
+    with np.errstate(divide="ignore"):
+        w = 1.0 / np.asarray(error, float) ** 2
+    return np.where(np.isfinite(w), w, 0.0)
+
+
+def _finite_or_none(x: Any) -> float | None:
+    return float(x) if np.isfinite(x) else None
 
 
 def analyse(run: "Run", progress: Progress | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:

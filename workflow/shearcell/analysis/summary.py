@@ -36,9 +36,11 @@ class RunSummary:
     shear_rate_tardos: float | None = None
     shear_rate_local_mean: float | None = None
     sigma_T_mean: float | None = None
+    sigma_T_mean_err: float | None = None
     sigma_D_mean: float | None = None
     kinetic_fraction_max: float | None = None
     profiles_from: str | None = None
+    routes: dict[str, Any] | None = None
     accuracy: dict[str, Any] | None = None
     pressure_control: dict[str, Any] | None = None
 

@@ -49,8 +49,11 @@ def _numbers(run_dir: Path) -> dict[str, str]:
     """σ_T, the inner-ring torque, simulated time and stop reason of an analysed run, as table cells."""
     s = Run(run_dir).summary
     acc, tb = s.get("accuracy") or {}, s["torque_balance"]
+    # the reported mean's own error; a summary.json from before it has only the stopping rule's relative one
+    sigma_err = s.get("sigma_T_mean_err")
     rel = (acc.get("achieved") or {}).get("sigma_T")
-    sigma_err = rel * abs(s["sigma_T_mean"]) if finite_number(rel) and finite_number(s["sigma_T_mean"]) else None
+    if not finite_number(sigma_err) and finite_number(rel) and finite_number(s["sigma_T_mean"]):
+        sigma_err = rel * abs(s["sigma_T_mean"])
     t = acc.get("simulated_time")
     return {"sigma_T": plus_minus(s["sigma_T_mean"], sigma_err),
             "torque_inner": plus_minus(tb.get("torque_inner"), tb.get("torque_inner_err"), 1e3),
