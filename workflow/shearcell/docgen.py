@@ -247,6 +247,8 @@ OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
     ("### `accuracy`", "The `accuracy` mapping ([statistics.md](statistics.md), \"Accuracy on demand\"):",
      col.ACCURACY),
     ("### `spikes`", "Each entry of the `spikes` list:", col.SPIKE),
+    ("### `routes`", "The `routes` mapping: the snapshots against the engine's profiles over the same "
+     "intervals ([statistics.md](statistics.md), \"Two routes of one trajectory\"):", col.ROUTES),
     ("### `pressure_control`", "The `pressure_control` mapping (`control: pressure` only; "
      "[rheology.md](rheology.md), \"Pressure control\"):", col.PRESSURE_CONTROL),
     ("## The study's `bins.csv`", "Every run's `bins.csv`, one below the other, with these columns in front:",
