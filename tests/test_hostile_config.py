@@ -17,6 +17,7 @@ import pytest
 import yaml
 
 from shearcell import config as sc_config
+from shearcell import engines
 from shearcell.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,8 +80,9 @@ def test_number_fuzz(key, label, place):
         assert math.isfinite(got) and (got == 0 or abs(got) >= sys.float_info.min), (key, got)
         if SCENE_PROPS[key]["type"] == "integer":
             assert isinstance(got, int), (key, got)
-        for v in scene.derived().values():  # nothing derived overflows or vanishes either
-            assert isinstance(v, (int, float)) and math.isfinite(v), (key, label, scene.derived())
+        derived = scene.derived(engines.derived(scene))
+        for v in derived.values():  # nothing derived overflows or vanishes either
+            assert isinstance(v, (int, float)) and math.isfinite(v), (key, label, derived)
     # only the benign ones may pass: an integral float, a negative zero
     assert label in ("2.0", "-0.0"), (key, label)
 

@@ -67,7 +67,7 @@ def test_servo_wall_follows_the_stated_rule():
     assert s.max_outer_radius == pytest.approx(s.inner_radius + 2 * s.gap)
     assert s.speed_ratio == pytest.approx(s.omega * s.inner_radius / np.sqrt(s.pressure * s.cell_thickness
                                                                            / s.grain_areal_density))
-    assert s.to_json()["derived"]["speed_ratio"] == s.speed_ratio
+    assert s.to_json(engines.derived(s))["derived"]["speed_ratio"] == s.speed_ratio
     deck = render_deck(s)
     assert "fix             servo wall addforce v_F_wall 0.0 0.0" in deck
     assert "neigh_modify    delay 0 exclude type 1 2" in deck

@@ -56,7 +56,7 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
         "omega": scene.omega,
         "youngs_modulus": scene.youngs_modulus,
         "poisson_ratio": scene.poisson_ratio,
-        "restitution": scene.restitution,
+        "restitution": _adapter(scene).restitution(scene.damping),
         "damping": scene.damping,
         "friction": scene.friction,
         "wall_friction_inner": scene.wall_friction_inner,
@@ -206,7 +206,7 @@ def write_run_inputs(scene: Scene, deck_path: Path, data_path: Path, scene_path:
 
 def _write_inputs(scene: Scene, packing: Packing, velocities: np.ndarray, deck_path: Path, data_path: Path,
                   scene_path: Path, outputs: str, resume_path: Path | None) -> None:
-    record = scene.to_json()
+    record = scene.to_json(engines.derived(scene))
     record["packing"] = {"n_particles": packing.n,
                          "spacing": packing.spacing if math.isfinite(packing.spacing) else None,
                          "solid_fraction": packing.solid_fraction}

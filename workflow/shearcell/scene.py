@@ -2,8 +2,12 @@
 
 A :class:`Scene` is built from a fully validated parameter mapping (see
 :mod:`shearcell.config`) and is the only input of packing and deck rendering.
-Derived values (masses, collision time, time step, restitution) come from
-:mod:`shearcell.contact`; nothing here retypes a formula.
+Derived values (masses, collision time, time step) come from
+:mod:`shearcell.contact`; nothing here retypes a formula. The scene names no
+engine's rules: the values only an engine's adapter can derive (the restitution
+it takes, LAMMPS's ring bands) are handed to :meth:`Scene.derived` by whoever
+writes the record (:func:`shearcell.engines.derived`), so that the engines,
+which read scenes, stand above this module and not beside it.
 """
 
 from __future__ import annotations
@@ -12,9 +16,10 @@ import hashlib
 import json
 import math
 from dataclasses import asdict, dataclass
+from collections.abc import Mapping
 from typing import Any
 
-from . import contact, engines
+from . import contact
 
 #: Keys that only change the analysis of a run, not the simulation: changing
 #: them re-bins the snapshots but never reruns the engine.
@@ -282,15 +287,6 @@ class Scene:
         return self.collision_time / self.n_res
 
     @property
-    def restitution(self) -> float:
-        """The restitution coefficient the engine takes for the Tsuji damping scale (its adapter's rule).
-
-        LAMMPS (``damping tsuji``) maps it back with Tsuji's fit; LIGGGHTS's Hertz
-        dashpot needs another e for the same damping (see :mod:`shearcell.contact`).
-        """
-        return engines.get(self.engine).restitution(self.damping)
-
-    @property
     def particle_mass(self) -> float:
         """Mass of one particle (a sphere) [kg]."""
         return float(contact.sphere_mass(self.radius, self.density))
@@ -470,8 +466,23 @@ class Scene:
         repeat = self.sample_every // self.torque_every
         return self.torque_every * max(k for k in range(1, min(repeat, self.PROFILE_STRIDE) + 1) if repeat % k == 0)
 
-    def derived(self) -> dict[str, float | int]:
-        """Values that follow from the parameters, stored beside them in scene.json."""
+    def derived(self, engine: Mapping[str, float | int]) -> dict[str, float | int]:
+        """Values that follow from the parameters, stored beside them in scene.json.
+
+        Parameters
+        ----------
+        engine : mapping
+            The values the scene's engine derives (:func:`shearcell.engines.derived`):
+            ``restitution``, the coefficient the engine takes for the Tsuji damping
+            scale (LAMMPS maps it back with Tsuji's fit, LIGGGHTS's Hertz dashpot
+            needs another e for the same damping, :mod:`shearcell.contact`), and the
+            adapter's own (LAMMPS's ring bands), recorded after the scene's.
+
+        Returns
+        -------
+        dict
+            Name -> value, in the order scene.json lists them.
+        """
         return {
             "radius": self.radius,
             "outer_radius": self.outer_radius,
@@ -482,7 +493,7 @@ class Scene:
             "impact_speed": self.impact_speed,
             "collision_time": self.collision_time,
             "timestep": self.timestep,
-            "restitution": self.restitution,
+            "restitution": engine["restitution"],
             "n_steps": self.n_steps,
             **({"segment_every": self.segment_every, "min_steps": self.min_steps} if self.adaptive else {}),
             "sample_every": self.sample_every,
@@ -495,17 +506,17 @@ class Scene:
             **({"max_outer_radius": self.max_outer_radius, "pressure_time": self.pressure_time,
                 "wall_mass": self.wall_mass, "wall_drag": self.wall_drag, "speed_ratio": self.speed_ratio}
                if self.pressure_controlled else {}),
-            **engines.get(self.engine).derived(self),
+            **{k: v for k, v in engine.items() if k != "restitution"},
         }
 
-    def to_json(self) -> dict[str, Any]:
-        """The record written to ``scene.json`` (simulation parameters only)."""
+    def to_json(self, engine: Mapping[str, float | int]) -> dict[str, Any]:
+        """The record written to ``scene.json`` (simulation parameters only); ``engine`` as in :meth:`derived`."""
         return {
             "study": self.study,
             "name": self.name,
             "hash": self.hash,
             "parameters": self.simulation_parameters(),
-            "derived": self.derived(),
+            "derived": self.derived(engine),
         }
 
     @classmethod

@@ -28,6 +28,16 @@ if TYPE_CHECKING:
     from ..scene import Scene
 
 
+def derived(scene: "Scene") -> dict[str, float | int]:
+    """The values of ``scene`` that its engine derives, for :meth:`Scene.derived` (scene.json's ``derived``).
+
+    The restitution coefficient the engine takes for the scene's damping (its
+    adapter's rule), then the adapter's own values (LAMMPS: the ring bands).
+    """
+    adapter = get(scene.engine)
+    return {"restitution": adapter.restitution(scene.damping), **adapter.derived(scene)}
+
+
 def frames(scene: "Scene", run_dir: str | Path) -> Iterator[Frame]:
     """Frames of a run of ``scene`` in ``run_dir``, read with its engine's reader."""
     return get(scene.engine).read_frames(run_dir, scene.timestep, (scene.inner_radius, scene.outer_radius),
@@ -35,5 +45,5 @@ def frames(scene: "Scene", run_dir: str | Path) -> Iterator[Frame]:
 
 
 __all__ = ["ENGINES", "ChunkProfiles", "ChunkTable", "CircleSums", "DumpError", "Engine", "EngineError", "Frame",
-           "Wall", "command", "engine_environment", "executable", "frames", "get", "read_circle_sums",
+           "Wall", "command", "derived", "engine_environment", "executable", "frames", "get", "read_circle_sums",
            "read_profiles", "read_ring_torques", "run"]
