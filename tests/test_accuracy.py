@@ -13,7 +13,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from shearcell import accuracy, config as sc_config, engines, load_run, resume, steady
+from shearcell import accuracy, config as sc_config, engines, load_run, steady
+from shearcell.engines import resume
 from shearcell.analysis import RunAnalysis
 from shearcell.decks import render_deck, write_run_inputs
 from shearcell.config import ConfigError

@@ -24,10 +24,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shearcell import engines, lock, resume
+from shearcell import engines, lock
+from shearcell.engines import resume
+from shearcell.engines.readers import complete_blocks
 from shearcell.decks import write_run_inputs
 from shearcell.engines import EngineError
-from shearcell.engines.dumps import read_frames
+from shearcell.engines.dumps import complete_frames, read_frames
 from shearcell.atomic import sha256
 from shearcell.engines.runner import recorded_inputs
 
@@ -106,7 +108,7 @@ def _assert_finished_as_planned(run_dir: Path, whole: Path, meta: dict) -> None:
     assert list(t[:, 0]) == PLAN[1:]
     before = t0[:, 0] <= start
     assert np.array_equal(t[before], t0[before])
-    c, c0 = (resume.chunk_blocks((d / "circle_torque.dat").read_text())[1] for d in (run_dir, whole))
+    c, c0 = (complete_blocks((d / "circle_torque.dat").read_text())[1] for d in (run_dir, whole))
     assert [s for s, _ in c] == PLAN[1:]
     assert [b for s, b in c if s <= start] == [b for s, b in c0 if s <= start]
     # nothing half-written or stale is left
@@ -128,7 +130,7 @@ def whole(tmp_path_factory) -> Path:
 
 KILLS = {
     # the dumps have frames, no restart file yet: the resume starts over
-    "before the first restart": lambda d: _n_restarts(d) == 0 and len(resume.dump_frames(d / "atoms.dump.part")) >= 2,
+    "before the first restart": lambda d: _n_restarts(d) == 0 and len(complete_frames(d / "atoms.dump.part")) >= 2,
     "after one restart": lambda d: _n_restarts(d) >= 1,
     "in the middle": lambda d: _n_restarts(d) >= 5,
     # the tenth restart file is written at the last step
@@ -176,7 +178,7 @@ def killed(tmp_path_factory):
 def _frame_span(path: Path, step: int) -> tuple[int, int]:
     """Start and end offset of the frame at ``step`` in a dump."""
     start = 0
-    for s, end in resume.dump_frames(path):
+    for s, end in complete_frames(path):
         if s == step:
             return start, end
         start = end
@@ -229,7 +231,7 @@ def _torque_rows(keep: Callable[[int, list[int]], bool], half_row_at: Callable[[
 def _circle_blocks(keep: Callable[[int, list[int]], bool], half_block_at: Callable[[list[int]], int] | None = None):
     def cut(d: Path, r: list[int]) -> None:
         p = d / "circle_torque.dat.part"
-        head, blocks = resume.chunk_blocks(p.read_text())
+        head, blocks = complete_blocks(p.read_text())
         out = [head]
         for step, block in blocks:
             if keep(step, r):

@@ -31,7 +31,7 @@ from shearcell.engines import DumpError as EnginesDumpError
 from shearcell.engines.dumps import DumpError
 from shearcell import config as sc_config
 from shearcell.errors import RunDirError, ShearcellError
-from shearcell.resume import chunk_blocks
+from shearcell.engines.readers import complete_blocks
 from shearcell.runs import copy_simulation
 from shearcell.study.status import one_run_status, run_status
 from shearcell.study.tables import study_summary, study_table
@@ -170,7 +170,7 @@ def load(d: Path) -> None:
 
 def drop_last_chunk(text: str) -> str:
     """A chunk file whose every block lacks its last chunk (consistent, but not the scene's chunk count)."""
-    head, blocks = chunk_blocks(text)
+    head, blocks = complete_blocks(text)
     out = [head]
     for _, block in blocks:
         top, *rows = block.splitlines(True)
@@ -186,20 +186,20 @@ def chunk_table_cases(prefix: str, name: str, header: str, no_header: str) -> li
     the error when that line is gone.
     """
     def reordered(t: str) -> str:
-        head, blocks = chunk_blocks(t)
+        head, blocks = complete_blocks(t)
         return head + "".join(x for _, x in blocks[:-2] + [blocks[-1], blocks[-2]])
 
     return [
         (f"{prefix}-missing", delete(name), analysis, DumpError, name, "missing, but deck.lmp writes it"),
         (f"{prefix}-empty", write(name, ""), analysis, DumpError, name, "empty; expected"),
-        (f"{prefix}-header-only", edit_text(name, lambda t: chunk_blocks(t)[0]), analysis, DumpError, name,
+        (f"{prefix}-header-only", edit_text(name, lambda t: complete_blocks(t)[0]), analysis, DumpError, name,
          "no blocks, but run.json says the run finished ok"),
         (f"{prefix}-binary", write(name, BINARY), analysis, DumpError, name, "not a text file"),
         (f"{prefix}-garbage", write(name, f"{header} a\nabc def\n"), analysis, DumpError, name,
          "damaged after block 0"),
         (f"{prefix}-cut-mid-block", cut(name, 0.7), analysis, DumpError, name, r"damaged after block \d+"),
         (f"{prefix}-lost-blocks", edit_text(name, lambda t: (lambda h, b: h + "".join(x for _, x in b[:-2]))(
-            *chunk_blocks(t))), analysis, DumpError, name, "before the last snapshot"),
+            *complete_blocks(t))), analysis, DumpError, name, "before the last snapshot"),
         (f"{prefix}-out-of-order", edit_text(name, reordered), analysis, DumpError, name,
          "expected increasing steps"),
         (f"{prefix}-no-header", edit_text(name, lambda t: "".join(

@@ -12,7 +12,8 @@ import numpy as np
 from numpy.testing import assert_array_equal
 import pytest
 
-from shearcell import engines, layout, load_run, resume
+from shearcell import engines, layout, load_run
+from shearcell.engines import resume
 from shearcell.decks import write_run_inputs
 from shearcell.engines.dumps import read_frames
 from shearcell.analysis import analyse

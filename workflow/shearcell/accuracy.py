@@ -32,7 +32,8 @@ from typing import Any, Mapping, TextIO
 
 import numpy as np
 
-from . import binning, engines, layout, resume, stopping
+from . import binning, engines, layout, stopping
+from .engines import interval_means, resume
 from .analysis.fields import bin_sums, domain_stresses
 from .analysis.reducers import DomainSeries, StabilityWatch
 from .analysis.snapshot import Snapshot
@@ -143,32 +144,18 @@ class Controller:
 
     def _read_before(self, end: int) -> None:
         """Take the complete snapshots of the parts after the last one read and before ``end``."""
-        if not self._offsets_valid():
+        if not resume.parts_hold(self.run_dir, self._offsets):
             # the parts were cut below what was read (a restart file that could not be read, so an older
             # one resumed): read them again from the start; the decisions made stay (same data before them)
             self._reset_reading()
-        cuts = {}
-        for name in layout.DUMPS:
-            path = self.run_dir / (name + resume.PART)
-            cuts[name] = resume.dump_frames(path, self._offsets[name], before=end)
-        # the frames both dumps hold complete (a resumed run's parts may end in a cut frame)
-        steps = [s for s, _ in cuts[layout.ATOMS_DUMP]]
-        if cuts[layout.CONTACTS_DUMP] or (self.run_dir / (layout.CONTACTS_DUMP + resume.PART)).exists():
-            both = [s for s, _ in cuts[layout.CONTACTS_DUMP]]
-            last = min(steps[-1] if steps else -1, both[-1] if both else -1)
-            cuts = {name: [(s, o) for s, o in frames if s <= last] for name, frames in cuts.items()}
-            steps = [s for s, _ in cuts[layout.ATOMS_DUMP]]
-        if not steps:
+        cuts = resume.new_frames(self.run_dir, self._offsets, end)
+        if not cuts[layout.ATOMS_DUMP]:
             return
+        ends = {name: frames[-1][1] for name, frames in cuts.items() if frames}
         with tempfile.TemporaryDirectory(prefix="shearcell-segment-") as tmp:
+            # the new frames as dumps of their own, read by the engine's own reader
             probe = Path(tmp)
-            for name in layout.DUMPS:
-                if not cuts[name]:
-                    continue
-                src = self.run_dir / (name + resume.PART)
-                with open(src, "rb") as fh, open(probe / name, "wb") as out:
-                    fh.seek(self._offsets[name])
-                    out.write(fh.read(cuts[name][-1][1] - self._offsets[name]))
+            resume.copy_frames(self.run_dir, self._offsets, ends, probe)
             stride = self.scene.snapshot_stride
             for frame in engines.frames(self.scene, probe):
                 step = round(frame.time / self.scene.timestep)
@@ -179,24 +166,7 @@ class Controller:
                 self._series.accumulate(snapshot)
                 self._m.append(bin_sums(snapshot.particles, self.scene, self._edges)["m"])
                 self._steps.append(step)
-        for name in layout.DUMPS:
-            if cuts[name]:
-                self._offsets[name] = cuts[name][-1][1]
-
-    def _offsets_valid(self) -> bool:
-        """Each dump still holds what was read: a frame (or the end of the file) at the read position."""
-        for name, offset in self._offsets.items():
-            if offset == 0:
-                continue
-            path = self.run_dir / (name + resume.PART)
-            if not path.exists() or path.stat().st_size < offset:
-                return False
-            with open(path, "rb") as fh:
-                fh.seek(offset)
-                head = fh.read(len(b"ITEM: TIMESTEP\n"))
-            if head and head != b"ITEM: TIMESTEP\n":
-                return False
-        return True
+        self._offsets.update(ends)
 
     def _reset_reading(self) -> None:
         self._series, self._watch = DomainSeries(self.scene), StabilityWatch(self.scene)
@@ -205,12 +175,9 @@ class Controller:
 
     def _ring_torques(self, time: np.ndarray) -> np.ndarray:
         """The inner ring's torque per snapshot interval (ring_torque.dat's parts), as the analysis maps it."""
-        from .runs import interval_means  # local: runs imports the analysis package
-
-        rows = resume.table_lines(self.run_dir, layout.TORQUE)
-        if not rows:
+        table = resume.part_rows(self.run_dir, layout.TORQUE)
+        if table is None:
             return np.full(time.size, np.nan)
-        table = np.loadtxt(rows, ndmin=2)
         steps, order = np.unique(table[:, 0].astype(int), return_index=True)
         values = table[order, 1:2]
         return interval_means(time, steps, values, self.scene.timestep)[:, 0]

@@ -21,7 +21,7 @@ from ._version import __version__
 from .packing import Packing, initial_velocities, pack
 from .resources import read_text
 from .layout import CIRCLE, PROFILES, TORQUE
-from .resume import PART, RESUMED
+from .engines.resume import PART, RESUMED
 from .safe import DeckError, choice, identifier, number  # noqa: F401 (DeckError: part of this API)
 from .scene import Scene
 

@@ -42,10 +42,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import atomic, columns, layout, resume, verdict
+from . import atomic, columns, layout, verdict
 from .config import check_analysis, scene_defaults
-from .engines import (ChunkProfiles, ChunkTable, CircleSums, Frame, read_circle_sums, read_profiles,
-                      read_ring_torques)
+from .engines import (ChunkProfiles, ChunkTable, CircleSums, Frame, interval_means, read_circle_sums, read_profiles,
+                      read_ring_torques, resume)
 from .engines import frames as read_frames
 from .errors import DumpError, RunDirError, one_line
 from .scene import ANALYSIS_KEYS, Scene
@@ -494,7 +494,7 @@ class Run:
 
     def _interval_means(self, path: Path, what: str, times: np.ndarray, steps: np.ndarray,
                         values: np.ndarray) -> np.ndarray:
-        """:func:`interval_means` of a table of this run, which must reach its last snapshot.
+        """:func:`~shearcell.engines.interval_means` of a table of this run, which must reach its last snapshot.
 
         Raises
         ------
@@ -755,22 +755,3 @@ def load_run(run_dir: str | Path, analysis: dict[str, Any] | None = None) -> Run
     """
     return Run(run_dir, analysis)
 
-
-def interval_means(times: np.ndarray, steps: np.ndarray, values: np.ndarray, timestep: float) -> np.ndarray:
-    """Means of a sampled table's rows over the interval up to each analysed snapshot.
-
-    Row k (at ``steps[k]``) belongs to the first snapshot at or after it; rows
-    before the first snapshot or after the last are left out. ``values`` is
-    ``(n_rows, ...)``; the result ``(n_snapshots, ...)``, NaN where no row
-    falls (the first snapshot).
-    """
-    times = np.asarray(times, float)
-    tol = 1e-6 * timestep
-    t = np.asarray(steps) * timestep
-    slot = np.searchsorted(times + tol, t, side="left")
-    keep = (slot > 0) & (slot < times.size)
-    total = np.zeros((times.size,) + values.shape[1:])
-    np.add.at(total, slot[keep], values[keep])
-    count = np.bincount(slot[keep], minlength=times.size).reshape((-1,) + (1,) * (values.ndim - 1))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(count > 0, total / count, np.nan)

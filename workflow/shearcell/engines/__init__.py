@@ -6,8 +6,9 @@
     lammps    the LAMMPS adapter (ring bands, its MPICH, its dumps)
     liggghts  the LIGGGHTS adapter (material types, 2D conventions, its dumps)
     runner    command line, progress, resume from restarts, run.json
-    readers   the frame loop and ring-torque table both engines share
-    dumps     LAMMPS-style text dumps, frame by frame
+    resume    restart files and the partial outputs of a killed or segmented run
+    readers   the frame loop both engines share; the sampled tables, strict and lenient
+    dumps     LAMMPS-style text dumps, frame by frame (strict) or their complete frames (lenient)
 
 Adding an engine means one new adapter module and one line in
 :data:`runner.ENGINES`; nothing outside this package names an engine.
@@ -21,7 +22,8 @@ from typing import TYPE_CHECKING
 
 from .base import Engine, EngineError, Frame, Wall
 from .dumps import DumpError
-from .readers import ChunkProfiles, ChunkTable, CircleSums, read_circle_sums, read_profiles, read_ring_torques
+from .readers import (ChunkProfiles, ChunkTable, CircleSums, interval_means, read_circle_sums, read_profiles,
+                      read_ring_torques)
 from .runner import ENGINES, command, engine_environment, executable, get, run
 
 if TYPE_CHECKING:
@@ -45,5 +47,5 @@ def frames(scene: "Scene", run_dir: str | Path) -> Iterator[Frame]:
 
 
 __all__ = ["ENGINES", "ChunkProfiles", "ChunkTable", "CircleSums", "DumpError", "Engine", "EngineError", "Frame",
-           "Wall", "command", "derived", "engine_environment", "executable", "frames", "get", "read_circle_sums",
-           "read_profiles", "read_ring_torques", "run"]
+           "Wall", "command", "derived", "engine_environment", "executable", "frames", "get", "interval_means",
+           "read_circle_sums", "read_profiles", "read_ring_torques", "run"]

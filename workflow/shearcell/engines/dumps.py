@@ -1,8 +1,11 @@
 """Reading LAMMPS-style text dumps (``dump custom`` and ``dump local``) frame by frame.
 
-LIGGGHTS writes the same format. A frame is returned as the step, the column
+LIGGGHTS writes the same format. Two readers of one format: :func:`read_frames`,
+strict, for a finished run's dumps (a frame is returned as the step, the column
 names and a float array; a truncated or corrupt file raises :class:`DumpError`
-with the file, the step and what is wrong, never a bare numpy error.
+with the file, the step and what is wrong, never a bare numpy error), and
+:func:`complete_frames`, lenient, for the partial dumps of a running or killed
+run (its leading complete frames, where a kill may have cut the last one).
 """
 
 from __future__ import annotations
@@ -14,7 +17,10 @@ import numpy as np
 
 from ..errors import DumpError
 
-__all__ = ["DumpError", "read_frames"]
+__all__ = ["DumpError", "complete_frames", "frame_starts_at", "is_step", "read_frames"]
+
+#: The line every frame starts with.
+FRAME_START = "ITEM: TIMESTEP\n"
 
 
 def read_frames(path: str | Path) -> Iterator[tuple[int, list[str], np.ndarray]]:
@@ -57,7 +63,7 @@ def _frame_texts(path: Path) -> tuple[list[str], bool]:
                         "expected a LAMMPS text dump") from None
     if not text:
         raise DumpError(f"{path}: empty; expected LAMMPS dump frames")
-    chunks = text.split("ITEM: TIMESTEP\n")
+    chunks = text.split(FRAME_START)
     if chunks[0].strip():
         raise DumpError(f"{path}: does not start with 'ITEM: TIMESTEP'; not a LAMMPS dump")
     if len(chunks) < 2:
@@ -101,3 +107,79 @@ def _frame(path: Path, chunk: str, k: int, previous: int | None, cut: bool) -> t
             f"(expected {n} rows x {len(columns)} columns, found {values.size} values"
             f"{'' if values.size != n * len(columns) else ', the last one cut'})")
     return step, columns, values.reshape(n, len(columns))
+
+
+def is_step(text: str) -> bool:
+    """Whether a field of a dump or a sampled table is a time step (ASCII digits only)."""
+    return text.isascii() and text.isdigit()
+
+
+def complete_frames(path: str | Path, start: int = 0, before: int | None = None) -> list[tuple[int, int]]:
+    """The leading complete frames of a text dump: ``(step, end offset)`` each, in file order.
+
+    From byte offset ``start`` (a frame's start: where an earlier scan ended)
+    on; the offsets are the file's. With ``before``, the scan ends at the
+    first frame of that step or later. A missing file has none.
+
+    A frame is complete when its header is whole (``ITEM: TIMESTEP``, the step,
+    ``ITEM: NUMBER OF ...`` and its count, the box, ``ITEM: ATOMS`` or
+    ``ITEM: ENTRIES``) and it holds exactly that many rows, each ending in a
+    newline with one number per column. The scan stops at the first frame that
+    is not: a kill lands in the middle of a frame (or of a number) as often as
+    between two, and nothing after a damaged frame can be trusted to follow it.
+    """
+    path = Path(path)
+    if not path.exists():
+        return []
+    with open(path, "rb") as fh:
+        fh.seek(start)
+        # a dump is ASCII: one byte per character, so offsets into the text are the file's
+        text = fh.read().decode("ascii", errors="replace")
+    frames: list[tuple[int, int]] = []
+    pos, end = 0, len(text)
+    while pos < end:
+        lines: list[str] = []
+        cur = pos
+        for _ in range(9):  # the header: 9 lines
+            nl = text.find("\n", cur)
+            if nl < 0:
+                return frames
+            lines.append(text[cur:nl])
+            cur = nl + 1
+        if (lines[0] != FRAME_START[:-1] or not is_step(lines[1]) or not lines[2].startswith("ITEM: NUMBER OF ")
+                or not is_step(lines[3]) or not lines[4].startswith("ITEM: BOX BOUNDS")
+                or not lines[8].startswith(("ITEM: ATOMS", "ITEM: ENTRIES"))):
+            return frames
+        if before is not None and int(lines[1]) >= before:
+            return frames
+        n, n_cols = int(lines[3]), len(lines[8].split()) - 2
+        body_start = cur
+        for _ in range(n):
+            nl = text.find("\n", cur)
+            if nl < 0:
+                return frames
+            cur = nl + 1
+        rows = text[body_start:cur].splitlines()
+        if any(len(r.split()) != n_cols for r in rows):
+            return frames
+        try:
+            np.array(text[body_start:cur].split(), dtype=float)
+        except ValueError:
+            return frames
+        frames.append((int(lines[1]), start + cur))
+        pos = cur
+    return frames
+
+
+def frame_starts_at(path: str | Path, offset: int) -> bool:
+    """Whether a dump still has a frame (or its end) at byte ``offset``: what a reader that stopped there finds.
+
+    False where the file is missing or shorter: it was cut below what was read.
+    """
+    path = Path(path)
+    if not path.exists() or path.stat().st_size < offset:
+        return False
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        head = fh.read(len(FRAME_START))
+    return not head or head == FRAME_START.encode()

@@ -1,7 +1,13 @@
 """The parts of dump reading both engines share: the frame loop, ring contacts, the sampled tables.
 
 The engine-specific parts (which columns hold a wall's force, the layout of a
-contact row) are the adapters' (:mod:`.lammps`, :mod:`.liggghts`).
+contact row) are the adapters' (:mod:`.lammps`, :mod:`.liggghts`). The sampled
+tables (``ring_torque.dat``, ``circle_torque.dat``, ``profiles.dat``) are read
+here twice over: strictly, for a finished run (:func:`read_ring_torques`,
+:func:`read_circle_sums`, :func:`read_profiles`), and leniently, for the parts
+of a running or killed run (:func:`complete_rows`, :func:`complete_blocks`:
+the leading complete rows or blocks, what :mod:`.resume` keeps and the strict
+readers check the whole file against).
 """
 
 from __future__ import annotations
@@ -16,9 +22,8 @@ import pandas as pd
 
 from .. import layout
 from ..errors import one_line
-from ..resume import chunk_blocks
 from .base import Frame
-from .dumps import DumpError, read_frames
+from .dumps import DumpError, is_step, read_frames
 
 #: Dump column -> Frame.atoms column.
 ATOM_COLUMNS = {"id": "id", "type": "type", "radius": "radius", "mass": "mass", "x": "x", "y": "y",
@@ -181,6 +186,87 @@ def read_ring_torques(path: str | Path, timestep: float) -> pd.DataFrame | None:
     return table
 
 
+def complete_rows(text: str) -> tuple[str, list[tuple[int, str]]]:
+    """The comment lines of a fix ave/time table and its leading complete rows ``(step, line)``.
+
+    A row is complete when it ends in a newline and holds the step and one number
+    per column of the header (or of the first row, without a header).
+    """
+    lines = text.splitlines(keepends=True)
+    head = "".join(line for line in lines if line.startswith("#"))
+    names = [line for line in lines if line.startswith("# TimeStep")]
+    n_fields = len(names[0].split()) - 1 if names else None
+    rows: list[tuple[int, str]] = []
+    for line in lines:
+        if line.startswith("#"):
+            continue
+        fields = line.split()
+        n_fields = n_fields or len(fields)
+        if not line.endswith("\n") or len(fields) != n_fields or not is_step(fields[0]):
+            break
+        try:
+            [float(f) for f in fields[1:]]
+        except ValueError:
+            break
+        rows.append((int(fields[0]), line))
+    return head, rows
+
+
+def complete_blocks(text: str) -> tuple[str, list[tuple[int, str]]]:
+    """The comment lines of a block table and its leading complete blocks ``(step, text)``.
+
+    A block table is what ``fix ave/time ... mode vector`` (and ``fix
+    ave/chunk``) writes: per output step a line ``step n_rows`` (``fix
+    ave/chunk``: ``step n_chunks total_count``) and then n_rows rows, each
+    ending in a newline and holding one number per column of the last comment
+    line (``# Row ...`` or ``# Chunk ...``; without one, of the block's first row).
+    """
+    lines = text.splitlines(keepends=True)
+    head = "".join(line for line in lines if line.startswith("#"))
+    names = [line for line in lines if line.split()[:2] in (["#", "Row"], ["#", "Chunk"])]
+    n_fields = len(names[-1].split()) - 1 if names else None
+    body = [line for line in lines if not line.startswith("#")]
+    blocks: list[tuple[int, str]] = []
+    k = 0
+    while k < len(body):
+        top = body[k].split()
+        if not body[k].endswith("\n") or len(top) not in (2, 3) or not (is_step(top[0]) and is_step(top[1])):
+            break
+        n = int(top[1])
+        rows = body[k + 1:k + 1 + n]
+        width = n_fields or (len(rows[0].split()) if rows else 0)
+        try:
+            ok = len(rows) == n and all(r.endswith("\n") and len(r.split()) == width for r in rows)
+            ok = ok and bool(np.isfinite(np.array("".join(rows).split() + top[2:], dtype=float)).all())
+        except ValueError:
+            ok = False
+        if not ok:
+            break
+        blocks.append((int(top[0]), "".join(body[k:k + 1 + n])))
+        k += 1 + n
+    return head, blocks
+
+
+def interval_means(times: np.ndarray, steps: np.ndarray, values: np.ndarray, timestep: float) -> np.ndarray:
+    """Means of a sampled table's rows over the interval up to each analysed snapshot.
+
+    Row k (at ``steps[k]``) belongs to the first snapshot at or after it; rows
+    before the first snapshot or after the last are left out. ``values`` is
+    ``(n_rows, ...)``; the result ``(n_snapshots, ...)``, NaN where no row
+    falls (the first snapshot).
+    """
+    times = np.asarray(times, float)
+    tol = 1e-6 * timestep
+    t = np.asarray(steps) * timestep
+    slot = np.searchsorted(times + tol, t, side="left")
+    keep = (slot > 0) & (slot < times.size)
+    total = np.zeros((times.size,) + values.shape[1:])
+    np.add.at(total, slot[keep], values[keep])
+    count = np.bincount(slot[keep], minlength=times.size).reshape((-1,) + (1,) * (values.ndim - 1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / count, np.nan)
+
+
 @dataclass(frozen=True)
 class ChunkTable:
     """A table the deck writes in blocks of radial chunks, one block per snapshot interval.
@@ -227,7 +313,7 @@ def _chunk_table(path: Path, column: str, what: str) -> tuple[np.ndarray, list[s
         raise DumpError(f"{path}: not a text file (byte at offset {exc.start}); expected {what}") from None
     if not text:
         raise DumpError(f"{path}: empty; expected {what} (a header and one block per snapshot interval)")
-    head, blocks = chunk_blocks(text)
+    head, blocks = complete_blocks(text)
     kept = sum(block.count("\n") for _, block in blocks) + head.count("\n")
     if kept != text.count("\n") or not text.endswith("\n"):
         raise DumpError(f"{path}: damaged after block {len(blocks)} (a cut or garbled block); "

@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, TextIO
 
-from .. import atomic, layout, lock, resume
+from .. import atomic, layout, lock
 from .._version import __version__
 from ..errors import one_line
-from . import alarms
+from . import alarms, resume
 from .base import Engine, EngineError
 from .lammps import GAS_SPEED_RATIO, SERVO_LIMIT, Lammps
 from .liggghts import Liggghts

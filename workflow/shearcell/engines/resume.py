@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import atomic, layout
+from .. import atomic, layout
+from .dumps import complete_frames, frame_starts_at
+from .readers import complete_blocks, complete_rows
 
 PART = ".part"
 #: Suffix (before PART) of the sampled tables a resumed segment writes.
@@ -90,131 +92,9 @@ def candidates(run_dir: Path, deck: str) -> list[tuple[int, Path]]:
     return []
 
 
-def _is_int(text: str) -> bool:
-    return text.isascii() and text.isdigit()
-
-
-def dump_frames(path: Path, start: int = 0, before: int | None = None) -> list[tuple[int, int]]:
-    """The leading complete frames of a text dump: ``(step, end offset)`` each, in file order.
-
-    From byte offset ``start`` (a frame's start: where an earlier scan ended)
-    on; the offsets are the file's. With ``before``, the scan ends at the
-    first frame of that step or later.
-
-    A frame is complete when its header is whole (``ITEM: TIMESTEP``, the step,
-    ``ITEM: NUMBER OF ...`` and its count, the box, ``ITEM: ATOMS`` or
-    ``ITEM: ENTRIES``) and it holds exactly that many rows, each ending in a
-    newline with one number per column. The scan stops at the first frame that
-    is not: a kill lands in the middle of a frame (or of a number) as often as
-    between two, and nothing after a damaged frame can be trusted to follow it.
-    """
-    path = Path(path)
-    if not path.exists():
-        return []
-    with open(path, "rb") as fh:
-        fh.seek(start)
-        # a dump is ASCII: one byte per character, so offsets into the text are the file's
-        text = fh.read().decode("ascii", errors="replace")
-    frames: list[tuple[int, int]] = []
-    pos, end = 0, len(text)
-    while pos < end:
-        lines: list[str] = []
-        cur = pos
-        for _ in range(9):  # the header: 9 lines
-            nl = text.find("\n", cur)
-            if nl < 0:
-                return frames
-            lines.append(text[cur:nl])
-            cur = nl + 1
-        if (lines[0] != "ITEM: TIMESTEP" or not _is_int(lines[1]) or not lines[2].startswith("ITEM: NUMBER OF ")
-                or not _is_int(lines[3]) or not lines[4].startswith("ITEM: BOX BOUNDS")
-                or not lines[8].startswith(("ITEM: ATOMS", "ITEM: ENTRIES"))):
-            return frames
-        if before is not None and int(lines[1]) >= before:
-            return frames
-        n, n_cols = int(lines[3]), len(lines[8].split()) - 2
-        body_start = cur
-        for _ in range(n):
-            nl = text.find("\n", cur)
-            if nl < 0:
-                return frames
-            cur = nl + 1
-        rows = text[body_start:cur].splitlines()
-        if any(len(r.split()) != n_cols for r in rows):
-            return frames
-        try:
-            np.array(text[body_start:cur].split(), dtype=float)
-        except ValueError:
-            return frames
-        frames.append((int(lines[1]), start + cur))
-        pos = cur
-    return frames
-
-
-def _table(text: str) -> tuple[str, list[tuple[int, str]]]:
-    """The comment lines of a fix ave/time table and its leading complete rows ``(step, line)``.
-
-    A row is complete when it ends in a newline and holds the step and one number
-    per column of the header (or of the first row, without a header).
-    """
-    lines = text.splitlines(keepends=True)
-    head = "".join(line for line in lines if line.startswith("#"))
-    names = [line for line in lines if line.startswith("# TimeStep")]
-    n_fields = len(names[0].split()) - 1 if names else None
-    rows: list[tuple[int, str]] = []
-    for line in lines:
-        if line.startswith("#"):
-            continue
-        fields = line.split()
-        n_fields = n_fields or len(fields)
-        if not line.endswith("\n") or len(fields) != n_fields or not _is_int(fields[0]):
-            break
-        try:
-            [float(f) for f in fields[1:]]
-        except ValueError:
-            break
-        rows.append((int(fields[0]), line))
-    return head, rows
-
-
-def chunk_blocks(text: str) -> tuple[str, list[tuple[int, str]]]:
-    """The comment lines of a block table and its leading complete blocks ``(step, text)``.
-
-    A block table is what ``fix ave/time ... mode vector`` (and ``fix
-    ave/chunk``) writes: per output step a line ``step n_rows`` (``fix
-    ave/chunk``: ``step n_chunks total_count``) and then n_rows rows, each
-    ending in a newline and holding one number per column of the last comment
-    line (``# Row ...`` or ``# Chunk ...``; without one, of the block's first row).
-    """
-    lines = text.splitlines(keepends=True)
-    head = "".join(line for line in lines if line.startswith("#"))
-    names = [line for line in lines if line.split()[:2] in (["#", "Row"], ["#", "Chunk"])]
-    n_fields = len(names[-1].split()) - 1 if names else None
-    body = [line for line in lines if not line.startswith("#")]
-    blocks: list[tuple[int, str]] = []
-    k = 0
-    while k < len(body):
-        top = body[k].split()
-        if not body[k].endswith("\n") or len(top) not in (2, 3) or not (_is_int(top[0]) and _is_int(top[1])):
-            break
-        n = int(top[1])
-        rows = body[k + 1:k + 1 + n]
-        width = n_fields or (len(rows[0].split()) if rows else 0)
-        try:
-            ok = len(rows) == n and all(r.endswith("\n") and len(r.split()) == width for r in rows)
-            ok = ok and bool(np.isfinite(np.array("".join(rows).split() + top[2:], dtype=float)).all())
-        except ValueError:
-            ok = False
-        if not ok:
-            break
-        blocks.append((int(top[0]), "".join(body[k:k + 1 + n])))
-        k += 1 + n
-    return head, blocks
-
-
 def _rows(name: str, text: str) -> tuple[str, list[tuple[int, str]]]:
     """Comment lines and leading complete rows (or blocks) of the sampled table ``name``."""
-    return chunk_blocks(text) if name in CHUNK_TABLES else _table(text)
+    return complete_blocks(text) if name in CHUNK_TABLES else complete_rows(text)
 
 
 def _read(path: Path) -> str:
@@ -229,12 +109,69 @@ def table_rows(run_dir: Path, name: str = layout.TORQUE) -> list[int]:
     return _after_zero([s for s, _ in rows + more])
 
 
-def table_lines(run_dir: Path, name: str = layout.TORQUE) -> list[str]:
-    """The leading complete rows (or blocks) of a sampled table's parts, as text: the run's, then a resumed segment's."""
+def part_rows(run_dir: Path, name: str = layout.TORQUE) -> np.ndarray | None:
+    """The leading complete rows of a table of rows' parts (the run's, then a resumed segment's), as numbers.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        ``(n_rows, n_columns)``, the step first; None where the parts hold no complete row.
+    """
+    if name in CHUNK_TABLES:
+        raise ValueError(f"{name} is written in blocks, not rows")
     run_dir = Path(run_dir)
     _, rows = _rows(name, _read(run_dir / (name + PART)))
     _, more = _rows(name, _read(run_dir / (name + RESUMED + PART)))
-    return [line for _, line in rows + more]
+    lines = [line for _, line in rows + more]
+    return np.loadtxt(lines, ndmin=2) if lines else None
+
+
+def new_frames(run_dir: Path, offsets: dict[str, int], before: int) -> dict[str, list[tuple[int, int]]]:
+    """The complete frames of the partial dumps after what was read, before step ``before``, in both dumps.
+
+    Parameters
+    ----------
+    run_dir : Path
+        The run directory.
+    offsets : dict
+        Dump name (:data:`shearcell.layout.DUMPS`) -> byte offset in its part where the last read ended.
+    before : int
+        The first step not to take.
+
+    Returns
+    -------
+    dict
+        Dump name -> ``(step, end offset)`` of each frame after its offset
+        (:func:`~shearcell.engines.dumps.complete_frames`), cut to the frames
+        both dumps hold complete where the run writes a contact dump (a resumed
+        run's parts may end in a cut frame).
+    """
+    run_dir = Path(run_dir)
+    cuts = {name: complete_frames(run_dir / (name + PART), offsets[name], before=before) for name in layout.DUMPS}
+    steps = [s for s, _ in cuts[layout.ATOMS_DUMP]]
+    if cuts[layout.CONTACTS_DUMP] or (run_dir / (layout.CONTACTS_DUMP + PART)).exists():
+        both = [s for s, _ in cuts[layout.CONTACTS_DUMP]]
+        last = min(steps[-1] if steps else -1, both[-1] if both else -1)
+        cuts = {name: [(s, o) for s, o in frames if s <= last] for name, frames in cuts.items()}
+    return cuts
+
+
+def copy_frames(run_dir: Path, offsets: dict[str, int], ends: dict[str, int], into: Path) -> None:
+    """Write the bytes of each partial dump from ``offsets[name]`` to ``ends[name]`` to ``into / name``.
+
+    The new frames of the parts (:func:`new_frames`) as dumps of their own, for
+    the engine's reader; a dump without an end in ``ends`` is not written.
+    """
+    for name, end in ends.items():
+        with open(Path(run_dir) / (name + PART), "rb") as fh, open(Path(into) / name, "wb") as out:
+            fh.seek(offsets[name])
+            out.write(fh.read(end - offsets[name]))
+
+
+def parts_hold(run_dir: Path, offsets: dict[str, int]) -> bool:
+    """Each partial dump still holds what was read up to its offset: a frame (or its end) at the offset."""
+    return all(offset == 0 or frame_starts_at(Path(run_dir) / (name + PART), offset)
+               for name, offset in offsets.items())
 
 
 def _after_zero(steps: list[int]) -> list[int]:
@@ -278,7 +215,7 @@ def usable(run_dir: Path, step: int, sample_every: int, names: tuple[str, ...]) 
             want, have, what = _planned(sample_every, step, sample_every), table_rows(run_dir, name), "rows"
         else:
             want = _planned(0, step - sample_every, sample_every)
-            have, what = [s for s, _ in dump_frames(run_dir / (name + PART))], "frames"
+            have, what = [s for s, _ in complete_frames(run_dir / (name + PART))], "frames"
         if (n := _lead(have, want)) < len(want):
             return f"{name + PART} holds {n} of the {len(want)} planned {what} up to step {step}"
     return None
@@ -305,7 +242,7 @@ def missing(run_dir: Path, n_steps: int, sample_every: int, names: tuple[str, ..
             rest = len([line for line in text.splitlines() if line.strip() and not line.startswith("#")]) > kept
         else:
             want, what = _planned(0, n_steps, sample_every), "frames"
-            frames = dump_frames(path)
+            frames = complete_frames(path)
             have = [s for s, _ in frames]
             rest = (frames[-1][1] if frames else 0) < len(text)
         if have != want or rest:
@@ -324,7 +261,7 @@ def truncate_dump(path: Path, step: int) -> None:
     path = Path(path)
     if not path.exists():
         return
-    frames = dump_frames(path)
+    frames = complete_frames(path)
     cut, last = 0, -1
     for s, end in frames:
         if s >= step or s <= last:  # a repeated or older frame ends what is kept, as a damaged one does
