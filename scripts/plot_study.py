@@ -6,6 +6,7 @@ from pathlib import Path
 import pandas as pd
 
 from shearcell import plots
+from shearcell.study.ensemble import ensemble_bins
 from shearcell.smk import logged
 from shearcell.verdict import judge
 
@@ -17,13 +18,19 @@ with logged(smk.log[0], "plot_study"):
     # parameter values for the legends
     verdicts = {run: judge(s).verdict for run, s in summaries.items()}
     converged = {run: v == "converged" for run, v in verdicts.items()}
-    labels = dict(smk.params.labels)
+    labels = run_labels = dict(smk.params.labels)
     study, sub, fig = smk.wildcards.study, smk.params.subtitle, dict(smk.params.figures)
     groups = dict(smk.params.groups)
     n = max(len(v) for v in groups.values())
-    if n > 1:  # one line per setting: its first seed (the trade-off table averages them)
-        table = table[table["run"].isin(list(groups))]
-        sub = f"{sub}; first of {n} seeds shown"
+    # torque.png: each run's own balance (with replicas, each setting's first seed)
+    own = table[table["run"].isin(list(groups))]
+    if n > 1:  # one line per setting: its replicas' mean, the seed scatter as the error bars
+        unstable = [run for run, v in verdicts.items() if v == "unstable"]
+        table = ensemble_bins(table, groups, skip=unstable)
+        # a setting is converged when every replica is
+        converged = {setting: all(converged.get(r, False) for r in runs) for setting, runs in groups.items()}
+        labels = {setting: f"{labels.get(setting, setting)} ({len(runs)} seeds)" for setting, runs in groups.items()}
+        sub = f"{sub}; profiles: mean of {n} seeds, error bars their scatter s/√{n}; torque: first seed"
 
     def title(what, kind):
         return plots.title(study, what, fig.get(kind), sub)
@@ -34,5 +41,5 @@ with logged(smk.log[0], "plot_study"):
     plots.save(plots.profile(table, "sigma_T", r"trace $\sigma_T$ [Pa]", title("trace of the stress", "sigma_T"),
                              log=True, **style), smk.output.trace)
     plots.save(plots.velocity(table, title("velocity profile", "velocity"), **style), smk.output.velocity)
-    plots.save(plots.torque(table, {run: s["torque_balance"] for run, s in summaries.items()},
-                            title("torque balance", "torque"), labels=labels, verdicts=verdicts), smk.output.torque)
+    plots.save(plots.torque(own, {run: s["torque_balance"] for run, s in summaries.items()},
+                            title("torque balance", "torque"), labels=run_labels, verdicts=verdicts), smk.output.torque)

@@ -9,6 +9,6 @@ smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "study_table") as log:
     runs = [Run(d) for d in smk.params.run_dirs]  # each opened (and checked) once for both tables
     table = study_table(runs)
-    atomic.write_csv(smk.output.summary, study_summary(runs))
+    atomic.write_csv(smk.output.summary, study_summary(runs, dict(smk.params.groups)))
     atomic.write_csv(smk.output.bins, table)
     log.info("%d rows from %d runs", len(table), len(runs))

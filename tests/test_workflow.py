@@ -250,3 +250,28 @@ def test_a_results_folder_is_checked_against_its_config(smoke, tmp_path):
     summary = pd.read_csv(study / "summary.csv")
     assert list(summary["omega"]) == [5, 5]
     assert list(summary["hash"]) == [load_run(study / r).scene.hash for r in ("alpha0.7", "alpha0.75")]
+
+
+@pytest.mark.engine
+def test_a_study_with_replicas_reports_each_settings_ensemble(tmp_path):
+    """replicas: 3 -> summary.csv holds each replica's setting and the ensemble mean with the seed scatter as
+    its error, equal to what the three rows give; the profile figure draws one line per setting; the last
+    screen prints the ensemble."""
+    spec = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
+    spec["studies"] = {"rep": {"replicas": 3, "vary": {"solid_fraction": [0.7]}}}
+    cfg = tmp_path / "rep.yaml"
+    cfg.write_text(yaml.safe_dump(spec))
+    out = _smk(tmp_path, cfg)
+    assert out.returncode == 0, out.stderr[-3000:]
+    summary = pd.read_csv(tmp_path / "results" / "rep" / "summary.csv")
+    assert summary["run"].tolist() == ["alpha0.7", "alpha0.7_r2", "alpha0.7_r3"]
+    assert (summary["setting"] == "alpha0.7").all() and (summary["n_replicas"] == 3).all()
+    values = summary["sigma_T_mean"].to_numpy()
+    assert len(set(values)) == 3  # three seeds, three trajectories
+    assert summary["sigma_T_mean_ensemble"].iloc[0] == pytest.approx(values.mean(), rel=1e-9)
+    assert summary["sigma_T_mean_ensemble_err"].iloc[0] == pytest.approx(values.std(ddof=1) / np.sqrt(3), rel=1e-9)
+    torque = summary["torque_inner"].to_numpy()
+    assert summary["torque_inner_ensemble_err"].iloc[0] == pytest.approx(torque.std(ddof=1) / np.sqrt(3), rel=1e-9)
+    assert np.isfinite(summary["sigma_T_mean_err"]).all() and np.isfinite(summary["torque_inner_err"]).all()
+    ensemble = [line for line in out.stderr.splitlines() if line.startswith("  alpha0.7 ") and "seeds" in line]
+    assert len(ensemble) == 1 and "3 seeds" in ensemble[0], out.stderr[-2000:]

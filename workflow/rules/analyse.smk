@@ -32,6 +32,8 @@ rule study_table:
         summary=study_file(layout.STUDY_SUMMARY),
     params:
         run_dirs=run_dirs,
+        # setting -> its replicas: summary.csv's ensemble columns
+        groups=replica_groups,
     log:
         study_log("study_table"),
     script:

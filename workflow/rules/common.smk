@@ -250,7 +250,7 @@ def study_subtitle(wildcards):
 
 def study_labels(wildcards):
     """Run name -> the parameter values that set it apart, for figure legends (``α = 0.77``)."""
-    return sc_config.legend_labels(study_scenes(wildcards))
+    return sc_config.legend_labels(study_scenes(wildcards), replica_groups(wildcards))
 
 
 def study_diameter(wildcards):

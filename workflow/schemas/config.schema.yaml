@@ -368,7 +368,7 @@ properties:
           minimum: 1
           maximum: 100
           default: 1
-          description: Runs per setting - replica k >= 2 of run <name> is <name>_r<k> with seed + k - 1 (independent initial velocities); the trade-off table averages a setting's replicas, every other table and figure lists them as runs.
+          description: Runs per setting - replica k >= 2 of run <name> is <name>_r<k> with seed + k - 1 (independent initial velocities); summary.csv gives each setting's ensemble mean with the seed scatter s/sqrt(k) as its error (docs/statistics.md, error bars across seeds), the profile figures draw it, and the trade-off table averages a setting's replicas.
         rheology:
           type: boolean
           description: Also build rheology.csv (every bin of every run with its I, mu, solid fraction and the flowing flag), rheology.json (mu(I) and Phi(I) fitted over the flowing bins, with 95 % intervals) and rheology.png (docs/rheology.md).

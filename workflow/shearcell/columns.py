@@ -326,6 +326,19 @@ STUDY_SUMMARY: tuple[Column, ...] = (
     Column("pressure_held", "-", "`pressure_control.held`: the time mean within 2 % of the target"),
     Column("wall_time_s", "s", "wall time of the engine run"),
     Column("atom_steps_per_s", "atom-steps/s", "engine throughput: particles × steps / wall time"),
+    Column("setting", "-", "the setting the run is a replica of (its name without `_r<k>`; the run's own name "
+                           "where the study has no `replicas`)"),
+    Column("n_replicas", "-", "runs of that setting (the study's `replicas`)"),
+    Column("sigma_T_mean_ensemble", "Pa", "mean of sigma_T_mean over the setting's replicas that are not "
+                                          "unstable (the same on each replica's row; `shearcell.study.ensemble`)"),
+    Column("sigma_T_mean_ensemble_err", "Pa", "its seed-scatter error s/√k (s: the replicas' standard "
+                                              "deviation); a 95 % interval is t(0.975, k−1) times it; empty "
+                                              "with one replica"),
+    Column("sigma_T_mean_scatter_ratio", "-", "s / rms of the replicas' own sigma_T_mean_err: near 1 where a "
+                                              "run's error bar predicts the next seed"),
+    Column("torque_inner_ensemble", "N·m", "mean of torque_inner over the setting's replicas"),
+    Column("torque_inner_ensemble_err", "N·m", "its seed-scatter error s/√k"),
+    Column("torque_inner_scatter_ratio", "-", "s / rms of the replicas' own torque_inner_err"),
     Column("shared_with", "-", "`study/run` whose simulation the run reuses, through shared.json (a run of "
                                "the same study) or copied files (run.json `simulated_in`, a run of an earlier "
                                "study); its wall time is not spent again; empty otherwise"),

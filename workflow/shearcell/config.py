@@ -687,23 +687,33 @@ _SYMBOLS: dict[str, tuple[str, str]] = {
 }
 
 
-def legend_labels(scenes: list[Scene]) -> dict[str, str]:
+def legend_labels(scenes: list[Scene], groups: dict[str, list[str]] | None = None) -> dict[str, str]:
     """Run name -> the values that set it apart from the other runs of its study, for figure legends.
 
     Example: ``{"alpha0.77": "α = 0.77", "mu0.2": "μ = 0.2"}``; two keys that
     vary give ``α = 0.77, μ = 0.2``. A study whose runs differ in no parameter
-    (one run) is labelled by run name.
+    (one run) is labelled by run name. With ``groups`` (setting -> its
+    replicas, :func:`replica_groups`) the labels set the settings apart (their
+    first runs, which carry the setting's name), and a later replica is its
+    setting's label with its seed: ``α = 0.77, seed 2``.
     """
     params = {s.name: s.parameters() for s in scenes}
-    first = next(iter(params.values()), {})
-    varied = [k for k in first if len({repr(p.get(k)) for p in params.values()}) > 1]
+    firsts = {runs[0] for runs in (groups or {}).values()} or set(params)
+    settings = {name: p for name, p in params.items() if name in firsts} or params
+    first = next(iter(settings.values()), {})
+    varied = [k for k in first if len({repr(p.get(k)) for p in settings.values()}) > 1]
 
     def text(key: str, value: Any) -> str:
         symbol, unit = _SYMBOLS.get(key, (key, ""))
         shown = f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
         return f"{symbol} = {shown}{unit}"
 
-    return {name: ", ".join(text(k, p[k]) for k in varied) or name for name, p in params.items()}
+    labels = {name: ", ".join(text(k, p[k]) for k in varied) or name for name, p in settings.items()}
+    for setting, runs in (groups or {}).items():
+        for name in runs[1:]:
+            if name in params and setting in labels:
+                labels[name] = f"{labels[setting]}, seed {params[name]['seed']}"
+    return labels
 
 
 #: The largest config file read [bytes], and the most YAML nodes it may expand to (aliases counted

@@ -37,7 +37,8 @@ def _finite(value: Any) -> bool:
 def title(study: str, what: str, figure: str | None = None, subtitle: str = "") -> str:
     """A figure title: study, quantity, the thesis figure it regenerates, and the shared parameters."""
     head = f"{study}: {what}" + (f" (thesis fig {figure})" if figure else "")
-    return head + (f"\n{subtitle}" if subtitle else "")
+    # a long subtitle wrapped, so that no line runs off a 6-inch figure
+    return head + (f"\n{_wrapped(subtitle, 78)}" if subtitle else "")
 
 
 def _axes(ax: Axes | None, figsize: tuple[float, float]) -> Axes:

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from typing import Any, Mapping, Sequence
 
 import pandas as pd
 
 from .. import columns, layout
 from ..errors import RunDirError, one_line
 from ..runs import Run
+from .ensemble import ensemble_columns
 
 #: What the summary row takes from run.json.
 META_KEYS = ("wall_time_s", "atom_steps_per_s")
@@ -72,10 +73,15 @@ def _as_specified(row: dict[str, Any], spec: tuple[columns.Column, ...]) -> dict
     return {k: row[k] for k in names}
 
 
-def study_summary(run_dirs: list[Run] | list[str]) -> pd.DataFrame:
-    """One row per run: parameters, steady state, headline numbers, balance, cost.
+def study_summary(run_dirs: list[Run] | list[str], groups: Mapping[str, Sequence[str]] | None = None
+                  ) -> pd.DataFrame:
+    """One row per run: parameters, steady state, headline numbers, balance, cost, and its setting's ensemble.
 
     The columns, in order, are :data:`shearcell.columns.STUDY_SUMMARY`.
+    ``groups`` (setting -> its replicas' run names,
+    :func:`shearcell.config.replica_groups`) gives the ensemble columns
+    (:func:`shearcell.study.ensemble.ensemble_columns`); by default every run
+    is its own setting.
     """
     rows = []
     for run in _opened(run_dirs):
@@ -114,5 +120,13 @@ def study_summary(run_dirs: list[Run] | list[str]) -> pd.DataFrame:
             "pressure_held": pc.get("held"),
             "wall_time_s": meta["wall_time_s"], "atom_steps_per_s": meta["atom_steps_per_s"],
             "shared_with": run.simulated_in,
-        }, columns.STUDY_SUMMARY))
-    return pd.DataFrame(rows, columns=list(columns.names(columns.STUDY_SUMMARY)))
+        }, _BEFORE_ENSEMBLE))
+    table = pd.DataFrame(rows, columns=list(columns.names(_BEFORE_ENSEMBLE)))
+    table = pd.concat([table, ensemble_columns(table, groups)], axis=1)
+    return table[list(columns.names(columns.STUDY_SUMMARY))]
+
+
+#: summary.csv's columns that each run's own records give (the ensemble's come from its setting's runs).
+_BEFORE_ENSEMBLE = tuple(c for c in columns.STUDY_SUMMARY
+                         if c.name not in ("setting", "n_replicas") and "_ensemble" not in c.name
+                         and not c.name.endswith("_scatter_ratio"))

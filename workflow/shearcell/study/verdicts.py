@@ -130,6 +130,28 @@ def study_screen(study: str, folder: str | Path, table: pd.DataFrame) -> list[st
     return lines
 
 
+def ensemble_lines(folder: str | Path) -> list[str]:
+    """Per setting with replicas: the ensemble mean of σ_T and of the inner-ring torque with the seed scatter as
+    the error, and the scatter ratios (summary.csv's ensemble columns); none without replicas or summary.csv."""
+    path = Path(folder) / layout.STUDY_SUMMARY
+    try:
+        table = pd.read_csv(path)
+    except (OSError, ValueError):
+        return []
+    if "n_replicas" not in table or not (table["n_replicas"] > 1).any():
+        return []
+    lines = ["  ensemble of each setting's seeds (error: their scatter s/sqrt(k); R = s / a run's own error):"]
+    for _, row in table[table["n_replicas"] > 1].drop_duplicates("setting").iterrows():
+        ratios = ", ".join(f"R {name} {row[col]:.2g}" for name, col in (("sigma_T", "sigma_T_mean_scatter_ratio"),
+                                                                           ("torque", "torque_inner_scatter_ratio"))
+                           if finite_number(row[col]))
+        lines.append(f"  {row['setting']:<14} {int(row['n_replicas'])} seeds  sigma_T "
+                     f"{plus_minus(row['sigma_T_mean_ensemble'], row['sigma_T_mean_ensemble_err'])} Pa  torque "
+                     f"{plus_minus(row['torque_inner_ensemble'], row['torque_inner_ensemble_err'], 1e3)} mN m"
+                     + (f"  ({ratios})" if ratios else ""))
+    return lines
+
+
 def screen(studies: Mapping[str, tuple[str | Path, pd.DataFrame]]) -> str:
     """The whole last screen: each study's block, the counts and where the tables and the report are.
 
@@ -147,6 +169,7 @@ def screen(studies: Mapping[str, tuple[str | Path, pd.DataFrame]]) -> str:
     for study, (folder, status) in studies.items():
         table = verdict_table(folder, status)
         out += study_screen(study, folder, table)
+        out += ensemble_lines(folder)
         out += [f"  tables: {Path(folder) / layout.STUDY_SUMMARY}, {Path(folder) / layout.STATUS}", ""]
         total += counts(table)
     out.append(count_line(total))
