@@ -37,3 +37,24 @@ def test_deck_pieces_removes_each_optional_piece(engine):
     for deck in decks.values():  # the physics stays: pair style, both rings, integration, the run
         for needed in ("pair_style", "fix             wall_in", "fix             wall_out", "nve/sphere", "run "):
             assert needed in deck, needed
+
+
+import numpy as np  # noqa: E402
+
+import replica_coverage  # noqa: E402
+
+
+def test_replica_coverage_honest_range_is_the_chi_quantiles():
+    lo, hi = replica_coverage.honest_range(6)
+    # sqrt(chi2_5 quantiles / 5): 0.831 and 12.833
+    assert lo == pytest.approx(np.sqrt(0.8312 / 5), rel=1e-3) and hi == pytest.approx(np.sqrt(12.8325 / 5), rel=1e-3)
+
+
+def test_replica_coverage_bin_z_is_one_for_honest_errors_and_scales_with_them():
+    rng = np.random.default_rng(2)
+    x = rng.normal(0.0, 0.5, size=(6, 4000))
+    assert replica_coverage.rms_bin_z(x, np.full_like(x, 0.5)) == pytest.approx(1.0, abs=0.02)
+    assert replica_coverage.rms_bin_z(x, np.full_like(x, 0.25)) == pytest.approx(2.0, abs=0.04)
+    e = np.full_like(x, 0.5)
+    e[:, :2000] = np.nan  # bins without an error are left out
+    assert replica_coverage.rms_bin_z(x, e) == pytest.approx(1.0, abs=0.03)

@@ -1,0 +1,167 @@
+"""Do a run's error bars hold across seeds? k seeds of one scene, their scatter against the errors they report.
+
+Usage::
+
+    python bench/replica_coverage.py --alphas 0.77 0.81 --seeds 6 [--time 40] [--fixed]
+                                     [--engine lammps] [--work DIR] [--json out.json]
+    python bench/replica_coverage.py --analyse results/cov_a0.77 [results/cov_a0.81 ...]
+
+The first form writes a config with one study per solid fraction, each the
+default study's standard case with ``replicas: k`` (seeds 1..k), accuracy on
+demand to the default targets with ``--time`` as the budget (or a fixed
+``--time`` with ``--fixed``), and runs it as a user would
+(``snakemake --cores 2``); the second only reads studies already run. For each
+study it prints:
+
+* per reported scalar (area-mean σ_T, the ring torques, the balance's gap
+  torques, u_θ in the ring's bin) the ratio R = s / rms(reported errors), s the
+  seeds' standard deviation; with honest errors R ≈ 1, and the 95 % range an
+  honest R falls in for k seeds (√(χ²_{k−1}/(k−1)) quantiles) beside it;
+* per bins.csv field with an error, the rms over bins and seeds of
+  z = (x − x̄) / err · √(k/(k−1)), x̄ the seeds' mean in that bin (1 when honest;
+  the bins of one run correlate, so its own spread is wider than the scalars');
+* the routes' paired z of each run (summary.json ``routes``).
+
+Simulations are long (the standard case at α = 0.77 to the default targets:
+8–21 s simulated each, about 20 s of wall time per simulated second on the
+2-core machine); ``--analyse`` re-reads them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from scipy.stats import chi2
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "workflow"))
+
+from shearcell import load_run  # noqa: E402
+from shearcell.study.ensemble import scatter  # noqa: E402
+
+#: Reported scalars: name -> how to read (value, error) from a run.
+SCALARS = {
+    "sigma_T_mean": lambda run: (run.summary["sigma_T_mean"], run.summary.get("sigma_T_mean_err")),
+    "torque_inner": lambda run: _balance(run, "torque_inner"),
+    "torque_outer": lambda run: _balance(run, "torque_outer"),
+    "profile_mean": lambda run: _balance(run, "profile_mean"),
+    "sampled_mean": lambda run: _balance(run, "sampled_mean"),
+    "u_theta_ring": lambda run: (run.bins["u_theta"].iloc[0], run.bins["u_theta_err"].iloc[0]),
+}
+
+
+def _balance(run: Any, key: str) -> tuple[float | None, float | None]:
+    tb = run.summary["torque_balance"]
+    return tb.get(key), tb.get(f"{key}_err")
+
+
+def honest_range(k: int, level: float = 0.95) -> tuple[float, float]:
+    """The central ``level`` range of R = s / σ for k draws of a normal with the reported σ."""
+    lo, hi = chi2.ppf([(1 - level) / 2, (1 + level) / 2], k - 1)
+    return float(np.sqrt(lo / (k - 1))), float(np.sqrt(hi / (k - 1)))
+
+
+def rms_bin_z(values: np.ndarray, errors: np.ndarray) -> float:
+    """rms over bins and seeds of (x − x̄_bin) / err · √(k/(k−1)); ``values``, ``errors`` of shape (k, n_bins).
+
+    Bins without an error (NaN or 0) are left out; 1 when every error is the
+    seed scatter's standard deviation.
+    """
+    x, e = np.asarray(values, float), np.asarray(errors, float)
+    k = x.shape[0]
+    z = (x - x.mean(axis=0)) / e * np.sqrt(k / (k - 1))
+    z = z[np.isfinite(z) & (e > 0)]
+    return float(np.sqrt(np.mean(z**2))) if z.size else float("nan")
+
+
+def coverage(run_dirs: list[Path]) -> dict[str, Any]:
+    """R per scalar, rms bin z per bins.csv field and the routes' z of one setting's seeds."""
+    runs = [load_run(d) for d in run_dirs]
+    runs = [r for r in runs if r.summary["status"] == "ok"]
+    k = len(runs)
+    out: dict[str, Any] = {"k": k, "runs": [r.path.name for r in runs], "honest_R_95": honest_range(k),
+                           "verdicts": [r.summary["verdict"] for r in runs],
+                           "simulated_time": [(r.summary["accuracy"] or {}).get("simulated_time") for r in runs]}
+    scalars = {}
+    for name, read in SCALARS.items():
+        pairs = np.array([[np.nan if v is None else v for v in read(r)] for r in runs], float)
+        got = scatter(pairs[:, 0], pairs[:, 1])
+        scalars[name] = {"values": pairs[:, 0].tolist(), "errors": pairs[:, 1].tolist(), "mean": got["mean"],
+                         "seed_err": got["err"], "R": got["ratio"]}
+    out["scalars"] = scalars
+    fields = [c for c in runs[0].bins.columns if f"{c}_err" in runs[0].bins.columns]
+    out["bin_z"] = {f: rms_bin_z(np.stack([r.bins[f].to_numpy() for r in runs]),
+                                 np.stack([r.bins[f"{f}_err"].to_numpy() for r in runs])) for f in fields}
+    out["routes_z"] = {r.path.name: {q: ((r.summary.get("routes") or {}).get(q) or {}).get("z")
+                                     for q in ("sigma_T", "torque_profile")} for r in runs}
+    return out
+
+
+def _config(alphas: list[float], seeds: int, time: float, fixed: bool, engine: str, results: Path) -> dict:
+    base = yaml.safe_load((ROOT / "config.yaml").read_text())
+    base["engine"], base["results"] = engine, str(results)
+    if engine == "liggghts":
+        base["scene"]["inertia"] = "disc"
+    base["scene"]["time"] = time
+    if fixed:
+        for key in ("target_sigma_T", "target_torque", "min_time", "segment_time"):
+            base["scene"].pop(key, None)
+    base["studies"] = {f"cov_a{a:g}": {"description": f"replica coverage at alpha {a:g}", "replicas": seeds,
+                                         "vary": {"solid_fraction": [a]}} for a in alphas}
+    return base
+
+
+def _print(study: str, c: dict[str, Any]) -> None:
+    lo, hi = c["honest_R_95"]
+    print(f"\n{study}: {c['k']} seeds, simulated {c['simulated_time']} s, verdicts {c['verdicts']}")
+    print(f"  R = seed sd / rms(reported error); honest 95 % range for k = {c['k']}: {lo:.2f}-{hi:.2f}")
+    for name, s in c["scalars"].items():
+        flag = "" if not np.isfinite(s["R"]) or lo <= s["R"] <= hi else "  <- outside"
+        print(f"  {name:<14} mean {s['mean']:.4g} seed err {s['seed_err']:.2g}  R {s['R']:.2f}{flag}")
+    print("  rms bin z: " + ", ".join(f"{f} {z:.2f}" for f, z in c["bin_z"].items() if np.isfinite(z)))
+    print("  routes z (sigma_T, torque): " + "; ".join(
+        f"{run} {v['sigma_T'] if v['sigma_T'] is None else round(v['sigma_T'], 2)}, "
+        f"{v['torque_profile'] if v['torque_profile'] is None else round(v['torque_profile'], 2)}"
+        for run, v in c["routes_z"].items()))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--alphas", type=float, nargs="+", default=[0.77, 0.81])
+    p.add_argument("--seeds", type=int, default=6)
+    p.add_argument("--time", type=float, default=40.0, help="the budget (or, with --fixed, the time) [s]")
+    p.add_argument("--fixed", action="store_true", help="a fixed time instead of the default targets")
+    p.add_argument("--engine", default="lammps", choices=["lammps", "liggghts"])
+    p.add_argument("--work", type=Path, default=Path("bench_replicas"), help="folder of the config and results")
+    p.add_argument("--analyse", type=Path, nargs="+", help="only read these study folders")
+    p.add_argument("--json", type=Path, help="also write the numbers to this file")
+    args = p.parse_args(argv)
+    if args.analyse:
+        studies = {d.name: d for d in args.analyse}
+    else:
+        args.work.mkdir(parents=True, exist_ok=True)
+        results = args.work.resolve() / "results"
+        cfg = _config(args.alphas, args.seeds, args.time, args.fixed, args.engine, results)
+        (args.work / "coverage.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(ROOT),
+                        "--configfile", str(args.work / "coverage.yaml"), "--cores", "2"], check=True)
+        studies = {s: results / s for s in cfg["studies"]}
+    found = {}
+    for study, folder in studies.items():
+        run_dirs = sorted(d for d in folder.iterdir() if (d / "summary.json").exists())
+        found[study] = coverage(run_dirs)
+        _print(study, found[study])
+    if args.json:
+        args.json.write_text(json.dumps(found, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
