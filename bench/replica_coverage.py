@@ -4,7 +4,7 @@ Usage::
 
     python bench/replica_coverage.py --alphas 0.77 0.81 --seeds 6 [--time 40] [--fixed]
                                      [--engine lammps] [--work DIR] [--json out.json]
-    python bench/replica_coverage.py --analyse results/cov_a0.77 [results/cov_a0.81 ...]
+    python bench/replica_coverage.py --analyse bench_replicas/results/cov_a0p77 [...]
 
 The first form writes a config with one study per solid fraction, each the
 default study's standard case with ``replicas: k`` (seeds 1..k), accuracy on
@@ -113,7 +113,7 @@ def _config(alphas: list[float], seeds: int, time: float, fixed: bool, engine: s
     if fixed:
         for key in ("target_sigma_T", "target_torque", "min_time", "segment_time"):
             base["scene"].pop(key, None)
-    base["studies"] = {f"cov_a{a:g}": {"description": f"replica coverage at alpha {a:g}", "replicas": seeds,
+    base["studies"] = {f"cov_a{a:g}".replace(".", "p"): {"description": f"replica coverage at alpha {a:g}", "replicas": seeds,
                                          "vary": {"solid_fraction": [a]}} for a in alphas}
     return base
 
