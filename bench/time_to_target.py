@@ -27,7 +27,7 @@ from pathlib import Path
 from shearcell import accuracy, engines
 from shearcell import config as sc_config
 from shearcell.decks import write_run_inputs
-from shearcell.runs import read_scene_record
+from shearcell.rundir import read_scene
 
 
 def _scene(alpha: float, engine: str, over: dict):
@@ -43,7 +43,7 @@ def adaptive(alpha: float, args, work: Path) -> dict:
     work.mkdir(parents=True)
     write_run_inputs(scene, work / "deck.lmp", work / "atoms.data", work / "scene.json",
                      resume_path=work / "resume.lmp")
-    record = read_scene_record(work / "scene.json")
+    record = read_scene(work / "scene.json")
     control = accuracy.Controller.for_run(record, work, f"{args.engine} alpha {alpha:g}")
     t0 = time.perf_counter()
     meta = engines.run(args.engine, work, "deck.lmp", work / "simulate.log", n_steps=scene.n_steps,

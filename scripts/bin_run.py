@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from shearcell import atomic, layout
+from shearcell import atomic, layout, rundir
 from shearcell.config import asked_scene
 from shearcell.engines.runner import check_scene_hash
 from shearcell.runs import Run
@@ -12,9 +12,8 @@ from shearcell.analysis import RunAnalysis
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "bin_run") as log:
     run_dir = Path(smk.input.scene).parent
-    stale = run_dir / layout.SHARED
-    if not hasattr(smk.input, "shared") and stale.exists():  # left from a config that shared this run
-        stale.unlink()
+    # left from a config that shared this run
+    if not hasattr(smk.input, "shared") and rundir.remove_stale_shared(run_dir):
         log.info("removed a stale %s: the run has its own simulation now", layout.SHARED)
     run = Run(run_dir, analysis=dict(smk.params.analysis))
     # re-rendered by another invocation since this one simulated it: the simulate step's own check
@@ -25,7 +24,7 @@ with logged(smk.log[0], "bin_run") as log:
     atomic.write_csv(smk.output.bins_cg, analysis.bins_cg)
     atomic.write_csv(smk.output.bins_snapshots, analysis.bins_snapshots)
     atomic.write_csv(smk.output.bins, analysis.bins)
-    atomic.write_json(smk.output.summary, summary)
+    rundir.write_summary(smk.output.summary, summary)
     tb = summary["torque_balance"]
     # None where nothing was averaged (an unstable run)
     cut, start = (("-" if summary[k] is None else f"{summary[k]:.3g} s") for k in ("cut", "steady_state_start"))

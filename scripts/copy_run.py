@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from shearcell.runs import copy_simulation
+from shearcell.rundir import copy_simulation
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)

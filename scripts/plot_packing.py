@@ -1,10 +1,9 @@
 """Snakemake entry point: first and last snapshot of a run -> packing.png coloured by particle stress,
 with the run's verdict in the title where it is not converged."""
 
-import json
 from pathlib import Path
 
-from shearcell import plots
+from shearcell import plots, rundir
 from shearcell.runs import Run
 from shearcell.smk import logged
 from shearcell.verdict import judge
@@ -20,6 +19,6 @@ with logged(smk.log[0], "plot_packing"):
     title = plots.title(f"{s.study}/{s.name}", "initial and final packing",
                         dict(smk.params.figures).get("packing"), smk.params.subtitle)
     # judged by the rule that writes summary.json's verdict (also one written before it)
-    verdict = judge(json.loads(Path(smk.input.summary).read_text(encoding="utf-8"))).verdict
+    verdict = judge(rundir.read_json(Path(smk.input.summary))).verdict
     plots.save(plots.packing(first, last, s.inner_radius, s.outer_radius, s.cell_thickness, title, verdict=verdict),
                smk.output[0])

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from shearcell import plots
+from shearcell import plots, rundir
 from shearcell.smk import logged
 from shearcell.verdict import judge
 
@@ -15,7 +15,7 @@ with logged(smk.log[0], "plot_rheology"):
     fits = json.loads(Path(smk.input.fits).read_text())
     title = plots.title(smk.wildcards.study, "local rheology", None, smk.params.subtitle)
     # each run judged by the rule that writes summary.json's verdict (also one written before it)
-    converged = {Path(p).parent.name: judge(json.loads(Path(p).read_text(encoding="utf-8"))).converged
+    converged = {Path(p).parent.name: judge(rundir.read_json(Path(p))).converged
                  for p in smk.input.summaries}
     plots.save(plots.rheology(table, fits, title, labels=dict(smk.params.labels), converged=converged),
                smk.output[0])

@@ -1,11 +1,10 @@
 """Snakemake entry point: study bin table -> profile figures."""
 
-import json
 from pathlib import Path
 
 import pandas as pd
 
-from shearcell import plots
+from shearcell import plots, rundir
 from shearcell.study.ensemble import ensemble_bins
 from shearcell.smk import logged
 from shearcell.verdict import judge
@@ -13,7 +12,7 @@ from shearcell.verdict import judge
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_study"):
     table = pd.read_csv(smk.input.bins)
-    summaries = {Path(p).parent.name: json.loads(Path(p).read_text(encoding="utf-8")) for p in smk.input.summaries}
+    summaries = {Path(p).parent.name: rundir.read_json(Path(p)) for p in smk.input.summaries}
     # each run judged by the rule that writes summary.json's verdict (also one written before it), and the
     # parameter values for the legends
     verdicts = {run: judge(s).verdict for run, s in summaries.items()}

@@ -1,12 +1,12 @@
 """Snakemake entry point: each run's Lätzel, kernel-CG and circle torque profiles with the ring torques."""
 
-import json
 import math
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from shearcell import plots
+from shearcell import plots, rundir
 from shearcell.smk import logged
 from shearcell.verdict import judge
 
@@ -21,8 +21,7 @@ with logged(smk.log[0], "plot_torque_cg"):
     fig.suptitle(plots.title(smk.wildcards.study, "torque through each radius", None, smk.params.subtitle),
                  fontsize=9)
     for ax, run, bins, cg, summary in zip(axes.ravel(), runs, smk.input.bins, smk.input.bins_cg, smk.input.summaries):
-        with open(summary, encoding="utf-8") as fh:
-            record = json.load(fh)
+        record = rundir.read_json(Path(summary))
         plots.torque_cg(pd.read_csv(bins), pd.read_csv(cg), record["torque_balance"],
                         f"{smk.params.labels.get(run, run)}: {judge(record).verdict}", ax=ax)
     for ax in axes.ravel()[len(runs):]:

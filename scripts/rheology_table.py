@@ -1,12 +1,11 @@
 """Snakemake entry point: the study's bins.csv -> rheology.csv (every bin, flowing flag) and rheology.json (fits
 over the converged runs' bins, judged from each run's summary.json)."""
 
-import json
 from pathlib import Path
 
 import pandas as pd
 
-from shearcell import atomic
+from shearcell import atomic, rundir
 from shearcell.smk import logged
 from shearcell.study import rheology
 from shearcell.verdict import judge
@@ -15,7 +14,7 @@ smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "rheology_table") as log:
     table = rheology.rheology_table(pd.read_csv(smk.input.bins))
     # each run judged by the rule that writes summary.json's verdict (also one written before it)
-    converged = {Path(p).parent.name: judge(json.loads(Path(p).read_text(encoding="utf-8"))).converged
+    converged = {Path(p).parent.name: judge(rundir.read_json(Path(p))).converged
                  for p in smk.input.summaries}
     fits = rheology.rheology_fits(table, smk.params.diameter, converged)
     table = rheology.with_predictions(table, fits)

@@ -2,17 +2,16 @@
 
 from pathlib import Path
 
-from shearcell import atomic
+from shearcell import rundir
 from shearcell.errors import RunDirError
-from shearcell.runs import read_scene_record
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "share_run") as log:
     scene_path = Path(smk.input.scene)
-    theirs = read_scene_record(scene_path)
+    theirs = rundir.read_scene(scene_path)
     if theirs["hash"] != smk.params.hash:
         raise RunDirError(f"{scene_path}: scene hash {theirs['hash']}, this run needs {smk.params.hash}; "
                           f"{smk.params.source} is not an identical run")
-    atomic.write_json(smk.output[0], {"source": smk.params.source, "hash": smk.params.hash})
+    rundir.write_shared(smk.output[0], smk.params.source, smk.params.hash)
     log.info("reuses the simulation of %s (scene hash %s)", smk.params.source, smk.params.hash)

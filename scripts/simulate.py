@@ -10,19 +10,17 @@ a restart its partial outputs reach.
 
 from pathlib import Path
 
-from shearcell import accuracy, engines, layout
+from shearcell import accuracy, engines, layout, rundir
 from shearcell.config import asked_scene
 from shearcell.engines.runner import recorded_inputs
-from shearcell.runs import read_scene_record
 from shearcell.smk import logged
 
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "simulate") as log:
-    record = read_scene_record(Path(smk.input.scene))
+    record = rundir.read_scene(Path(smk.input.scene))
     run_dir = Path(smk.input.deck).parent
     label = f"{record['study']}/{record['name']}"
-    if (run_dir / layout.SHARED).exists():  # left from a config that shared another run's simulation
-        (run_dir / layout.SHARED).unlink()
+    if rundir.remove_stale_shared(run_dir):  # left from a config that shared another run's simulation
         log.info("removed a stale %s: the run has its own simulation now", layout.SHARED)
     # with an accuracy target the run goes in segments, each ended by a decision (shearcell.accuracy)
     control = accuracy.Controller.for_run(record, run_dir, label, smk.log[0])

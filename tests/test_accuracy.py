@@ -151,8 +151,8 @@ def _render(run_dir, scene):
 
 
 _RUN = ("import sys, json; from pathlib import Path; from shearcell import engines, accuracy; "
-        "from shearcell.runs import read_scene_record; d = Path(sys.argv[1]); "
-        "rec = read_scene_record(d / 'scene.json'); "
+        "from shearcell.rundir import read_scene; d = Path(sys.argv[1]); "
+        "rec = read_scene(d / 'scene.json'); "
         "engines.run(rec['parameters']['engine'], d, 'deck.lmp', d / 'simulate.log', "
         "n_steps=rec['derived']['n_steps'], "
         "n_atoms=rec['packing']['n_particles'], meta_path=d / 'run.json', resume_deck='resume.lmp', "

@@ -32,7 +32,7 @@ from shearcell.engines.dumps import DumpError
 from shearcell import config as sc_config
 from shearcell.errors import RunDirError, ShearcellError
 from shearcell.engines.readers import complete_blocks
-from shearcell.runs import copy_simulation
+from shearcell.rundir import copy_simulation
 from shearcell.study.status import one_run_status, run_status
 from shearcell.study.tables import study_summary, study_table
 

@@ -11,7 +11,7 @@ from shearcell.analysis import analyse
 from shearcell.config import ConfigError
 from shearcell.decks import render_deck, write_run_inputs
 from shearcell.engines.dumps import read_frames
-from shearcell.runs import read_scene_record
+from shearcell.rundir import read_scene
 
 from conftest import make_scene, run_scene
 
@@ -124,7 +124,7 @@ def test_accuracy_on_demand_under_pressure_control(tmp_path):
     run_dir.mkdir()
     packing = write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json",
                                resume_path=run_dir / "resume.lmp")
-    control = accuracy.Controller.for_run(read_scene_record(run_dir / "scene.json"), run_dir, "test")
+    control = accuracy.Controller.for_run(read_scene(run_dir / "scene.json"), run_dir, "test")
     engines.run(scene.engine, run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
                 n_atoms=packing.n, meta_path=run_dir / "run.json", resume_deck="resume.lmp", control=control)
     meta = json.loads((run_dir / layout.META).read_text())

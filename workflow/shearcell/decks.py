@@ -16,7 +16,7 @@ from typing import Any
 import jinja2
 import numpy as np
 
-from . import atomic, contact, engines, lock
+from . import atomic, contact, engines, lock, rundir
 from ._version import __version__
 from .packing import Packing, initial_velocities, pack
 from .resources import read_text
@@ -218,4 +218,4 @@ def _write_inputs(scene: Scene, packing: Packing, velocities: np.ndarray, deck_p
     # (scene.json comes last: a render killed halfway leaves no record to trust)
     record["rendered"] = {Path(p).name: atomic.sha256(p)
                           for p in (deck_path, resume_path, data_path) if p is not None}
-    atomic.write_json(scene_path, record)
+    rundir.write_scene(scene_path, record)

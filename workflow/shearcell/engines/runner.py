@@ -5,7 +5,6 @@ Everything engine-specific comes from the engine's adapter (:func:`shearcell.eng
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import re
@@ -17,9 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, TextIO
 
-from .. import atomic, layout, lock
+from .. import atomic, layout, lock, rundir
 from .._version import __version__
-from ..errors import one_line
+from ..errors import RunDirError
 from . import alarms, resume
 from .base import Engine, EngineError
 from .lammps import GAS_SPEED_RATIO, SERVO_LIMIT, Lammps
@@ -243,7 +242,7 @@ def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n
     """
     adapter = get(engine)
     # one series of progress lines over the budget, not one per segment
-    progress = _Progress(timestep=_derived(run_dir, "timestep", float), budget=True)
+    progress = _Progress(timestep=rundir.derived_value(run_dir, "timestep", float), budget=True)
     seg, cmd, first = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
                                           resume_deck, sample_every, control, progress)
     start = first
@@ -290,10 +289,10 @@ def recorded_inputs(scene_path: str | Path) -> dict[str, str]:
     """
     scene_path = Path(scene_path)
     try:
-        record = json.loads(scene_path.read_text())
-    except (OSError, ValueError) as exc:
-        raise EngineError(f"{scene_path}: cannot read it ({exc}); render the run again") from None
-    rendered = record.get("rendered") if isinstance(record, dict) else None
+        record = rundir.read_json(scene_path)
+    except RunDirError as exc:
+        raise EngineError(f"{scene_path}: cannot read it ({_what(exc, scene_path)}); render the run again") from None
+    rendered = record.get("rendered")
     if not isinstance(rendered, dict) or not all(isinstance(v, str) for v in rendered.values()) or \
             layout.DECK not in rendered:
         raise EngineError(f"{scene_path}: records no hash of its rendered deck (rendered by an older shearcell "
@@ -311,9 +310,9 @@ def check_scene_hash(scene_path: Path, asked: str) -> None:
         One line naming scene.json, both hashes and what to do.
     """
     try:
-        got = json.loads(Path(scene_path).read_text(encoding="utf-8")).get("hash")
-    except (OSError, ValueError, AttributeError) as exc:
-        raise EngineError(f"{scene_path}: cannot be read ({one_line(exc)}); expected the scene this run "
+        got = rundir.read_json(Path(scene_path)).get("hash")
+    except RunDirError as exc:
+        raise EngineError(f"{scene_path}: cannot be read ({_what(exc, scene_path)}); expected the scene this run "
                           "rendered") from None
     if got != asked:
         raise EngineError(f"{scene_path}: records simulation {got!r}, this invocation asked for {asked!r}: "
@@ -341,25 +340,20 @@ def check_inputs(run_dir: Path, rendered: dict[str, str], digests: dict[str, str
                               f"{name} and render the run again")
 
 
-def _derived(run_dir: Path, key: str, kind: type = int) -> Any:
-    """A positive derived value of the run directory's ``scene.json`` (None without one)."""
-    try:
-        value = json.loads((run_dir / layout.SCENE).read_text())["derived"][key]
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    ok = isinstance(value, (int, float) if kind is float else int) and not isinstance(value, bool) and value > 0
-    return value if ok else None
+def _what(exc: RunDirError, path: Path) -> str:
+    """What a record's error says is wrong, without the file name it starts with (the message names it once)."""
+    return str(exc).removeprefix(f"{path}: ")
 
 
 def _plan_from_scene(run_dir: Path) -> int | None:
     """The snapshot interval in steps from the run directory's ``scene.json`` (None without one)."""
-    return _derived(run_dir, "sample_every")
+    return rundir.derived_value(run_dir, "sample_every")
 
 
 def _unstable_reason(adapter: Engine, seg: _Segment, run_dir: Path) -> str | None:
     """Why a finished run is numerically unstable (its error line, or a non-finite thermo line), or None."""
     reason = adapter.numerical_reason(seg.errors) if _failed(seg) else None
-    ratio = _derived(run_dir, "speed_ratio", float)
+    ratio = rundir.derived_value(run_dir, "speed_ratio", float)
     if reason is not None and ratio is not None and reason.startswith(SERVO_LIMIT):
         reason = (f"{SERVO_LIMIT} (speed ratio Omega R_in / sqrt(P h / rho_2) = {ratio:.3g}; above about "
                   f"{GAS_SPEED_RATIO:g} the ring drives a granular gas, docs/rheology.md){reason[len(SERVO_LIMIT):]}")
@@ -514,7 +508,7 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         if reason is not None:
             meta["accuracy"]["stopped_because"] = "unstable"
     if meta_path is not None:
-        atomic.write_json(meta_path, meta)
+        rundir.write_meta(meta_path, meta)
     return meta
 
 

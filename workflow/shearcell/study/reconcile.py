@@ -14,12 +14,11 @@ step would overwrite anyway.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from .. import layout
 from ..errors import ShearcellError
-from ..runs import read_json
+from ..rundir import as_recorded, read_json
 from ..scene import Scene
 
 
@@ -56,7 +55,7 @@ def out_of_date(scene: Scene, run_dir: str | Path) -> list[tuple[Path, str]]:
             got = read_json(summary).get("analysis")
         except ShearcellError as exc:
             return [(summary, str(exc))]
-        if got != json.loads(json.dumps(scene.analysis_parameters())):
+        if got != as_recorded(scene.analysis_parameters()):
             return [(summary, "was analysed with other analysis keys than the config's")]
     return []
 

@@ -13,7 +13,8 @@ import pandas as pd
 
 from .. import columns, layout, lock
 from ..errors import ShearcellError
-from ..runs import Run, read_json, simulation_path
+from ..rundir import read_meta, simulation_path
+from ..runs import Run
 
 #: A record written by :func:`shearcell.smk.logged` (``asctime LEVEL message``).
 _RECORD = re.compile(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d+ (INFO|WARNING|ERROR|CRITICAL) ")
@@ -128,9 +129,7 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
         return "failed", failure
     if t_meta is not None:
         try:
-            meta = read_json(meta_path)
-            if meta.get("status") not in ("ok", "unstable"):
-                return "damaged", f"{meta_path}: status is {meta.get('status')!r}; expected ok or unstable"
+            read_meta(meta_path)
         except ShearcellError as exc:
             return "damaged", str(exc)
     if t_summary is None:

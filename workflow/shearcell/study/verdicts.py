@@ -21,7 +21,8 @@ import pandas as pd
 
 from .. import columns, layout
 from ..errors import ShearcellError
-from ..runs import Run, simulation_path
+from ..rundir import simulation_path
+from ..runs import Run
 from ..verdict import CONVERGED, finite_number
 
 #: The screen's columns: table column -> (header, width).
