@@ -1,6 +1,6 @@
 # Deck -> engine run: dumps, sampled tables and run metadata, and the engine log
 # (log.lammps or log.liggghts: not a declared output, as its name is the engine's). A killed run resumes
-# from its latest restart file when the rule runs again (shearcell.resume).
+# from its latest restart file when the rule runs again (shearcell.engines.resume).
 # MPI: --set-resources simulate:mpi=mpiexec simulate:tasks=2
 
 

@@ -107,7 +107,7 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     values.update(_adapter(scene).deck_values(scene, values["monolayer"]))
     # the sampled ring torques: inner, outer and (monolayer) floor and lid
     # together as one "wall_base" column; the file a resumed run writes is kept
-    # apart until shearcell.resume joins them
+    # apart until shearcell.engines.resume joins them
     values["torque_walls"] = ["wall_in", "wall_out"] + (["wall_base"] if values["monolayer"] else [])
     values["torque_file"] = TORQUE + (RESUMED if resume else "") + PART
     # the contact torque moments in radial chunks, on the ring torques' steps (where the engine can)

@@ -178,7 +178,7 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
     """Run from the newest usable restart file (or from the start) until a segment ends; its step 0 or restart.
 
     With ``sample_every`` a restart file is used only when the partial dumps and
-    torque table reach it (:func:`shearcell.resume.usable`); the others are
+    torque table reach it (:func:`shearcell.engines.resume.usable`); the others are
     passed over with a line in the log. With ``control`` (an adaptive run) the
     segment ends at ``control.until(start)``, and a run resumed at a segment end
     first asks for the decision there: where it is to stop, nothing runs and the
@@ -376,7 +376,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
     Progress (percentage, simulated time, kinetic energy, time left) is written
     to stderr every 10 %. With ``resume_deck``, a run that was killed resumes
     from its newest restart file that its partial dumps and torque table reach
-    (see :mod:`shearcell.resume`); a restart file the engine cannot read is
+    (see :mod:`shearcell.engines.resume`); a restart file the engine cannot read is
     skipped for the one before it. On success the run's metadata (engine
     version, command, wall time, atom-steps/s, resumed segments, the SHA-256 of
     the deck and data file run, package version, git commit) is written to
