@@ -154,3 +154,56 @@ def test_a_json_config_with_tabs_is_read_and_its_duplicate_keys_refused(tmp_path
     path.write_text('{"scene": {"friction": 0.2, "friction": 0.8}, "studies": {}}')
     with pytest.raises(ConfigError, match=r"key 'friction' given twice; allowed: each key once"):
         sc_config.read(path)
+
+
+@pytest.mark.parametrize("link", ["loop", "pair", "below"])
+def test_a_results_folder_that_is_a_symlink_loop_is_one_line(tmp_path, link):
+    """A link to itself, two links to each other, a folder below a loop: one line naming ``results``."""
+    (tmp_path / "loop").symlink_to(tmp_path / "loop")
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    results = {"loop": "loop", "pair": str(tmp_path / "a"), "below": "loop/results"}[link]
+    with pytest.raises(ConfigError) as info:
+        sc_config.results_folder(results, tmp_path, tmp_path / "project")
+    message = str(info.value)
+    assert message.startswith("config key results: its folder ") and "symbolic link loop" in message
+    assert "\n" not in message
+
+
+def test_a_study_or_run_folder_that_is_a_symlink_loop_or_leads_out_is_one_line(tmp_path):
+    results, project = tmp_path / "results", tmp_path / "project"
+    (results / "s").mkdir(parents=True)
+    (results / "s" / "r").symlink_to(results / "s" / "r")
+    with pytest.raises(ConfigError, match=r"^config key studies.s run r: its folder .* cannot be resolved .* "
+                                          r"symbolic link loop$"):
+        sc_config.confine_runs(results, _studies("s", "r"), project)
+    (results / "s" / "r").unlink()
+    (results / "s" / "r").symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(ConfigError, match=r"^config key studies.s run r: .* is a symbolic link to .*elsewhere, out "
+                                          r"of the results folder"):
+        sc_config.confine_runs(results, _studies("s", "r"), project)
+    (results / "s" / "r").unlink()
+    (results / "t").symlink_to(results / "s")  # two studies, one folder: each would overwrite the other's tables
+    studies = {**_studies("s", "r"), **_studies("t", "r")}
+    with pytest.raises(ConfigError, match=r"^config key studies.t: .* is a symbolic link to .*/s, the folder of "
+                                          r"studies.s; allowed: a folder of its own"):
+        sc_config.confine_runs(results, studies, project)
+    # a link that stays inside the results folder and is no other run's folder is fine; so is results as a link
+    (results / "t").unlink()
+    (results / "elsewhere").mkdir()
+    (results / "s" / "r").symlink_to(results / "elsewhere")
+    sc_config.confine_runs(results, _studies("s", "r"), project)
+    (tmp_path / "scratch").symlink_to(results)
+    sc_config.confine_runs(tmp_path / "scratch", _studies("s", "r"), project)
+
+
+@pytest.mark.engine
+def test_snakemake_refuses_a_results_symlink_loop_at_start_up(tmp_path):
+    (tmp_path / "loop").symlink_to(tmp_path / "loop")
+    (tmp_path / "c.yaml").write_text("results: loop\n" + STUDY)
+    out = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--cores", "1", "-s", str(ROOT / "Snakefile"),
+                          "--configfile", "c.yaml"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("invalid config: config key results: its folder ") and "symbolic link loop" in last
+    assert "Traceback" not in out.stderr and "RuntimeError" not in out.stderr.replace("(RuntimeError: ", "")

@@ -135,7 +135,7 @@ def results_folder(results: str, workdir: str | Path, project: str | Path) -> Pa
     """
     workdir, project = Path(workdir).resolve(), Path(project).resolve()
     given = Path(results)
-    folder = (given if given.is_absolute() else workdir / given).resolve()
+    folder = _resolve(given if given.is_absolute() else workdir / given, "results")
     # climbing is read from the path as written: a results link to a scratch disk is fine
     if not given.is_absolute() and os.path.normpath(given).split(os.sep)[0] == "..":
         raise _bad(("results",), results, f"a folder inside the working directory {workdir} (no '..' out of it), "
@@ -150,6 +150,20 @@ def results_folder(results: str, workdir: str | Path, project: str | Path) -> Pa
         raise _bad(("results",), results, f"a folder outside the project's own folders ({project} and its "
                                           f"{', '.join(SOURCE_FOLDERS)})")
     return folder
+
+
+def _resolve(path: Path, key: str) -> Path:
+    """``path`` with its symbolic links resolved; :class:`ConfigError` naming ``key`` for a symlink loop.
+
+    A loop (a link to itself, two links to each other, a link below one) would
+    otherwise be a ``RuntimeError`` traceback (an ``OSError`` from Python 3.13 on)
+    from wherever the path is first resolved.
+    """
+    try:
+        return path.resolve()
+    except (RuntimeError, OSError) as err:
+        raise ConfigError(f"config key {key}: its folder {path} cannot be resolved ({err.__class__.__name__}: "
+                          f"{err}); allowed: a folder whose path holds no symbolic link loop") from None
 
 
 #: The file that marks a folder as a shearcell results folder (written at start-up), so that another
@@ -167,21 +181,32 @@ def confine_runs(folder: Path, studies: dict[str, list[Scene]], project: str | P
     config's results folder (it holds :data:`RESULTS_MARKER`): the outer
     config's tables would overwrite the inner one's. A results folder inside
     another one's own folder, beside its studies (``results/quick`` beside
-    ``results/solid_fraction``), is allowed.
+    ``results/solid_fraction``), is allowed. A study or run folder that is a
+    symbolic link must stay inside the results folder and may not be another
+    run's folder (two runs would write one folder), and a symlink loop is
+    refused (``results`` itself may be a link, to a scratch disk say).
 
     Raises
     ------
     ConfigError
         One line naming the study or run and the folder it would write.
     """
-    project = Path(project).resolve()
+    project, folder = Path(project).resolve(), _resolve(Path(folder), "results")
+    seen: dict[Path, str] = {}
     for study, scenes in studies.items():
-        for name, path in ((f"studies.{study}", Path(folder) / study),
-                           *((f"studies.{study} run {s.name}", Path(folder) / study / s.name) for s in scenes)):
-            where = path.resolve()
+        for name, path in ((f"studies.{study}", folder / study),
+                           *((f"studies.{study} run {s.name}", folder / study / s.name) for s in scenes)):
+            where = _resolve(path, name)
             if project.is_relative_to(where) or any(where.is_relative_to(project / s) for s in SOURCE_FOLDERS):
                 raise ConfigError(f"config key {name}: its folder {where} would be or hold the project {project}, "
                                   "or lie in its source folders; allowed: study and run folders outside them")
+            if where == folder or not where.is_relative_to(folder):
+                raise ConfigError(f"config key {name}: its folder {path} is a symbolic link to {where}, out of the "
+                                  f"results folder {folder}; allowed: study and run folders inside it")
+            if where in seen:
+                raise ConfigError(f"config key {name}: its folder {path} is a symbolic link to {where}, the folder "
+                                  f"of {seen[where]}; allowed: a folder of its own for each study and run")
+            seen[where] = name
             if (path / RESULTS_MARKER).exists():
                 raise ConfigError(f"config key {name}: its folder {path} is another config's results folder; "
                                   "allowed: a study or run name that names no other results folder")
