@@ -68,9 +68,11 @@ rule invocation:
 
 # After every invocation, also a failed one (--keep-going), each study gets a
 # status.csv saying which runs are ok, unstable, failed (with the engine's
-# error line) or not run yet.
+# error line) or not run yet. A successful one then ends with exit status 1
+# where another config's invocation wrote into its study folders meanwhile.
 onsuccess:
     write_status()
+    check_ownership()
 
 
 onerror:

@@ -34,6 +34,8 @@ rule study_table:
         run_dirs=run_dirs,
         # setting -> its replicas: summary.csv's ensemble columns
         groups=replica_groups,
+        # run -> the scene hash the config asks for: no table of another invocation's runs
+        hashes=study_hashes,
     log:
         study_log("study_table"),
     script:

@@ -2,6 +2,7 @@
 
 import re
 import sys
+import time
 from pathlib import Path
 
 from snakemake.utils import validate
@@ -13,6 +14,7 @@ from shearcell import config as sc_config  # noqa: E402
 
 from shearcell import engines  # noqa: E402
 from shearcell import layout  # noqa: E402
+from shearcell import lock  # noqa: E402
 
 
 def stop_at_start_up(message):
@@ -78,14 +80,25 @@ def send_back_out_of_date_runs():
                 reconcile.send_back(record)
 
 
+#: When this invocation started: a record of another config written after it came from another invocation
+#: on the same results folder (check_ownership).
+INVOCATION_START = time.time()
+
+
 # once, in the process that plans the jobs (not again in each job's own), and only where it builds
 if workflow.is_main_process:
     try:
+        if not DRY_RUN:
+            # each run of this config is this invocation's until it ends, before anything is read or removed:
+            # another invocation asking for one of them stops here (shearcell.lock.claim)
+            HELD = lock.claim([results_path / study / run for study, run in SCENES])
         send_back_out_of_date_runs()
         if not DRY_RUN:
             # the folder says it holds results, so that no other config's study folder is it
             results_path.mkdir(parents=True, exist_ok=True)
             (results_path / sc_config.RESULTS_MARKER).touch()
+    except lock.RunLocked as err:
+        stop_at_start_up(f"shearcell: {err}")
     except OSError as err:  # a results folder without write permission: one line, not a traceback
         stop_at_start_up(f"results folder {results_path}: {err.strerror or err} ({getattr(err, 'filename', '')})")
 
@@ -298,6 +311,11 @@ def tradeoff_reference(wildcards):
     return config["studies"][wildcards.study]["tradeoff_reference"]
 
 
+def study_hashes(wildcards):
+    """Run name -> the scene hash the config asks for, for a study."""
+    return {s.name: s.hash for s in study_scenes(wildcards)}
+
+
 def run_dirs(wildcards):
     """Run directories of a study, in config order."""
     return [f"{RESULTS}/{wildcards.study}/{s.name}" for s in study_scenes(wildcards)]
@@ -389,13 +407,38 @@ def write_status():
     for study, scenes in STUDIES.items():
         folder = Path(RESULTS) / study
         if folder.exists():
-            status = run_status([str(folder / s.name) for s in scenes])
+            status, path = run_status([str(folder / s.name) for s in scenes]), folder / layout.STATUS
             try:
-                atomic.write_csv(folder / layout.STATUS, status)
-            except OSError as err:  # a full disk: the screen below still says where each run stands
-                print(f"shearcell: {folder / layout.STATUS} not written ({err.strerror or err})", file=sys.stderr)
+                atomic.write_csv(path, status)
+            except OSError:
+                # a full disk: the older status.csv would tell of the runs before this invocation, so it goes
+                # (which frees its space for one more try); the screen below still says where each run stands
+                try:
+                    path.unlink(missing_ok=True)
+                    atomic.write_csv(path, status)
+                except OSError as err:
+                    print(f"shearcell: {path} not written ({err.strerror or err}); no older one is left",
+                          file=sys.stderr)
             written[study] = (folder, status)
     text = screen(written) + "\n"
     # a terminal that cannot show σ or ± gets a replacement character, not a traceback
     sys.stderr.buffer.write(text.encode(sys.stderr.encoding or "utf-8", errors="replace"))
     sys.stderr.flush()
+
+
+def check_ownership():
+    """End an otherwise successful invocation with exit status 1 where another config's invocation wrote
+    records into its study folders while it ran (shearcell.study.reconcile.changed_by_another): its tables
+    and figures may hold that config's runs, so it must not end 0."""
+    from shearcell.study.reconcile import changed_by_another
+
+    found = [line for study, scenes in STUDIES.items()
+             for line in changed_by_another(scenes, Path(RESULTS) / study, INVOCATION_START)]
+    if found:
+        for line in found[:5]:
+            print(f"shearcell: {line}", file=sys.stderr)
+        # the last line, and exit status 1 (a SystemExit passes Snakemake's handlers, as at start-up)
+        print(f"shearcell: another invocation of another config wrote {len(found)} record(s) into this one's "
+              "study folders while it ran (one results folder for both); its tables and figures may hold the "
+              "other config's runs: run snakemake again once the other has ended", file=sys.stderr, flush=True)
+        sys.exit(1)

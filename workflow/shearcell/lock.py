@@ -14,6 +14,14 @@ written into the lock file): a second job that waited would hold a cluster
 slot for the whole length of the first run and then redo it. ``wait=True``
 waits instead (with one message line first), for interactive use.
 
+A Snakemake invocation also holds, for as long as it runs, a second lock in
+each of its run directories (:func:`claim`, ``.invocation.lock``, taken at
+start-up before anything is read or removed): a second invocation (another
+config, or another checkout) that asks for one of those runs stops at its
+start-up with one line naming the run and the holder. Without it the second
+could re-render a run between the first's steps, and the first's Snakemake
+would then remove the second's files as the outputs of its own failed job.
+
 ``flock`` is local to one machine on some network file systems (Lustre without
 ``-o flock``, old NFS): there two hosts can both take the lock. Results
 folders shared between hosts need a file system with working ``flock``.
@@ -38,6 +46,8 @@ from .errors import ShearcellError
 LOCK_FILE = ".simulate.lock"
 #: The words of a refusal: another process holds the run (status.csv does not count it as a failure).
 BUSY = "is being simulated by"
+#: The lock file a Snakemake invocation holds in each of its run directories while it runs (:func:`claim`).
+INVOCATION_FILE = ".invocation.lock"
 
 
 class RunLocked(ShearcellError, RuntimeError):
@@ -47,7 +57,7 @@ class RunLocked(ShearcellError, RuntimeError):
 def _holder(path: Path) -> str:
     """Who holds the lock, as the holder wrote it into the lock file ('' if unknown)."""
     try:
-        return path.read_text().strip()
+        return path.read_text(encoding="utf-8").strip()
     except OSError:
         return ""
 
@@ -125,3 +135,53 @@ def run_lock(run_dir: str | Path, *, wait: bool = False, err: TextIO | None = No
         with contextlib.suppress(OSError):
             os.unlink(path)
         os.close(fd)
+
+
+def claim(run_dirs: list[str | Path]) -> list[int]:
+    """Take each run directory's invocation lock for as long as this process lives (creating the directory).
+
+    The locks belong to the open files, which are not inherited by the
+    invocation's jobs and which the kernel closes when the process ends,
+    however it ends: nothing is released by hand and no stale lock is left.
+
+    Parameters
+    ----------
+    run_dirs : list of str or Path
+        The run directories of this invocation's config.
+
+    Returns
+    -------
+    list of int
+        The locked file descriptors (kept open until the process exits).
+
+    Raises
+    ------
+    RunLocked
+        If another process holds one of them: one line naming the run
+        directory and the holder; the locks already taken are released.
+    """
+    held: list[int] = []
+    try:
+        for run_dir in map(Path, run_dirs):
+            run_dir.mkdir(parents=True, exist_ok=True)
+            path = run_dir / INVOCATION_FILE
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                os.close(fd)
+                if exc.errno not in (errno.EAGAIN, errno.EACCES):
+                    raise
+                holder = _holder(path) or "another process"
+                raise RunLocked(f"{run_dir} is in use by another snakemake invocation ({holder}); wait for it to "
+                                "end, then run again") from None
+            held.append(fd)
+            with contextlib.suppress(OSError):  # who holds it, for the refusal above: a full disk may not take it
+                os.ftruncate(fd, 0)
+                os.write(fd, f"pid {os.getpid()} on {platform.node()} since "
+                             f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n".encode())
+    except BaseException:
+        for fd in held:
+            os.close(fd)
+        raise
+    return held
