@@ -1,15 +1,29 @@
-"""The smoke study through the Slurm profile, on a real (single-node) Slurm cluster.
+"""Studies through the Slurm profile on a real (single-node) Slurm cluster: a study that succeeds, and the
+failure paths (a job cancelled with scancel and retried, a job past its time limit, Ctrl-C).
 
 .ci/run installs Debian's slurm-wlm and munge, starts the cluster with
-.ci/slurm-up and sets SHEARCELL_SLURM=1; elsewhere the test is skipped unless
-a cluster answers sinfo.
+.ci/slurm-up (no accounting storage: the profile reads job states with squeue)
+and sets SHEARCELL_SLURM=1; elsewhere the tests are skipped unless a cluster
+answers sinfo. Every test is bounded in time, gives its Slurm jobs a name
+prefix of its own (``--slurm-jobname-prefix``) and cancels whatever of them is
+left when it ends. The plugin's job logs are
+``.snakemake/slurm_logs/rule_<rule>/<study>_<run>/<jobid>.log``.
 """
 
+from __future__ import annotations
+
 import os
+import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
+import uuid
 from collections import Counter
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -20,7 +34,10 @@ from conftest import ROOT
 def _cluster_up() -> bool:
     if shutil.which("sinfo") is None:
         return False
-    out = subprocess.run(["sinfo", "-h", "-o", "%T"], capture_output=True, text=True, timeout=30)
+    try:
+        out = subprocess.run(["sinfo", "-h", "-o", "%T"], capture_output=True, text=True, timeout=30)
+    except subprocess.TimeoutExpired:
+        return False
     return out.returncode == 0 and any(s in out.stdout for s in ("idle", "mix", "alloc"))
 
 
@@ -28,17 +45,220 @@ pytestmark = [pytest.mark.skipif(not os.environ.get("SHEARCELL_SLURM") and not _
                                  reason="no Slurm cluster (CI starts one with .ci/slurm-up)"),
               pytest.mark.engine]
 
+#: The tests poll Slurm every 5 s after a job ended; the profile keeps the plugin's 40 s, which a real
+#: cluster's controller prefers (the interval grows by 10 s per poll that finds nothing finished, to 180 s).
+FAST = ["--slurm-init-seconds-before-status-checks", "5", "--seconds-between-status-checks", "5"]
+#: Slurm states in which a job still holds or waits for its cores.
+ACTIVE = {"PENDING", "CONFIGURING", "RUNNING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING", "SIGNALING",
+          "STAGE_OUT", "REQUEUE_HOLD", "REQUEUE_FED"}
+#: One run on the smoke cell, long enough (about 5 minutes of engine time here) to be killed mid-run:
+#: a restart file every 10 % (about every 30 s).
+SLOW = """\
+engine: lammps
+results: results
+scene:
+  inner_radius: 0.05
+  gap: 0.06
+  time: 30
+  transient: 0.5
+  sample_interval: 0.05
+  n_bins: 6
+  solid_fraction: 0.75
+studies:
+  slow:
+    description: One long run on the smoke cell, for the Slurm failure tests.
+    vary:
+      solid_fraction: [0.75]
+"""
+SLOW_RUN = Path("results") / "slow" / "alpha0.75"
+
+
+def wait_for(condition: Callable[[], object], timeout: float, what: str, interval: float = 1.0) -> object:
+    """Poll ``condition`` until it is true (returned) or ``timeout`` seconds have passed (AssertionError)."""
+    end = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        if time.monotonic() > end:
+            raise AssertionError(f"no {what} after {timeout:.0f} s")
+        time.sleep(interval)
+
+
+def scancel(*jobs: str) -> None:
+    if jobs:
+        subprocess.run(["scancel", *jobs], capture_output=True, timeout=60)
+
+
+class Workflow:
+    """A Snakemake process submitting through the profile in ``workdir``, its output in ``snakemake.out``."""
+
+    def __init__(self, workdir: Path, configfile: Path, args: list[str]):
+        self.workdir = workdir
+        self.prefix = f"shearcelltest_{uuid.uuid4().hex[:10]}"
+        self.out_path = workdir / "snakemake.out"
+        cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir),
+               "--configfile", str(configfile), "--profile", str(ROOT / "profiles" / "slurm"),
+               "--slurm-jobname-prefix", self.prefix, *FAST, *args]
+        with open(self.out_path, "w") as out:
+            self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        self.started = time.monotonic()
+
+    def output(self) -> str:
+        return self.out_path.read_text(errors="replace")
+
+    def jobs(self) -> list[tuple[str, str, str]]:
+        """(job id, state, comment) of every Slurm job of this workflow that squeue still shows."""
+        out = subprocess.run(["squeue", "-h", "--states=all", "-o", "%i|%T|%j|%k"],
+                             capture_output=True, text=True, timeout=30)
+        rows = [line.split("|", 3) for line in out.stdout.splitlines() if line.count("|") >= 3]
+        return [(i, state, comment) for i, state, name, comment in rows if name.startswith(self.prefix + "_")]
+
+    def active(self) -> list[str]:
+        return [i for i, state, _ in self.jobs() if state in ACTIVE]
+
+    def running(self, rule: str, exclude: set[str] = frozenset()) -> str | None:
+        """The id of a RUNNING job of ``rule`` not in ``exclude``, or None."""
+        for i, state, comment in self.jobs():
+            if state == "RUNNING" and re.match(rf"rule_{rule}(_wildcards_|$)", comment) and i not in exclude:
+                return i
+        if self.proc.poll() is not None:
+            raise AssertionError(f"snakemake ended ({self.proc.returncode}) before a {rule} job ran:\n"
+                                 + self.output()[-3000:])
+        return None
+
+    def wait(self, timeout: float) -> int:
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f"snakemake still running after {timeout:.0f} s (a hang):\n"
+                                 + self.output()[-3000:]) from None
+
+    def close(self) -> None:
+        """Stop Snakemake if it still runs, cancel this workflow's jobs and wait until they free their cores."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(timeout=60)
+        scancel(*self.active())
+        try:
+            wait_for(lambda: not self.active(), 90, "end of the cancelled jobs", interval=2)
+        except AssertionError:
+            pass  # the next test's own wait says so if they still hold the node
+
+
+@contextmanager
+def workflow(workdir: Path, configfile: Path, *args: str) -> Iterator[Workflow]:
+    wf = Workflow(workdir, configfile, list(args))
+    try:
+        yield wf
+    finally:
+        wf.close()
+
+
+def slow_study(tmp_path: Path) -> Path:
+    path = tmp_path / "slow.yaml"
+    path.write_text(SLOW)
+    return path
+
+
+def engine_commands(run_dir: Path) -> list[str]:
+    """The engine command lines (``$ ...``) in a run's simulate.log so far."""
+    try:
+        text = (run_dir / "logs" / "simulate.log").read_text(errors="replace")
+    except OSError:  # not there yet, or being replaced
+        return []
+    return [line for line in text.splitlines() if line.startswith("$ ")]
+
+
+def status_row(tmp_path: Path, study: str = "slow") -> dict:
+    return pd.read_csv(tmp_path / "results" / study / "status.csv").iloc[0].to_dict()
+
 
 def test_smoke_study_through_slurm(tmp_path):
+    """The smoke study as Slurm jobs, simulate on 2 MPI ranks launched by srun, every job's log kept."""
     shutil.copy(ROOT / "studies" / "smoke.yaml", tmp_path / "smoke.yaml")
-    out = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path),
-                          "--configfile", str(tmp_path / "smoke.yaml"), "--profile", str(ROOT / "profiles" / "slurm")],
-                         capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, (out.stdout + out.stderr)[-3000:]
+    with workflow(tmp_path, tmp_path / "smoke.yaml", "--slurm-keep-successful-logs",
+                  "--set-resources", "simulate:mpi='srun --mpi=pmi2'", "simulate:tasks=2") as wf:
+        rc = wf.wait(timeout=900)
+        out = wf.output()
+        assert rc == 0, out[-3000:]
+        assert not wf.active()
     status = pd.read_csv(tmp_path / "results" / "smoke" / "status.csv")
     assert list(status["status"]) == ["ok", "ok"]
-    # render, simulate and bin of each run ran as Slurm jobs, one sbatch log each (slurm-<rule>-<jobid>.log);
-    # the cheap rules (study table, figures) are localrules and were not submitted
-    slurm_logs = list((tmp_path / ".snakemake").glob("slurm-*.log"))
-    assert Counter(p.name.split("-")[1] for p in slurm_logs) == {"render_deck": 2, "simulate": 2, "bin_run": 2}
-    assert "Submitted job" in out.stdout + out.stderr or "external jobid" in out.stdout + out.stderr
+    # render, simulate and bin of each run ran as Slurm jobs, one log each; the cheap rules (study
+    # table, figures) are localrules and were not submitted
+    logs = list((tmp_path / ".snakemake" / "slurm_logs").glob("rule_*/smoke_*/*.log"))
+    assert Counter(p.parent.parent.name for p in logs) == {"rule_render_deck": 2, "rule_simulate": 2,
+                                                           "rule_bin_run": 2}, logs
+    assert re.search(r"has been submitted with SLURM jobid \d+", out)
+    # both simulations ran on 2 ranks of one MPI job (srun --mpi=pmi2 speaks the PyPI MPICH's PMI)
+    for run in ("alpha0.7", "alpha0.75"):
+        log = (tmp_path / "results" / "smoke" / run / "log.lammps").read_text()
+        assert re.search(r"Loop time of \S+ on 2 procs", log), run
+
+
+def test_a_cancelled_job_is_retried_then_reported_failed(tmp_path):
+    """scancel kills the simulation; Snakemake submits it again (retries: 1), the retry resumes from the
+    killed run's restart file; a second scancel ends the workflow, failed, and status.csv names the job."""
+    run_dir = tmp_path / SLOW_RUN
+    with workflow(tmp_path, slow_study(tmp_path), "--retries", "1") as wf:
+        first = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
+        wait_for(lambda: list(run_dir.glob("restart.*.bin")), 300, "restart file", interval=2)
+        scancel(first)
+        t_cancel = time.monotonic()
+        second = wait_for(lambda: wf.running("simulate", exclude={first}), 240, "second simulate job")
+        t_retried = time.monotonic() - t_cancel
+        # the retry's engine command resumes from the restart file (Snakemake empties the rule's log
+        # before each attempt, so the log holds the retry's commands only)
+        resumed = wait_for(lambda: [c for c in engine_commands(run_dir) if "resume.lmp" in c], 120,
+                           "resumed engine command")
+        scancel(second)
+        t_cancel = time.monotonic()
+        rc = wf.wait(timeout=300)
+        t_reported = time.monotonic() - t_cancel
+        out = wf.output()
+    print(f"retry running {t_retried:.0f} s after the first scancel; snakemake ended {t_reported:.0f} s after "
+          f"the second; {time.monotonic() - wf.started:.0f} s in all")
+    assert rc != 0, out[-3000:]
+    assert "-var restart_file restart." in resumed[0], resumed
+    for job in (first, second):
+        assert f"SLURM-job '{job}' failed, SLURM status is: 'CANCELLED'" in out, out[-3000:]
+    row = status_row(tmp_path)
+    assert row["status"] == "failed" and f"Slurm job {second} (rule simulate) CANCELLED" in row["reason"], row
+    logs = tmp_path / ".snakemake" / "slurm_logs" / "rule_simulate" / "slow_alpha0.75"
+    assert {p.stem for p in logs.glob("*.log")} == {first, second}  # failed jobs keep their logs
+
+
+def test_a_job_past_its_time_limit_is_reported_failed(tmp_path):
+    """A 1-minute runtime for a ~5-minute simulation: Slurm ends it (TIMEOUT), Snakemake reports it failed
+    and ends (retries: 0), status.csv says TIMEOUT."""
+    with workflow(tmp_path, slow_study(tmp_path), "--retries", "0", "--set-resources", "simulate:runtime=1") as wf:
+        job = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
+        t_running = time.monotonic()
+        rc = wf.wait(timeout=420)
+        t_ended = time.monotonic() - t_running
+        out = wf.output()
+    print(f"snakemake ended {t_ended:.0f} s after the 1-minute job started running; "
+          f"{time.monotonic() - wf.started:.0f} s in all")
+    assert rc != 0, out[-3000:]
+    assert f"SLURM-job '{job}' failed, SLURM status is: 'TIMEOUT'" in out, out[-3000:]
+    row = status_row(tmp_path)
+    assert row["status"] == "failed", row
+    assert f"Slurm job {job} (rule simulate) TIMEOUT" in row["reason"] and "due to time limit" in row["reason"], row
+
+
+def test_interrupt_cancels_the_submitted_jobs(tmp_path):
+    """Ctrl-C (SIGINT) to Snakemake: it cancels its running Slurm job and ends; none is left in squeue."""
+    with workflow(tmp_path, slow_study(tmp_path), "--retries", "0") as wf:
+        job = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
+        wf.proc.send_signal(signal.SIGINT)
+        t_int = time.monotonic()
+        rc = wf.wait(timeout=180)
+        t_ended = time.monotonic() - t_int
+        wait_for(lambda: not wf.active(), 60, "end of the cancelled job")
+        t_gone = time.monotonic() - t_int
+        states = {i: state for i, state, _ in wf.jobs()}
+        out = wf.output()
+    print(f"snakemake ended {t_ended:.0f} s after SIGINT, its jobs gone from the queue after {t_gone:.0f} s")
+    assert rc != 0, out[-3000:]
+    assert states.get(job, "CANCELLED") == "CANCELLED", states

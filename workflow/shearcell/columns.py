@@ -364,10 +364,11 @@ STATUS: tuple[Column, ...] = (
     Column("run", "-", "run name"),
     Column("status", "-", "`ok` or `unstable` once analysed, `simulated` before the analysis (or simulated "
                           "again since), `stale` when the simulation changed or vanished after the analysis, "
-                          "`failed` when the newest attempt stopped with an error, `damaged` when a file of the "
-                          "run cannot be read, `pending` when not run yet (the rule: "
+                          "`failed` when the newest attempt stopped with an error or Slurm ended its job, "
+                          "`damaged` when a file of the run cannot be read, `pending` when not run yet (the rule: "
                           "`shearcell.study.status.one_run_status`)"),
-    Column("reason", "-", "the engine's error line, the instability, or the damaged file's one-line error"),
+    Column("reason", "-", "the engine's error line, the Slurm job's end (`Slurm job 12 (rule simulate) TIMEOUT: "
+                          "...`, from its log), the instability, or the damaged file's one-line error"),
     Column("verdict", "-", "once analysed, whether the numbers can be quoted: " + VERDICT_VALUES +
                            " (summary.json `verdict`); empty before"),
     Column("verdict_reason", "-", "why, in one line"),

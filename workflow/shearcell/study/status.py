@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import columns, layout, lock
+from .. import columns, layout, lock, slurm
 from ..errors import ShearcellError
 from ..rundir import read_meta, simulation_path
 from ..runs import Run
@@ -75,7 +75,7 @@ def _mtime(path: Path) -> float | None:
         return None
 
 
-def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
+def one_run_status(run_dir: str | Path, slurm_logs: str | Path | None = None) -> tuple[str, str | None]:
     """The status and reason of one run, from its files as they are now.
 
     The rule, in order (S = the run's summary.json, M = run.json, D = the
@@ -86,10 +86,14 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
 
     1. ``damaged``: shared.json, run.json or S cannot be read or is
        inconsistent (the reason is the file's one-line error).
-    2. ``failed``: L's newest attempt ended in an error (:func:`last_failure`)
+    2. ``failed``: Slurm ended the run's newest job (a cluster run,
+       :func:`shearcell.slurm.job_end`: cancelled, past its time limit, out of
+       memory, preempted, a node failure) and that job's log is newer than S,
+       M and L. The reason names the Slurm job, its rule and state, and its log.
+    3. ``failed``: L's newest attempt ended in an error (:func:`last_failure`)
        and M is missing or older than L. The reason is the error line. An old
        summary.json does not hide it.
-    3. With S:
+    4. With S:
 
        - ``stale``: M is missing (the simulation S was made from is gone:
          a rerun is pending, running or was killed), or a file of D is newer
@@ -97,13 +101,16 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
          run is writing them); S no longer describes the simulation.
        - ``simulated``: M is newer than S (simulated again, not analysed yet).
        - else S's status (``ok`` or ``unstable``) and reason.
-    4. Without S: ``simulated`` with M (``unstable`` runs too, until analysed),
+    5. Without S: ``simulated`` with M (``unstable`` runs too, until analysed),
        else ``pending``.
 
     Parameters
     ----------
     run_dir : str or Path
         The run directory.
+    slurm_logs : str or Path, optional
+        The Slurm executor plugin's job logs (default ``.snakemake/slurm_logs``
+        in the current directory, Snakemake's working directory).
 
     Returns
     -------
@@ -124,6 +131,10 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
     logs = [log for rule in ("simulate", "copy_run") if (log := layout.log_file(d, rule)).exists()]
     logs += [log for log in (layout.log_file(run_dir, "render_deck"),) if log.exists()]
     log = max(logs, key=lambda p: _mtime(p) or 0.0) if logs else layout.log_file(d, "simulate")
+    # a job that Slurm ended left no error in L (its processes died of a signal): the job's log says
+    ended = slurm.job_end([run_dir, d], slurm_logs)
+    if ended is not None and all(t is None or t < ended.mtime for t in (t_summary, t_meta, _mtime(log))):
+        return "failed", ended.reason
     failure = last_failure(log) if log.exists() else None
     if failure is not None and (t_meta is None or t_meta < (_mtime(log) or 0.0)):
         return "failed", failure
@@ -151,7 +162,7 @@ def one_run_status(run_dir: str | Path) -> tuple[str, str | None]:
     return summary["status"], summary["reason"]
 
 
-def run_status(run_dirs: list[str]) -> pd.DataFrame:
+def run_status(run_dirs: list[str], slurm_logs: str | Path | None = None) -> pd.DataFrame:
     """Where every run of a study stands, readable even when some runs failed.
 
     Columns: ``run``, ``status``, ``reason``, ``verdict`` and ``verdict_reason``
@@ -163,11 +174,13 @@ def run_status(run_dirs: list[str]) -> pd.DataFrame:
     error (the engine's error line), ``damaged`` when a run file cannot be
     read (its one-line error), ``pending`` when not run yet. A run that shares
     another's simulation (shared.json) reports that simulation's engine state
-    until it is analysed.
+    until it is analysed. A run whose newest job Slurm ended (cancelled, timed
+    out, out of memory) is ``failed`` with the Slurm state (``slurm_logs``: the
+    Slurm executor plugin's job logs, :func:`one_run_status`).
     """
     rows = []
     for run_dir in map(Path, run_dirs):
-        status, reason = one_run_status(run_dir)
+        status, reason = one_run_status(run_dir, slurm_logs)
         rows.append({"run": run_dir.name, "status": status, "reason": reason, **run_verdict(run_dir, status)})
     return pd.DataFrame(rows, columns=list(columns.names(columns.STATUS)))
 
