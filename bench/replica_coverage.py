@@ -20,6 +20,9 @@ study it prints:
 * per bins.csv field with an error, the rms over bins and seeds of
   z = (x − x̄) / err · √(k/(k−1)), x̄ the seeds' mean in that bin (1 when honest;
   the bins of one run correlate, so its own spread is wider than the scalars');
+* each seed's window in two halves (:func:`halves`): whether a seed's offset
+  persists from one half to the next (a state of its own) and whether the
+  halves drift (a residual transient);
 * the routes' paired z of each run (summary.json ``routes``).
 
 Simulations are long (the standard case at α = 0.77 to the default targets:
@@ -43,7 +46,7 @@ from scipy.stats import chi2
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "workflow"))
 
-from shearcell import load_run  # noqa: E402
+from shearcell import load_run, stats  # noqa: E402
 from shearcell.study.ensemble import scatter  # noqa: E402
 
 #: Reported scalars: name -> how to read (value, error) from a run.
@@ -81,6 +84,48 @@ def rms_bin_z(values: np.ndarray, errors: np.ndarray) -> float:
     return float(np.sqrt(np.mean(z**2))) if z.size else float("nan")
 
 
+#: timeseries.csv columns whose halves are compared (the stopping rule's two observables).
+SERIES = ("sigma_T", "torque_inner")
+
+
+def halves(runs: list[Any]) -> dict[str, dict[str, float]]:
+    """Where the seed scatter comes from: each seed's averaging window cut in two halves.
+
+    Per series: ``persistence``, the correlation across seeds of the first
+    half's mean with the second's (near 1: each seed sits in a state of its own
+    that outlasts its run, which no error bar from its own series can see;
+    near 0: the seed offsets are noise the run's own error should cover);
+    ``drift``, the mean over seeds of second − first half with its error
+    (a residual transient the averaging window still holds), in units of the
+    series. ``split_ratio`` = sd(first + second) / sd(second − first) over
+    seeds: about 1 where the halves are independent draws, and then it equals
+    the scatter ratio R the seeds' means would show if the runs' errors were
+    honest; a split ratio as large as R says the excess scatter is seed
+    offsets that persist. ``within_R`` = (sd(second − first) / 2) / rms(each
+    run's own block error of the series' mean): about 1 where the block errors
+    describe the noise within a run.
+    """
+    out = {}
+    for col in SERIES:
+        first, second, errs = [], [], []
+        for r in runs:
+            ts = r.timeseries
+            x = ts.loc[ts["steady"] == 1, col].dropna().to_numpy()
+            h = x.size // 2
+            first.append(x[:h].mean())
+            second.append(x[h:].mean())
+            errs.append(float(stats.block_mean(x).error))
+        a, b = np.array(first), np.array(second)
+        d = b - a
+        out[col] = {"persistence": float(np.corrcoef(a, b)[0, 1]), "drift": float(d.mean()),
+                    "drift_err": float(d.std(ddof=1) / np.sqrt(d.size)),
+                    "split_ratio": float((a + b).std(ddof=1) / d.std(ddof=1)),
+                    "within_R": float(d.std(ddof=1) / 2 / np.sqrt(np.mean(np.square(errs)))),
+                    "R_series": float(((a + b) / 2).std(ddof=1) / np.sqrt(np.mean(np.square(errs)))),
+                    "first": a.tolist(), "second": b.tolist()}
+    return out
+
+
 def coverage(run_dirs: list[Path]) -> dict[str, Any]:
     """R per scalar, rms bin z per bins.csv field and the routes' z of one setting's seeds."""
     runs = [load_run(d) for d in run_dirs]
@@ -99,13 +144,14 @@ def coverage(run_dirs: list[Path]) -> dict[str, Any]:
     fields = [c for c in runs[0].bins.columns if f"{c}_err" in runs[0].bins.columns]
     out["bin_z"] = {f: rms_bin_z(np.stack([r.bins[f].to_numpy() for r in runs]),
                                  np.stack([r.bins[f"{f}_err"].to_numpy() for r in runs])) for f in fields}
+    out["halves"] = halves(runs)
     out["routes_z"] = {r.path.name: {q: ((r.summary.get("routes") or {}).get(q) or {}).get("z")
                                      for q in ("sigma_T", "torque_profile")} for r in runs}
     return out
 
 
 def _config(alphas: list[float], seeds: int, time: float, fixed: bool, engine: str, results: Path) -> dict:
-    base = yaml.safe_load((ROOT / "config.yaml").read_text())
+    base = yaml.safe_load((ROOT / "config.yaml").read_text(encoding="utf-8"))
     base["engine"], base["results"] = engine, str(results)
     if engine == "liggghts":
         base["scene"]["inertia"] = "disc"
@@ -126,6 +172,10 @@ def _print(study: str, c: dict[str, Any]) -> None:
         flag = "" if not np.isfinite(s["R"]) or lo <= s["R"] <= hi else "  <- outside"
         print(f"  {name:<14} mean {s['mean']:.4g} seed err {s['seed_err']:.2g}  R {s['R']:.2f}{flag}")
     print("  rms bin z: " + ", ".join(f"{f} {z:.2f}" for f, z in c["bin_z"].items() if np.isfinite(z)))
+    for col, h in c["halves"].items():
+        print(f"  {col} (timeseries) halves: persistence across seeds {h['persistence']:+.2f}, split ratio "
+              f"{h['split_ratio']:.2f}, R of the series' means {h['R_series']:.2f}, within a run R "
+              f"{h['within_R']:.2f}; second - first {h['drift']:+.3g} +- {h['drift_err']:.2g}")
     print("  routes z (sigma_T, torque): " + "; ".join(
         f"{run} {v['sigma_T'] if v['sigma_T'] is None else round(v['sigma_T'], 2)}, "
         f"{v['torque_profile'] if v['torque_profile'] is None else round(v['torque_profile'], 2)}"
@@ -149,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         args.work.mkdir(parents=True, exist_ok=True)
         results = args.work.resolve() / "results"
         cfg = _config(args.alphas, args.seeds, args.time, args.fixed, args.engine, results)
-        (args.work / "coverage.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        (args.work / "coverage.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
         subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(ROOT),
                         "--configfile", str(args.work / "coverage.yaml"), "--cores", "2"], check=True)
         studies = {s: results / s for s in cfg["studies"]}
@@ -159,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
         found[study] = coverage(run_dirs)
         _print(study, found[study])
     if args.json:
-        args.json.write_text(json.dumps(found, indent=1, default=float))
+        args.json.write_text(json.dumps(found, indent=1, default=float), encoding="utf-8")
     return 0
 
 
