@@ -605,6 +605,14 @@ STATUS_CASES: list[tuple[str, Damage, str, str | None]] = [
     ("scene-garbage", chain(write("scene.json", "{"), touch("summary.json")), "damaged",
      "scene.json: not valid JSON"),
     ("not-analysed", chain(*(delete(n) for n in ANALYSIS_FILES)), "simulated", None),
+    # the analysis of this simulation failed (a full disk): failed with its reason, not "simulated"
+    ("analysis-failed", chain(*(delete(n) for n in ANALYSIS_FILES), append_log(
+        "2026-01-01 00:01:00,000 ERROR Traceback (most recent call last):\nOSError: [Errno 28] No space left on "
+        "device\n2026-01-01 00:01:00,000 ERROR OSError: No space left on device (ENOSPC, writing in r)\n",
+        "bin_run")), "failed", "No space left on device (ENOSPC, writing in r)"),
+    ("analysis-failed-then-redone", chain(append_log(
+        "2026-01-01 00:01:00,000 ERROR Traceback (most recent call last):\nOSError: [Errno 28] No space left on "
+        "device\n", "bin_run"), touch("summary.json")), "ok", None),
     # a run that copies an earlier study's simulation: copy_run's refusal is its state
     ("copy-refused", chain(*(delete(n) for n in ANALYSIS_FILES + ("run.json",)), append_log(
         "2026-01-01 00:01:00,000 ERROR Traceback (most recent call last):\n"

@@ -48,7 +48,7 @@ def last_failure(log_path: Path) -> str | None:
         The error line.
     """
     try:
-        lines = log_path.read_text(errors="replace").splitlines()
+        lines = log_path.read_text(encoding="utf-8", errors="replace").splitlines()
     except OSError:
         return None
     # a failure before the engine starts (a refused deck, a lock) comes after the
@@ -92,7 +92,9 @@ def one_run_status(run_dir: str | Path, slurm_logs: str | Path | None = None) ->
        M and L. The reason names the Slurm job, its rule and state, and its log.
     3. ``failed``: L's newest attempt ended in an error (:func:`last_failure`)
        and M is missing or older than L. The reason is the error line. An old
-       summary.json does not hide it.
+       summary.json does not hide it. Also ``failed``: the analysis of M (the
+       run's ``logs/bin_run.log``, newer than M) ended in an error and S is
+       missing or older than that log (a full disk, a damaged dump).
     4. With S:
 
        - ``stale``: M is missing (the simulation S was made from is gone:
@@ -143,6 +145,13 @@ def one_run_status(run_dir: str | Path, slurm_logs: str | Path | None = None) ->
             read_meta(meta_path)
         except ShearcellError as exc:
             return "damaged", str(exc)
+        # the analysis of this simulation ended in an error (a full disk, a damaged dump) and was not redone
+        # since: failed with that reason, not "simulated" as if it were still to come
+        analysis = layout.log_file(run_dir, "bin_run")
+        t_analysis = _mtime(analysis)
+        if t_analysis is not None and t_analysis > t_meta and (t_summary is None or t_summary < t_analysis) \
+                and (failure := last_failure(analysis)) is not None:
+            return "failed", failure
     if t_summary is None:
         return ("simulated", None) if t_meta is not None else ("pending", None)
     if t_meta is None:
@@ -170,8 +179,8 @@ def run_status(run_dirs: list[str], slurm_logs: str | Path | None = None) -> pd.
     :func:`one_run_status`: ``ok`` or ``unstable`` once analysed (and the
     analysis is of the simulation that is there now), ``simulated`` before the
     analysis, ``stale`` when summary.json describes a simulation that is gone
-    or changed, ``failed`` when the newest engine attempt stopped with an
-    error (the engine's error line), ``damaged`` when a run file cannot be
+    or changed, ``failed`` when the newest engine attempt, or the analysis
+    of its simulation, stopped with an error (its error line), ``damaged`` when a run file cannot be
     read (its one-line error), ``pending`` when not run yet. A run that shares
     another's simulation (shared.json) reports that simulation's engine state
     until it is analysed. A run whose newest job Slurm ended (cancelled, timed
