@@ -195,7 +195,8 @@ def test_smoke_study_on_liggghts_gives_the_same_files(smoke, tmp_path):
                  if p.is_file() and "logs" not in p.parts and not p.name.startswith("."))
     got = sorted(p.relative_to(tmp_path / "results").as_posix() for p in (tmp_path / "results").rglob("*")
                  if p.is_file() and "logs" not in p.parts and not p.name.startswith("."))
-    assert got == ref
+    # the same files, the engine log named for its engine
+    assert got == sorted(name.replace("log.lammps", "log.liggghts") for name in ref)
     a = pd.read_csv(work / "results" / "smoke" / "bins.csv")
     b = pd.read_csv(tmp_path / "results" / "smoke" / "bins.csv")
     assert list(a.columns) == list(b.columns)

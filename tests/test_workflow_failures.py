@@ -63,7 +63,13 @@ def test_missing_engine_fails_at_start_with_the_install_command(tmp_path):
     cfg["scene"]["inertia"] = "disc"
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump(cfg))
-    env = {**os.environ, "PATH": str(Path(sys.executable).parent)}  # the venv only: no /usr/bin/liggghts
+    # the venv and the shell tools Snakemake itself looks up, but no /usr/bin/liggghts
+    tools = tmp_path / "bin"
+    tools.mkdir()
+    for name in ("bash", "sh", "which"):
+        if (found := shutil.which(name)):
+            (tools / name).symlink_to(found)
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{tools}"}
     out = subprocess.run(SNAKEMAKE + ["-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "--configfile",
                                       str(path), "--cores", "1", "-n"], capture_output=True, text=True, env=env)
     assert out.returncode != 0
