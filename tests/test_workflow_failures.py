@@ -180,16 +180,17 @@ def test_shared_runs_monolayer_and_packing_figures(tmp_path):
 
 @pytest.mark.engine
 def test_a_placement_that_cannot_be_made_is_a_failed_run_with_its_reason(tmp_path):
-    """Bimodal discs at alpha 0.81 in a 3 d gap pass the start-up limits but cannot be placed: the render
-    fails in one line, status.csv says failed with the reason, the last screen names the render log."""
+    """Bimodal discs at alpha 0.78 in a 3 d gap pass the start-up limits (0.789 there, what monodisperse discs
+    reach) but cannot be placed (bimodal ones reached 0.75): the render fails in one line, status.csv says
+    failed with the reason, the last screen names the render log."""
     cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text())
-    cfg["scene"].update(gap=0.03, n_bins=3, size_distribution="bimodal", packing="random", solid_fraction=0.81)
+    cfg["scene"].update(gap=0.03, n_bins=3, size_distribution="bimodal", packing="random", solid_fraction=0.78)
     cfg["studies"] = {"pk": {"vary": {"seed": [1]}}}
     path = tmp_path / "pk.yaml"
     path.write_text(yaml.safe_dump(cfg))
     out = _smk(tmp_path, path)
     assert out.returncode != 0
-    assert "shearcell render_deck: scene.solid_fraction = 0.81: the random placement kept overlaps" in out.stderr
+    assert "shearcell render_deck: scene.solid_fraction = 0.78: the random placement kept overlaps" in out.stderr
     assert "Traceback" not in out.stderr
     status = pd.read_csv(tmp_path / "results" / "pk" / "status.csv")
     assert list(status["status"]) == ["failed"] and "kept overlaps" in status.loc[0, "reason"]

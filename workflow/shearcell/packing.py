@@ -15,7 +15,10 @@ Two patterns of thesis section 3.4, and a random one:
   the harmonic overlap energy, vectorised over a Verlet list) until the largest
   overlap is below :data:`RANDOM_OVERLAP_TOLERANCE`. Below random close packing
   (about 0.84 for 2D bidisperse discs) this converges; :data:`RANDOM_MAX`
-  keeps a margin.
+  keeps a margin. In a narrow gap the layers next to the rings are looser
+  than the bulk, and the placement reaches less:
+  :func:`random_max_solid_fraction`, an upper envelope of what its own loop
+  reached.
 
 The achieved solid fraction is reported; a target above what the pattern can
 reach is an error naming ``scene.solid_fraction`` and the reachable maximum.
@@ -38,6 +41,15 @@ _SPACING_SCAN = np.linspace(1.0, 2.0, 1001)
 ALPHA_TOLERANCE = 0.005
 #: Highest solid fraction the random placement is asked to reach.
 RANDOM_MAX = 0.81
+#: The random placement's reach in a gap of g = gap / d diameters: alpha <= RANDOM_BULK - RANDOM_WALL_LOSS / g
+#: (each ring's layer is looser than the bulk, a loss that goes as d / gap), below RANDOM_MAX from g of about
+#: 5 down. An upper envelope of the highest alpha its own loop reached in 3 seeds at g = 3, 4, 5, 6, 8, 10
+#: (inner radius 10 d, also 5 and 20 d at g = 3 to 5; monodisperse, bimodal, uniform +-20 % and +-40 %,
+#: lognormal 0.2; docs/physics-results.md "Random placement in a narrow gap"): at g = 3 it reached 0.751
+#: (bimodal) to 0.789 (monodisperse), so a target above the envelope cannot be placed, and one below it may
+#: still fail (a one-line failed render).
+RANDOM_BULK = 0.843
+RANDOM_WALL_LOSS = 0.163
 #: Largest overlap a random placement may keep, in units of d.
 RANDOM_OVERLAP_TOLERANCE = 1e-4
 #: Relaxation steps before the random placement gives up.
@@ -98,10 +110,30 @@ def _circular(spacing: float, r_min: float, r_max: float, diameter: float) -> tu
 _PATTERNS = {"triangular": _triangular, "circular": _circular}
 
 
+def random_max_solid_fraction(scene: Scene) -> float:
+    """Highest global solid fraction the random placement reaches in the scene's gap.
+
+    :data:`RANDOM_MAX`, or less in a narrow gap: ``RANDOM_BULK - RANDOM_WALL_LOSS d / gap``
+    (d the scene's ``diameter``: the large grains' of a bimodal mix, the mean of a continuous one).
+
+    Parameters
+    ----------
+    scene : Scene
+        Its ``gap`` and ``diameter`` are used.
+
+    Returns
+    -------
+    float
+        The limit, an upper envelope of what :func:`random_packing` reached (see :data:`RANDOM_BULK`).
+    """
+    return min(RANDOM_MAX, RANDOM_BULK - RANDOM_WALL_LOSS * scene.diameter / scene.gap)
+
+
 def max_solid_fraction(scene: Scene) -> float:
-    """Highest global solid fraction the scene's pattern reaches (spacing scan; RANDOM_MAX for random)."""
+    """Highest global solid fraction the scene's pattern reaches (spacing scan; :func:`random_max_solid_fraction`
+    for random)."""
     if scene.packing == "random":
-        return RANDOM_MAX
+        return random_max_solid_fraction(scene)
     return max(_scan(scene)[1])
 
 
@@ -110,10 +142,17 @@ def check_reachable(scene: Scene) -> None:
 
     A lattice cannot be spread wider than twice its touching spacing (the scan's
     end), so below its loosest placement it would give a denser packing than
-    asked for, and a random packing cannot be denser than :data:`RANDOM_MAX`.
+    asked for, and a random packing cannot be denser than
+    :func:`random_max_solid_fraction` (:data:`RANDOM_MAX`, less in a narrow gap).
     """
     best = max_solid_fraction(scene)
     if scene.solid_fraction > best + ALPHA_TOLERANCE:
+        if scene.packing == "random" and best < RANDOM_MAX:
+            raise ValueError(
+                f"scene.solid_fraction = {scene.solid_fraction:g} is above what a random packing reaches in a gap "
+                f"of {scene.gap / scene.diameter:.3g} diameters (the layers at the rings are looser: "
+                f"{RANDOM_BULK:g} - {RANDOM_WALL_LOSS:g} d / gap); allowed: solid_fraction <= {best:.3f}, "
+                "or a wider gap")
         raise ValueError(
             f"scene.solid_fraction = {scene.solid_fraction:g} is above what a {scene.packing} "
             f"packing reaches in this cell; allowed: solid_fraction <= {best:.3f}")
