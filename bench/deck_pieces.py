@@ -104,17 +104,17 @@ def settle(scene, inputs: Path, seconds: float) -> int:
     decks continue from it (see :func:`resumed`).
     """
     steps = scene.sample_every * max(1, math.ceil(seconds / (scene.sample_every * scene.timestep)))
-    deck = with_steps((inputs / "deck.lmp").read_text(), steps)
+    deck = with_steps((inputs / "deck.lmp").read_text(encoding="utf-8"), steps)
     deck, n = re.subn(r"(?m)^(variable +n_restart +equal) +\d+", rf"\g<1> {steps}", deck)
     if n != 1:
         raise SystemExit("bench: no 'variable n_restart equal' line in the deck")
-    (inputs / "settle.lmp").write_text(deck)
+    (inputs / "settle.lmp").write_text(deck, encoding="utf-8")
     print(f"  settling: {steps} steps ({seconds:g} s)", file=sys.stderr)
     subprocess.run(command(scene.engine, "settle.lmp", log="log.settle") + ["-screen", "none"], cwd=inputs,
-                   capture_output=True, text=True)
+                   capture_output=True, text=True, encoding="utf-8", errors="replace")
     if not (inputs / f"restart.{steps}.bin").exists():
         raise SystemExit("bench: the settling run wrote no restart file; see its log:\n"
-                         + (inputs / "log.settle").read_text(errors="replace")[-2000:])
+                         + (inputs / "log.settle").read_text(encoding="utf-8", errors="replace")[-2000:])
     return steps
 
 
@@ -139,7 +139,7 @@ def timed_decks(scene, inputs: Path, steps: int, seconds: float) -> tuple[Packin
         start = settle(scene, inputs, seconds)
         return packing, start, *(resumed(scene, out, inputs, start, steps) for out in ("stress", "none"))
     return packing, 0, *(with_steps(deck, steps) for deck in
-                         ((inputs / "deck.lmp").read_text(), render_deck(scene, "none")))
+                         ((inputs / "deck.lmp").read_text(encoding="utf-8"), render_deck(scene, "none")))
 
 
 def with_steps(deck: str, steps: int) -> str:
@@ -189,7 +189,8 @@ def time_decks(engine: str, decks: dict[str, str], data: bytes, repeats: int, tm
         work = tmp / name
         work.mkdir()
         (work / "atoms.data").write_bytes(data)
-        (work / "deck.lmp").write_text(deck.replace(" pre no post no every ", " pre no post yes every "))
+        (work / "deck.lmp").write_text(deck.replace(" pre no post no every ", " pre no post yes every "),
+                                       encoding="utf-8")
     loop: dict[str, list[float]] = {k: [] for k in decks}
     output: dict[str, list[float]] = {k: [] for k in decks}
     pair: dict[str, list[float]] = {k: [] for k in decks}
@@ -199,8 +200,8 @@ def time_decks(engine: str, decks: dict[str, str], data: bytes, repeats: int, tm
             for old in work.glob("restart.*"):
                 old.unlink()
             proc = subprocess.run(command(engine, "deck.lmp", log="log.bench") + ["-screen", "none"],
-                                  cwd=work, capture_output=True, text=True)
-            log = (work / "log.bench").read_text(errors="replace")
+                                  cwd=work, capture_output=True, text=True, encoding="utf-8", errors="replace")
+            log = (work / "log.bench").read_text(encoding="utf-8", errors="replace")
             seconds = loop_time(log)
             if seconds is None:  # LIGGGHTS may exit 1 at the end; a missing loop time is the failure
                 raise SystemExit(f"bench: {name} did not run (exit {proc.returncode}); see its log:\n"

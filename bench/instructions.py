@@ -60,19 +60,20 @@ def count(deck: str, data: bytes, work: Path, engine: str) -> tuple[int, dict[st
     """Run ``deck`` under callgrind in ``work``; the loop's total instructions and those per function (self cost)."""
     work.mkdir()
     (work / "atoms.data").write_bytes(data)
-    (work / "deck.in").write_text(deck)
+    (work / "deck.in").write_text(deck, encoding="utf-8")
     binary, env = engine_binary(engine)
     out = work / "callgrind.out"
     proc = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
                            f"--toggle-collect={LOOP_FUNCTION}", *binary, "-in", "deck.in", "-log", "log.bench",
-                           "-screen", "none"], cwd=work, env=env, capture_output=True, text=True)
-    log = (work / "log.bench").read_text(errors="replace") if (work / "log.bench").exists() else ""
+                           "-screen", "none"], cwd=work, env=env, capture_output=True, text=True, encoding="utf-8",
+                          errors="replace")
+    log = (work / "log.bench").read_text(encoding="utf-8", errors="replace") if (work / "log.bench").exists() else ""
     if not out.exists() or "Loop time" not in log:
         raise SystemExit(f"bench: the deck in {work.name} did not run under valgrind (exit {proc.returncode}):\n"
                          + (log or proc.stderr)[-2000:])
-    total = re.search(r"^(?:summary|totals): +(\d+)", out.read_text(errors="replace"), re.M)
+    total = re.search(r"^(?:summary|totals): +(\d+)", out.read_text(encoding="utf-8", errors="replace"), re.M)
     table = subprocess.run(["callgrind_annotate", "--threshold=100", str(out)], capture_output=True,
-                           text=True).stdout
+                           text=True, encoding="utf-8", errors="replace").stdout
     functions: dict[str, int] = {}
     for ir, name in re.findall(r"^\s*([\d,]+) \([ \d.]+%\)\s+(\S.*?)(?: \[.*\])?$", table, re.M):
         if name != "PROGRAM TOTALS":

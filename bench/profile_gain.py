@@ -51,7 +51,7 @@ def run(alpha: float, seconds: float, run_dir: Path) -> Path:
     """Simulate the default cell at ``alpha`` for ``seconds`` in ``run_dir`` (kept if it has run.json)."""
     if (run_dir / "run.json").exists():
         return run_dir
-    scene_over = dict(yaml.safe_load((ROOT / "config.yaml").read_text())["scene"])
+    scene_over = dict(yaml.safe_load((ROOT / "config.yaml").read_text(encoding="utf-8"))["scene"])
     for key in ("target_sigma_T", "target_torque", "min_time", "segment_time"):
         scene_over.pop(key, None)
     scene = sc_config.scene_from("bench", f"alpha{alpha:g}", {

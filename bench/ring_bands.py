@@ -50,7 +50,7 @@ def every_atom(deck: str) -> str:
 
 def _first_progress(tmp: Path, name: str) -> str:
     """Step, time and kinetic energy of the first progress line after the start (a multiple of n_thermo)."""
-    log = (tmp / name / "log.bench").read_text()
+    log = (tmp / name / "log.bench").read_text(encoding="utf-8")
     every = int(re.search(r"(?m)^variable +n_thermo +equal +(\d+)", log).group(1))
     first = None
     for ln in log.splitlines():

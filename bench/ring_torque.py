@@ -48,10 +48,10 @@ def measure(n_res: float, time_s: float, cut: float, seed: int, work: Path) -> d
         "transient": 0.0, "transient_method": "fixed"})
     work.mkdir(parents=True, exist_ok=True)
     packing = write_run_inputs(scene, work / "deck.lmp", work / "atoms.data", work / "scene.json", "stress")
-    deck = (work / "deck.lmp").read_text()
+    deck = (work / "deck.lmp").read_text(encoding="utf-8")
     if ANCHOR not in deck:
         raise RuntimeError("the deck has no progress section to put the diagnostic before")
-    (work / "deck.lmp").write_text(deck.replace(ANCHOR, DIAGNOSTIC + "\n" + ANCHOR))
+    (work / "deck.lmp").write_text(deck.replace(ANCHOR, DIAGNOSTIC + "\n" + ANCHOR), encoding="utf-8")
     meta = run_engine(scene.engine, work, "deck.lmp", work / "engine.log", n_steps=scene.n_steps, n_atoms=packing.n)
     every, inst = np.loadtxt(work / "ringavg.dat"), np.loadtxt(work / "ringinst.dat")
     piped = np.loadtxt(work / "ring_torque.dat")

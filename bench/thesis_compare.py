@@ -77,7 +77,7 @@ def main(argv: list[str]) -> int:
             if s.get("mode") == "monolayer" or study == "quasi_2d":
                 print(f"      off the floor at the end: {climbers(folder / s['run'])}")
         if study == "shear_rate" and (folder / "fits.json").exists():
-            fits = json.loads((folder / "fits.json").read_text())
+            fits = json.loads((folder / "fits.json").read_text(encoding="utf-8"))
             for f in fits["slopes"]:
                 if f["shear_rate"] == "tardos":
                     print(f"  slope alpha={f['solid_fraction']:g} {f['range']:<4} Omega {f['omega_min']:g}-"

@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{alpha:5.2f} {row['n_atoms']:5d} {row['simulated_s']:11.2f} {row['wall_s']:7.1f} {bare_s} "
                   f"{ratio} {row['segments']:8d}  {row['stopped_because']}; {got}", flush=True)
     if args.json:
-        args.json.write_text(json.dumps({"engine": args.engine, "rows": rows}, indent=1))
+        args.json.write_text(json.dumps({"engine": args.engine, "rows": rows}, indent=1), encoding="utf-8")
     return 0
 
 

@@ -12,7 +12,7 @@ from shearcell.verdict import judge
 smk = snakemake  # noqa: F821 (provided by Snakemake)
 with logged(smk.log[0], "plot_rheology"):
     table = pd.read_csv(smk.input.table)
-    fits = json.loads(Path(smk.input.fits).read_text())
+    fits = json.loads(Path(smk.input.fits).read_text(encoding="utf-8"))
     title = plots.title(smk.wildcards.study, "local rheology", None, smk.params.subtitle)
     # each run judged by the rule that writes summary.json's verdict (also one written before it)
     converged = {Path(p).parent.name: judge(rundir.read_json(Path(p))).converged

@@ -31,5 +31,5 @@ def folder(kind: str) -> Traversable:
 
 def read_text(kind: str, name: str) -> str:
     """The text of one shipped file, e.g. ``read_text("templates", "lammps.in.j2")``."""
-    return folder(kind).joinpath(name).read_text()
+    return folder(kind).joinpath(name).read_text(encoding="utf-8")
 
