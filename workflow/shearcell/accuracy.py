@@ -116,7 +116,7 @@ class Controller:
             self.err.write(line)
             self.err.flush()
             if self.log_path is not None:
-                with open(self.log_path, "a") as log:
+                with open(self.log_path, "a", encoding="utf-8", errors="replace") as log:
                     log.write("shearcell: " + line)
         return self.decisions[-1]
 

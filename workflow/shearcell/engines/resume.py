@@ -83,7 +83,7 @@ def candidates(run_dir: Path, deck: str) -> list[tuple[int, Path]]:
     run_dir = Path(run_dir)
     digest = deck_digest(run_dir, deck)
     stamp = run_dir / DIGEST_FILE
-    if stamp.exists() and stamp.read_text().strip() == digest:
+    if stamp.exists() and stamp.read_text(encoding="utf-8").strip() == digest:
         found = restart_files(run_dir)
         if found:
             return found
@@ -98,7 +98,7 @@ def _rows(name: str, text: str) -> tuple[str, list[tuple[int, str]]]:
 
 
 def _read(path: Path) -> str:
-    return path.read_text(errors="replace") if path.exists() else ""
+    return path.read_text(encoding="utf-8", errors="replace") if path.exists() else ""
 
 
 def table_rows(run_dir: Path, name: str = layout.TORQUE) -> list[int]:
@@ -267,7 +267,7 @@ def truncate_dump(path: Path, step: int) -> None:
         if s >= step or s <= last:  # a repeated or older frame ends what is kept, as a damaged one does
             break
         cut, last = end, s
-    atomic.write_text(path, path.read_text(errors="replace")[:cut])
+    atomic.write_text(path, path.read_text(encoding="utf-8", errors="replace")[:cut])
 
 
 def join_tables(run_dir: Path) -> None:
@@ -278,7 +278,7 @@ def join_tables(run_dir: Path) -> None:
             continue
         part = run_dir / (name + PART)
         head, rows = _rows(name, _read(part))
-        _, more = _rows(name, resumed.read_text(errors="replace"))
+        _, more = _rows(name, resumed.read_text(encoding="utf-8", errors="replace"))
         # a segment that samples at its first step repeats the row the run has for it: keep the first
         last = rows[-1][0] if rows else -1
         atomic.write_text(part, head + "".join(line for _, line in rows + [r for r in more if r[0] > last]))
@@ -361,10 +361,10 @@ def engine_log(run_dir: Path) -> str | None:
     run_dir = Path(run_dir)
     segments = _segments(run_dir)
     if segments:
-        return "".join(p.read_text(errors="replace") for _, p in segments)
+        return "".join(p.read_text(encoding="utf-8", errors="replace") for _, p in segments)
     for name in layout.ENGINE_LOGS.values():
         if (log := run_dir / name).exists():
-            return log.read_text(errors="replace")
+            return log.read_text(encoding="utf-8", errors="replace")
     return None
 
 
@@ -388,7 +388,7 @@ def finish(run_dir: Path) -> list[int]:
     if segments:
         # the segments' own name less ".part<step>": the engine's log
         log = _SEGMENT.match(segments[0][1].name).group(1)  # type: ignore[union-attr]
-        atomic.write_text(run_dir / log, "".join(p.read_text() for _, p in segments))
+        atomic.write_text(run_dir / log, "".join(p.read_text(encoding="utf-8", errors="replace") for _, p in segments))
         for other in set(layout.ENGINE_LOGS.values()) - {log}:
             # the log of an earlier run of this folder on the other engine describes another simulation
             (run_dir / other).unlink(missing_ok=True)
