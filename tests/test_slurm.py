@@ -51,17 +51,17 @@ FAST = ["--slurm-init-seconds-before-status-checks", "5", "--seconds-between-sta
 #: Slurm states in which a job still holds or waits for its cores.
 ACTIVE = {"PENDING", "CONFIGURING", "RUNNING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING", "SIGNALING",
           "STAGE_OUT", "REQUEUE_HOLD", "REQUEUE_FED"}
-#: One run on the smoke cell, long enough (about 5 minutes of engine time here) to be killed mid-run:
-#: a restart file every 10 % (about every 30 s).
+#: One run on the smoke cell, long enough to be killed mid-run; it writes a restart file every 10 %.
+#: The smoke cell simulates 30 s in 1 to 5 minutes on the 2-core machine, as busy as it is.
 SLOW = """\
 engine: lammps
 results: results
 scene:
   inner_radius: 0.05
   gap: 0.06
-  time: 30
+  time: {time}
   transient: 0.5
-  sample_interval: 0.05
+  sample_interval: {sample_interval}
   n_bins: 6
   solid_fraction: 0.75
 studies:
@@ -155,9 +155,10 @@ def workflow(workdir: Path, configfile: Path, *args: str) -> Iterator[Workflow]:
         wf.close()
 
 
-def slow_study(tmp_path: Path) -> Path:
+def slow_study(tmp_path: Path, seconds: float = 300, sample_interval: float = 0.5) -> Path:
+    """The SLOW study file: by default 300 s (10 to 50 minutes, never done within a test)."""
     path = tmp_path / "slow.yaml"
-    path.write_text(SLOW)
+    path.write_text(SLOW.format(time=seconds, sample_interval=sample_interval))
     return path
 
 
@@ -201,7 +202,8 @@ def test_a_cancelled_job_is_retried_then_reported_failed(tmp_path):
     """scancel kills the simulation; Snakemake submits it again (retries: 1), the retry resumes from the
     killed run's restart file; a second scancel ends the workflow, failed, and status.csv names the job."""
     run_dir = tmp_path / SLOW_RUN
-    with workflow(tmp_path, slow_study(tmp_path), "--retries", "1") as wf:
+    # 30 s: the first restart file after 3 s simulated, the retry never done before the second scancel
+    with workflow(tmp_path, slow_study(tmp_path, seconds=30, sample_interval=0.05), "--retries", "1") as wf:
         first = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
         wait_for(lambda: list(run_dir.glob("restart.*.bin")), 300, "restart file", interval=2)
         scancel(first)
@@ -230,8 +232,8 @@ def test_a_cancelled_job_is_retried_then_reported_failed(tmp_path):
 
 
 def test_a_job_past_its_time_limit_is_reported_failed(tmp_path):
-    """A 1-minute runtime for a ~5-minute simulation: Slurm ends it (TIMEOUT), Snakemake reports it failed
-    and ends (retries: 0), status.csv says TIMEOUT."""
+    """A 1-minute runtime for a simulation of 10 minutes or more: Slurm ends it (TIMEOUT), Snakemake reports
+    it failed and ends (retries: 0), status.csv says TIMEOUT."""
     with workflow(tmp_path, slow_study(tmp_path), "--retries", "0", "--set-resources", "simulate:runtime=1") as wf:
         job = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
         t_running = time.monotonic()

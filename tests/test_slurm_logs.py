@@ -38,6 +38,12 @@ OOM = ("slurmstepd-vm: error: Detected 1 oom_kill event in StepId=12.batch. "
        "Some of the step tasks have been OOM Killed.\n")
 
 
+@pytest.fixture(autouse=True)
+def no_cluster(monkeypatch):
+    """Slurm knows none of these jobs (a test asks it where it says so): no squeue or sacct call."""
+    monkeypatch.setattr(slurm, "slurm_state", lambda job: None)
+
+
 def write_log(log_dir: Path, job: int, text: str, rule: str = "simulate", study: str = "s", run: str = "r",
               mtime: float = T0 + 100) -> Path:
     path = log_dir / f"rule_{rule}" / f"{study}_{run}" / f"{job}.log"
@@ -122,6 +128,23 @@ def test_a_shared_run_reports_its_sources_job(tmp_path):
     write_log(logs, 21, CANCELLED.format(job=21, due=""), run="a")
     status, reason = one_run_status(d, logs)
     assert status == "failed" and "Slurm job 21 (rule simulate) CANCELLED" in reason
+
+
+@pytest.mark.parametrize("state, failed", [("TIMEOUT", True), ("OUT_OF_MEMORY", True), ("NODE_FAIL", True),
+                                           ("RUNNING", False), ("FAILED", False), (None, False)])
+def test_slurm_is_asked_where_the_log_has_no_line_of_its(tmp_path, monkeypatch, state, failed):
+    """A job that ended on its own just as its time ran out (or whose node died) has no slurmstepd line:
+    Slurm's own state decides; a job still running, or one that failed by itself, is not Slurm's doing."""
+    d, logs = _pending_run(tmp_path), tmp_path / "slurm_logs"
+    write_log(logs, 55, "[s/r] 100%  t = 30 s\nFinished jobid: 0 (Rule: simulate)\n")
+    asked = []
+    monkeypatch.setattr(slurm, "slurm_state", lambda job: asked.append(job) or state)
+    status, reason = one_run_status(d, logs)
+    assert asked == ["55"]
+    if failed:
+        assert status == "failed" and reason.startswith(f"Slurm job 55 (rule simulate) {state}, as Slurm says")
+    else:
+        assert (status, reason) == ("pending", None)
 
 
 def test_no_slurm_logs(tmp_path):

@@ -13,13 +13,17 @@ and, on a cluster that enforces memory with cgroups, ``Detected 1 oom_kill event
 in StepId=12.batch`` for a job that ran out of memory. A job killed that way
 leaves no error in the rule's own log (the engine and its Python runner die of
 SIGTERM or SIGKILL), so :func:`shearcell.study.status.one_run_status` asks
-:func:`job_end` here for the reason.
+:func:`job_end` here for the reason. Where the log has no such line (a job that
+ended on its own just as Slurm ended it, a node that died) Slurm itself is asked,
+``squeue`` (for MinJobAge after the job's end) or else ``sacct`` (with accounting).
 """
 
 from __future__ import annotations
 
 import glob
 import re
+import shutil
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +37,8 @@ _CANCELLED = re.compile(r"\*\*\* (?:JOB|STEP) (?P<job>[\w.+]+) ON (?P<node>\S+) 
 _OOM = re.compile(r"Detected \d+ oom[-_]kill event|Exceeded (?:job|step) memory limit|oom-kill", re.IGNORECASE)
 #: Slurm's job state for each ``DUE TO`` of the cancel line.
 _STATES = {None: "CANCELLED", "TIME LIMIT": "TIMEOUT", "PREEMPTION": "PREEMPTED", "NODE FAILURE": "NODE_FAIL"}
+#: The states in which Slurm, not the job itself, ended a job (FAILED is the job's own error: its rule's log says).
+ENDED_BY_SLURM = ("BOOT_FAIL", "CANCELLED", "DEADLINE", "NODE_FAIL", "OUT_OF_MEMORY", "PREEMPTED", "TIMEOUT")
 #: How much of a log is read: its head (Snakemake's ``wildcards:`` line) and its tail (the end of the job).
 _HEAD, _TAIL = 16_384, 262_144
 
@@ -60,6 +66,20 @@ def _read(path: Path) -> tuple[str, str]:
     return head.decode("utf-8", "replace"), head.decode("utf-8", "replace") + tail.decode("utf-8", "replace")
 
 
+def _names(head: str, wildcards: dict[str, str]) -> bool:
+    """Whether a log whose head is ``head`` is of a job with ``wildcards`` (or names none)."""
+    lines = [line.strip() for line in head.splitlines() if line.strip().startswith("wildcards: ")]
+    return not lines or "wildcards: " + ", ".join(f"{k}={v}" for k, v in wildcards.items()) in lines
+
+
+def _belongs(path: Path, wildcards: dict[str, str]) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return _names(f.read(_HEAD).decode("utf-8", "replace"), wildcards)
+    except OSError:
+        return False
+
+
 def parse(path: Path, wildcards: dict[str, str] | None = None) -> JobEnd | None:
     """The end Slurm gave the job whose log is ``path``, or None where the log records none.
 
@@ -80,11 +100,8 @@ def parse(path: Path, wildcards: dict[str, str] | None = None) -> JobEnd | None:
         mtime = path.stat().st_mtime
     except OSError:
         return None
-    if wildcards:
-        lines = [line.strip() for line in head.splitlines() if line.strip().startswith("wildcards: ")]
-        want = "wildcards: " + ", ".join(f"{k}={v}" for k, v in wildcards.items())
-        if lines and want not in lines:
-            return None
+    if wildcards and not _names(head, wildcards):
+        return None
     job = path.stem
     rule = path.parent.parent.name.removeprefix("rule_").removeprefix("group_")
     if _OOM.search(text):
@@ -126,7 +143,33 @@ def job_end(run_dirs: list[Path], log_dir: str | Path | None = None) -> JobEnd |
                 logs.append((path.stat().st_mtime, path, {"study": study, "run": run}))
             except OSError:
                 continue
+    logs = [item for item in logs if _belongs(item[1], item[2])]
     if not logs:
         return None
-    _, path, wildcards = max(logs, key=lambda item: item[0])
-    return parse(path, wildcards)
+    mtime, path, wildcards = max(logs, key=lambda item: item[0])
+    end = parse(path, wildcards)
+    if end is not None or not re.fullmatch(r"\d+(_\d+)?", path.stem):
+        return end
+    # no line of Slurm's in the log: a job that ended as Slurm ended it, a node that died, or a job still running
+    state = slurm_state(path.stem)
+    if state in ENDED_BY_SLURM:
+        rule = path.parent.parent.name.removeprefix("rule_").removeprefix("group_")
+        end = JobEnd(state, f"Slurm job {path.stem} (rule {rule}) {state}, as Slurm says (its log has no line of "
+                     f"Slurm's; log {path})", path, mtime)
+    return end
+
+
+def slurm_state(job: str) -> str | None:
+    """Slurm's state of job ``job`` (``TIMEOUT``, ...), from squeue or else sacct; None where neither knows it."""
+    for cmd in (["squeue", "-h", "--states=all", "-j", job, "-o", "%T"],
+                ["sacct", "-X", "-n", "-P", "-j", job, "-o", "State"]):
+        if shutil.which(cmd[0]) is None:
+            continue
+        try:
+            out = subprocess.run(cmd, capture_output=True, text=True, timeout=15)
+        except (OSError, subprocess.SubprocessError):
+            continue
+        words = out.stdout.split()
+        if out.returncode == 0 and words:
+            return words[0]  # sacct: "CANCELLED by 0"
+    return None
