@@ -166,7 +166,7 @@ def slurm_state(job: str) -> str | None:
         if shutil.which(cmd[0]) is None:
             continue
         try:
-            out = subprocess.run(cmd, capture_output=True, text=True, timeout=15)
+            out = subprocess.run(cmd, capture_output=True, text=True, encoding="utf-8", errors="replace", timeout=15)
         except (OSError, subprocess.SubprocessError):
             continue
         words = out.stdout.split()
