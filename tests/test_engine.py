@@ -142,6 +142,92 @@ ENGINES = ["lammps", pytest.param("liggghts", marks=pytest.mark.skipif(
     shutil.which("liggghts") is None and not os.environ.get("CI"), reason="LIGGGHTS not installed"))]
 
 
+def _tiny_inputs(engine: str, run_dir):
+    """The tiny deck of ``engine`` rendered in ``run_dir``: (scene, packing)."""
+    scene = make_scene(**TINY, engine=engine, inertia="disc" if engine == "liggghts" else "sphere")
+    run_dir.mkdir()
+    return scene, write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json")
+
+
+@pytest.mark.engine
+@pytest.mark.skipif(shutil.which("liggghts") is None and not os.environ.get("CI"), reason="LIGGGHTS not installed")
+def test_two_liggghts_ranks_give_the_serial_runs_dumps(tmp_path):
+    """mpi=mpiexec on LIGGGHTS starts Debian's OpenMPI: 2 ranks, the serial run's snapshots and ring torques."""
+    runs = {}
+    for name, mpi, tasks in (("serial", "", 1), ("mpi", "mpiexec", 2)):
+        scene, packing = _tiny_inputs("liggghts", tmp_path / name)
+        runs[name] = engines.run("liggghts", tmp_path / name, "deck.lmp", tmp_path / name / "simulate.log",
+                                 n_steps=scene.n_steps, n_atoms=packing.n, mpi=mpi, tasks=tasks,
+                                 meta_path=tmp_path / name / "run.json")
+    meta = runs["mpi"]
+    assert meta["ranks"] == 2 and meta["command"][0].endswith("mpirun.openmpi")
+    assert ("--allow-run-as-root" in meta["command"]) == (os.geteuid() == 0)
+    assert re.search(r"^Loop time of \S+ on 2 procs", (tmp_path / "mpi" / "log.liggghts").read_text(), re.M)
+    # the trajectory is the serial run's: atom dump (stress/atom included) and torque table byte for byte
+    for name in ("atoms.dump", "ring_torque.dat"):
+        assert (tmp_path / "mpi" / name).read_bytes() == (tmp_path / "serial" / name).read_bytes(), name
+    # the pair contacts: the same pairs and branch vectors; each rank lists its own pairs, in its own
+    # order and orientation, and a pair across the ranks' boundary (x = 0) gets a dump-time force a few
+    # per cent off (docs/engines.md#mpi-launchers), so the frames' contact stress sums agree to 1e-2
+    one, two = load_run(tmp_path / "serial"), load_run(tmp_path / "mpi")
+    frames, same = 0, []
+    for f1, f2 in zip(one.frames(), two.frames(), strict=True):
+        c1, c2 = _pairs(f1.contacts), _pairs(f2.contacts)
+        assert_allclose(c1[["i", "j", "bx", "by"]].to_numpy(), c2[["i", "j", "bx", "by"]].to_numpy(), rtol=0, atol=0)
+        sums = [np.array([(c.bx * c.fx).sum(), (c.by * c.fy).sum(), (c.bx * c.fy).sum()]) for c in (c1, c2)]
+        assert_allclose(sums[1], sums[0], rtol=0, atol=1e-2 * np.abs(sums[0]).max())
+        same += list((c1[["fx", "fy"]] - c2[["fx", "fy"]]).abs().max(axis=1) == 0)
+        frames += 1
+    assert frames == scene.n_steps // scene.sample_every + 1
+    assert np.mean(same) > 0.9  # the boundary pairs are few (measured: 9 of 520)
+
+
+def _pairs(contacts):
+    """Pair contacts with i < j (the force and branch vector turned with a swap), sorted by (i, j)."""
+    c = contacts.copy()
+    swap = c["i"] > c["j"]
+    c.loc[swap, ["i", "j"]] = c.loc[swap, ["j", "i"]].to_numpy()
+    for k in ("fx", "fy", "bx", "by"):
+        c.loc[swap, k] = -c.loc[swap, k]
+    return c.sort_values(["i", "j"]).reset_index(drop=True)
+
+
+def _serial_copies(tmp_path) -> str:
+    """A launcher of no MPI at all: ``-n N cmd ...`` starts N serial copies of cmd, as a foreign MPI's does."""
+    script = tmp_path / "copies"
+    script.write_text('#!/bin/sh\nn=$2; shift 2\ni=0\nwhile [ $i -lt $n ]; do "$@" & i=$((i+1)); done\n'
+                      'wait\n')
+    script.chmod(0o755)
+    return str(script)
+
+
+@pytest.mark.engine
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_launcher_that_starts_serial_copies_is_refused(engine, tmp_path):
+    """N serial copies (exit 0, the same files written N times) are a failed run, in one line.
+
+    On LIGGGHTS the launcher is the venv's MPICH mpiexec, named by its path (a
+    plain ``mpiexec`` would become Debian's OpenMPI); on LAMMPS, which the
+    venv's MPICH does start, a script that starts the copies itself.
+    """
+    import sys
+    from pathlib import Path
+
+    mpi = str(Path(sys.executable).parent / "mpiexec") if engine == "liggghts" else _serial_copies(tmp_path)
+    scene, packing = _tiny_inputs(engine, tmp_path / "run")
+    run_dir = tmp_path / "run"
+    with pytest.raises(engines.EngineError) as caught:
+        engines.run(engine, run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
+                    n_atoms=packing.n, mpi=mpi, tasks=2, meta_path=run_dir / "run.json")
+    message = str(caught.value)
+    assert "\n" not in message
+    assert re.search(r"asked for 2 MPI ranks, but its log says 'Loop time of \S+ on 1 procs' \d+ times "
+                     r"\(serial copies", message), message
+    assert f"launcher: {mpi}" in message
+    assert not (run_dir / "run.json").exists()
+    assert not list(run_dir.glob("restart.*.bin"))  # nothing the next attempt would resume from
+
+
 @pytest.mark.engine
 @pytest.mark.parametrize("engine", ENGINES)
 def test_ring_torque_table_holds_the_dumped_contacts_torques(engine, tmp_path):

@@ -29,6 +29,11 @@ if TYPE_CHECKING:  # the scene is only passed through; engines never build one
     from ..scene import Scene
 
 
+#: The line that ends each time loop in the logs of LAMMPS and LIGGGHTS 3.8.0 (group 1: the MPI ranks), e.g.
+#: ``Loop time of 0.0353 on 2 procs for 936 steps with 288 atoms`` (LIGGGHTS adds ``, finish time ...``).
+LOOP_LINE = re.compile(r"^Loop time of \S+ on (\d+) procs\b")
+
+
 class EngineError(ShearcellError, RuntimeError):
     """The engine is missing, or a run ended with an error (one line, quoting the engine's error line)."""
 
@@ -122,6 +127,17 @@ class Engine:
         launcher = shlex.split(mpi)
         launcher[0] = shutil.which(launcher[0]) or launcher[0]
         return launcher
+
+    def ranks_run(self, line: str) -> tuple[int, str] | None:
+        """The ranks a line of the engine's output says its time loop ran on, and its words saying so, or None.
+
+        ``Loop time of 0.0353 on 2 procs for 936 steps ...`` gives
+        ``(2, "Loop time of 0.0353 on 2 procs")``. A launcher that cannot start
+        this engine's MPI starts serial copies, each of which prints ``on 1
+        procs``; the runner compares the ranks with those asked for.
+        """
+        m = LOOP_LINE.match(line)
+        return (int(m.group(1)), m.group(0)) if m else None
 
     # ---- decks and data files --------------------------------------------------
     def restitution(self, damping: float) -> float:

@@ -5,7 +5,11 @@ Facts measured on this engine are in docs/engines.md.
 
 from __future__ import annotations
 
+import os
 import re
+import shlex
+import shutil
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,6 +28,13 @@ if TYPE_CHECKING:
 RING_FIXES = (("f_force_wall_in", Wall.INNER), ("f_force_wall_out", Wall.OUTER))
 #: Floor and lid of the monolayer deck.
 BASE_FIXES = ("f_force_wall_floor", "f_force_wall_lid")
+#: Debian's launcher of the OpenMPI its LIGGGHTS is linked against.
+OPENMPI = "mpirun.openmpi"
+#: Launcher names that stand for "the MPI's own launcher": for LIGGGHTS, Debian's OpenMPI one.
+GENERIC_LAUNCHERS = ("mpiexec", "mpirun")
+#: OpenMPI's launchers, which refuse to start as root without :data:`AS_ROOT`.
+OPENMPI_LAUNCHERS = (OPENMPI, "mpiexec.openmpi", "orterun")
+AS_ROOT = "--allow-run-as-root"
 
 
 class Liggghts(Engine):
@@ -56,6 +67,35 @@ class Liggghts(Engine):
             return (f"scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
                     f"nve/sphere integrates discs); allowed: {', '.join(self.planar_inertias)}")
         return None
+
+    def launcher(self, mpi: str) -> list[str]:
+        """The launcher of Debian's OpenMPI for a plain ``mpiexec`` or ``mpirun``; any other as given.
+
+        Debian's LIGGGHTS is linked against OpenMPI. With the venv active, the
+        ``mpiexec`` first on PATH is the MPICH of ``lammps[mpi]``, which starts
+        N serial copies of it (each ``on 1 procs``, all writing the same
+        files), so ``mpiexec`` and ``mpirun`` become ``mpirun.openmpi`` (where
+        that is missing: the first of the name on PATH outside the venv). A
+        path (``/opt/ompi/bin/mpirun``), ``srun`` and any other launcher are
+        taken as given. OpenMPI (a launcher of that name, or one that links to
+        Debian's ``orterun``) refuses to start as root without
+        ``--allow-run-as-root``, which is added for root only.
+        """
+        words = shlex.split(mpi)
+        name = words[0]
+        if name in GENERIC_LAUNCHERS:
+            venv_bin = str(Path(sys.executable).parent)
+            outside = os.pathsep.join(d for d in os.environ.get("PATH", "").split(os.pathsep)
+                                      if d and os.path.abspath(d) != os.path.abspath(venv_bin))
+            found = shutil.which(OPENMPI)
+            name = OPENMPI if found else name
+            words[0] = found or shutil.which(name, path=outside) or name
+        else:
+            words[0] = shutil.which(name) or name
+        openmpi = {Path(name).name, Path(os.path.realpath(words[0])).name} & set(OPENMPI_LAUNCHERS)
+        if openmpi and os.geteuid() == 0 and AS_ROOT not in words:
+            words.insert(1, AS_ROOT)
+        return words
 
     def restitution(self, damping: float) -> float:
         """Its Hertz dashpot needs another e for the same damping (see :mod:`shearcell.contact`)."""

@@ -114,6 +114,9 @@ class _Segment:
     errors: list[str]
     version: str | None
     started: bool  # the engine reached its time loop
+    #: The ``Loop time of ... on N procs`` lines, as (N, those words): one per time loop of each engine
+    #: process (N serial copies print N lines ``on 1 procs`` for each loop).
+    loops: list[tuple[int, str]] = field(default_factory=list)
 
 
 def engine_environment() -> dict[str, str]:
@@ -130,10 +133,11 @@ def engine_environment() -> dict[str, str]:
 
 
 def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, label: str,
-            version_line: re.Pattern[str], progress: _Progress | None = None) -> _Segment:
+            adapter: Engine, progress: _Progress | None = None) -> _Segment:
     """Run one engine command, its output into the log; progress lines on the way (``progress``: what they showed)."""
     env = engine_environment()
     version, errors, started = None, [], False
+    loops: list[tuple[int, str]] = []
     progress = progress if progress is not None else _Progress()
     with open(log_path, "a") as log:
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
@@ -143,19 +147,60 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
         assert proc.stdout is not None
         for line in proc.stdout:
             log.write(line)
-            if version is None and (m := version_line.match(line)):
+            if version is None and (m := adapter.version_line.match(line)):
                 version = m.group(1)
+            if (loop := adapter.ranks_run(line)) is not None:
+                loops.append(loop)
             if line.startswith("Setting up Verlet run"):
                 started = True
             if _ERROR_LINE.match(line):
                 errors.append(line.strip())
             _progress(line, n_steps, label, progress, sys.stderr)
         rc = proc.wait()
-    return _Segment(rc, errors, version, started)
+    return _Segment(rc, errors, version, started, loops)
 
 
 def _failed(seg: _Segment) -> bool:
     return seg.rc != 0 or any(e.startswith("ERROR") for e in seg.errors)
+
+
+def _ranks(mpi: str, tasks: int) -> int:
+    """The MPI ranks a run asks for: ``tasks`` with a launcher, else 1 (serial; :func:`command`)."""
+    return int(tasks) if mpi and tasks > 1 else 1
+
+
+def _check_ranks(engine: str, run_dir: Path, seg: _Segment, cmd: list[str], ranks: int, start: int) -> None:
+    """Refuse a segment whose engine log says its time loops ran on other than ``ranks`` MPI ranks.
+
+    A launcher of another MPI than the engine's starts serial copies of the
+    engine (each ``Loop time of ... on 1 procs``, exit status 0, all writing
+    the same files). Every loop line must say ``on <ranks> procs``, and a
+    segment on more than 1 rank that ended well must have printed one (one
+    that failed is checked on the lines it printed). On a refusal the restart
+    files written after ``start`` are removed, so that the next attempt does
+    not resume from them.
+
+    Raises
+    ------
+    EngineError
+        One line naming the launcher, the ranks asked for and what the log says.
+    """
+    wrong = [(n, line) for n, line in seg.loops if n != ranks]
+    if not wrong and (ranks == 1 or seg.loops or _failed(seg)):
+        return
+    for step, restart_file in resume.restart_files(run_dir):
+        if step > start:
+            restart_file.unlink()
+    launcher = shlex.join(cmd[:cmd.index("-n")]) if "-n" in cmd[:-1] else "no launcher"
+    if not wrong:
+        said = "no 'Loop time of ... on N procs' line"
+    else:
+        n, line = wrong[0]
+        said = f"'{line}'" + (f" {len(wrong)} times" if len(wrong) > 1 else "")
+    copies = " (serial copies of the engine: a launcher of another MPI than the engine's)" if \
+        wrong and all(n == 1 for n, _ in wrong) else ""
+    raise EngineError(f"{engine} run in {run_dir} asked for {ranks} MPI ranks, but its log says {said}{copies}; "
+                      f"launcher: {launcher} (docs/running.md#mpi)")
 
 
 class SegmentControl(Protocol):
@@ -214,7 +259,8 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
             resume.prepare_resume(run_dir, start)
             cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{adapter.log_name}.part{start}",
                           variables={"restart_file": restart_file.name, **_until(control, start)})
-        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line, progress)
+        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter, progress)
+        _check_ranks(engine, run_dir, seg, cmd, _ranks(mpi, tasks), start)
         if not _failed(seg) or adapter.numerical_reason(seg.errors):
             return seg, cmd, start
         if attempt is not None and not seg.started:
@@ -264,7 +310,8 @@ def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n
                               f"{restart_file.name}; expected one at every segment end")
         cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{adapter.log_name}.part{end}",
                       variables={"restart_file": restart_file.name, **_until(control, end)})
-        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter.version_line, progress)
+        seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter, progress)
+        _check_ranks(engine, run_dir, seg, cmd, _ranks(mpi, tasks), end)
         if _failed(seg) and not adapter.numerical_reason(seg.errors):
             detail = "; ".join(seg.errors) if seg.errors else f"exit status {seg.rc}, no ERROR line (see {log_path})"
             raise EngineError(f"{engine} run in {run_dir} failed: {detail}")
@@ -419,7 +466,9 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         If the engine is missing, or exits non-zero or prints an ERROR line for
         any other reason (the message carries the engine's error line); if
         another process runs the same directory; if a rendered file was
-        edited; if the ended run lacks planned frames or rows.
+        edited; if the ended run lacks planned frames or rows; if a run on
+        ``tasks`` > 1 ranks ran on another count by its log (serial copies
+        started by a launcher of another MPI; :func:`_check_ranks`).
     """
     run_dir = Path(run_dir)
     try:
