@@ -64,7 +64,7 @@ def command(engine: str, deck: str, mpi: str = "", tasks: int = 1, log: str | No
 def _git_commit() -> str | None:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
-                             capture_output=True, text=True, timeout=10)
+                             capture_output=True, text=True, encoding="utf-8", errors="replace", timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip() if out.returncode == 0 else None
@@ -139,11 +139,11 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
     version, errors, started = None, [], False
     loops: list[tuple[int, str]] = []
     progress = progress if progress is not None else _Progress()
-    with open(log_path, "a") as log:
+    with open(log_path, "a", encoding="utf-8", errors="replace") as log:
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
         log.flush()
         proc = subprocess.Popen(cmd, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True, errors="replace", env=env, stdin=subprocess.DEVNULL)
+                                text=True, encoding="utf-8", errors="replace", env=env, stdin=subprocess.DEVNULL)
         assert proc.stdout is not None
         for line in proc.stdout:
             log.write(line)
@@ -241,7 +241,7 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
             if why is None:
                 kept.append((step, restart_file))
                 continue
-            with open(log_path, "a") as log:
+            with open(log_path, "a", encoding="utf-8", errors="replace") as log:
                 log.write(f"shearcell: cannot resume from {restart_file.name}: {why}; trying an older restart\n")
         attempts = kept
     attempts.append(None)  # finally: from the start
@@ -264,7 +264,7 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
         if not _failed(seg) or adapter.numerical_reason(seg.errors):
             return seg, cmd, start
         if attempt is not None and not seg.started:
-            with open(log_path, "a") as log:
+            with open(log_path, "a", encoding="utf-8", errors="replace") as log:
                 log.write(f"shearcell: cannot resume from {attempt[1].name}; trying an older restart\n")
             attempt[1].unlink()
             continue
@@ -571,7 +571,7 @@ def _stopped_unstable(control: SegmentControl) -> str | None:
 def _logged_version(adapter: Engine, run_dir: Path) -> str | None:
     """The engine version in the run's log (a run that only had to finish ran no engine in this process)."""
     log = run_dir / adapter.log_name
-    text = log.read_text(errors="replace") if log.exists() else ""
+    text = log.read_text(encoding="utf-8", errors="replace") if log.exists() else ""
     for line in text.splitlines():
         if m := adapter.version_line.match(line):
             return m.group(1)
