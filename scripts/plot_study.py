@@ -28,7 +28,9 @@ with logged(smk.log[0], "plot_study"):
         table = ensemble_bins(table, groups, skip=unstable)
         # a setting is converged when every replica is
         converged = {setting: all(converged.get(r, False) for r in runs) for setting, runs in groups.items()}
-        labels = {setting: f"{labels.get(setting, setting)} ({len(runs)} seeds)" for setting, runs in groups.items()}
+        # the seeds each mean is over (an unstable replica is left out of it)
+        used = table.groupby("run")["n_replicas"].max().to_dict()
+        labels = {setting: f"{labels.get(setting, setting)} ({used.get(setting, 0)} seeds)" for setting in groups}
         sub = f"{sub}; profiles: mean of {n} seeds, error bars their scatter s/√{n}; torque: first seed"
 
     def title(what, kind):

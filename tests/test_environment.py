@@ -248,8 +248,11 @@ def test_a_full_disk_is_one_line_and_a_rerun_completes_once_there_is_room(tmp_pa
             row = pd.read_csv(status).iloc[0]
             assert row["status"] == "failed" and "No space left on device" in row["reason"], row
 
-        # 3. space freed: the same command completes
+        # 3. space freed: before anything reruns, the status read from the folder says what happened
         (disk / "filler").unlink()
+        from shearcell.study.status import run_status
+        row = run_status([str(run)]).iloc[0]
+        assert row["status"] == "failed" and "No space left on device" in row["reason"], row
         out = snakemake()
         assert out.returncode == 0, out.stderr[-3000:]
         assert _leftovers(results) == []

@@ -178,7 +178,8 @@ def test_two_configs_started_together_on_one_results_folder_never_mix(tmp_path):
         assert "Traceback" not in stderr and "MissingOutputException" not in stderr, stderr[-3000:]
         if rc == 1:  # stopped at its start-up, in one line naming the run and the invocation that holds it
             last = stderr.strip().splitlines()[-1]
-            assert last.startswith(f"shearcell: {results / 'smoke' / 'alpha0.75'} is in use by another snakemake "
+            # (the study folder, whose tables both would write, is claimed first)
+            assert last.startswith(f"shearcell: {results / 'smoke'} is in use by another snakemake "
                                    "invocation (pid "), stderr[-3000:]
             continue
         # ended 0: the records and tables it left are its own config's
@@ -193,3 +194,41 @@ def test_two_configs_started_together_on_one_results_folder_never_mix(tmp_path):
     run = results / "smoke" / "alpha0.75"
     assert _friction_of(run) == frictions[winner]
     assert json.loads((run / layout.SUMMARY).read_text(encoding="utf-8"))["hash"] == hashes[winner]
+
+
+@pytest.mark.engine
+def test_a_study_folder_another_invocation_holds_stops_a_config_with_other_runs(tmp_path):
+    """Two configs with one study name but different runs would overwrite each other's study tables: while
+    another process holds the study folder (lock.claim, as an invocation does), snakemake stops at start-up
+    in one line naming it, and leaves the folder's tables alone."""
+    import subprocess
+    import sys
+
+    import yaml
+
+    from conftest import ROOT
+
+    results = tmp_path / "results"
+    (results / "smoke").mkdir(parents=True)
+    (results / "smoke" / layout.STUDY_SUMMARY).write_text("run\nalpha0.7\n", encoding="utf-8")
+    cfg = yaml.safe_load((ROOT / "studies" / "smoke.yaml").read_text(encoding="utf-8"))
+    cfg["results"] = str(results)
+    cfg["studies"]["smoke"]["vary"] = {"solid_fraction": [0.75]}  # another run than the holder's alpha0.7
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg), encoding="utf-8")
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from shearcell import lock; "
+                               "lock.claim([sys.argv[1]]); print('held', flush=True); time.sleep(120)",
+                               str(results / "smoke")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        out = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path),
+                              "--configfile", str(tmp_path / "c.yaml"), "--cores", "1"],
+                             capture_output=True, text=True, timeout=120)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert out.returncode == 1
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"shearcell: {results / 'smoke'} is in use by another snakemake invocation (pid "), \
+        out.stderr[-2000:]
+    assert (results / "smoke" / layout.STUDY_SUMMARY).read_text(encoding="utf-8") == "run\nalpha0.7\n"
+    assert not (results / "smoke" / "alpha0.75" / layout.SCENE).exists()

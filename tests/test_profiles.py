@@ -241,7 +241,7 @@ def test_the_routes_are_paired_over_the_same_intervals(sheared_run):
     assert r["sigma_T"]["difference"] == pytest.approx(expect, rel=1e-9, abs=1e-12)
     assert r["sigma_T"]["error"] > 0 and r["torque_profile"]["error"] > 0
     assert r["agree"] is True and r["reason"] is None, r
-    assert sheared_run.summary.to_json()["verdict"] != "routes disagree"
+    assert "note" not in sheared_run.summary.to_json()["verdict_reason"]
 
 
 def test_the_area_mean_error_lies_between_independent_and_locked_bins(sheared_run):

@@ -41,7 +41,8 @@ def test_equal_routes_agree_at_the_nominal_rate():
         first, second = common + 0.5 * rng.normal(size=(400, 3)), common + 0.5 * _ar1(rng, 400, 0.5, (3,))
         agree.append(routes.compare((first, second), (first, second + 0.0), areas, np.ones(3))["agree"])
     rate = np.mean([a is True for a in agree])
-    assert 0.85 < rate <= 1.0, rate
+    # two tests at |z| <= 2: about 0.95^2 = 0.90 when the errors are honest (1.0 would mean inflated errors)
+    assert 0.85 < rate < 0.97, rate
 
 
 def test_a_shift_of_the_whole_profile_is_flagged_with_a_reason():

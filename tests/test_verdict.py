@@ -120,16 +120,18 @@ def test_pressure_not_held():
     assert verdict.judge(s).converged
 
 
-def test_routes_that_disagree_are_named():
+def test_routes_that_disagree_are_a_note_of_a_converged_run():
     reason = "area-mean σ_T of the snapshots differs from the engine profiles' by +17.7 ± 7.3 (z = +2.4)"
     v = verdict.judge(changed(routes={"agree": False, "reason": reason}))
-    assert v.verdict == "routes disagree" and v.reason.endswith(reason)
-    # agreement, or no z to tell (null), or a run with one route (null routes) leaves it converged
-    for routes in ({"agree": True, "reason": None}, {"agree": None, "reason": None}, None):
-        assert verdict.judge(changed(routes=routes)).converged
-    # an earlier check decides first
-    assert verdict.judge(changed(routes={"agree": False, "reason": reason},
-                                 torque_balance={"balance": "fails", "reasons": ["x"]})).verdict == "unbalanced"
+    assert v.converged and v.reason.endswith("; note: the snapshots disagree with the engine's profiles: " + reason)
+    # agreement, no z to tell (null), a run with one route (null routes), or a damaged block: no note
+    for routes in ({"agree": True, "reason": None}, {"agree": None, "reason": None}, None, 1, ["x"]):
+        v = verdict.judge(changed(routes=routes))
+        assert v.converged and "note" not in v.reason
+    # an unconverged run's reason is its own
+    v = verdict.judge(changed(routes={"agree": False, "reason": reason},
+                              torque_balance={"balance": "fails", "reasons": ["x"]}))
+    assert v.verdict == "unbalanced" and "note" not in v.reason
 
 
 def test_every_verdict_documented():

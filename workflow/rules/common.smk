@@ -89,9 +89,11 @@ INVOCATION_START = time.time()
 if workflow.is_main_process:
     try:
         if not DRY_RUN:
-            # each run of this config is this invocation's until it ends, before anything is read or removed:
-            # another invocation asking for one of them stops here (shearcell.lock.claim)
-            HELD = lock.claim([results_path / study / run for study, run in SCENES])
+            # each run and study folder of this config is this invocation's until it ends, before anything is
+            # read or removed: another invocation asking for one of them (a run, or a study's tables) stops here
+            # (shearcell.lock.claim; in sorted order, so that two invocations never each hold a part)
+            HELD = lock.claim(sorted({results_path / study for study, _ in SCENES}
+                                     | {results_path / study / run for study, run in SCENES}))
         send_back_out_of_date_runs()
         if not DRY_RUN:
             # the folder says it holds results, so that no other config's study folder is it

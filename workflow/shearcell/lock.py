@@ -147,7 +147,7 @@ def claim(run_dirs: list[str | Path]) -> list[int]:
     Parameters
     ----------
     run_dirs : list of str or Path
-        The run directories of this invocation's config.
+        The run (and study) directories of this invocation's config.
 
     Returns
     -------

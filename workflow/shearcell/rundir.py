@@ -550,6 +550,11 @@ def read_summary(path: Path, pressure_controlled: bool) -> dict[str, Any]:
             raise RunDirError(f"{path}: steady is a JSON {json_kind(summary['steady'])}; "
                               "expected a JSON object or null")
         _check_keys(path, summary["steady"], columns.names(columns.STEADY), "steady.")
+    if summary.get("routes") is not None:
+        if not isinstance(summary["routes"], dict):
+            raise RunDirError(f"{path}: routes is a JSON {json_kind(summary['routes'])}; "
+                              "expected a JSON object or null")
+        _check_keys(path, summary["routes"], columns.names(columns.ROUTES), "routes.")
     tb = summary["torque_balance"]
     names = columns.names(columns.TORQUE_BALANCE)
     optional = tuple(k for k in names if k not in _REQUIRED_TORQUE_KEYS)

@@ -14,11 +14,15 @@ deciding:
 ``budget reached``  accuracy on demand stopped at its time budget with a target unmet
 ``unbalanced``      the torque balance fails (``torque_balance.reasons``)
 ``pressure off``    under pressure control, the wall's mean pressure missed its target
-``routes disagree`` the snapshots and the engine's profiles, paired over the same intervals,
-                    differ beyond their error (``routes.agree`` false)
 ``converged``       steady on every observable, targets met (or, for a fixed time, errors
                     reported) and the torque balance holds
 ==================  =====================================================================
+
+Where the snapshots and the engine's profiles, paired over the same intervals,
+differ beyond their error (``routes.agree`` false), a converged run's reason
+says so (:func:`routes_note`): the reported numbers are the profiles', and a
+small bias of the snapshot instants (docs/statistics-results.md) grows in z
+with the run's length, so it is a note, not a verdict.
 
 This module imports nothing from the package, so that the analysis, the run
 reader and the study tables can all use it. The stop reasons a verdict reads
@@ -36,9 +40,11 @@ TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE = "targets met", "max_time", "fixed 
 STOPPED_BECAUSE = (TARGETS_MET, MAX_TIME, FIXED_TIME, UNSTABLE)
 
 #: The verdicts, best first.
-CONVERGED, TOO_SHORT, DRIFTING, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, ROUTES_DISAGREE = (
-    "converged", "too short", "drifting", "budget reached", "unbalanced", "pressure off", "routes disagree")
-VERDICTS = (CONVERGED, DRIFTING, TOO_SHORT, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, ROUTES_DISAGREE, UNSTABLE)
+CONVERGED, TOO_SHORT, DRIFTING, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF = (
+    "converged", "too short", "drifting", "budget reached", "unbalanced", "pressure off")
+VERDICTS = (CONVERGED, DRIFTING, TOO_SHORT, BUDGET_REACHED, UNBALANCED, PRESSURE_OFF, UNSTABLE)
+#: Opens the note a converged run's reason ends with where its two routes disagree.
+NOTE = "; note: "
 
 #: What the accuracy block calls each target's observable, in words.
 _OBSERVABLE = {"sigma_T": "σ_T", "torque_inner": "inner-ring torque"}
@@ -132,13 +138,19 @@ def judge(summary: Mapping[str, Any]) -> Verdict:
     if pc and not pc.get("held"):
         return Verdict(PRESSURE_OFF, f"wall pressure {pc.get('mean', float('nan')):.4g} Pa against the target "
                                      f"{pc.get('target', float('nan')):.4g} Pa ({_pct(pc.get('deviation'))} off)")
-    routes = summary.get("routes") or {}
-    if routes.get("agree") is False:
-        return Verdict(ROUTES_DISAGREE, f"two routes of one trajectory disagree: {routes.get('reason')}")
     errors = ", ".join(f"{_OBSERVABLE.get(k, k)} to {_pct(v)}" for k, v in achieved.items())
     how = "targets met" if acc.get("stopped_because") == TARGETS_MET else "fixed time"
+    note = routes_note(summary)
     return Verdict(CONVERGED, f"steady on every observable, {how}{': ' + errors if errors else ''}, "
-                              "torque balanced")
+                              f"torque balanced{NOTE + note if note else ''}")
+
+
+def routes_note(summary: Mapping[str, Any]) -> str | None:
+    """Where the snapshots disagree with the engine's profiles over the same intervals: that, in one line."""
+    routes = summary.get("routes")
+    if isinstance(routes, Mapping) and routes.get("agree") is False:
+        return f"the snapshots disagree with the engine's profiles: {routes.get('reason')}"
+    return None
 
 
 def _seconds(t: Any) -> str:

@@ -368,8 +368,15 @@ def engine_log(run_dir: Path) -> str | None:
     return None
 
 
-def finish(run_dir: Path) -> list[int]:
+def finish(run_dir: Path, log_name: str | None = None) -> list[int]:
     """Rename the parts to their final names, join the log segments, drop the restart files.
+
+    Parameters
+    ----------
+    run_dir : Path
+        The run directory.
+    log_name : str, optional
+        The engine log's name (``Engine.log_name``); by default the segments' own.
 
     Returns
     -------
@@ -386,8 +393,9 @@ def finish(run_dir: Path) -> list[int]:
             part.replace(run_dir / name)
     segments = _segments(run_dir)
     if segments:
-        # the segments' own name less ".part<step>": the engine's log
-        log = _SEGMENT.match(segments[0][1].name).group(1)  # type: ignore[union-attr]
+        # the engine's log; without its name, the segments' own less ".part<step>" (a segment written
+        # under an older name, log.lammps by LIGGGHTS, joins into the name the engine has now)
+        log = log_name or _SEGMENT.match(segments[0][1].name).group(1)  # type: ignore[union-attr]
         atomic.write_text(run_dir / log, "".join(p.read_text(encoding="utf-8", errors="replace") for _, p in segments))
         for other in set(layout.ENGINE_LOGS.values()) - {log}:
             # the log of an earlier run of this folder on the other engine describes another simulation

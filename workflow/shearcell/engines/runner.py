@@ -516,7 +516,7 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         if (lack := resume.missing(run_dir, n_steps, sample_every, resume.written_by(run_dir, deck))):
             # the parts and restart files stay: the next attempt resumes from what they hold
             raise EngineError(f"{engine} run in {run_dir} ended without its planned output: {lack}")
-    restart_frames = resume.finish(run_dir)
+    restart_frames = resume.finish(run_dir, get(engine).log_name)
     written = resume.written_by(run_dir, deck)
     if layout.TORQUE in written and layout.CIRCLE not in written:
         # a stress run's output; where the engine does not sample the circles, the file says why

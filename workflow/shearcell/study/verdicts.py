@@ -23,7 +23,7 @@ from .. import columns, layout
 from ..errors import ShearcellError
 from ..rundir import simulation_path
 from ..runs import Run
-from ..verdict import CONVERGED, finite_number
+from ..verdict import CONVERGED, NOTE, finite_number
 
 #: The screen's columns: table column -> (header, width).
 _SCREEN = {"run": ("run", 14), "verdict": ("verdict", 15), "sigma_T": ("sigma_T [Pa]", 19),
@@ -128,6 +128,9 @@ def study_screen(study: str, folder: str | Path, table: pd.DataFrame) -> list[st
     lines += [line(row) for row in table.to_dict("records")]
     lines += [f"  {row['run']}: {row['verdict']}: {row['reason']}"
               for row in table.to_dict("records") if row["verdict"] != CONVERGED and row["reason"]]
+    # a converged run's note (its two routes disagree) is shown too
+    lines += [f"  {row['run']}: note: {row['reason'].split(NOTE, 1)[1]}"
+              for row in table.to_dict("records") if row["verdict"] == CONVERGED and NOTE in str(row["reason"])]
     return lines
 
 
