@@ -2,7 +2,7 @@
 
 Usage::
 
-    python bench/route_split.py RUN_DIR [RUN_DIR ...]
+    python bench/route_split.py [--from SECONDS] RUN_DIR [RUN_DIR ...]
 
 For a LAMMPS run with ``profiles.dat``, over the averaged snapshots that have
 an interval, the paired difference (block mean, error, z) of the whole gap's
@@ -12,11 +12,14 @@ before the mapping. A mapping that loses or moves moment shows as a nonzero
 "mapped − chunks"; a difference of the instants themselves (a snapshot step
 that is not a random step of its interval) as "snapshots − chunks". Then the
 same per bin. summary.json ``routes`` compares σ_T, the same sums divided by
-area and thickness.
+area and thickness. With ``--from`` the intervals are those ending after that
+time instead of the run's steady window (which the analysis chooses on the
+snapshots' own series).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -33,12 +36,15 @@ def _trace(m: np.ndarray) -> np.ndarray:
     return m[..., 0, 0] + m[..., 1, 1]
 
 
-def split(run_dir: Path) -> None:
-    """Print the three paired differences of one run and the per-bin ones."""
+def split(run_dir: Path, t_from: float | None = None) -> None:
+    """Print the three paired differences of one run and the per-bin ones (from t_from on, else the steady window)."""
     run = load_run(run_dir)
     a = RunAnalysis(run).run()
     t = a.timeseries["time"].to_numpy()
-    idx = np.flatnonzero(a.timeseries["steady"].to_numpy() == 1)
+    if t_from is None:
+        idx = np.flatnonzero(a.timeseries["steady"].to_numpy() == 1)
+    else:
+        idx = np.flatnonzero(t > t_from)
     got = run.profiles(t)
     if got is None:
         print(f"{run_dir}: no profiles.dat")
@@ -50,7 +56,8 @@ def split(run_dir: Path) -> None:
     prof_bins = _trace(sb.stack("m", rows))
     totals = {"snapshots": snap_bins.sum(axis=1), "mapped": prof_bins.sum(axis=1),
               "chunks": (means["mrr"] + means["mtt"])[rows].sum(axis=1)}
-    print(f"{run_dir} ({rows.size} intervals)")
+    window = "steady window" if t_from is None else f"ending after {t_from:g} s"
+    print(f"{run_dir} ({rows.size} intervals, {window})")
     for x, y in (("snapshots", "mapped"), ("mapped", "chunks"), ("snapshots", "chunks")):
         d = stats.block_mean(totals[x] - totals[y])
         rel = float(d.mean) / float(np.mean(totals[y]))
@@ -61,5 +68,10 @@ def split(run_dir: Path) -> None:
 
 
 if __name__ == "__main__":
-    for arg in sys.argv[1:]:
-        split(Path(arg))
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("runs", nargs="+", type=Path)
+    p.add_argument("--from", dest="t_from", type=float, default=None,
+                   help="use the intervals ending after this time [s] instead of the steady window")
+    args = p.parse_args()
+    for run_dir in args.runs:
+        split(run_dir, args.t_from)

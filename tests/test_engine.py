@@ -346,6 +346,54 @@ def test_ring_bands_give_the_run_of_walls_that_see_every_atom(tiny_run, tmp_path
     assert_allclose(torques[0].to_numpy(), torques[1].to_numpy(), rtol=1e-5, atol=1e-12)
 
 
+def _frame_values(run_dir):
+    """Per frame: positions, velocities, spins, the engine-route force moments and the ring forces."""
+    out = []
+    for frame in load_run(run_dir, TINY_ANALYSIS).frames():
+        moments = snapshot_table(frame, "engine")[["mxx", "mxy", "myx", "myy"]].to_numpy()
+        out.append((frame.atoms[["x", "y", "vx", "vy", "omega"]].to_numpy(), moments,
+                    frame.walls[["id", "wall", "fx", "fy"]].to_numpy()))
+    return out
+
+
+def test_segment_ends_are_steps_of_the_unsegmented_run(tiny_run, tmp_path):
+    """Every snapshot ends a ``run ... pre no every n_band`` segment, and the segment ends evaluate nothing.
+
+    The same scene run in one piece (both ring walls over every atom, no
+    regrouping, no band alarm) gives the same snapshots: positions,
+    velocities, force moments and ring forces. So the snapshot steps are
+    ordinary steps of the trajectory (issue 32, item 5). With ``pre yes``
+    each segment starts with a set-up force evaluation (full-step velocities,
+    contact histories not updated) and the trajectory departs at the first
+    step after the first segment end: the comparison can fail.
+    """
+    def one_piece(deck):
+        deck, n = re.subn(r"(?m)^(fix +wall_(?:in|out)) ring_(?:in|out) ", r"\1 all ", deck)
+        assert n == 2
+        deck, n = re.subn(r"(?m)^fix +bands .*\n", "", deck)
+        assert n == 1
+        deck, n = re.subn(r"(?m)^(run +\$\{n_steps\}) pre no post no every .*$", r"\1", deck)
+        assert n == 1
+        return deck
+
+    scene = make_scene(**TINY)
+    assert scene.n_steps // engines.get("lammps").band_every(scene) >= 5  # several segment ends
+    assert engines.get("lammps").band_every(scene) == scene.sample_every  # each snapshot ends a segment
+    _run_edited(scene, tmp_path / "whole", one_piece)
+    _run_edited(scene, tmp_path / "pre", lambda deck: deck.replace(" pre no post no every ", " pre yes post no every "))
+    segmented, whole, pre = (_frame_values(d) for d in (tiny_run, tmp_path / "whole", tmp_path / "pre"))
+    assert len(segmented) == len(whole) == len(pre) == scene.n_steps // scene.sample_every + 1
+
+    def same(a, b):
+        return all(x.shape == y.shape and np.allclose(x, y, rtol=1e-9, atol=1e-9 * np.abs(x).max(initial=0.0))
+                   for x, y in zip(a, b))
+
+    for k, (a, b) in enumerate(zip(segmented, whole)):
+        assert same(a, b), f"frame {k} (step {k * scene.sample_every}) differs from the unsegmented run's"
+    assert any(len(a[2]) for a in segmented[1:])  # ring contacts in the frames compared
+    assert same(segmented[1], pre[1]) and not all(same(a, b) for a, b in zip(segmented[2:], pre[2:]))
+
+
 @pytest.mark.engine
 def test_dumped_ring_forces_are_the_ring_walls_own(tmp_path):
     """The deck's ring force (total minus the force stored before the rings) equals the walls' contact arrays."""
