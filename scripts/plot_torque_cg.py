@@ -7,6 +7,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 from shearcell import plots, rundir
+from shearcell.runs import Run
 from shearcell.smk import logged
 from shearcell.verdict import judge
 
@@ -22,7 +23,9 @@ with logged(smk.log[0], "plot_torque_cg"):
                  fontsize=9)
     for ax, run, bins, cg, summary in zip(axes.ravel(), runs, smk.input.bins, smk.input.bins_cg, smk.input.summaries):
         record = rundir.read_json(Path(summary))
-        plots.torque_cg(pd.read_csv(bins), pd.read_csv(cg), record["torque_balance"],
+        # bins.csv checked as read; bins_cg.csv as it is, since one written before the engine's samples
+        # lacks their columns and is drawn without them
+        plots.torque_cg(Run(Path(bins).parent).bins, pd.read_csv(cg), record["torque_balance"],
                         f"{smk.params.labels.get(run, run)}: {judge(record).verdict}", ax=ax)
     for ax in axes.ravel()[len(runs):]:
         ax.set_visible(False)
