@@ -90,11 +90,11 @@ def simulate(run_dir: Path, time: float, seed: int, variant: str) -> bool:
     run_dir.mkdir(parents=True, exist_ok=True)
     packing = write_run_inputs(scene, run_dir / "deck.lmp", run_dir / "atoms.data", run_dir / "scene.json")
     deck = run_dir / "deck.lmp"
-    deck.write_text(edit(deck.read_text(), variant))
-    record = json.loads((run_dir / "scene.json").read_text())
+    deck.write_text(edit(deck.read_text(encoding="utf-8"), variant), encoding="utf-8")
+    record = json.loads((run_dir / "scene.json").read_text(encoding="utf-8"))
     for name in record.get("rendered", {}):
         record["rendered"][name] = atomic.sha256(run_dir / name)
-    (run_dir / "scene.json").write_text(json.dumps(record))
+    (run_dir / "scene.json").write_text(json.dumps(record), encoding="utf-8")
     try:
         run_engine(scene.engine, run_dir, "deck.lmp", run_dir / "simulate.log", n_steps=scene.n_steps,
                    n_atoms=packing.n, meta_path=run_dir / "run.json")
