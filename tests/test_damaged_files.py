@@ -677,7 +677,7 @@ _ENTRY = textwrap.dedent("""
     snakemake = types.SimpleNamespace(
         log=[{log!r}], input=Files(scene={scene!r}), output=Files([{out!r}], bins={out!r}, summary={out!r},
         timeseries={out!r}), params=types.SimpleNamespace(analysis={analysis!r}, run_dirs=[{run_dir!r}],
-        hash="000000000000", source="test/r"), resources={{}}, config={config!r},
+        hash="000000000000", source="test/r", hashes={hashes!r}, groups={{}}), resources={{}}, config={config!r},
         wildcards=types.SimpleNamespace(study="test", run="r"))
     runpy.run_path({script!r}, init_globals={{"snakemake": snakemake}})
 """)
@@ -690,10 +690,13 @@ _ENTRY = textwrap.dedent("""
     ("share_run", write("scene.json", "{"), "scene.json"),
 ], ids=["bin_run-binary-dump", "bin_run-empty-contacts", "study_table-foreign-column", "share_run-garbage-scene"])
 def test_entry_points_print_one_line(run_copy, tmp_path, script, damage, name):
+    # the study table asks each run for the config's hash (this run's own, read before the damage)
+    hashes = {run_copy.name: json.loads((run_copy / "scene.json").read_text(encoding="utf-8"))["hash"]}
     damage(run_copy)
     code = _ENTRY.format(workflow=str(ROOT / "workflow"), log=str(tmp_path / "rule.log"),
                          scene=str(run_copy / "scene.json"), out=str(tmp_path / "out"),
                          analysis=TINY_ANALYSIS, run_dir=str(run_copy), script=str(ROOT / "scripts" / f"{script}.py"),
+                         hashes=hashes,
                          # the config asking for the tiny run as test/r (bin_run checks the run's scene against it)
                          config=sc_config.with_defaults({"scene": dict(TINY),
                                                          "studies": {"test": {"runs": [{"name": "r"}]}}}))

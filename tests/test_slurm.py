@@ -255,7 +255,9 @@ def test_interrupt_cancels_the_submitted_jobs(tmp_path):
         job = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
         wf.proc.send_signal(signal.SIGINT)
         t_int = time.monotonic()
-        rc = wf.wait(timeout=180)
+        # the plugin's shutdown may wait out its polling sleep (up to 180 s) after cancelling, longer on a
+        # loaded machine (CI beside a study: more than 180 s once); a hang still fails, after 400 s
+        rc = wf.wait(timeout=400)
         t_ended = time.monotonic() - t_int
         wait_for(lambda: not wf.active(), 60, "end of the cancelled job")
         t_gone = time.monotonic() - t_int
