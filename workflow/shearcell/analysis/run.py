@@ -35,7 +35,7 @@ from .profiles import KINETIC, SampledBins
 from .reducers import DomainSeries, LatzelBins, StabilityWatch
 from .snapshot import Snapshot
 from .summary import RunSummary
-from .torque import gap_torque, torque_balance
+from .torque import gap_torque, profile_weights, torque_balance
 
 if TYPE_CHECKING:
     from ..runs import Run
@@ -208,9 +208,12 @@ class RunAnalysis(SnapshotAnalysis):
         if from_profiles is not None:
             table, sampled_profile, rows, sampled_sigma_t = from_profiles
             at = np.searchsorted(window.idx, rows)  # the compared intervals among the snapshots' window
+            # the gap torques with the fixed weights the balance gives bins.csv's profile (gap_torque)
+            good, wt = profile_weights(sampled_profile[1])
+            weights = np.zeros(good.size)
+            weights[good] = wt
             compared = routes.compare((snap["sigma_T"][rows], sampled_sigma_t[rows]),
-                                      (profile[0][at], sampled_profile[0]), self.areas,
-                                      _inverse_variance(sampled_profile[1].error))
+                                      (profile[0][at], sampled_profile[0]), self.areas, weights)
             bins, profile, reported, used = table, sampled_profile, sampled_sigma_t, rows
         self._bins = bins[list(BIN_COLUMNS)]
         self.torque_profiles = {"circle": circle, "sampled": sampled, "cg": cg, "cg_sampled": cg_sampled}
@@ -528,13 +531,6 @@ class RunAnalysis(SnapshotAnalysis):
         self._timeseries = pd.DataFrame({c: [] for c in columns.timeseries_names(s.pressure_controlled)})
         self._summary = RunSummary.unstable(s, reason)
         self._summary.accuracy = stopping.unstable_block(s, self._meta())
-
-
-def _inverse_variance(error: np.ndarray) -> np.ndarray:
-    """Weights ``1/err²`` of a profile's bins, zero where a bin has no error bar (as gap_torque weighs them)."""
-    with np.errstate(divide="ignore"):
-        w = 1.0 / np.asarray(error, float) ** 2
-    return np.where(np.isfinite(w), w, 0.0)
 
 
 def _finite_or_none(x: Any) -> float | None:

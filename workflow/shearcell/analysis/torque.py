@@ -20,7 +20,7 @@ BALANCE_SIGMAS = 3.0
 MIN_EFFECTIVE_SAMPLES = 10
 
 
-def _profile_weights(profile: stats.MeanError) -> tuple[np.ndarray, np.ndarray]:
+def profile_weights(profile: stats.MeanError) -> tuple[np.ndarray, np.ndarray]:
     """Bins of a torque profile that have an error bar, and their weights ``1 / err^2``."""
     e = profile.error
     good = np.isfinite(profile.mean) & np.isfinite(e) & (e > 0)
@@ -43,7 +43,7 @@ def gap_torque(samples: np.ndarray, profile: stats.MeanError) -> stats.MeanError
     MeanError or None
         None when fewer than two bins have an error bar.
     """
-    good, wt = _profile_weights(profile)
+    good, wt = profile_weights(profile)
     if good.sum() < 2:
         return None
     return stats.block_mean(samples[:, good] @ wt / wt.sum())
@@ -81,7 +81,7 @@ def torque_balance(profile: stats.MeanError, inner: stats.MeanError, outer: stat
     not cancel.
     """
     p = profile.mean
-    good, wt = _profile_weights(profile)
+    good, wt = profile_weights(profile)
     out: dict[str, Any] = {
         "torque_inner": float(inner.mean), "torque_inner_err": float(inner.error),
         "torque_outer": float(outer.mean), "torque_outer_err": float(outer.error),
