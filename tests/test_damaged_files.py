@@ -735,6 +735,7 @@ def test_bin_run_refuses_a_run_its_config_did_not_ask_for(run_copy, tmp_path):
     code = _ENTRY.format(workflow=str(ROOT / "workflow"), log=str(tmp_path / "rule.log"),
                          scene=str(run_copy / "scene.json"), out=str(tmp_path / "out"),
                          analysis=TINY_ANALYSIS, run_dir=str(run_copy), script=str(ROOT / "scripts" / "bin_run.py"),
+                         hashes={},
                          config=sc_config.with_defaults({"scene": {**TINY, "friction": 0.3},
                                                          "studies": {"test": {"runs": [{"name": "r"}]}}}))
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
