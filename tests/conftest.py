@@ -80,10 +80,20 @@ ENGINE_PROGRAMS = frozenset({"lmp", "liggghts", "mpirun", "mpiexec", "mpirun.ope
                              "snakemake", "pip"})
 
 
+#: Files that take longest (``pytest --durations=0`` summed per file, 24 Dec 2026), started first so
+#: that their waits overlap the rest: the Slurm file mostly waits on the scheduler (2 of its 6 minutes are
+#: a job's 1-minute time limit and the plugin's status polling), the others run Snakemake studies.
+#: pytest-xdist hands whole files to workers in this order (``--no-loadscope-reorder`` in pyproject.toml).
+FIRST = ("test_slurm.py", "test_workflow.py", "test_pressure.py", "test_workflow_failures.py",
+         "test_accuracy.py", "test_tradeoff.py", "test_environment.py", "test_crashes.py")
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if ENGINE_FIXTURES.intersection(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.engine)
+    rank = {name: i for i, name in enumerate(FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(FIRST)))  # stable: the rest keep their order
 
 
 def _program(args) -> str | None:

@@ -231,7 +231,7 @@ def test_an_unknown_key_gets_a_did_you_mean_hint():
                    f"(did you mean `solid_fraction`?); allowed keys: {SCENE_KEYS}")
     assert _message({"resluts": "x", "studies": {"s": {}}}) == (
         "config key resluts: unknown key 'resluts' (did you mean `results`?); "
-        "allowed keys: engine, results, scene, studies")
+        "allowed keys: engine, results, idle_cores, scene, studies")
     # nothing close: no hint; several unknown keys: each close one named
     assert _message({"scene": {"xyzzy": 1}, "studies": {"s": {}}}) == (
         f"config key scene.xyzzy: unknown key 'xyzzy'; allowed keys: {SCENE_KEYS}")

@@ -85,6 +85,13 @@ def wait_for(condition: Callable[[], object], timeout: float, what: str, interva
         time.sleep(interval)
 
 
+def _hear_sigint() -> None:
+    """Give Snakemake SIGINT's default action: a suite started in the background (``nohup ... &``, a
+    non-interactive shell's ``&``) hands its children an ignored SIGINT, which Python keeps, so Ctrl-C
+    would never reach Snakemake and the interrupt test would wait for nothing."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def scancel(*jobs: str) -> None:
     if jobs:
         subprocess.run(["scancel", *jobs], capture_output=True, timeout=60)
@@ -100,8 +107,9 @@ class Workflow:
         cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir),
                "--configfile", str(configfile), "--profile", str(ROOT / "profiles" / "slurm"),
                "--slurm-jobname-prefix", self.prefix, *FAST, *args]
-        with open(self.out_path, "w") as out:
-            self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        with open(self.out_path, "w", encoding="utf-8") as out:
+            self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                         preexec_fn=_hear_sigint)
         self.started = time.monotonic()
 
     def output(self) -> str:
@@ -171,6 +179,20 @@ def engine_commands(run_dir: Path) -> list[str]:
     return [line for line in text.splitlines() if line.startswith("$ ")]
 
 
+def pause_engine(run_dir: Path) -> list[int]:
+    """Stop (SIGSTOP) the processes working in ``run_dir`` (the engine runs there): a job that only has to
+    outlast its time limit then leaves the cores to the other tests. Slurm's SIGKILL at the limit ends them."""
+    stopped = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if proc.name.isdigit() and Path(os.readlink(proc / "cwd")) == run_dir.resolve():
+                os.kill(int(proc.name), signal.SIGSTOP)
+                stopped.append(int(proc.name))
+        except OSError:  # ended, or not ours to read
+            continue
+    return stopped
+
+
 def status_row(tmp_path: Path, study: str = "slow") -> dict:
     return pd.read_csv(tmp_path / "results" / study / "status.csv").iloc[0].to_dict()
 
@@ -237,6 +259,8 @@ def test_a_job_past_its_time_limit_is_reported_failed(tmp_path):
     with workflow(tmp_path, slow_study(tmp_path), "--retries", "0", "--set-resources", "simulate:runtime=1") as wf:
         job = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
         t_running = time.monotonic()
+        # what the job does until Slurm ends it does not matter: the engine pauses, its core goes to other tests
+        wait_for(lambda: pause_engine(tmp_path / SLOW_RUN), 120, "engine process to pause")
         rc = wf.wait(timeout=420)
         t_ended = time.monotonic() - t_running
         out = wf.output()
@@ -249,9 +273,6 @@ def test_a_job_past_its_time_limit_is_reported_failed(tmp_path):
     assert f"Slurm job {job} (rule simulate) TIMEOUT" in row["reason"] and "due to time limit" in row["reason"], row
 
 
-@pytest.mark.xfail(reason="issue 34: in CI (24 Dec 2026, twice) Snakemake with snakemake-executor-plugin-slurm 2.8.0 "
-                          "cancelled its job on SIGINT but did not exit within 180 and 400 s; on a quiet machine it "
-                          "ended in 27 s", strict=False)
 def test_interrupt_cancels_the_submitted_jobs(tmp_path):
     """Ctrl-C (SIGINT) to Snakemake: it cancels its running Slurm job and ends; none is left in squeue."""
     with workflow(tmp_path, slow_study(tmp_path), "--retries", "0") as wf:

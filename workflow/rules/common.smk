@@ -1,10 +1,12 @@
 # Config loading, validation and study expansion; helpers shared by the rules.
 
+import os
 import re
 import sys
 import time
 from pathlib import Path
 
+from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 # the package lives in workflow/; importable even without `pip install -e .`
@@ -15,6 +17,7 @@ from shearcell import config as sc_config  # noqa: E402
 from shearcell import engines  # noqa: E402
 from shearcell import layout  # noqa: E402
 from shearcell import lock  # noqa: E402
+from shearcell.engines import cores  # noqa: E402
 
 
 def stop_at_start_up(message):
@@ -396,6 +399,13 @@ if workflow.is_main_process and not DRY_RUN:
         Path(INVOCATION_FLAG).unlink(missing_ok=True)
     except OSError as err:
         stop_at_start_up(f"results folder {RESULTS}: {err.strerror or err} ({INVOCATION_FLAG})")
+    # the jobs (subprocesses of this one) learn the invocation's cores, to take those other runs leave idle
+    # as MPI ranks (shearcell.engines.cores); not where Snakemake was given no --cores (a cluster executor)
+    try:
+        os.environ[cores.ENV] = str(int(workflow.cores))
+        os.environ[cores.ENV_JOB] = os.environ.get("SLURM_JOB_ID", "")
+    except (WorkflowError, TypeError, ValueError):
+        pass
 
 
 def write_status():

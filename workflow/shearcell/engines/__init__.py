@@ -6,6 +6,7 @@
     lammps    the LAMMPS adapter (ring bands, its MPICH, its dumps)
     liggghts  the LIGGGHTS adapter (material types, 2D conventions, its dumps)
     runner    command line, progress, resume from restarts, run.json
+    cores     the cores other runs leave idle, as MPI ranks
     resume    restart files and the partial outputs of a killed or segmented run
     readers   the frame loop both engines share; the sampled tables, strict and lenient
     dumps     LAMMPS-style text dumps, frame by frame (strict) or their complete frames (lenient)

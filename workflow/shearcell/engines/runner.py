@@ -21,6 +21,7 @@ from .._version import __version__
 from ..errors import RunDirError
 from . import alarms, resume
 from .base import Engine, EngineError
+from .cores import Share
 from .lammps import GAS_SPEED_RATIO, SERVO_LIMIT, Lammps
 from .liggghts import Liggghts
 
@@ -218,8 +219,8 @@ class SegmentControl(Protocol):
 
 def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | Path, n_steps: int, label: str,
                         mpi: str, tasks: int, resume_deck: str | None, sample_every: int | None,
-                        control: SegmentControl | None = None,
-                        progress: _Progress | None = None) -> tuple[_Segment | None, list[str], int]:
+                        control: SegmentControl | None = None, progress: _Progress | None = None,
+                        share: Share | None = None) -> tuple[_Segment | None, list[str], int]:
     """Run from the newest usable restart file (or from the start) until a segment ends; its step 0 or restart.
 
     With ``sample_every`` a restart file is used only when the partial dumps and
@@ -227,7 +228,8 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
     passed over with a line in the log. With ``control`` (an adaptive run) the
     segment ends at ``control.until(start)``, and a run resumed at a segment end
     first asks for the decision there: where it is to stop, nothing runs and the
-    segment returned is None.
+    segment returned is None. With ``share``, the ranks are what it gives now
+    (:mod:`shearcell.engines.cores`).
     """
     adapter = get(engine)
     attempts: list[tuple[int, Path] | None] = list(resume.candidates(run_dir, deck)) if resume_deck else []
@@ -246,6 +248,8 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
         attempts = kept
     attempts.append(None)  # finally: from the start
     for attempt in attempts:
+        if share is not None:
+            mpi, tasks = share.launch(0 if attempt is None else attempt[0])
         if attempt is None:
             start = 0
             resume.prepare_resume(run_dir, 0)
@@ -280,7 +284,7 @@ def _until(control: SegmentControl | None, start: int) -> dict[str, str]:
 
 def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n_steps: int, label: str,
                   mpi: str, tasks: int, resume_deck: str, sample_every: int | None,
-                  control: SegmentControl) -> tuple[_Segment | None, list[str], int, int]:
+                  control: SegmentControl, share: Share | None = None) -> tuple[_Segment | None, list[str], int, int]:
     """An adaptive run: segment after segment, each resumed from the last one's restart file, until told to stop.
 
     Returns the last segment (None where a resumed run was to stop at once),
@@ -290,7 +294,7 @@ def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n
     # one series of progress lines over the budget, not one per segment
     progress = _Progress(timestep=rundir.derived_value(run_dir, "timestep", float), budget=True)
     seg, cmd, first = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
-                                          resume_deck, sample_every, control, progress)
+                                          resume_deck, sample_every, control, progress, share)
     start = first
     while seg is not None:
         end = control.until(start)
@@ -308,6 +312,8 @@ def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n
         if not restart_file.exists():
             raise EngineError(f"{engine} run in {run_dir}: the segment that ended at step {end} wrote no "
                               f"{restart_file.name}; expected one at every segment end")
+        if share is not None:
+            mpi, tasks = share.launch(end)
         cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{adapter.log_name}.part{end}",
                       variables={"restart_file": restart_file.name, **_until(control, end)})
         seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter, progress)
@@ -417,7 +423,7 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         meta_path: str | Path | None = None, resume_deck: str | None = None,
         sample_every: int | None = None, rendered: dict[str, str] | None = None,
         wait: bool = False, control: SegmentControl | None = None,
-        scene_hash: str | None = None) -> dict[str, Any]:
+        scene_hash: str | None = None, share: Share | None = None) -> dict[str, Any]:
     """Run a rendered deck in ``run_dir``; stream the engine's output to ``log_path``.
 
     Progress (percentage, simulated time, kinetic energy, time left) is written
@@ -459,6 +465,10 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         file at the last one's end, until ``control`` says stop or ``n_steps``
         (the budget) is reached. run.json then records the steps simulated as
         ``n_steps``, and ``accuracy`` (the plan and every decision).
+    share : Share, optional
+        Idle cores as MPI ranks (:mod:`shearcell.engines.cores`; in place of
+        ``mpi`` and ``tasks``): the ranks are chosen at each segment start, and
+        run.json records them as ``ranks_by_segment``.
 
     Raises
     ------
@@ -475,9 +485,13 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
         with lock.run_lock(run_dir, wait=wait):
             if scene_hash is not None:
                 check_scene_hash(run_dir / layout.SCENE, scene_hash)
-            return _run_locked(engine, run_dir, deck, log_path, n_steps=n_steps, n_atoms=n_atoms, label=label,
-                               mpi=mpi, tasks=tasks, meta_path=meta_path, resume_deck=resume_deck,
-                               sample_every=sample_every, rendered=rendered, control=control)
+            try:
+                return _run_locked(engine, run_dir, deck, log_path, n_steps=n_steps, n_atoms=n_atoms, label=label,
+                                   mpi=mpi, tasks=tasks, meta_path=meta_path, resume_deck=resume_deck,
+                                   sample_every=sample_every, rendered=rendered, control=control, share=share)
+            finally:
+                if share is not None:
+                    share.end()
     except lock.RunLocked as exc:
         raise EngineError(str(exc)) from None
 
@@ -485,7 +499,8 @@ def run(engine: str, run_dir: str | Path, deck: str, log_path: str | Path, *, n_
 def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, n_steps: int,
                 n_atoms: int, label: str, mpi: str, tasks: int, meta_path: str | Path | None,
                 resume_deck: str | None, sample_every: int | None,
-                rendered: dict[str, str] | None, control: SegmentControl | None = None) -> dict[str, Any]:
+                rendered: dict[str, str] | None, control: SegmentControl | None = None,
+                share: Share | None = None) -> dict[str, Any]:
     inputs = (deck,) + ((resume_deck,) if resume_deck else ()) + ((layout.DATA,) if (run_dir / layout.DATA).exists()
                                                                  or rendered else ())
     # each input hashed once: checked against scene.json, and recorded in run.json
@@ -499,10 +514,10 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         if not resume_deck:
             raise ValueError("an adaptive run (control) needs a resume deck")
         seg, cmd, start, n_steps = _run_segments(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
-                                                 resume_deck, sample_every, control)
+                                                 resume_deck, sample_every, control, share)
     else:
         seg, cmd, start = _attempt_until_done(engine, run_dir, deck, log_path, n_steps, label, mpi, tasks,
-                                              resume_deck, sample_every)
+                                              resume_deck, sample_every, share=share)
     wall = _time.time() - t0
     if seg is not None:
         reason = _unstable_reason(get(engine), seg, run_dir)
@@ -535,7 +550,7 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         "reason": reason,
         "engine_version": seg.version if seg is not None else _logged_version(get(engine), run_dir),
         "command": cmd,
-        "ranks": tasks if mpi and tasks > 1 else 1,
+        "ranks": max(n for _, n in share.segments) if share and share.segments else _ranks(mpi, tasks),
         "n_atoms": n_atoms,
         "n_steps": n_steps,
         "resumed_from_step": start,
@@ -552,6 +567,9 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         "python": platform.python_version(),
         "finished": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
+    if share is not None:
+        # the trajectory depends on the ranks: each segment's, as [first step, ranks]
+        meta["ranks_by_segment"] = [list(s) for s in share.segments]
     if control is not None:
         meta["accuracy"] = control.record()
         if reason is not None:
