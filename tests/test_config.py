@@ -250,6 +250,15 @@ def test_an_enum_names_its_values_not_its_type():
         "config key scene.friction: -1 is not allowed; allowed: number, >= 0, <= 10")
 
 
+def test_a_boolean_given_as_a_word_on_the_command_line_says_how_to_write_it():
+    # `snakemake --config idle_cores=false` hands over the string 'false' (Snakemake reads True and False only)
+    assert _message({"idle_cores": "false", "studies": {"s": {}}}) == (
+        "config key idle_cores: 'false' is not allowed; allowed: boolean "
+        "(true or false in YAML; on the command line --config idle_cores=False)")
+    assert _message({"idle_cores": "yes please", "studies": {"s": {}}}) == (
+        "config key idle_cores: 'yes please' is not allowed; allowed: boolean")
+
+
 def test_liggghts_takes_disc_inertia_unless_the_config_says_sphere():
     top = sc_config.expand({"engine": "liggghts", "studies": {"s": {}}})["s"][0]
     study = sc_config.expand({"studies": {"s": {"engine": "liggghts"}, "t": {}}})

@@ -296,7 +296,12 @@ def _one_line(err: jsonschema.ValidationError, prefix: tuple[Any, ...] = ()) -> 
         return f"config key {_key(path)}: {err.message}"
     value = err.instance
     shown = repr(value) if not isinstance(value, (dict, list)) else type(value).__name__
-    return f"config key {_key(path)}: {shown} is not allowed; allowed: {_allowed(sch)}"
+    hint = ""
+    if sch.get("type") == "boolean" and isinstance(value, str) and value.lower() in ("true", "false"):
+        # Snakemake's --config reads only True and False as booleans; `false` stays a string
+        hint = f" (true or false in YAML; on the command line --config {'.'.join(map(str, path))}=" \
+               f"{value.capitalize()})"
+    return f"config key {_key(path)}: {shown} is not allowed; allowed: {_allowed(sch)}{hint}"
 
 
 def _validate(instance: Any, schema: dict[str, Any], prefix: tuple[Any, ...] = ()) -> None:
