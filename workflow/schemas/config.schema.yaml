@@ -18,7 +18,7 @@ properties:
   idle_cores:
     type: boolean
     default: true
-    description: Whether a simulation takes the cores that other runs leave idle as MPI ranks, on a local invocation (snakemake --cores N) - a one-run study, or the last run of a study - chosen again at each segment and recorded in run.json as ranks_by_segment. Off with --set-resources simulate:tasks=N (the ranks you chose) and on Slurm. The trajectory depends on the ranks, so set false (on the command line: --config idle_cores=False) where a rerun must repeat a run bit for bit.
+    description: Whether a simulation takes the cores that other runs leave idle as MPI ranks, on a local invocation (snakemake --cores N) - a one-run study, or the last run of a study - chosen again at each segment and recorded in run.json as ranks_by_segment. Off with --set-resources simulate:tasks=N (the ranks you chose) and on Slurm. The trajectory depends on the ranks, so set false (on the command line --config idle_cores=False) where a rerun must repeat a run bit for bit.
   scene:
     type: object
     default: {}
