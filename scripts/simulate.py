@@ -27,8 +27,8 @@ with logged(smk.log[0], "simulate") as log:
     control = accuracy.Controller.for_run(record, run_dir, label, smk.log[0])
     mpi, tasks, n_atoms = smk.resources.get("mpi", ""), int(smk.resources.get("tasks", 1)), \
         record["packing"]["n_particles"]
-    # the cores other runs leave idle, as MPI ranks (shearcell.engines.cores)
-    share = Share.for_job(run_dir, n_atoms, enabled=smk.config.get("idle_cores", True), mpi=mpi, tasks=tasks)
+    # with idle_cores: true, the cores other runs leave idle as MPI ranks (shearcell.engines.cores)
+    share = Share.for_job(run_dir, n_atoms, enabled=smk.config.get("idle_cores", False), mpi=mpi, tasks=tasks)
     meta = engines.run(
         smk.params.engine, run_dir, Path(smk.input.deck).name, smk.log[0],
         n_steps=record["derived"]["n_steps"], n_atoms=n_atoms,

@@ -53,19 +53,38 @@ def test_a_share_counts_the_live_simulations_of_its_results_folder_only(tmp_path
     _note(tmp_path / "elsewhere" / "study" / "d", os.getpid(), 1)  # another results folder
     (results / "study" / "e").mkdir()
     (results / "study" / "e" / cores.NOTE).write_text("{not json", encoding="utf-8")  # being written
-    share = cores.Share(me, cores=2, n_atoms=1704)
+    share = cores.Share(me, cores=2, n_atoms=1704, settle_s=0.0)
     assert share.launch(0) == ("", 1)  # beside b
     (results / "study" / "b" / cores.NOTE).unlink()
-    assert share.launch(90000) == (cores.LAUNCHER, 2)  # alone now
-    assert share.segments == [(0, 1), (90000, 2)]
+    assert share.launch(90000) == ("", 1)  # alone now: the first look that finds room waits for a second
+    assert share.launch(180000) == (cores.LAUNCHER, 2)
     assert json.loads((me / cores.NOTE).read_text(encoding="utf-8")) == {"pid": os.getpid(), "ranks": 2}
+    _note(results / "study" / "b", os.getpid(), 1)  # another starts: fewer at once
+    assert share.launch(270000) == ("", 1)
+    assert share.segments == [(0, 1), (90000, 1), (180000, 2), (270000, 1)]
     share.end()
     assert not (me / cores.NOTE).exists()
 
 
+def test_a_core_idle_for_one_look_is_not_taken(tmp_path):
+    """Between one run's end and the next job's start a core is idle for a moment: a single look finding
+    room (between two that do not) leaves the ranks as they are; at the first segment two looks settle it."""
+    results = tmp_path / "results"
+    me, other = results / "s" / "a", results / "s" / "b"
+    me.mkdir(parents=True)
+    share = cores.Share(me, cores=2, n_atoms=1704, settle_s=0.0)
+    assert share.launch(0) == (cores.LAUNCHER, 2)  # alone from the start (a one-run study): both looks agree
+    _note(other, os.getpid(), 1)
+    assert share.launch(1) == ("", 1)
+    (other / cores.NOTE).unlink()  # the gap: the other's analysis runs, the next simulation has not started
+    assert share.launch(2) == ("", 1)
+    _note(other, os.getpid(), 1)
+    assert share.launch(3) == ("", 1)
+
+
 @pytest.mark.parametrize("env, kw, on", [
     ({cores.ENV: "2", cores.ENV_JOB: ""}, {}, True),
-    ({cores.ENV: "2", cores.ENV_JOB: ""}, {"enabled": False}, False),           # idle_cores: false
+    ({cores.ENV: "2", cores.ENV_JOB: ""}, {"enabled": False}, False),           # idle_cores: false (the default)
     ({cores.ENV: "2", cores.ENV_JOB: ""}, {"mpi": "mpiexec", "tasks": 2}, False),  # the ranks the user chose
     ({cores.ENV: "1", cores.ENV_JOB: ""}, {}, False),                           # --cores 1
     ({}, {}, False),                                                              # not under Snakemake
@@ -138,10 +157,11 @@ studies:
 
 
 @pytest.mark.engine
-@pytest.mark.parametrize("idle, ranks", [("true", 2), ("false", 1)])
-def test_a_one_run_study_takes_both_cores_unless_told_not_to(tmp_path, idle, ranks):
+@pytest.mark.parametrize("idle, ranks", [("true", 2), (None, 1)])
+def test_a_one_run_study_takes_both_cores_when_told_to(tmp_path, idle, ranks):
     cfg = tmp_path / "one.yaml"
-    cfg.write_text(ONE_RUN.format(idle=idle), encoding="utf-8")
+    text = ONE_RUN.format(idle=idle)
+    cfg.write_text(text if idle else text.replace("idle_cores: None\n", ""), encoding="utf-8")  # the default
     target = "results/one/alpha0.77/run.json"
     out = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path),
                           "--configfile", str(cfg), "--cores", "2", target],
@@ -149,7 +169,7 @@ def test_a_one_run_study_takes_both_cores_unless_told_not_to(tmp_path, idle, ran
     assert out.returncode == 0, out.stderr[-3000:]
     meta = json.loads((tmp_path / target).read_text(encoding="utf-8"))
     assert meta["ranks"] == ranks and meta["n_atoms"] >= 2 * cores.MIN_PARTICLES_PER_RANK
-    assert meta.get("ranks_by_segment") == ([[0, 2]] if idle == "true" else None)
+    assert meta.get("ranks_by_segment") == ([[0, 2]] if idle else None)
     log = (tmp_path / "results/one/alpha0.77/log.lammps").read_text(encoding="utf-8", errors="replace")
     assert set(re.findall(r"Loop time of \S+ on (\d+) procs", log)) == {str(ranks)}
     assert not (tmp_path / "results/one/alpha0.77" / cores.NOTE).exists()

@@ -17,8 +17,8 @@ properties:
     description: Folder (relative to the working directory) that receives one sub-folder per study and run.
   idle_cores:
     type: boolean
-    default: true
-    description: Whether a simulation takes the cores that other runs leave idle as MPI ranks, on a local invocation (snakemake --cores N) - a one-run study, or the last run of a study - chosen again at each segment and recorded in run.json as ranks_by_segment. Off with --set-resources simulate:tasks=N (the ranks you chose) and on Slurm. The trajectory depends on the ranks, so set false (on the command line --config idle_cores=False) where a rerun must repeat a run bit for bit.
+    default: false
+    description: Whether a simulation takes the cores that other runs leave idle as MPI ranks, on a local invocation (snakemake --cores N) - a one-run study, or the last run of a study - chosen again at each segment and recorded in run.json as ranks_by_segment; ignored with --set-resources simulate:tasks=N (the ranks you chose) and on Slurm. Faster, but a rerun does not repeat the run - which segments find idle cores depends on when the other runs end, and the trajectory on the ranks - so off unless you ask (on the command line --config idle_cores=True).
   scene:
     type: object
     default: {}

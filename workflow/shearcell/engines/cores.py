@@ -12,21 +12,28 @@ results folder and takes ``cores // live`` ranks, never more than the cores the
 others leave, nor fewer than one rank per :data:`MIN_PARTICLES_PER_RANK`
 particles (below that, MPI's exchanges cost more than the second core gives).
 
-A run that grew to two ranks while another started (the few seconds between
-one run's end and the next run's start) shares the cores with it until its
-next segment. Restart files do not depend on the ranks, so a segment can resume
-on another count; the trajectory does (the forces are summed in another order),
-so run.json records each segment's ranks.
+A simulation takes fewer ranks at once and more only when two looks in a row
+find room (:meth:`Share.ranks`): a core is idle for a moment between one run's
+end and the next job's start, which a single look would take for room. A run
+that grew anyway while another job started shares the cores with it until its
+next segment. Restart files do not depend on the ranks, so a segment can
+resume on another count; the trajectory does (the forces are summed in another
+order), so run.json records each segment's ranks, and the share is off unless
+the config says ``idle_cores: true``: which segments find room depends on when
+the other runs end, so a rerun would not repeat the run (on the default study's
+α = 0.81 run a few segments on 2 ranks led to another long-lived state,
+docs/running.md#idle-cores).
 
-Off where the user chose the ranks (``tasks`` above 1), in a job that Slurm
-started (it has an allocation of its own), where the config says ``idle_cores: false``, and
-outside a Snakemake invocation that set :data:`ENV`.
+Off also where the user chose the ranks (``tasks`` above 1), in a job that
+Slurm started (it has an allocation of its own), and outside a Snakemake
+invocation that set :data:`ENV`.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +46,8 @@ ENV_JOB = "SHEARCELL_CORES_SLURM_JOB"
 NOTE = ".simulating"
 #: Fewest particles per rank (the standard cell, 1704 grains, gains 1.6x on 2 ranks; bench/mpi_speedup.py).
 MIN_PARTICLES_PER_RANK = 600
+#: Seconds between the two looks for room before a simulation's first segment.
+SETTLE_S = 5.0
 #: The launcher a shared core is started with (the engine's adapter resolves it to its own MPI's).
 LAUNCHER = "mpiexec"
 
@@ -76,8 +85,11 @@ class Share:
     cores: int
     n_atoms: int
     min_particles: int = MIN_PARTICLES_PER_RANK
+    #: seconds between the two looks before the first segment
+    settle_s: float = SETTLE_S
     #: (first step, ranks) of each segment started so far
     segments: list[tuple[int, int]] = field(default_factory=list)
+    _room_before: bool = field(default=False, repr=False)
 
     @classmethod
     def for_job(cls, run_dir: Path, n_atoms: int, *, enabled: bool, mpi: str, tasks: int) -> "Share | None":
@@ -112,10 +124,29 @@ class Share:
         tmp.write_text(json.dumps({"pid": os.getpid(), "ranks": ranks}), encoding="utf-8")
         os.replace(tmp, self.note)
 
+    def _room(self) -> int:
+        return fair_ranks(self.cores, self._others(), self.n_atoms, self.min_particles)
+
     def ranks(self) -> int:
-        """The ranks for the next segment, noted in the run folder for the others."""
-        self._write(1)  # counted by a simulation deciding at the same moment
-        ranks = fair_ranks(self.cores, self._others(), self.n_atoms, self.min_particles)
+        """The ranks for the next segment, noted in the run folder for the others.
+
+        Fewer at once; more only on the second look in a row that finds room
+        (at the first segment, two looks :attr:`settle_s` apart): a core is
+        idle for a moment between one run's end and the next job's start (its
+        analysis, the next run's simulation), and simulations that start
+        together write their notes a moment apart.
+        """
+        current = self.segments[-1][1] if self.segments else 1
+        self._write(current)  # counted by a simulation deciding at the same moment
+        room = self._room()
+        if not self.segments and room > current:
+            time.sleep(self.settle_s)
+            room = min(room, self._room())
+            grow = True
+        else:
+            grow = self._room_before
+        self._room_before = room > current
+        ranks = room if room <= current or grow else current
         self._write(ranks)
         return ranks
 
