@@ -11,6 +11,7 @@ starts one of :data:`ENGINE_PROGRAMS`, so the tier cannot silently go slow.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -86,6 +87,15 @@ ENGINE_PROGRAMS = frozenset({"lmp", "liggghts", "mpirun", "mpiexec", "mpirun.ope
 #: pytest-xdist hands whole files to workers in this order (``--no-loadscope-reorder`` in pyproject.toml).
 FIRST = ("test_slurm.py", "test_workflow.py", "test_pressure.py", "test_workflow_failures.py",
          "test_accuracy.py", "test_tradeoff.py", "test_environment.py", "test_crashes.py")
+
+
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto``: one worker per core, and one more where the Slurm tests run (CI sets SHEARCELL_SLURM).
+    That file mostly waits on the scheduler (a job's 1-minute time limit, the plugin's status polling) and
+    holds its worker for 6 to 7 minutes; the extra worker keeps both cores busy meanwhile."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS") or not os.environ.get("SHEARCELL_SLURM"):
+        return None  # pytest-xdist's own count
+    return len(os.sched_getaffinity(0)) + 1
 
 
 def pytest_collection_modifyitems(config, items):
