@@ -190,6 +190,14 @@ def runtime_minutes(wildcards):
     return estimated_minutes(scene_of(wildcards))
 
 
+def simulate_priority(wildcards):
+    """A simulation's scheduling priority: its atom-steps budget in millions, so that the longest runs start
+    first and the shorter ones fill the cores beside them (on the default study, alpha 0.81 started last ran
+    alone for its last 5 of 13 minutes). Serial runs' trajectories do not depend on the order."""
+    scene = scene_of(wildcards)
+    return max(1, round(scene.expected_particles * scene.n_steps / 1e6))
+
+
 def memory_mb(wildcards):
     """The ``mem_mb`` resource of a run's simulation: 500 MB plus 1 MB per million steps."""
     return 500 + scene_of(wildcards).n_steps // 10**6

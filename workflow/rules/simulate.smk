@@ -14,6 +14,8 @@ rule simulate:
         **{name: run_file(file) for name, file in layout.ENGINE_OUTPUTS.items()},
     params:
         engine=scene_engine,
+    # the longest first (simulate_priority)
+    priority: simulate_priority
     resources:
         mpi="",
         tasks=1,
