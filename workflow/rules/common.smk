@@ -190,10 +190,12 @@ def runtime_minutes(wildcards):
     return estimated_minutes(scene_of(wildcards))
 
 
-def simulate_priority(wildcards):
-    """A simulation's scheduling priority: its atom-steps budget in millions, so that the longest runs start
-    first and the shorter ones fill the cores beside them (on the default study, alpha 0.81 started last ran
-    alone for its last 5 of 13 minutes). Serial runs' trajectories do not depend on the order."""
+def run_priority(wildcards):
+    """The scheduling priority of a run's render_deck and simulate jobs: its atom-steps budget in millions, so
+    that the longest runs start first and the shorter ones fill the cores beside them (on the default study,
+    alpha 0.81 started last ran alone for its last 5 of 13 minutes). Both rules: a rule's priority does not
+    pass to the jobs it waits for, and a simulation waiting for its deck would lose its turn. Serial runs'
+    trajectories do not depend on the order."""
     scene = scene_of(wildcards)
     return max(1, round(scene.expected_particles * scene.n_steps / 1e6))
 

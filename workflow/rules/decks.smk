@@ -12,6 +12,9 @@ rule render_deck:
         scene=run_file(layout.SCENE),
     params:
         scene=simulation_params,
+    # the simulation's own (run_priority): a longest run's deck is rendered first, so that its simulation can
+    # start first
+    priority: run_priority
     log:
         run_log("render_deck"),
     script:

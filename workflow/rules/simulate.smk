@@ -14,8 +14,8 @@ rule simulate:
         **{name: run_file(file) for name, file in layout.ENGINE_OUTPUTS.items()},
     params:
         engine=scene_engine,
-    # the longest first (simulate_priority)
-    priority: simulate_priority
+    # the longest first (run_priority)
+    priority: run_priority
     resources:
         mpi="",
         tasks=1,
