@@ -11,8 +11,8 @@ a restart its partial outputs reach.
 from pathlib import Path
 
 from shearcell import accuracy, engines, layout, rundir
-from shearcell.engines.cores import Share
 from shearcell.config import asked_scene
+from shearcell.engines.cores import Share
 from shearcell.engines.runner import recorded_inputs
 from shearcell.smk import logged
 

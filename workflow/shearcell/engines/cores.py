@@ -4,7 +4,8 @@ cores takes a share of the idle ones, at its start and again at each segment of 
 Snakemake gives each ``simulate`` job one core (its ``tasks``). Where a study has
 fewer runs left than ``--cores`` (a one-run study, or the last run of a study),
 cores sit idle while a run could use them: 2 MPI ranks run the standard cell
-1.6x as fast as one (docs/benchmarks.md#mpi). Snakemake cannot give a running
+1.3x (LAMMPS) to 1.6x (LIGGGHTS) as fast as one on an idle machine
+(docs/benchmarks.md#mpi). Snakemake cannot give a running
 job more cores, so the runs arrange it among themselves: each simulation of a
 local invocation keeps a note in its run folder (:data:`NOTE`: its process id
 and its ranks now), and before each segment it counts the live notes in the
@@ -44,7 +45,8 @@ ENV = "SHEARCELL_CORES"
 ENV_JOB = "SHEARCELL_CORES_SLURM_JOB"
 #: The note a sharing simulation keeps in its run folder while it runs.
 NOTE = ".simulating"
-#: Fewest particles per rank (the standard cell, 1704 grains, gains 1.6x on 2 ranks; bench/mpi_speedup.py).
+#: Fewest particles per rank (the standard cell, 1704 grains, gains 1.33x on 2 LAMMPS ranks, the smoke cell,
+#: 288, loses: 0.87x; bench/mpi_speedup.py).
 MIN_PARTICLES_PER_RANK = 600
 #: Seconds between the two looks for room before a simulation's first segment.
 SETTLE_S = 5.0

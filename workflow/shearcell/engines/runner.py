@@ -248,11 +248,11 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
         attempts = kept
     attempts.append(None)  # finally: from the start
     for attempt in attempts:
-        if share is not None:
-            mpi, tasks = share.launch(0 if attempt is None else attempt[0])
         if attempt is None:
             start = 0
             resume.prepare_resume(run_dir, 0)
+            if share is not None:
+                mpi, tasks = share.launch(start)
             cmd = command(engine, deck, mpi=mpi, tasks=tasks, log=f"{adapter.log_name}.part0",
                           variables=_until(control, 0))
         else:
@@ -261,6 +261,8 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
                 # the run had reached its end here when it was stopped
                 return None, [], start
             resume.prepare_resume(run_dir, start)
+            if share is not None:
+                mpi, tasks = share.launch(start)
             cmd = command(engine, resume_deck, mpi=mpi, tasks=tasks, log=f"{adapter.log_name}.part{start}",
                           variables={"restart_file": restart_file.name, **_until(control, start)})
         seg = _stream(cmd, run_dir, log_path, n_steps, label, adapter, progress)
