@@ -39,6 +39,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .. import atomic
+
 #: Environment variable by which the invocation (workflow/rules/common.smk) tells its jobs its cores.
 ENV = "SHEARCELL_CORES"
 #: ... and the Slurm job it runs in, if any: a job with another one runs in an allocation of its own.
@@ -98,9 +100,9 @@ class Share:
         """The share of a ``simulate`` job, or None where it runs on the ranks it was given (module doc)."""
         cores = os.environ.get(ENV, "")
         own_allocation = os.environ.get("SLURM_JOB_ID", "") != os.environ.get(ENV_JOB, "")
-        if not enabled or mpi or tasks > 1 or own_allocation or not cores.isdigit():
+        if not enabled or mpi or tasks > 1 or own_allocation or not cores.isdigit() or int(cores) < 2:
             return None
-        return cls(Path(run_dir), int(cores), n_atoms) if int(cores) > 1 else None
+        return cls(Path(run_dir), int(cores), n_atoms)
 
     @property
     def note(self) -> Path:
@@ -122,9 +124,7 @@ class Share:
         return ranks
 
     def _write(self, ranks: int) -> None:
-        tmp = self.note.with_name(NOTE + f".{os.getpid()}")
-        tmp.write_text(json.dumps({"pid": os.getpid(), "ranks": ranks}), encoding="utf-8")
-        os.replace(tmp, self.note)
+        atomic.write_text(self.note, json.dumps({"pid": os.getpid(), "ranks": ranks}))
 
     def _room(self) -> int:
         return fair_ranks(self.cores, self._others(), self.n_atoms, self.min_particles)
