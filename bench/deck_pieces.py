@@ -9,7 +9,8 @@ the pipeline's outputs (``stress``) and bare (``none``), and derives from the
 rendered pipeline deck, by removing lines and keywords, the decks in between:
 
 1. ``pipeline``   the deck the workflow runs;
-2. ``-profiles``  without the time-averaged radial profiles (``profiles.dat``; LAMMPS only);
+2. ``-profiles``  without the time-averaged radial profiles (LAMMPS ``profiles.dat``,
+   LIGGGHTS ``profile_atoms.dump``);
 3. ``-circle``    and without the circle torque's chunk sums (``circle_torque.dat``; LAMMPS only);
 4. ``-torque``    and without the ring-torque sampling (``ring_torque.dat``);
 5. ``-contacts``  and without the walls' per-atom contact data (LAMMPS
@@ -70,6 +71,9 @@ EDITS: dict[str, list[tuple[str, list[tuple[str, str]]]]] = {
                      (r"(?m)^dump(_modify)? +contacts .*\n", ""), (r" c_stress\[\d\]", ""), (r" tqz", "")]),
     ],
     "liggghts": [
+        # the time-averaged radial profiles per particle (profile_atoms.dump)
+        ("-profiles", [(r"(?m)^(variable +(n_profile|n_pr_rep|R_mid|p_\w+)|fix +p_ave|dump(_modify)? +profile_atoms) .*\n",
+                        "")]),
         ("-torque", [(r"(?m)^variable +tz_\w+ atom .*\n", ""), (r"(?m)^compute +(ring_torque|radius) .*\n", ""),
                      (r"(?m)^fix +ring_torque .*\n", "")]),
         # the atom dump's explicit format (one per column) goes with the columns

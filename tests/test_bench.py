@@ -19,8 +19,11 @@ def test_deck_pieces_removes_each_optional_piece(engine):
     """Each step of bench/deck_pieces.py removes its piece and nothing the run needs."""
     scene = make_scene(engine=engine, inertia="disc" if engine == "liggghts" else "sphere")
     decks = deck_pieces.variants(engine, render_deck(scene), render_deck(scene, "none"))
-    circle = ["-profiles", "-circle"] if engine == "lammps" else []
-    assert list(decks) == ["pipeline", *circle, "-torque", "-contacts", "-stress", "bare"]
+    circle = ["-circle"] if engine == "lammps" else []
+    assert list(decks) == ["pipeline", "-profiles", *circle, "-torque", "-contacts", "-stress", "bare"]
+    if engine == "liggghts":
+        assert "profile_atoms.dump" in decks["pipeline"] and "profile_atoms" not in decks["-profiles"]
+        assert not re.search(r"(?m)^(variable +(p_|n_pr)|fix +p_ave)", decks["-profiles"])
     if circle:
         assert "profiles.dat" in decks["pipeline"] and "profiles.dat" not in decks["-profiles"]
         assert not re.search(r"(?m)^(variable +p_|fix +p_cache|fix +profiles)", decks["-profiles"])

@@ -92,9 +92,10 @@ def test_short_sheared_run_profiles_agree_within_error(tmp_path):
     assert (t1["measure"], t2["measure"]) == ("torque_sampled", "torque_profile") and "sampled_mean" not in t2
     assert "cg_sampled_mean" in t1 and "cg_sampled_mean" not in t2 and "cg_mean" in t2
     assert (tmp_path / "liggghts" / "circle_torque.dat").read_text().startswith("# not sampled: LIGGGHTS")
-    # the bins: from the engine's time-averaged profiles on LAMMPS, from the snapshots on LIGGGHTS
-    assert (s1["profiles_from"], s2["profiles_from"]) == ("profiles.dat", "snapshots")
-    assert (tmp_path / "liggghts" / "profiles.dat").read_text().startswith("# not sampled")
+    # the bins: from the engine's time-averaged profiles on both, in chunks (LAMMPS) or per particle (LIGGGHTS)
+    assert (s1["profiles_from"], s2["profiles_from"]) == ("profiles.dat", "profile_atoms.dump")
+    assert (tmp_path / "liggghts" / "profiles.dat").read_text().startswith("# sampled per particle")
+    assert not (tmp_path / "lammps" / "profile_atoms.dump").exists()
     # each run folder's engine log is named for its engine, and is that engine's
     for engine, banner in (("lammps", "LAMMPS ("), ("liggghts", "LIGGGHTS (")):
         logs = sorted(p.name for p in (tmp_path / engine).glob("log.*"))

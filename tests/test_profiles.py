@@ -9,6 +9,9 @@ two routes agree within their errors while the sampled one has the smaller.
 
 from __future__ import annotations
 
+import os
+import shutil
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -17,7 +20,7 @@ from numpy.testing import assert_allclose
 from shearcell import binning, layout, load_run, stats, stress
 from shearcell.analysis import RunAnalysis
 from shearcell.analysis.profiles import KINETIC, SampledBins, chunk_weights
-from shearcell.engines import ChunkProfiles, DumpError, read_profiles
+from shearcell.engines import ChunkProfiles, DumpError, read_atom_profiles, read_profiles
 from shearcell.engines.readers import PROFILE_VALUES
 
 from conftest import make_scene, run_scene
@@ -118,20 +121,33 @@ def test_a_damaged_profile_table_is_one_line_naming_it(tmp_path, text, message):
 
 
 # ---- the deck's formulas against the snapshots, on the same steps ------------------------
-@pytest.fixture(scope="module")
-def every_step_run(tmp_path_factory):
+#: LAMMPS sums the profiles in chunks in the engine; LIGGGHTS (no chunks) averages them per particle.
+ENGINES = ["lammps", pytest.param("liggghts", marks=pytest.mark.skipif(
+    shutil.which("liggghts") is None and not os.environ.get("CI"), reason="LIGGGHTS not installed"))]
+
+
+@pytest.fixture(scope="module", params=ENGINES)
+def every_step_run(request, tmp_path_factory):
     """A short sheared run with a snapshot at every profile sample (one sample per interval)."""
     scene = make_scene(inner_radius=0.05, gap=0.06, solid_fraction=0.75, time=0.02, sample_interval=1e-9,
-                       transient=0.01, transient_method="fixed", n_bins=6, omega=10.0)
-    assert scene.sample_every == scene.torque_every
+                       transient=0.01, transient_method="fixed", n_bins=6, omega=10.0, engine=request.param,
+                       inertia="disc" if request.param == "liggghts" else "sphere")
+    assert scene.sample_every == scene.torque_every == scene.profile_every
     return scene, run_scene(scene, tmp_path_factory.mktemp("profiles") / "run")
 
 
 def test_each_chunk_sums_what_the_snapshot_holds(every_step_run):
-    """Per chunk and snapshot: the polar moments (pair and ring), areas, velocity moments, to round-off."""
+    """Per chunk and snapshot: the polar moments (pair and ring), areas, velocity moments, to round-off.
+
+    On LIGGGHTS the deck's per-particle means of one sample each, put into the chunks by shearcell."""
     scene, run_dir = every_step_run
     run = load_run(run_dir)
-    table = read_profiles(run_dir / layout.PROFILES, scene.circle_chunk_lo, scene.circle_chunk_width)
+    if scene.engine == "liggghts":
+        assert run.profiles_source == layout.PROFILE_ATOMS
+        table = read_atom_profiles(run_dir / layout.PROFILE_ATOMS, scene.circle_chunk_lo, scene.circle_chunk_width,
+                                   scene.circle_chunks)
+    else:
+        table = read_profiles(run_dir / layout.PROFILES, scene.circle_chunk_lo, scene.circle_chunk_width)
     by_step = {int(s): k for k, s in enumerate(table.steps)}
     n_chunks = table.count.shape[1]
     checked = 0
@@ -159,17 +175,23 @@ def test_each_chunk_sums_what_the_snapshot_holds(every_step_run):
 
 
 # ---- a sheared run: the two routes agree, the sampled one with smaller errors -------------
-@pytest.fixture(scope="module")
-def sheared_run(tmp_path_factory):
-    """A dense disordered flow: about 265 grains of sizes uniform within +-20 % at 10 Pa, sheared 2 s, 1 s averaged.
+@pytest.fixture(scope="module", params=ENGINES)
+def sheared_run(request, tmp_path_factory):
+    """A dense disordered flow: about 265 grains of sizes uniform within +-20 %, sheared 2 s, 1 s averaged.
 
+    On LAMMPS at 10 Pa (pressure control), on LIGGGHTS at a solid fraction of
+    0.70 (volume control: LIGGGHTS's outer ring is fixed; at 0.76 the cell
+    jams intermittently, and neither engine's profiles then shrink the errors
+    of the snapshots, measured).
     Unequal sizes: the pair moment's even split (the engine's) and the
     contact-point split (the snapshots') differ particle by particle, not in a
     bin's time mean beyond its errors.
     """
-    scene = make_scene(inner_radius=0.05, gap=0.06, solid_fraction=0.70, time=2.0, sample_interval=0.01, n_bins=6,
+    control = (dict(control="pressure", pressure=10.0, solid_fraction=0.70) if request.param == "lammps"
+               else dict(engine="liggghts", inertia="disc", solid_fraction=0.70))
+    scene = make_scene(inner_radius=0.05, gap=0.06, time=2.0, sample_interval=0.01, n_bins=6,
                        packing="random", size_distribution="uniform", size_spread=0.2, transient=1.0,
-                       transient_method="fixed", control="pressure", pressure=10.0, omega=10.0)
+                       transient_method="fixed", omega=10.0, **control)
     run_dir = run_scene(scene, tmp_path_factory.mktemp("profiles") / "sheared")
     return RunAnalysis(load_run(run_dir, scene.analysis_parameters())).run()
 
@@ -195,8 +217,13 @@ def test_the_sampled_route_has_the_smaller_error_bars(sheared_run):
     assert np.nanmedian((snap["sigma_T_err"] / samp["sigma_T_err"]).to_numpy()) > 1.2
 
 
+def _per_atom(analysed) -> bool:
+    """Whether the run's profiles are LIGGGHTS's, per particle (which has no engine-sampled circle torque)."""
+    return analysed.summary.profiles_from == layout.PROFILE_ATOMS
+
+
 def test_the_sampled_table_has_the_bin_tables_columns(sheared_run):
-    assert sheared_run.summary.profiles_from == "profiles.dat"
+    assert sheared_run.summary.profiles_from in ("profiles.dat", "profile_atoms.dump")
     assert not sheared_run.bins["sigma_T"].equals(sheared_run.bins_snapshots["sigma_T"])
     assert list(sheared_run.bins.columns) == list(sheared_run.bins_snapshots.columns)
     assert (sheared_run.bins["n_snapshots"] == sheared_run.bins_snapshots["n_snapshots"]).all()
@@ -204,10 +231,18 @@ def test_the_sampled_table_has_the_bin_tables_columns(sheared_run):
 
 
 def test_the_sampled_torque_profile_closes_the_balance(sheared_run):
-    """2 pi r^2 h (sigma_rt + sigma^k_rt) from the profiles is flat and equals the engine's circle torque."""
+    """2 pi r^2 h (sigma_rt + sigma^k_rt) from the profiles is flat and equals the engine's circle torque
+    (LIGGGHTS, which samples no circles: the inner ring's torque)."""
     samp = sheared_run.bins
-    z = (samp["torque_profile"] - samp["torque_sampled"]) / np.hypot(samp["torque_profile_err"],
-                                                                      samp["torque_sampled_err"])
+    if _per_atom(sheared_run):
+        tb = sheared_run.summary.torque_balance
+        assert np.isnan(samp["torque_sampled"]).all() and tb["measure"] == "torque_profile", tb
+        z = (samp["torque_profile"] - tb["torque_inner"]) / np.hypot(samp["torque_profile_err"],
+                                                                       tb["torque_inner_err"])
+        assert tb["balance"] == "ok", tb
+    else:
+        z = (samp["torque_profile"] - samp["torque_sampled"]) / np.hypot(samp["torque_profile_err"],
+                                                                          samp["torque_sampled_err"])
     assert (np.abs(z) < 3).all(), z.to_numpy()
     spread = samp["torque_profile"].std() / samp["torque_profile"].mean()
     assert spread < 0.1, spread
@@ -216,6 +251,8 @@ def test_the_sampled_torque_profile_closes_the_balance(sheared_run):
 def test_the_kernel_torque_from_the_engine_closes_the_balance(sheared_run):
     """bins_cg.csv's torque from the engine's samples follows the sampled circle torque bin by bin, and
     passes the balance where the kernel CG of the snapshots has error bars several times wider."""
+    if _per_atom(sheared_run):
+        pytest.skip("LIGGGHTS samples no circle torque (no compute chunk/atom)")
     cg, bins = sheared_run.bins_cg, sheared_run.bins
     tb = sheared_run.summary.torque_balance
     # both carry the inner ring's torque: their difference, interval by interval, against its own error

@@ -119,6 +119,31 @@ def test_frames_before_the_restart_are_identical(killed_and_resumed):
             assert np.array_equal(a, b)
 
 
+def test_the_profiles_of_a_resumed_run_lose_no_interval(killed_and_resumed):
+    """One profile block (or frame of particle means) per snapshot interval, none lost, none repeated, none
+    empty; up to the restart the uninterrupted run's exactly. LIGGGHTS's resumed segment writes its first
+    frame before it has averaged anything (fix ave/atom starts from zero): the run's own frame is kept."""
+    whole, killed, _, meta, scene = killed_and_resumed
+    start = meta["resumed_from_step"]
+    runs = [load_run(d, analysis_of(scene)) for d in (whole, killed)]
+    source = runs[0].profiles_source
+    assert source == runs[1].profiles_source == (layout.PROFILE_ATOMS if scene.engine == "liggghts"
+                                                 else layout.PROFILES)
+    snapshots = [s for s, _, _ in read_frames(whole / "atoms.dump")]
+    times = np.array(snapshots) * scene.timestep
+    (t1, m1), (t2, m2) = (run.profiles(times) for run in runs)
+    assert t1.steps.tolist() == t2.steps.tolist() == snapshots[1:]
+    n = json.loads((whole / "run.json").read_text())["n_atoms"]
+    assert (t2.count.sum(axis=1) > 0.9 * n).all()  # every interval holds its particles
+    before = t1.steps <= start
+    assert before.sum() >= 2 and np.array_equal(t1.values["mrr"][before], t2.values["mrr"][before])
+    if source == layout.PROFILE_ATOMS:
+        frames = {d: [(s, v) for s, _, v in read_frames(d / layout.PROFILE_ATOMS)] for d in (whole, killed)}
+        assert [s for s, _ in frames[killed]] == [s for s, _ in frames[whole]] == snapshots
+        assert all(np.array_equal(a, b) for (s, a), (_, b) in zip(frames[whole], frames[killed]) if s <= start)
+        assert not list(killed.glob(layout.PROFILE_ATOMS + "*.part"))
+
+
 def test_resumed_results_agree_with_the_uninterrupted_run(killed_and_resumed):
     whole, killed, _, _, scene = killed_and_resumed
     b1, _, _ = analyse(load_run(whole, analysis_of(scene)))

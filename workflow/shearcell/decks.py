@@ -20,7 +20,7 @@ from . import atomic, contact, engines, lock, rundir
 from ._version import __version__
 from .packing import Packing, initial_velocities, pack
 from .resources import read_text
-from .layout import CIRCLE, PROFILES, TORQUE
+from .layout import CIRCLE, PROFILE_ATOMS, PROFILES, TORQUE
 from .engines.resume import PART, RESUMED
 from .safe import DeckError, choice, identifier, number  # noqa: F401 (DeckError: part of this API)
 from .scene import Scene
@@ -115,6 +115,9 @@ def deck_values(scene: Scene, outputs: str = "stress", resume: bool = False) -> 
     # time-averaged radial profiles in the same chunks (true 2D; where the engine has chunks)
     values["profile_file"] = (None if _adapter(scene).no_circle_sums or values["monolayer"]
                               else PROFILES + (RESUMED if resume else "") + PART)
+    # or per particle, where the engine has no chunks (shearcell bins them as it reads the run)
+    values["profile_atoms_file"] = (PROFILE_ATOMS + (RESUMED if resume else "") + PART
+                                    if _adapter(scene).per_atom_profiles and not values["monolayer"] else None)
     return values
 
 

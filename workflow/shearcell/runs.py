@@ -27,7 +27,8 @@ import pandas as pd
 
 from . import columns, layout, rundir
 from .config import check_analysis, scene_defaults
-from .engines import (ChunkProfiles, ChunkTable, CircleSums, Frame, interval_means, read_circle_sums, read_profiles,
+from .engines import (ChunkProfiles, ChunkTable, CircleSums, Frame, interval_means, read_atom_profiles,
+                      read_circle_sums, read_profiles,
                       read_ring_torques, resume)
 from .engines import frames as read_frames
 from .errors import DumpError, RunDirError
@@ -240,10 +241,17 @@ class Run:
             The table (``profiles.dat``, :class:`~shearcell.engines.ChunkProfiles`)
             and, per value (and ``count``), its means over the rows after the
             previous analysed snapshot up to each one, ``(n_snapshots, n_chunks)``
-            (NaN for the first); None where the run's deck does not write the
-            file (LIGGGHTS, the monolayer mode, decks rendered before it existed).
+            (NaN for the first); None where the run's deck writes neither that
+            file nor the profiles per particle (``profile_atoms.dump``, LIGGGHTS,
+            put into the chunks here: :func:`~shearcell.engines.read_atom_profiles`):
+            the monolayer mode, decks rendered before these existed.
         """
-        got = self._chunk_table(layout.PROFILES, read_profiles, "the run's radial profiles")
+        if self.profiles_source == layout.PROFILE_ATOMS:
+            n_chunks = self.scene.circle_chunks
+            got = self._chunk_table(layout.PROFILE_ATOMS, lambda p, lo, w: read_atom_profiles(p, lo, w, n_chunks),
+                                    "the run's radial profiles per particle")
+        else:
+            got = self._chunk_table(layout.PROFILES, read_profiles, "the run's radial profiles")
         if got is None:
             return None
         path, table = got
@@ -252,6 +260,13 @@ class Run:
         means = self._interval_means(path, "blocks", np.asarray(times, float), table.steps, stacked)
         n = table.count.shape[1]
         return table, {k: means[:, i * n:(i + 1) * n] for i, k in enumerate(names)}
+
+    @property
+    def profiles_source(self) -> str | None:
+        """The file the engine's time-averaged profiles come from: ``profiles.dat`` (chunks, LAMMPS),
+        ``profile_atoms.dump`` (per particle, LIGGGHTS), or None where the deck writes neither."""
+        written = resume.written_by(self.data_path, layout.DECK)
+        return next((name for name in (layout.PROFILES, layout.PROFILE_ATOMS) if name in written), None)
 
     def _chunk_table(self, name: str, reader: Callable[[Path, float, float], ChunkTable], what: str
                      ) -> tuple[Path, ChunkTable] | None:

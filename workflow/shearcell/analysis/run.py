@@ -218,7 +218,7 @@ class RunAnalysis(SnapshotAnalysis):
         self._bins = bins[list(BIN_COLUMNS)]
         self.torque_profiles = {"circle": circle, "sampled": sampled, "cg": cg, "cg_sampled": cg_sampled}
         self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile, self.torque_profiles)
-        self._summary.profiles_from = layout.PROFILES if from_profiles is not None else SNAPSHOTS
+        self._summary.profiles_from = self.run_dir.profiles_source if from_profiles is not None else SNAPSHOTS
         self._summary.sigma_T_mean_err = _finite_or_none(
             stats.block_mean(routes.area_mean(reported[used], self.areas)).error)
         self._summary.routes = compared

@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING
 
 from .base import Engine, EngineError, Frame, Wall
 from .dumps import DumpError
-from .readers import (ChunkProfiles, ChunkTable, CircleSums, interval_means, read_circle_sums, read_profiles,
-                      read_ring_torques)
+from .readers import (ChunkProfiles, ChunkTable, CircleSums, interval_means, read_atom_profiles, read_circle_sums,
+                      read_profiles, read_ring_torques)
 from .runner import ENGINES, command, engine_environment, executable, get, run
 
 if TYPE_CHECKING:
@@ -49,4 +49,4 @@ def frames(scene: "Scene", run_dir: str | Path) -> Iterator[Frame]:
 
 __all__ = ["ENGINES", "ChunkProfiles", "ChunkTable", "CircleSums", "DumpError", "Engine", "EngineError", "Frame",
            "Wall", "command", "derived", "engine_environment", "executable", "frames", "get", "interval_means",
-           "read_circle_sums", "read_profiles", "read_ring_torques", "run"]
+           "read_atom_profiles", "read_circle_sums", "read_profiles", "read_ring_torques", "run"]

@@ -99,6 +99,9 @@ class Engine:
     #: Why the deck does not sum the contact torques in radial chunks (``circle_torque.dat``);
     #: None where it does. The run then writes the file with this as its one comment line.
     no_circle_sums: ClassVar[str | None] = None
+    #: Whether the deck writes the time-averaged radial profiles per particle
+    #: (``profile_atoms.dump``, fix ave/atom) instead of in chunks (``profiles.dat``).
+    per_atom_profiles: ClassVar[bool] = False
 
     @property
     def log_name(self) -> str:

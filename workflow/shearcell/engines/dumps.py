@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import DumpError
 
-__all__ = ["DumpError", "complete_frames", "frame_starts_at", "is_step", "read_frames"]
+__all__ = ["DumpError", "complete_frames", "frame_rows", "frame_starts_at", "is_step", "read_frames"]
 
 #: The line every frame starts with.
 FRAME_START = "ITEM: TIMESTEP\n"
@@ -135,7 +135,24 @@ def complete_frames(path: str | Path, start: int = 0, before: int | None = None)
         fh.seek(start)
         # a dump is ASCII: one byte per character, so offsets into the text are the file's
         text = fh.read().decode("ascii", errors="replace")
-    frames: list[tuple[int, int]] = []
+    return [(step, start + end) for step, end in _scan(text, before)]
+
+
+def frame_rows(text: str) -> list[tuple[int, str]]:
+    """The leading complete frames of a dump's text, ``(step, frame text)`` each (as :func:`complete_frames`).
+
+    What :mod:`.resume` handles a dump of interval means by: as the rows of a
+    sampled table, one per snapshot interval.
+    """
+    rows, pos = [], 0
+    for step, end in _scan(text):
+        rows.append((step, text[pos:end]))
+        pos = end
+    return rows
+
+
+def _scan(text: str, before: int | None = None) -> Iterator[tuple[int, int]]:
+    """``(step, end offset in text)`` of each leading complete frame of a dump's text (see :func:`complete_frames`)."""
     pos, end = 0, len(text)
     while pos < end:
         lines: list[str] = []
@@ -143,32 +160,31 @@ def complete_frames(path: str | Path, start: int = 0, before: int | None = None)
         for _ in range(9):  # the header: 9 lines
             nl = text.find("\n", cur)
             if nl < 0:
-                return frames
+                return
             lines.append(text[cur:nl])
             cur = nl + 1
         if (lines[0] != FRAME_START[:-1] or not is_step(lines[1]) or not lines[2].startswith("ITEM: NUMBER OF ")
                 or not is_step(lines[3]) or not lines[4].startswith("ITEM: BOX BOUNDS")
                 or not lines[8].startswith(("ITEM: ATOMS", "ITEM: ENTRIES"))):
-            return frames
+            return
         if before is not None and int(lines[1]) >= before:
-            return frames
+            return
         n, n_cols = int(lines[3]), len(lines[8].split()) - 2
         body_start = cur
         for _ in range(n):
             nl = text.find("\n", cur)
             if nl < 0:
-                return frames
+                return
             cur = nl + 1
         rows = text[body_start:cur].splitlines()
         if any(len(r.split()) != n_cols for r in rows):
-            return frames
+            return
         try:
             np.array(text[body_start:cur].split(), dtype=float)
         except ValueError:
-            return frames
-        frames.append((int(lines[1]), start + cur))
+            return
+        yield int(lines[1]), cur
         pos = cur
-    return frames
 
 
 def frame_starts_at(path: str | Path, offset: int) -> bool:

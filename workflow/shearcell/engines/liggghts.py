@@ -51,6 +51,9 @@ class Liggghts(Engine):
     #: its region sums (``reduce/region``, one loop over the atoms per region) cost more
     #: than the run itself at the circles' sampling rate.
     no_circle_sums = "not sampled: LIGGGHTS 3.8.0 has no compute chunk/atom (docs/engines.md)"
+    #: Without chunks, each particle's means over a snapshot interval (fix ave/atom), put
+    #: into the chunks by shearcell at the particle's mean distance from the axis.
+    per_atom_profiles = True
 
     def refuse(self, scene: "Scene") -> str | None:
         """Its 2D ``nve/sphere`` integrates discs: a planar scene must have ``inertia: disc``; no pressure control.

@@ -404,3 +404,70 @@ def read_profiles(path: str | Path, chunk_lo: float, chunk_width: float) -> Chun
                             f"from {chunk_lo:.6g} m (circle_chunk_* in scene.json); expected the run's own deck")
     return ChunkProfiles(steps, edges[:-1], edges[1:], v[:, :, names.index("Ncount")],
                          {short: v[:, :, names.index(k)] for k, short in PROFILE_VALUES.items()})
+
+
+#: The columns of ``profile_atoms.dump`` after ``id radius mass``: each particle's means over the
+#: interval's samples (fix ave/atom) of its distance from the axis [m], its polar force moments
+#: ``M_rr, (M_rt + M_tr)/2, M_tt`` [N m] and ``v_r, v_theta, v_r^2, v_r v_theta, v_theta^2``.
+ATOM_PROFILE_VALUES = ("r", "mrr", "mrt", "mtt", "v_r", "v_t", "v_r2", "v_rvt", "v_t2")
+
+
+def read_atom_profiles(path: str | Path, chunk_lo: float, chunk_width: float, n_chunks: int) -> ChunkProfiles:
+    """The radial profiles of a deck that averages them per particle (LIGGGHTS), put into the chunks.
+
+    Each frame of ``profile_atoms.dump`` holds, per particle, its means over the
+    samples of the snapshot interval that ends at the frame's step. Each
+    particle counts, whole, in the chunk of its mean distance from the axis,
+    so that a row holds what ``fix ave/chunk ... norm none`` would, up to where
+    a particle is counted: at its mean radius over the interval, not at each
+    sample (a particle moves about 0.02 d radially in an interval, median;
+    docs/engines.md). A particle outside the chunks is left out, as LAMMPS's
+    ``discard yes`` does. The frame at step 0 (nothing averaged yet) is
+    skipped.
+
+    Parameters
+    ----------
+    path : str or Path
+        The dump.
+    chunk_lo, chunk_width : float
+        Inner edge of the first chunk and the chunks' width [m].
+    n_chunks : int
+        Number of chunks.
+
+    Raises
+    ------
+    DumpError
+        If the dump is damaged (:func:`~.dumps.read_frames`), lacks a column, or
+        a frame after step 0 holds a particle with nothing averaged (mean radius 0).
+    """
+    path = Path(path)
+    names = ["radius", "mass"] + [f"f_p_ave[{k}]" for k in range(1, len(ATOM_PROFILE_VALUES) + 1)]
+    steps, rows = [], []
+    edges = chunk_lo + chunk_width * np.arange(n_chunks + 1)
+    if path.stat().st_size == 0:  # an unstable run's placeholder
+        empty_rows = np.zeros((0, n_chunks))
+        return ChunkProfiles(np.zeros(0, np.int64), edges[:-1], edges[1:], empty_rows,
+                             {short: empty_rows for short in PROFILE_VALUES.values()})
+    for step, columns, values in read_frames(path):
+        if step == 0:
+            continue
+        a, m, r, mrr, mrt, mtt, vr, vt, vr2, vrvt, vt2 = (values[:, column(columns, c, path)] for c in names)
+        if not (r > 0).all():
+            raise DumpError(f"{path}: frame at step {step} holds particles with mean radius 0 (nothing "
+                            "averaged); expected each particle's means over the interval ending there")
+        k = np.floor((r - chunk_lo) / chunk_width).astype(np.int64)
+        keep = (k >= 0) & (k < n_chunks)
+        k = k[keep]
+
+        def chunk_sum(v: np.ndarray | None = None) -> np.ndarray:
+            return np.bincount(k, None if v is None else v[keep], minlength=n_chunks).astype(float)
+
+        rows.append({"count": chunk_sum(), "mrr": chunk_sum(mrr), "mrt": chunk_sum(mrt), "mtt": chunk_sum(mtt),
+                     "area": chunk_sum(np.pi * a * a), "radius": chunk_sum(a), "v_t": chunk_sum(vt),
+                     "mass": chunk_sum(m), "m_vr": chunk_sum(m * vr), "m_vt": chunk_sum(m * vt),
+                     "m_vr2": chunk_sum(m * vr2), "m_vrvt": chunk_sum(m * vrvt), "m_vt2": chunk_sum(m * vt2)})
+        steps.append(step)
+    stacked = {key: np.array([row[key] for row in rows]).reshape(len(rows), n_chunks) for key in
+               ("count", *PROFILE_VALUES.values())}
+    count = stacked.pop("count")
+    return ChunkProfiles(np.array(steps, dtype=np.int64), edges[:-1], edges[1:], count, stacked)

@@ -14,9 +14,10 @@ run that has ended must hold every planned frame and row (:func:`missing`)
 before the parts are renamed to their final names, the log segments joined
 into the engine's log and the restart files removed. The sampled tables
 (:data:`TABLES`: ``ring_torque.dat``, which LIGGGHTS's fix ave/time cannot
-append to, and ``circle_torque.dat``) go to separate files in a resumed
-segment, ``<table>.resumed.part``, joined to the first at the next resume or
-at the end. A different deck (any parameter changed) discards the
+append to, the chunk tables, and LIGGGHTS's dump of per-particle interval
+means, whose resumed first frame holds nothing yet) go to separate files in a
+resumed segment, ``<table>.resumed.part``, joined to the first at the next
+resume or at the end, each step kept from the first file that holds it. A different deck (any parameter changed) discards the
 old parts and starts over.
 """
 
@@ -29,17 +30,21 @@ from pathlib import Path
 import numpy as np
 
 from .. import atomic, layout
-from .dumps import complete_frames, frame_starts_at
+from .dumps import complete_frames, frame_rows, frame_starts_at
 from .readers import complete_blocks, complete_rows
 
 PART = ".part"
 #: Suffix (before PART) of the sampled tables a resumed segment writes.
 RESUMED = ".resumed"
-#: The sampled tables: one row (ring torques, fix ave/time) or one block of chunk rows
-#: (circle sums, fix ave/time mode vector; profiles, fix ave/chunk) per snapshot interval.
-TABLES = (layout.TORQUE, layout.CIRCLE, layout.PROFILES)
+#: The sampled tables: one row (ring torques, fix ave/time), one block of chunk rows
+#: (circle sums, fix ave/time mode vector; profiles, fix ave/chunk) or one dump frame (the
+#: profiles per particle, fix ave/atom) per snapshot interval.
+TABLES = (layout.TORQUE, layout.CIRCLE, layout.PROFILES, layout.PROFILE_ATOMS)
 #: The tables written in blocks of chunk rows.
 CHUNK_TABLES = (layout.CIRCLE, layout.PROFILES)
+#: The tables written as dump frames: a resumed segment writes its first frame with
+#: nothing averaged yet (fix ave/atom starts from zero), so the run's own frame of that step is kept.
+FRAME_TABLES = (layout.PROFILE_ATOMS,)
 DIGEST_FILE = "restart.deck.sha256"
 _RESTART = re.compile(r"^restart\.(\d+)\.bin$")
 _SEGMENT = re.compile(rf"^({'|'.join(map(re.escape, layout.ENGINE_LOGS.values()))})\.part(\d+)$")
@@ -93,7 +98,9 @@ def candidates(run_dir: Path, deck: str) -> list[tuple[int, Path]]:
 
 
 def _rows(name: str, text: str) -> tuple[str, list[tuple[int, str]]]:
-    """Comment lines and leading complete rows (or blocks) of the sampled table ``name``."""
+    """Comment lines and leading complete rows (blocks, frames) of the sampled table ``name``."""
+    if name in FRAME_TABLES:
+        return "", frame_rows(text)
     return complete_blocks(text) if name in CHUNK_TABLES else complete_rows(text)
 
 
@@ -117,8 +124,8 @@ def part_rows(run_dir: Path, name: str = layout.TORQUE) -> np.ndarray | None:
     numpy.ndarray or None
         ``(n_rows, n_columns)``, the step first; None where the parts hold no complete row.
     """
-    if name in CHUNK_TABLES:
-        raise ValueError(f"{name} is written in blocks, not rows")
+    if name in CHUNK_TABLES + FRAME_TABLES:
+        raise ValueError(f"{name} is written in blocks or frames, not rows")
     run_dir = Path(run_dir)
     _, rows = _rows(name, _read(run_dir / (name + PART)))
     _, more = _rows(name, _read(run_dir / (name + RESUMED + PART)))
@@ -175,7 +182,8 @@ def parts_hold(run_dir: Path, offsets: dict[str, int]) -> bool:
 
 
 def _after_zero(steps: list[int]) -> list[int]:
-    """Table steps without a leading row at step 0 (fix ave/time writes one when it averages one sample)."""
+    """Table steps without a leading row at step 0 (fix ave/time writes one when it averages one sample,
+    a dump of interval means always)."""
     return steps[1:] if steps[:1] == [0] else steps
 
 

@@ -29,8 +29,11 @@ from .liggghts import Liggghts
 ENGINES: dict[str, Engine] = {e.name: e for e in (Lammps(), Liggghts())}
 _ERROR_LINE = re.compile(r"^(ERROR|Last command).*")
 #: The one comment line of a stress run's profiles.dat where its deck does not average profiles.
-PROFILES_NOT_SAMPLED = ("not sampled: only LAMMPS decks in the planar mode average radial profiles in the engine "
+PROFILES_NOT_SAMPLED = ("not sampled: decks in the monolayer mode average no radial profiles in the engine "
                         "(docs/engines.md); the bins come from the snapshots")
+#: The same where the deck averages them per particle, into another file.
+PROFILES_PER_ATOM = (f"sampled per particle: {layout.PROFILE_ATOMS} (LIGGGHTS 3.8.0 has no compute chunk/atom; "
+                     "shearcell puts the particles into these chunks as it reads the run, docs/engines.md)")
 
 
 def get(engine: str) -> Engine:
@@ -539,12 +542,17 @@ def _run_locked(engine: str, run_dir: Path, deck: str, log_path: str | Path, *, 
         # a stress run's output; where the engine does not sample the circles, the file says why
         atomic.write_text(run_dir / layout.CIRCLE, f"# {get(engine).no_circle_sums}\n")
     if layout.TORQUE in written and layout.PROFILES not in written:
-        atomic.write_text(run_dir / layout.PROFILES, f"# {PROFILES_NOT_SAMPLED}\n")
+        per_atom = layout.PROFILE_ATOMS in written
+        atomic.write_text(run_dir / layout.PROFILES, f"# {PROFILES_PER_ATOM if per_atom else PROFILES_NOT_SAMPLED}\n")
+    if layout.PROFILE_ATOMS not in written:
+        # one an earlier run of this folder wrote (on the other engine) describes another simulation
+        (run_dir / layout.PROFILE_ATOMS).unlink(missing_ok=True)
     if reason is not None:
         # numerical trouble is a result, not a failure: the run is marked and
         # left out of averages, and the rest of the study goes on
         for name in layout.DUMPS + resume.TABLES + (get(engine).log_name,):
-            (run_dir / name).touch()
+            if name in layout.ENGINE_OUTPUTS.values() or name in written or name == get(engine).log_name:
+                (run_dir / name).touch()
         sys.stderr.write(f"[{label}] unstable: {reason}\n")
     meta = {
         "engine": engine,
