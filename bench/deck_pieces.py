@@ -72,8 +72,8 @@ EDITS: dict[str, list[tuple[str, list[tuple[str, str]]]]] = {
     ],
     "liggghts": [
         # the time-averaged radial profiles per particle (profile_atoms.dump)
-        ("-profiles", [(r"(?m)^(variable +(n_profile|n_pr_rep|R_mid|p_\w+)|fix +p_ave|dump(_modify)? +profile_atoms) .*\n",
-                        "")]),
+        ("-profiles", [(r"(?m)^(variable +(n_profile|n_pr_rep|R_mid|p_\w+)|fix +(p_cache|p_ave)"
+                         r"|dump(_modify)? +profile_atoms|run +0 post no)( .*)?\n", "")]),
         ("-torque", [(r"(?m)^variable +tz_\w+ atom .*\n", ""), (r"(?m)^compute +(ring_torque|radius) .*\n", ""),
                      (r"(?m)^fix +ring_torque .*\n", "")]),
         # the atom dump's explicit format (one per column) goes with the columns

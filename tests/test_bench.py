@@ -23,7 +23,7 @@ def test_deck_pieces_removes_each_optional_piece(engine):
     assert list(decks) == ["pipeline", "-profiles", *circle, "-torque", "-contacts", "-stress", "bare"]
     if engine == "liggghts":
         assert "profile_atoms.dump" in decks["pipeline"] and "profile_atoms" not in decks["-profiles"]
-        assert not re.search(r"(?m)^(variable +(p_|n_pr)|fix +p_ave)", decks["-profiles"])
+        assert not re.search(r"(?m)^(variable +(p_|n_pr)|fix +p_(ave|cache)|run +0 )", decks["-profiles"])
     if circle:
         assert "profiles.dat" in decks["pipeline"] and "profiles.dat" not in decks["-profiles"]
         assert not re.search(r"(?m)^(variable +p_|fix +p_cache|fix +profiles)", decks["-profiles"])

@@ -466,6 +466,17 @@ def test_a_copied_run_holds_its_own_simulation(run_copy):
     assert one_run_status(d)[0] == "simulated"  # not binned yet: the workflow bins it like any other run
 
 
+def test_a_copied_run_takes_the_profiles_per_particle_along(run_copy):
+    """LIGGGHTS's profile_atoms.dump is no declared output, but bins.csv comes from it: it is copied, and a
+    stale one of an earlier copy goes where the source has none."""
+    (run_copy / layout.PROFILE_ATOMS).write_text("frames\n")
+    d = _copied(run_copy)
+    assert (d / layout.PROFILE_ATOMS).read_text() == "frames\n"
+    (run_copy / layout.PROFILE_ATOMS).unlink()
+    _copied(run_copy)
+    assert not (d / layout.PROFILE_ATOMS).exists()
+
+
 @pytest.mark.parametrize("value", [42, "/etc/passwd", "../x/r", "test/r/x", "test\nr", ["test", "r"]])
 def test_a_damaged_simulated_in_is_refused_when_the_run_is_opened(run_copy, value):
     d = _copied(run_copy)

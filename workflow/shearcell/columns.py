@@ -533,7 +533,8 @@ SUMMARY_JSON: tuple[Column, ...] = (
     Column("sigma_D_mean", "Pa", "σ_D, area-weighted over the gap"),
     Column("kinetic_fraction_max", "-", "largest kinetic_fraction over the bins"),
     Column("profiles_from", "-", "what bins.csv was averaged from: `profiles.dat` (the engine's time-averaged "
-                                 "profiles, LAMMPS in the planar mode) or `snapshots` (then bins.csv equals "
+                                 "profiles in chunks, LAMMPS in the planar mode), `profile_atoms.dump` (the "
+                                 "same per particle, LIGGGHTS in the planar mode) or `snapshots` (then bins.csv equals "
                                  "bins_snapshots.csv); null for an unstable run"),
     Column("routes", "-", "the snapshots' route against the engine profiles', paired over the same intervals, "
                           "a mapping (keys below; `shearcell.analysis.routes`); null where bins.csv comes from "

@@ -228,8 +228,8 @@ def _files_table(files: tuple[tuple[str, str], ...]) -> list[str]:
 OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
     ("## `bins.csv` of a run",
      "One row per radial bin, averaged over the steady snapshots (NaN in an unstable run). Where the run has "
-     "the engine's time-averaged profiles (`profiles.dat`: LAMMPS in the planar mode; summary.json "
-     "`profiles_from`), every bin value comes from them, averaged over the snapshot intervals that end at the "
+     "the engine's time-averaged profiles (in the planar mode: `profiles.dat` on LAMMPS, `profile_atoms.dump` on "
+     "LIGGGHTS; summary.json `profiles_from`), every bin value comes from them, averaged over the snapshot intervals that end at the "
      "averaged snapshots (then `n_snapshots` and `n_eff` count intervals); else from the snapshots.", col.BINS),
     ("## `bins_cg.csv` of a run",
      "The kernel coarse-graining (`cg_kernel`, `cg_width`; [physics.md](physics.md)) at each bin's middle "
@@ -237,7 +237,7 @@ OUTPUT_SECTIONS: tuple[tuple[str, str, tuple[col.Column, ...]], ...] = (
     ("## `bins_snapshots.csv` of a run",
      "The columns of `bins.csv`, each from the snapshots alone: the cross-check of a `bins.csv` taken from the "
      "engine's time-averaged profiles (summary.json `profiles_from`), and equal to it where the engine writes "
-     "none (LIGGGHTS, the monolayer mode; [physics.md](physics.md#time-averaged-profiles-in-the-engine)).", ()),
+     "none (the monolayer mode; [physics.md](physics.md#time-averaged-profiles-in-the-engine)).", ()),
     ("## `timeseries.csv` of a run", "One row per analysed snapshot.", col.TIMESERIES),
     ("### Under pressure control", "Then two more columns at the end:", col.TIMESERIES_SERVO),
     ("## `summary.json` of a run", "", col.SUMMARY_JSON),

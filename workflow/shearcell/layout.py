@@ -39,6 +39,7 @@ PROFILES = "profiles.dat"
 #: The same profiles per particle, where the engine has no chunks (LIGGGHTS 3.8.0): one dump frame
 #: per snapshot interval of each particle's means over its samples (fix ave/atom), and its mean
 #: distance from the axis, by which shearcell puts it into PROFILES's chunks as it reads the run.
+#: Not a declared output of the simulate rule (only one engine's deck writes it); copied with a run.
 PROFILE_ATOMS = "profile_atoms.dump"
 #: The bin table from the snapshots alone, beside bins.csv (which takes PROFILES where the run has them).
 BINS_SNAPSHOTS = "bins_snapshots.csv"
@@ -58,7 +59,8 @@ PACKING_PNG = "packing.png"
 
 #: Every file name a run directory can hold (besides ``logs/`` and the resume parts).
 RUN_FILES = (SCENE, DECK, RESUME_DECK, DATA, ATOMS_DUMP, CONTACTS_DUMP, *ENGINE_LOGS.values(), META, TORQUE,
-             CIRCLE, PROFILES, PROFILE_ATOMS, BINS, BINS_SNAPSHOTS, BINS_CG, TIMESERIES, SUMMARY, SHARED, TIMESERIES_PNG, PACKING_PNG)
+             CIRCLE, PROFILES, PROFILE_ATOMS, BINS, BINS_SNAPSHOTS, BINS_CG, TIMESERIES, SUMMARY, SHARED,
+             TIMESERIES_PNG, PACKING_PNG)
 #: The engine's outputs: what an unstable run leaves as empty placeholders.
 DUMPS = (ATOMS_DUMP, CONTACTS_DUMP)
 #: What an engine run writes into its run directory, by the simulate rule's output names

@@ -9,7 +9,8 @@ Layout of a run directory (written by the workflow; file names in :mod:`shearcel
     ring_torque.dat ring torques, mean over each snapshot interval (~one sample per collision)
     circle_torque.dat chunk sums of the particles' torques about the axis, on the same samples
     profiles.dat    chunk sums of polar moments, areas and velocity moments, every few samples
-    bins.csv        radial bin table (from profiles.dat where the run has it, else the snapshots);
+    profile_atoms.dump  LIGGGHTS: the same per particle (interval means), put into the chunks when read
+    bins.csv        radial bin table (from the profiles where the run has them, else the snapshots);
     bins_snapshots.csv  the same from the snapshots;  timeseries.csv  domain averages per snapshot
     summary.json    analysis parameters, steady-state start, torque balance, spikes
     shared.json     only in a run that reuses an identical sibling's simulation:
@@ -424,10 +425,13 @@ def copy_simulation(source: Path, run_dir: Path, files: dict[Path, Path], source
     (run_dir / layout.SHARED).unlink(missing_ok=True)
     for src, dst in files.items():
         atomic.copy(src, dst)
-    # the engine's log is no declared output (its name is the engine's), but it is the run's provenance
-    for log in layout.ENGINE_LOGS.values():
-        if (source / log).is_file():
-            atomic.copy(source / log, run_dir / log)
+    # the engine's log is no declared output (its name is the engine's), but it is the run's provenance;
+    # nor are LIGGGHTS's profiles per particle (a deck of one engine writes them), which bins.csv comes from
+    for name in (*layout.ENGINE_LOGS.values(), layout.PROFILE_ATOMS):
+        if (source / name).is_file():
+            atomic.copy(source / name, run_dir / name)
+        elif name == layout.PROFILE_ATOMS:
+            (run_dir / name).unlink(missing_ok=True)
     write_meta(run_dir / layout.META, {**meta, "simulated_in": source_name})
 
 

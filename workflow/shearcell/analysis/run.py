@@ -413,7 +413,7 @@ class RunAnalysis(SnapshotAnalysis):
         the averaged snapshots (``rows``, those with an interval) and every
         interval's per-bin σ_T (NaN where it has none), for the paired
         comparison with the snapshots (:mod:`.routes`). None where the run has
-        no profiles (LIGGGHTS, the monolayer mode, older decks) or fewer than
+        no profiles (the monolayer mode, older decks) or fewer than
         two such intervals (``got``: :meth:`shearcell.runs.Run.profiles`).
         """
         if got is None:

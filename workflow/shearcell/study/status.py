@@ -23,7 +23,7 @@ _EXCEPTION = re.compile(r"^(?:[A-Za-z_][\w.]*\.)?([A-Za-z_]\w*(?:Error|Exception
 #: What the engine's own output lines of a file look like when they are errors.
 _ENGINE_ERROR = re.compile(r"^ERROR")
 #: The simulation's outputs: summary.json older than any of them describes another simulation.
-_SIMULATION_OUTPUTS = tuple(f for k, f in layout.ENGINE_OUTPUTS.items() if k != "meta")
+_SIMULATION_OUTPUTS = tuple(f for k, f in layout.ENGINE_OUTPUTS.items() if k != "meta") + (layout.PROFILE_ATOMS,)
 
 
 def last_failure(log_path: Path) -> str | None:
