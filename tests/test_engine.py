@@ -163,8 +163,9 @@ def test_two_liggghts_ranks_give_the_serial_runs_dumps(tmp_path):
     assert meta["ranks"] == 2 and meta["command"][0].endswith("mpirun.openmpi")
     assert ("--allow-run-as-root" in meta["command"]) == (os.geteuid() == 0)
     assert re.search(r"^Loop time of \S+ on 2 procs", (tmp_path / "mpi" / "log.liggghts").read_text(), re.M)
-    # the trajectory is the serial run's: atom dump (stress/atom included) and torque table byte for byte
-    for name in ("atoms.dump", "ring_torque.dat"):
+    # the trajectory is the serial run's: atom dump (stress/atom included), torque table and the
+    # per-particle profiles byte for byte
+    for name in ("atoms.dump", "ring_torque.dat", "profile_atoms.dump"):
         assert (tmp_path / "mpi" / name).read_bytes() == (tmp_path / "serial" / name).read_bytes(), name
     # the pair contacts: the same pairs and branch vectors; each rank lists its own pairs, in its own
     # order and orientation, and a pair across the ranks' boundary (x = 0) gets a dump-time force a few

@@ -204,7 +204,10 @@ RUN_FOLDER = (
                           "of d/10 on the ring torques' samples (the circle torque's contact part); LAMMPS"),
     ("profiles.dat", "per snapshot interval, in the same chunks, the mean over samples every few collision "
                      "times of each chunk's polar force moments, disc areas, radii and velocity moments "
-                     "(bins.csv's source); LAMMPS, planar mode"),
+                     "(bins.csv's source); LAMMPS, planar mode (on LIGGGHTS one comment line naming the next)"),
+    ("profile_atoms.dump", "LIGGGHTS, planar mode: per snapshot interval, each particle's means over the same "
+                           "samples of its polar force moments, velocity moments and distance from the axis "
+                           "(fix ave/atom), put into profiles.dat's chunks at its mean distance when read"),
     ("bins.csv, bins_snapshots.csv, bins_cg.csv, timeseries.csv, summary.json", "the analysis (below)"),
     ("timeseries.png, packing.png", "time development of σ_D with its 0.4 s moving average, the averaging "
                                     "window's start, the steady start (only where the drift test found the "
