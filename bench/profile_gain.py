@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  alpha {alpha:g}: {args.time:g} s", file=sys.stderr)
             loaded = load_run(run(alpha, args.time, work / f"alpha{alpha:g}"))
             a = RunAnalysis(loaded).run()
-            if a.summary.profiles_from != "profiles.dat":
+            if a.summary.profiles_from == "snapshots":
                 raise SystemExit(f"profile_gain: alpha {alpha:g} has no profiles ({a.summary.profiles_from})")
             snap, prof = a.bins_snapshots, a.bins
             for col in COLUMNS:

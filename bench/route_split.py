@@ -47,7 +47,7 @@ def split(run_dir: Path, t_from: float | None = None) -> None:
         idx = np.flatnonzero(t > t_from)
     got = run.profiles(t)
     if got is None:
-        print(f"{run_dir}: no profiles.dat")
+        print(f"{run_dir}: no time-averaged profiles (profiles.dat or profile_atoms.dump)")
         return
     table, means = got
     sb = SampledBins(table, means, a.edges, a.scene.weights, 0.5 * a.scene.mean_diameter)

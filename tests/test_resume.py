@@ -193,6 +193,38 @@ def test_torque_table_of_a_resumed_segment_is_joined_and_cut(tmp_path):
     assert not part.exists() and not resumed.exists()
 
 
+def _means_frame(step: int, value: float) -> str:
+    """A frame of a dump of interval means (two particles)."""
+    return (f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff pp\n0 1\n0 1\n0 1\n"
+            f"ITEM: ATOMS id f_p_ave[1]\n1 {value:g}\n2 {value:g}\n")
+
+
+def test_the_means_dump_of_a_twice_killed_run_keeps_the_runs_own_frames(tmp_path):
+    """LIGGGHTS's profile_atoms.dump: each resumed segment's first frame (nothing averaged: zeros) gives way
+    to the run's own, a frame cut by a kill goes, and a second resume may start from a restart written
+    in the first resumed segment (the parts then reach it)."""
+    name = layout.PROFILE_ATOMS
+    part, resumed = tmp_path / (name + resume.PART), tmp_path / (name + resume.RESUMED + resume.PART)
+    cut = _means_frame(30, 3.0)[:-5]
+    part.write_text("".join(_means_frame(s, s / 10) for s in (0, 10, 20)) + cut)  # killed in frame 30
+    resume.prepare_resume(tmp_path, 20)
+    assert part.read_text() == "".join(_means_frame(s, s / 10) for s in (0, 10, 20))
+    # the resumed segment: its own frame 20 (zeros), 30, 40, killed in 50
+    resumed.write_text(_means_frame(20, 0) + _means_frame(30, 3) + _means_frame(40, 4) + _means_frame(50, 5)[:-3])
+    assert resume.table_rows(tmp_path, name) == [10, 20, 30, 40]
+    assert resume.usable(tmp_path, 40, 10, (name,)) is None  # the newer restart, not the first resume's
+    resume.prepare_resume(tmp_path, 40)
+    assert not resumed.exists()
+    assert part.read_text() == "".join(_means_frame(s, s / 10) for s in (0, 10, 20, 30, 40))
+    resumed.write_text(_means_frame(40, 0) + _means_frame(50, 5))
+    resume.continue_at(tmp_path, 50)  # a segment end: joined, nothing to cut
+    assert part.read_text() == "".join(_means_frame(s, s / 10) for s in (0, 10, 20, 30, 40, 50))
+    assert resume.missing(tmp_path, 50, 10, (name,)) is None
+    assert "holds 5 complete frames, planned 6" in resume.missing(tmp_path, 60, 10, (name,))
+    resume.finish(tmp_path)
+    assert (tmp_path / name).read_text() == "".join(_means_frame(s, s / 10) for s in (0, 10, 20, 30, 40, 50))
+
+
 def test_the_servo_wall_resumes_where_it_was(killed_and_resumed):
     """Under pressure control the wall's radius and velocity come back from the restart file (no jump)."""
     whole, killed, _, meta, scene = killed_and_resumed

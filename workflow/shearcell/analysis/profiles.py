@@ -3,7 +3,10 @@
 A LAMMPS deck in the planar mode sums, in the radial chunks of d/10 that the
 circle torque uses, each particle's force moment in its own polar frame and
 its velocity moments, every few collision times (``Scene.profile_every``), and
-averages those sums over each snapshot interval (``fix ave/chunk``). A snapshot
+averages those sums over each snapshot interval (``fix ave/chunk``). A
+LIGGGHTS deck (no chunks) averages the same per particle, and
+:func:`shearcell.engines.read_atom_profiles` puts each particle into the
+chunk of its mean distance from the axis: the same table, from here on. A snapshot
 sees the contacts of one step; the interval mean sees dozens. Where the stress
 is carried by brief contacts (next to the inner ring, in dilute layers) that
 is the difference between a noisy and a usable error bar.

@@ -2,9 +2,11 @@
 
 The engine-specific parts (which columns hold a wall's force, the layout of a
 contact row) are the adapters' (:mod:`.lammps`, :mod:`.liggghts`). The sampled
-tables (``ring_torque.dat``, ``circle_torque.dat``, ``profiles.dat``) are read
-here twice over: strictly, for a finished run (:func:`read_ring_torques`,
-:func:`read_circle_sums`, :func:`read_profiles`), and leniently, for the parts
+tables (``ring_torque.dat``, ``circle_torque.dat``, ``profiles.dat``, and
+LIGGGHTS's per-particle ``profile_atoms.dump``, which :func:`read_atom_profiles`
+puts into ``profiles.dat``'s chunks) are read here twice over: strictly, for
+a finished run (:func:`read_ring_torques`, :func:`read_circle_sums`,
+:func:`read_profiles`, :func:`read_atom_profiles`), and leniently, for the parts
 of a running or killed run (:func:`complete_rows`, :func:`complete_blocks`:
 the leading complete rows or blocks, what :mod:`.resume` keeps and the strict
 readers check the whole file against).

@@ -24,13 +24,14 @@ old parts and starts over.
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 from pathlib import Path
 
 import numpy as np
 
 from .. import atomic, layout
-from .dumps import complete_frames, frame_rows, frame_starts_at
+from .dumps import FRAME_START, complete_frames, frame_rows, frame_starts_at
 from .readers import complete_blocks, complete_rows
 
 PART = ".part"
@@ -108,12 +109,22 @@ def _read(path: Path) -> str:
     return path.read_text(encoding="utf-8", errors="replace") if path.exists() else ""
 
 
+def _joined(rows: list[tuple[int, str]], more: list[tuple[int, str]]) -> list[tuple[int, str]]:
+    """The run's rows, then a resumed segment's after them: a segment that samples at its first step
+    (a dump of interval means always) repeats the row the run has for it, and the run's is kept."""
+    last = rows[-1][0] if rows else -1
+    return rows + [r for r in more if r[0] > last]
+
+
 def table_rows(run_dir: Path, name: str = layout.TORQUE) -> list[int]:
     """Steps of the leading complete rows of a sampled table's parts (the run's, then a resumed segment's)."""
     run_dir = Path(run_dir)
-    _, rows = _rows(name, _read(run_dir / (name + PART)))
-    _, more = _rows(name, _read(run_dir / (name + RESUMED + PART)))
-    return _after_zero([s for s, _ in rows + more])
+    if name in FRAME_TABLES:  # the steps only: a dump of the whole run is not copied frame by frame
+        rows, more = ([(s, "") for s, _ in complete_frames(run_dir / (name + suffix))] for suffix in (PART, RESUMED + PART))
+    else:
+        _, rows = _rows(name, _read(run_dir / (name + PART)))
+        _, more = _rows(name, _read(run_dir / (name + RESUMED + PART)))
+    return _after_zero([s for s, _ in _joined(rows, more)])
 
 
 def part_rows(run_dir: Path, name: str = layout.TORQUE) -> np.ndarray | None:
@@ -129,7 +140,7 @@ def part_rows(run_dir: Path, name: str = layout.TORQUE) -> np.ndarray | None:
     run_dir = Path(run_dir)
     _, rows = _rows(name, _read(run_dir / (name + PART)))
     _, more = _rows(name, _read(run_dir / (name + RESUMED + PART)))
-    lines = [line for _, line in rows + more]
+    lines = [line for _, line in _joined(rows, more)]
     return np.loadtxt(lines, ndmin=2) if lines else None
 
 
@@ -241,8 +252,13 @@ def missing(run_dir: Path, n_steps: int, sample_every: int, names: tuple[str, ..
     for name in names:
         path = run_dir / (name + PART)
         path = path if path.exists() else run_dir / name
-        text = _read(path)
-        if name in TABLES:
+        text = "" if name in FRAME_TABLES else _read(path)
+        if name in FRAME_TABLES:
+            want, what = _planned(sample_every, n_steps, sample_every), "frames"
+            frames = complete_frames(path)
+            have = _after_zero([s for s, _ in frames])
+            rest = (frames[-1][1] if frames else 0) < (path.stat().st_size if path.exists() else 0)
+        elif name in TABLES:
             want, what = _planned(sample_every, n_steps, sample_every), "rows"
             _, rows = _rows(name, text)
             have = _after_zero([s for s, _ in rows])
@@ -285,12 +301,64 @@ def join_tables(run_dir: Path) -> None:
         if not resumed.exists():
             continue
         part = run_dir / (name + PART)
-        head, rows = _rows(name, _read(part))
         _, more = _rows(name, resumed.read_text(encoding="utf-8", errors="replace"))
-        # a segment that samples at its first step repeats the row the run has for it: keep the first
-        last = rows[-1][0] if rows else -1
-        atomic.write_text(part, head + "".join(line for _, line in rows + [r for r in more if r[0] > last]))
+        if name in FRAME_TABLES:
+            _append_frames(part, more)
+        else:
+            head, rows = _rows(name, _read(part))
+            atomic.write_text(part, head + "".join(line for _, line in _joined(rows, more)))
         resumed.unlink()
+
+
+def _last_frame(path: Path) -> tuple[int, int] | None:
+    """``(step, end offset)`` of the last complete frame of a dump, found from its end; None if it holds none.
+
+    A dump of interval means grows by a frame per snapshot interval for the
+    whole run: it is read from the end, not scanned, at every segment end.
+    Only its last frame can be cut (by a kill), so the frame before a cut one
+    is complete.
+    """
+    if not path.exists():
+        return None
+    size = path.stat().st_size
+    head = FRAME_START.encode()
+    starts: list[int] = []
+    with open(path, "rb") as fh:
+        window = 1 << 20
+        while len(starts) < 2:
+            lo = max(0, size - window)
+            fh.seek(lo)
+            tail = fh.read(size - lo)
+            starts = [lo + k for k in _starts(tail, head) if lo + k == 0 or k > 0]
+            if lo == 0:
+                break
+            window *= 4
+    for at in reversed(starts[-2:]):
+        frames = complete_frames(path, at)
+        if frames:
+            return frames[-1]
+    return None
+
+
+def _starts(text: bytes, head: bytes) -> list[int]:
+    """Offsets in ``text`` of each ``ITEM: TIMESTEP`` line (at the start of ``text`` or after a newline)."""
+    out, k = [], text.find(head)
+    while k >= 0:
+        if k == 0 or text[k - 1:k] == b"\n":
+            out.append(k)
+        k = text.find(head, k + 1)
+    return out
+
+
+def _append_frames(part: Path, more: list[tuple[int, str]]) -> None:
+    """Append the frames of ``more`` after the last complete frame of ``part`` (dropping a cut one after it)."""
+    last = _last_frame(part)
+    keep = "".join(text for step, text in more if last is None or step > last[0])
+    with open(part, "ab") as fh:
+        fh.truncate(last[1] if last is not None else 0)
+        fh.write(keep.encode("ascii", errors="replace"))
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def truncate_table(path: Path, step: int, name: str = layout.TORQUE) -> None:
@@ -302,6 +370,9 @@ def truncate_table(path: Path, step: int, name: str = layout.TORQUE) -> None:
     path = Path(path)
     if not path.exists():
         return
+    if name in FRAME_TABLES:
+        _truncate_frames(path, step)
+        return
     head, rows = _rows(name, _read(path))
     keep, last = [], -1
     for s, line in rows:
@@ -310,6 +381,24 @@ def truncate_table(path: Path, step: int, name: str = layout.TORQUE) -> None:
         keep.append(line)
         last = s
     atomic.write_text(path, head + "".join(keep))
+
+
+def _truncate_frames(path: Path, step: int) -> None:
+    """Keep a dump's leading complete frames in increasing order up to ``step``, cut in place.
+
+    At a segment end the parts already end with the frame of ``step`` (read
+    from the end: nothing to scan); after a kill they are scanned.
+    """
+    last = _last_frame(path)
+    if last is not None and last[0] == step and last[1] == path.stat().st_size:
+        return
+    cut, previous = 0, -1
+    for s, end in complete_frames(path):
+        if s > step or s <= previous:
+            break
+        cut, previous = end, s
+    with open(path, "ab") as fh:
+        fh.truncate(cut)
 
 
 def prepare_resume(run_dir: Path, step: int) -> None:
