@@ -120,6 +120,58 @@ def test_a_damaged_profile_table_is_one_line_naming_it(tmp_path, text, message):
     assert "profiles.dat" in str(err.value) and "\n" not in str(err.value)
 
 
+ATOM_COLUMNS = "id radius mass " + " ".join(f"f_p_ave[{k}]" for k in range(1, 10))
+
+
+def _atoms_frame(step: int, rows: list[tuple[float, ...]], columns: str = ATOM_COLUMNS) -> str:
+    """A frame of profile_atoms.dump: per particle id, radius, mass and the nine interval means."""
+    body = "".join(" ".join(f"{v:g}" for v in row) + "\n" for row in rows)
+    return (f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{len(rows)}\nITEM: BOX BOUNDS ff ff pp\n"
+            f"-1 1\n-1 1\n-1 1\nITEM: ATOMS {columns}\n{body}")
+
+
+def test_the_particles_go_whole_into_the_chunk_of_their_mean_radius(tmp_path):
+    """Per interval: counts, sums of radii, areas, moments, mass-weighted velocity moments by chunk; a particle
+    outside the chunks is left out; the frame at step 0 (nothing averaged) is skipped."""
+    a, m = 1e-3, 2.0
+    #       id radius mass  <r>    mrr mrt mtt v_r v_t v_r2 v_rvt v_t2
+    p1 = (1, a, m, 0.1015, 1.0, 2.0, 3.0, 0.5, 4.0, 0.25, 2.0, 16.0)  # chunk 0
+    p2 = (2, 2 * a, m, 0.1019, 1.0, 0.0, 1.0, 0.0, 2.0, 0.0, 0.0, 4.0)  # chunk 0
+    p3 = (3, a, m, 0.1035, -1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0)  # chunk 1
+    p4 = (4, a, m, 0.2, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0)  # outside the chunks
+    zero = [(k, a, m) + (0.0,) * 9 for k in range(1, 5)]
+    path = tmp_path / layout.PROFILE_ATOMS
+    path.write_text(_atoms_frame(0, zero) + _atoms_frame(10, [p1, p2, p3, p4]))
+    t = read_atom_profiles(path, 0.1, 0.002, 3)
+    assert t.steps.tolist() == [10]
+    assert_allclose(t.count[0], [2, 1, 0])
+    assert_allclose(t.values["radius"][0], [3 * a, a, 0])
+    assert_allclose(t.values["area"][0], [np.pi * 5 * a * a, np.pi * a * a, 0])
+    assert_allclose(t.values["mrr"][0], [2.0, -1.0, 0])
+    assert_allclose(t.values["mrt"][0], [2.0, 0.0, 0])
+    assert_allclose(t.values["v_t"][0], [6.0, 1.0, 0])
+    assert_allclose(t.values["mass"][0], [2 * m, m, 0])
+    assert_allclose(t.values["m_vr"][0], [m * 0.5, 0, 0])
+    assert_allclose(t.values["m_vt2"][0], [m * 20.0, m * 1.0, 0])
+    assert_allclose(t.r_lo, [0.1, 0.102, 0.104])
+    # an unstable run's placeholder: no interval
+    path.write_text("")
+    assert read_atom_profiles(path, 0.1, 0.002, 3).count.shape == (0, 3)
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda f: f[:-7], "truncated or corrupt"),
+    (lambda f: f.replace("f_p_ave[9]", "f_p_ave[10]"), r"column 'f_p_ave\[9\]' missing"),
+    (lambda f: f + _atoms_frame(20, [(1, 1e-3, 2.0) + (0.0,) * 9]), "mean radius 0"),
+])
+def test_a_damaged_dump_of_particle_means_is_one_line_naming_it(tmp_path, damage, message):
+    path = tmp_path / layout.PROFILE_ATOMS
+    path.write_text(damage(_atoms_frame(10, [(1, 1e-3, 2.0, 0.101) + (1.0,) * 8])))
+    with pytest.raises(DumpError, match=message) as err:
+        read_atom_profiles(path, 0.1, 0.002, 3)
+    assert layout.PROFILE_ATOMS in str(err.value) and "\n" not in str(err.value)
+
+
 # ---- the deck's formulas against the snapshots, on the same steps ------------------------
 #: LAMMPS sums the profiles in chunks in the engine; LIGGGHTS (no chunks) averages them per particle.
 ENGINES = ["lammps", pytest.param("liggghts", marks=pytest.mark.skipif(
