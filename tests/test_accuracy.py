@@ -221,6 +221,13 @@ def test_the_analysis_leaves_out_the_segment_ends_and_reports_the_last_decisions
         assert acc["achieved_analysis"][name] == pytest.approx(last["targets"][name]["rel_error"], rel=1e-9)
     assert a.summary.steady_state_start == pytest.approx(last["start"])
     assert acc["simulated_time"] == pytest.approx(scene.n_steps * scene.timestep)
+    # σ_T's target judged the σ_T the run reports, the profiles' per interval, not the snapshots'
+    assert a.summary.profiles_from == ("profile_atoms.dump" if scene.engine == "liggghts" else "profiles.dat")
+    i0 = int(np.searchsorted(a.timeseries["time"].to_numpy(), last["start"] - 1e-12))
+    reported = a.summary.sigma_T_mean
+    snapshots = a.timeseries["sigma_T"].to_numpy()[i0:].mean()
+    judged = last["targets"]["sigma_T"]["mean"]
+    assert abs(judged - reported) < abs(snapshots - reported) and judged != pytest.approx(snapshots, rel=1e-6)
 
 
 def test_a_killed_adaptive_run_ends_with_the_same_segments_and_tables(adaptive_runs):

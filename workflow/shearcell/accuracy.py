@@ -33,8 +33,11 @@ from typing import Any, Mapping, TextIO
 import numpy as np
 
 from . import binning, engines, layout, stopping
-from .engines import interval_means, resume
+from .engines import ChunkProfiles, interval_means, read_atom_profiles, read_profiles, resume
+from .engines.dumps import frame_rows
+from .engines.readers import complete_blocks
 from .analysis.fields import bin_sums, domain_stresses
+from .analysis.profiles import interval_sigma_t
 from .analysis.reducers import DomainSeries, StabilityWatch
 from .analysis.snapshot import Snapshot
 from .config import scene_defaults
@@ -77,6 +80,10 @@ class Controller:
         self._m: list[np.ndarray] = []
         self._steps: list[int] = []
         self._offsets = {name: 0 for name in layout.DUMPS}
+        # the engine's time-averaged profiles, read as they grow: σ_T's target judges the σ_T the run reports
+        written = resume.written_by(self.run_dir, layout.DECK)
+        self._profile_name = next((n for n in (layout.PROFILES, layout.PROFILE_ATOMS) if n in written), None)
+        self._reset_profiles()
         self.decisions: list[Decision] = []
 
     @classmethod
@@ -139,8 +146,10 @@ class Controller:
                   "angular_momentum": np.asarray([r["angular_momentum"] for r in rows], float),
                   "torque_inner": self._ring_torques(time)}
         reasons = self._watch.reasons()
+        profiled = self._profile_sigma_t(time)
         return stopping.at_segment_end(self.scene, end, np.asarray(self._steps), series,
-                                       unstable="; ".join(reasons) if reasons else None)
+                                       unstable="; ".join(reasons) if reasons else None,
+                                       judged=None if profiled is None else {"sigma_T": profiled})
 
     def _read_before(self, end: int) -> None:
         """Take the complete snapshots of the parts after the last one read and before ``end``."""
@@ -172,6 +181,87 @@ class Controller:
         self._series, self._watch = DomainSeries(self.scene), StabilityWatch(self.scene)
         self._m, self._steps = [], []
         self._offsets = {name: 0 for name in layout.DUMPS}
+        self._reset_profiles()
+
+    def _reset_profiles(self) -> None:
+        self._profile_offset, self._profile_head = 0, ""
+        self._profile_tables: list[ChunkProfiles] = []
+
+    def _profile_sigma_t(self, time: np.ndarray) -> np.ndarray | None:
+        """The area-mean σ_T per analysed snapshot's interval from the profiles' parts, as the analysis takes it.
+
+        The run's part grows by appending (a resumed segment's rows are joined
+        to it at each segment end): each decision parses only what was added,
+        and the rows of a resumed segment not joined yet (the decisions a
+        resumed process makes before it resumes) without keeping them. None
+        where the deck writes no profiles.
+        """
+        name = self._profile_name
+        if name is None:
+            return None
+        part = self.run_dir / (name + resume.PART)
+        size = part.stat().st_size if part.exists() else 0
+        if size < self._profile_offset:  # cut below what was read: read again (as the dumps)
+            self._reset_profiles()
+        text, used = self._profile_text(part, self._profile_offset)
+        if (table := self._parse_profiles(text)) is not None:
+            self._profile_tables.append(table)
+        self._profile_offset += used
+        last = max((int(t.steps[-1]) for t in self._profile_tables if t.steps.size), default=-1)
+        resumed = self.run_dir / (name + resume.RESUMED + resume.PART)
+        tables = [t for t in self._profile_tables if t.steps.size]
+        if resumed.exists():
+            more = self._parse_profiles(self._profile_text(resumed, 0, skip_head=True)[0], after=last)
+            tables += [more] if more is not None and more.steps.size else []
+        if not tables:
+            return np.full(time.size, np.nan)
+        s = self.scene
+        table = ChunkProfiles(np.concatenate([t.steps for t in tables]), tables[0].r_lo, tables[0].r_hi,
+                              np.concatenate([t.count for t in tables]),
+                              {k: np.concatenate([t.values[k] for t in tables]) for k in tables[0].values})
+        names = ["count", *table.values]
+        stacked = np.concatenate([table.count, *table.values.values()], axis=1)
+        means = interval_means(time, table.steps, stacked, s.timestep)
+        n = table.count.shape[1]
+        return interval_sigma_t(table, {k: means[:, i * n:(i + 1) * n] for i, k in enumerate(names)}, self._edges,
+                                s.weights, 0.5 * s.mean_diameter, s.cell_thickness)
+
+    def _profile_text(self, path: Path, offset: int, skip_head: bool = False) -> tuple[str, int]:
+        """The complete rows (blocks, frames) of a profile part from ``offset``, and the bytes they take."""
+        text = ""
+        if path.exists():
+            with open(path, "rb") as fh:
+                fh.seek(offset)
+                text = fh.read().decode("ascii", errors="replace")
+        if self._profile_name in resume.FRAME_TABLES:
+            rows = frame_rows(text)
+            body = "".join(r for _, r in rows)
+            return body, len(body)
+        head, rows = complete_blocks(self._profile_head + text)
+        if not self._profile_head and not skip_head:
+            self._profile_head = head  # the comment lines at the start of the run's part
+        body = "".join(r for _, r in rows)
+        # the comment lines come first in the file: the rows end where the first one begins plus their length
+        return body, (text.find(rows[0][1]) + len(body)) if rows else 0
+
+    def _parse_profiles(self, body: str, after: int = -1) -> ChunkProfiles | None:
+        """A profile table of the rows ``body`` (those after step ``after``), read by the route's own reader."""
+        if not body:
+            return None
+        s = self.scene
+        with tempfile.TemporaryDirectory(prefix="shearcell-profiles-") as tmp:
+            probe = Path(tmp) / self._profile_name
+            if self._profile_name in resume.FRAME_TABLES:
+                probe.write_text("".join(r for st, r in frame_rows(body) if st > after), encoding="ascii")
+                if probe.stat().st_size == 0:
+                    return None
+                return read_atom_profiles(probe, s.circle_chunk_lo, s.circle_chunk_width, s.circle_chunks)
+            _, rows = complete_blocks(self._profile_head + body)
+            kept = "".join(r for st, r in rows if st > after)
+            if not kept:
+                return None
+            probe.write_text(self._profile_head + kept, encoding="ascii")
+            return read_profiles(probe, s.circle_chunk_lo, s.circle_chunk_width)
 
     def _ring_torques(self, time: np.ndarray) -> np.ndarray:
         """The inner ring's torque per snapshot interval (ring_torque.dat's parts), as the analysis maps it."""

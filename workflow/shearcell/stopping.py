@@ -14,7 +14,9 @@ answers with the tests of :mod:`shearcell.steady`, in this order:
    the window is too short to test → go on;
 4. every target met by :func:`shearcell.steady.stopping_rule` (at least 100
    effective samples and 20 blocks of 6 tau_int, and met at the last two
-   segment ends) and ``min_time`` reached → stop, ``targets met``;
+   segment ends) and ``min_time`` reached → stop, ``targets met``; a target
+   judges the quantity the run reports: σ_T from the engine's time-averaged
+   profiles where the run has them (``judged``), else the snapshots';
 5. else go on, until the budget ``time``: stop, ``max_time``.
 
 The final analysis applies :func:`evaluate` to its own series
@@ -68,7 +70,7 @@ class Decision:
 
 
 def evaluate(time: np.ndarray, series: Mapping[str, np.ndarray], ends: np.ndarray,
-             targets: Mapping[str, float]) -> dict[str, Any]:
+             targets: Mapping[str, float], judged: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
     """The steady state, drift test and each target's stopping rule on the snapshots so far.
 
     Parameters
@@ -81,6 +83,12 @@ def evaluate(time: np.ndarray, series: Mapping[str, np.ndarray], ends: np.ndarra
         Snapshot counts at the earlier segment ends (for the stopping rule's confirmation).
     targets : mapping
         Observable -> target relative standard error.
+    judged : mapping, optional
+        Observable -> the series its target judges, one value per snapshot
+        (NaN where none), where that is not ``series``'s: the quantity the
+        run reports (σ_T from the engine's profiles, per interval,
+        :func:`shearcell.analysis.profiles.interval_sigma_t`). The steady
+        start and the drift test stay on ``series``.
 
     Returns
     -------
@@ -98,7 +106,7 @@ def evaluate(time: np.ndarray, series: Mapping[str, np.ndarray], ends: np.ndarra
     in_window = np.asarray([e - i0 for e in ends if e - i0 > 0], dtype=int)
     got = {}
     for name, target in targets.items():
-        x = window[name]
+        x = np.asarray(judged[name], float)[i0:] if judged and name in judged else window[name]
         x = x[np.isfinite(x)]
         if x.size < 4:
             got[name] = {"target": target, "rel_error": None, "n_eff": 0.0, "tau_int": None, "met": False,
@@ -170,7 +178,7 @@ def decide(step: int, t_end: float, evaluation: dict[str, Any], *, min_reached: 
 
 
 def at_segment_end(scene: Scene, end: int, steps: np.ndarray, series: Mapping[str, np.ndarray],
-                   unstable: str | None = None) -> Decision:
+                   unstable: str | None = None, judged: Mapping[str, np.ndarray] | None = None) -> Decision:
     """The decision at the segment end ``end`` on the snapshots analysed before it.
 
     Parameters
@@ -185,17 +193,21 @@ def at_segment_end(scene: Scene, end: int, steps: np.ndarray, series: Mapping[st
         :data:`shearcell.steady.OBSERVABLES` -> one value per snapshot.
     unstable : str, optional
         Numerical trouble seen in the snapshots (the reasons, one line): stop.
+    judged : mapping, optional
+        The series a target judges where not ``series``'s (:func:`evaluate`).
     """
     dt = scene.timestep
     time = np.asarray(steps, float) * dt
     ends = segment_ends(np.asarray(steps), scene.segment_every, end)
-    ev = too_few(time) if time.size < 2 * steady.MSER_BATCH else evaluate(time, series, ends, scene.targets)
+    ev = (too_few(time) if time.size < 2 * steady.MSER_BATCH
+          else evaluate(time, series, ends, scene.targets, judged))
     return decide(end, end * dt, ev, min_reached=end >= scene.min_steps, budget_reached=end >= scene.n_steps,
                   unstable=unstable)
 
 
 def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarray], idx: np.ndarray,
-                  meta: Mapping[str, Any], steps: np.ndarray) -> dict[str, Any]:
+                  meta: Mapping[str, Any], steps: np.ndarray,
+                  judged: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
     """summary.json ``accuracy``: the targets, what was achieved, why the run stopped, its length.
 
     Parameters
@@ -210,12 +222,14 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
         run.json (``accuracy`` for an adaptive run, ``n_steps``, ``status``).
     steps : numpy.ndarray
         The analysed snapshots' steps.
+    judged : mapping, optional
+        The series a target judges where not ``series``'s (:func:`evaluate`): the reported σ_T.
     """
     record = meta.get("accuracy") or {}
     targets = scene.targets
     if scene.adaptive:
         ends = segment_ends(steps, scene.segment_every, meta.get("n_steps", scene.n_steps))
-        ev = evaluate(time, series, ends, targets)
+        ev = evaluate(time, series, ends, targets, judged)
         again = {k: v["rel_error"] for k, v in ev["targets"].items()}
         # what the stopping rule judged (the decisions use the default analysis keys); the same
         # rule on this analysis's series beside it, equal where the analysis keys are the defaults
@@ -225,7 +239,7 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
     else:
         achieved = {}
         for k in ("sigma_T", "torque_inner"):
-            x = np.asarray(series[k], float)[idx]
+            x = np.asarray((judged or {}).get(k, series[k]), float)[idx]
             x = x[np.isfinite(x)]
             e = steady.tau_errors(x) if x.size >= 4 else None
             achieved[k] = None if e is None else _num(float(e.error / abs(e.mean)))

@@ -39,6 +39,7 @@ import numpy as np
 
 from .. import binning
 from ..engines import ChunkProfiles
+from .fields import bin_stress
 
 #: The kinetic moments in the order of :func:`~.fields.bin_sums` ``kin``.
 KINETIC = ("mass", "m_vr", "m_vt", "m_vr2", "m_vrvt", "m_vt2")
@@ -127,3 +128,38 @@ class SampledBins:
         """
         v = self._sums[key]
         return v if rows is None else v[np.asarray(rows)]
+
+
+def interval_sigma_t(table: ChunkProfiles, means: dict[str, np.ndarray], edges: np.ndarray, method: str,
+                     mean_radius: float, thickness: float) -> np.ndarray:
+    """The area mean over the bins of each snapshot interval's σ_T [Pa] from the engine's profiles.
+
+    The series bins.csv's area-mean σ_T is the mean of (summary.json
+    ``sigma_T_mean_err`` is its block error), and the one the stopping rule
+    judges where the run has profiles (:class:`shearcell.accuracy.Controller`):
+    the contact part of each bin's σ_T from the interval's Lätzel bin sums
+    (:func:`~.fields.bin_stress`), weighted by the bins' areas.
+
+    Parameters
+    ----------
+    table, means : ChunkProfiles, dict
+        As for :class:`SampledBins`.
+    edges : numpy.ndarray
+        Bin edges [m].
+    method : str
+        The weights' area rule.
+    mean_radius : float
+        The scene's mean particle radius [m].
+    thickness : float
+        Cell thickness [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        One value per row of ``means`` (NaN where a row has no interval).
+    """
+    sb = SampledBins(table, means, edges, method, mean_radius)
+    areas = binning.bin_areas(edges)
+    with np.errstate(invalid="ignore"):  # rows without an interval: NaN
+        sigma_t = bin_stress(sb.stack("m"), areas, thickness)["sigma_T"]
+    return sigma_t @ areas / areas.sum()

@@ -217,7 +217,10 @@ class RunAnalysis(SnapshotAnalysis):
             bins, profile, reported, used = table, sampled_profile, sampled_sigma_t, rows
         self._bins = bins[list(BIN_COLUMNS)]
         self.torque_profiles = {"circle": circle, "sampled": sampled, "cg": cg, "cg_sampled": cg_sampled}
-        self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile, self.torque_profiles)
+        # the stopping rule's σ_T target judges the reported σ_T: the profiles' where bins.csv takes them
+        judged = {"sigma_T": routes.area_mean(reported, self.areas)} if from_profiles is not None else None
+        self._summary = self._summarise(bins, ts, window, spike_list, rings_sampled, profile, self.torque_profiles,
+                                        judged)
         self._summary.profiles_from = self.run_dir.profiles_source if from_profiles is not None else SNAPSHOTS
         self._summary.sigma_T_mean_err = _finite_or_none(
             stats.block_mean(routes.area_mean(reported[used], self.areas)).error)
@@ -444,12 +447,15 @@ class RunAnalysis(SnapshotAnalysis):
     def _summarise(self, bins: pd.DataFrame, ts: pd.DataFrame, window: Window,
                    spike_list: list[dict[str, float]], rings_sampled: bool,
                    profile: tuple[np.ndarray, stats.MeanError],
-                   measured: dict[str, tuple[np.ndarray, stats.MeanError] | None]) -> RunSummary:
+                   measured: dict[str, tuple[np.ndarray, stats.MeanError] | None],
+                   judged: dict[str, np.ndarray] | None = None) -> RunSummary:
         """The run summary: steady state, balance, spikes, shear band, area means.
 
         ``measured``: the other torque profiles by their summary prefix (per
         snapshot or interval, and the mean): ``circle``, ``sampled``, ``cg``,
-        ``cg_sampled``; None where the run has no such profile.
+        ``cg_sampled``; None where the run has no such profile. ``judged``:
+        the series a stopping target judges where not the snapshots'
+        (:func:`shearcell.stopping.evaluate`).
         """
         s, idx, areas = self.scene, window.idx, self.areas
         t = ts["time"].to_numpy()
@@ -493,7 +499,7 @@ class RunAnalysis(SnapshotAnalysis):
         out.sigma_D_mean = float(np.sum(bins["sigma_D"].to_numpy() * areas) / areas.sum())
         out.kinetic_fraction_max = float(np.nanmax(bins["kinetic_fraction"]))
         out.accuracy = stopping.summary_block(s, t, {k: ts[k].to_numpy() for k in steady.OBSERVABLES}, idx,
-                                              self._meta(), np.rint(t / s.timestep).astype(int))
+                                              self._meta(), np.rint(t / s.timestep).astype(int), judged)
         if s.pressure_controlled:
             out.pressure_control = self._pressure_block(ts, idx)
         return out
