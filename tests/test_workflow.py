@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from shearcell import binning, load_run
+from shearcell import binning, layout, load_run
 
 from conftest import ROOT
 
@@ -195,8 +195,11 @@ def test_smoke_study_on_liggghts_gives_the_same_files(smoke, tmp_path):
                  if p.is_file() and "logs" not in p.parts and not p.name.startswith("."))
     got = sorted(p.relative_to(tmp_path / "results").as_posix() for p in (tmp_path / "results").rglob("*")
                  if p.is_file() and "logs" not in p.parts and not p.name.startswith("."))
-    # the same files, the engine log named for its engine
-    assert got == sorted(name.replace("log.lammps", "log.liggghts") for name in ref)
+    # the same files, the engine log named for its engine, and beside profiles.dat (one comment line
+    # naming it) LIGGGHTS's profiles per particle
+    per_particle = [name.replace("log.lammps", layout.PROFILE_ATOMS) for name in ref if name.endswith("/log.lammps")]
+    assert got == sorted([name.replace("log.lammps", "log.liggghts") for name in ref] + per_particle)
+    assert load_run(tmp_path / "results" / "smoke" / "alpha0.7").summary["profiles_from"] == layout.PROFILE_ATOMS
     a = pd.read_csv(work / "results" / "smoke" / "bins.csv")
     b = pd.read_csv(tmp_path / "results" / "smoke" / "bins.csv")
     assert list(a.columns) == list(b.columns)
