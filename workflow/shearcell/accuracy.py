@@ -216,15 +216,9 @@ class Controller:
         if not tables:
             return np.full(time.size, np.nan)
         s = self.scene
-        table = ChunkProfiles(np.concatenate([t.steps for t in tables]), tables[0].r_lo, tables[0].r_hi,
-                              np.concatenate([t.count for t in tables]),
-                              {k: np.concatenate([t.values[k] for t in tables]) for k in tables[0].values})
-        names = ["count", *table.values]
-        stacked = np.concatenate([table.count, *table.values.values()], axis=1)
-        means = interval_means(time, table.steps, stacked, s.timestep)
-        n = table.count.shape[1]
-        return interval_sigma_t(table, {k: means[:, i * n:(i + 1) * n] for i, k in enumerate(names)}, self._edges,
-                                s.weights, 0.5 * s.mean_diameter, s.cell_thickness)
+        table = ChunkProfiles.joined(tables)
+        return interval_sigma_t(table, table.interval_means(time, s.timestep), self._edges, s.weights,
+                                0.5 * s.mean_diameter, s.cell_thickness)
 
     def _profile_text(self, path: Path, offset: int, skip_head: bool = False) -> tuple[str, int]:
         """The complete rows (blocks, frames) of a profile part from ``offset``, and the bytes they take."""

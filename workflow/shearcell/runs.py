@@ -196,12 +196,16 @@ class Run:
         DumpError
             If the table ends before the last snapshot.
         """
+        self._reaches(path, what, times, steps)
+        return interval_means(times, steps, values, self.scene.timestep)
+
+    def _reaches(self, path: Path, what: str, times: np.ndarray, steps: np.ndarray) -> None:
+        """:class:`DumpError` if a table of this run ends before its last snapshot (``times``)."""
         tol = 1e-6 * self.scene.timestep
         t = np.asarray(steps) * self.scene.timestep
         if times.size and t.size and t[-1] < times[-1] - tol:
             raise DumpError(f"{path}: ends at step {steps[-1]}, before the last snapshot at step "
                             f"{round(times[-1] / self.scene.timestep)}; expected {what} up to the last snapshot")
-        return interval_means(times, steps, values, self.scene.timestep)
 
 
     def circle_sums(self, times: np.ndarray) -> tuple[CircleSums, np.ndarray] | None:
@@ -255,11 +259,9 @@ class Run:
         if got is None:
             return None
         path, table = got
-        names = ["count", *table.values]
-        stacked = np.concatenate([table.count, *table.values.values()], axis=1)
-        means = self._interval_means(path, "blocks", np.asarray(times, float), table.steps, stacked)
-        n = table.count.shape[1]
-        return table, {k: means[:, i * n:(i + 1) * n] for i, k in enumerate(names)}
+        times = np.asarray(times, float)
+        self._reaches(path, "blocks", times, table.steps)
+        return table, table.interval_means(times, self.scene.timestep)
 
     @property
     def profiles_source(self) -> str | None:

@@ -382,6 +382,22 @@ class ChunkProfiles(ChunkTable):
     count: np.ndarray
     values: dict[str, np.ndarray]
 
+    def interval_means(self, times: np.ndarray, timestep: float) -> dict[str, np.ndarray]:
+        """``count`` and each value averaged over the rows after the previous snapshot up to each one.
+
+        :func:`interval_means` of every column; ``(n_snapshots, n_chunks)`` each, NaN for the first.
+        """
+        names = ["count", *self.values]
+        means = interval_means(times, self.steps, np.stack([self.count, *self.values.values()], axis=1), timestep)
+        return {k: means[:, i] for i, k in enumerate(names)}
+
+    @classmethod
+    def joined(cls, tables: list["ChunkProfiles"]) -> "ChunkProfiles":
+        """The rows of ``tables`` (of the same chunks) one after the other."""
+        return cls(np.concatenate([t.steps for t in tables]), tables[0].r_lo, tables[0].r_hi,
+                   np.concatenate([t.count for t in tables]),
+                   {k: np.concatenate([t.values[k] for t in tables]) for k in tables[0].values})
+
 
 def read_profiles(path: str | Path, chunk_lo: float, chunk_width: float) -> ChunkProfiles:
     """Read the radial profiles a LAMMPS deck writes with ``fix ave/chunk`` (a block per interval).
