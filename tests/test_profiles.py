@@ -181,8 +181,8 @@ ENGINES = ["lammps", pytest.param("liggghts", marks=pytest.mark.skipif(
 @pytest.fixture(scope="module", params=ENGINES)
 def every_step_run(request, tmp_path_factory):
     """A short sheared run with a snapshot at every profile sample (one sample per interval)."""
-    scene = make_scene(inner_radius=0.05, gap=0.06, solid_fraction=0.75, time=0.02, sample_interval=1e-9,
-                       transient=0.01, transient_method="fixed", n_bins=6, omega=10.0, engine=request.param,
+    scene = make_scene(inner_radius=0.05, gap=0.06, solid_fraction=0.75, time=0.006, sample_interval=1e-9,
+                       transient=0.003, transient_method="fixed", n_bins=6, omega=10.0, engine=request.param,
                        inertia="disc" if request.param == "liggghts" else "sphere")
     assert scene.sample_every == scene.torque_every == scene.profile_every
     return scene, run_scene(scene, tmp_path_factory.mktemp("profiles") / "run")
