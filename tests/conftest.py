@@ -74,6 +74,7 @@ def tiny_run(tmp_path_factory) -> Path:
 #: Fixtures that run a real engine or Snakemake (or build and install the wheel).
 ENGINE_FIXTURES = frozenset({
     "tiny_run", "adaptive_runs", "whole", "killed", "undamped_run", "wheel", "mono_runs", "standard_run",
+    "standard_runs",
     "every_step_run", "sheared_run", "killed_and_resumed", "tiny_tradeoff", "smoke",
 })
 #: Programs a test outside the engine tier may not start (``python -m snakemake`` / ``-m pip`` too).

@@ -12,6 +12,7 @@ from conftest import make_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 import deck_pieces  # noqa: E402
+import servo_history  # noqa: E402
 
 
 @pytest.mark.parametrize("engine", ["lammps", "liggghts"])
@@ -61,3 +62,21 @@ def test_replica_coverage_bin_z_is_one_for_honest_errors_and_scales_with_them():
     e = np.full_like(x, 0.5)
     e[:, :2000] = np.nan  # bins without an error are left out
     assert replica_coverage.rms_bin_z(x, e) == pytest.approx(1.0, abs=0.03)
+
+
+def test_servo_history_remakes_the_fixed_ring_as_the_servo_deck_does():
+    """bench/servo_history.py's deck: the volume deck whose run makes the same ring again every K steps."""
+    scene = make_scene(engine="liggghts", inertia="disc")
+    deck = render_deck(scene)
+    wall = re.search(r"(?m)^fix +wall_out .*$", deck).group(0)
+    remade = servo_history.remade_every(deck, 7)
+    run = [l for l in remade.splitlines() if l.startswith("run ") and "${n_steps}" in l]
+    assert len(run) == 1 and f'every 7 "echo none" "unfix wall_out" "{wall}" ' in run[0]
+    assert run[0].endswith('"unfix plane" "fix plane all enforce2d"')
+    # the rest of the deck as rendered
+    assert [l for l in remade.splitlines() if not l.startswith("run ")] == \
+        [l for l in deck.splitlines() if not l.startswith("run ")]
+    # under pressure control (or from a changed template) there is no plain run line to edit
+    with pytest.raises(SystemExit, match="run"):
+        servo_history.remade_every(render_deck(make_scene(engine="liggghts", inertia="disc", control="pressure",
+                                                          pressure=10.0)), 7)

@@ -1,4 +1,4 @@
-"""Pressure control: the servo wall holds the outer ring's time-mean radial stress, on real LAMMPS runs."""
+"""Pressure control: the servo wall holds the outer ring's time-mean radial stress, on real runs of both engines."""
 
 import json
 
@@ -31,7 +31,6 @@ def pressure_scene(**over):
     (dict(pressure=None), "scene.pressure"),
     (dict(control="volume", pressure=10.0), "scene.pressure"),
     (dict(mode="monolayer"), "scene.control"),
-    (dict(engine="liggghts", inertia="disc"), "scene.control"),
     (dict(pressure=float("nan")), "pressure"),
     (dict(pressure=0.0), "pressure"),
     (dict(control="servo"), "control"),
@@ -73,20 +72,56 @@ def test_servo_wall_follows_the_stated_rule():
     assert "neigh_modify    delay 0 exclude type 1 2" in deck
 
 
+def test_liggghts_moves_its_cylinder_to_the_wall_often_enough():
+    """LIGGGHTS's outer cylinder is made again at the wall's radius every n_servo steps: a divisor of the
+    snapshot interval, at least 50 times per pressure time; the wall atom (type 3) meets no particle."""
+    for pressure in (STANDARD, 100 * STANDARD):
+        s = pressure_scene(engine="liggghts", pressure=pressure)
+        k = engines.get("liggghts").servo_every(s)
+        assert s.sample_every % k == 0 and k * s.timestep <= s.pressure_time / 50
+        # the largest such divisor: the next one up would move it too seldom
+        larger = [d for d in range(k + 1, s.sample_every + 1) if s.sample_every % d == 0]
+        assert not larger or larger[0] * s.timestep > s.pressure_time / 50
+        deck = render_deck(s)
+        assert f"variable n_servo   equal {k}" in deck and "every ${n_servo}" in deck
+        assert "neigh_modify    delay 0 exclude type 1 3" in deck
+        assert "zcylinder ${R_ring} 0 0 store_force yes" in deck
+    assert k < engines.get("liggghts").servo_every(pressure_scene(engine="liggghts"))
+    assert "n_servo" not in render_deck(make_scene(**{**CELL, "control": "volume", "engine": "liggghts"}))
+
+
 @pytest.fixture(scope="module")
-def standard_run(tmp_path_factory):
-    scene = pressure_scene()
-    run_dir = run_scene(scene, tmp_path_factory.mktemp("pressure") / "run")
-    return scene, run_dir, analyse(load_run(run_dir, scene.analysis_parameters()))
+def standard_runs(tmp_path_factory):
+    """The standard pressure-controlled run per engine, made when a test first asks for it."""
+    made = {}
+
+    def run(engine):
+        if engine not in made:
+            scene = pressure_scene(engine=engine)
+            run_dir = run_scene(scene, tmp_path_factory.mktemp(f"pressure_{engine}") / "run")
+            made[engine] = scene, run_dir, analyse(load_run(run_dir, scene.analysis_parameters()))
+        return made[engine]
+
+    return run
 
 
-def test_the_servo_holds_the_time_mean_pressure_within_2_percent(standard_run):
+@pytest.fixture(scope="module", params=["lammps", "liggghts"])
+def standard_run(request, standard_runs):
+    return standard_runs(request.param)
+
+
+def test_the_servo_holds_the_time_mean_pressure(standard_run):
+    """The wall's force balance: its time-mean pressure is the target plus the drag on its net motion."""
     scene, run_dir, (bins, ts, summary) = standard_run
     assert summary["status"] == "ok"
     pc = summary["pressure_control"]
     assert tuple(pc) == columns.names(columns.PRESSURE_CONTROL)
     assert pc["target"] == STANDARD and pc["held"]
-    assert abs(pc["mean"] - STANDARD) <= 0.02 * STANDARD
+    window = ts[ts["time"] > scene.transient].dropna(subset=["wall_pressure"])
+    t, radius = window["time"].to_numpy(), window["outer_radius"].to_numpy()
+    drag = scene.wall_drag * (radius[-1] - radius[0]) / (t[-1] - t[0])
+    expected = STANDARD + drag / (2 * np.pi * radius.mean() * scene.cell_thickness)
+    assert abs(pc["mean"] - expected) <= 3 * pc["mean_err"] and pc["mean_err"] < 0.08 * STANDARD
     # the wall moved, and now moves by a fraction of a diameter
     assert pc["radius_max"] - pc["radius_min"] > 0.1 * scene.diameter
     assert pc["radius_std"] < 0.2 * scene.diameter
@@ -94,6 +129,24 @@ def test_the_servo_holds_the_time_mean_pressure_within_2_percent(standard_run):
     assert bins["r_hi"].iloc[-1] == pytest.approx(pc["binned_radius"])
     assert tuple(ts.columns) == columns.timeseries_names(True)
     assert tuple(summary) == columns.summary_names(True)
+
+
+def test_the_engines_agree_under_pressure_control(standard_runs):
+    """The same scene under the same servo on both engines: wall pressure, packing and stresses within errors
+    (the engines differ in tangential damping and in the rings' curvature, docs/engines.md)."""
+    (_, _, (b1, _, s1)), (_, _, (b2, _, s2)) = standard_runs("lammps"), standard_runs("liggghts")
+    p1, p2 = s1["pressure_control"], s2["pressure_control"]
+    assert abs(p1["mean"] - p2["mean"]) <= 3 * np.hypot(p1["mean_err"], p2["mean_err"])
+    # the wall settles at the same radius, to a fraction of its own wander
+    assert abs(p1["radius_mean"] - p2["radius_mean"]) < 2 * max(p1["radius_std"], p2["radius_std"])
+    for col in ("sigma_T", "solid_fraction"):
+        err = np.hypot(b1[f"{col}_err"], b2[f"{col}_err"]).to_numpy()
+        # a bin without a block error is left out: the wall's slow breathing can make the packing's
+        # correlation time longer than a third of the window (fewer than two blocks)
+        known = np.isfinite(err)
+        assert known.sum() >= len(err) // 2, col
+        assert (np.abs(b1[col] - b2[col]).to_numpy()[known] <= 3 * err[known]).all(), (col, b1[col].tolist(),
+                                                                                         b2[col].tolist())
 
 
 def test_no_particle_is_lost_and_the_wall_is_never_dumped(standard_run):
@@ -115,10 +168,13 @@ def test_written_tables_load_back(standard_run, tmp_path):
 
 
 @pytest.mark.engine
-def test_accuracy_on_demand_under_pressure_control(tmp_path):
+@pytest.mark.parametrize("engine", ["lammps", "liggghts"])
+def test_accuracy_on_demand_under_pressure_control(engine, tmp_path):
     """An adaptive pressure-controlled run goes in segments and reports both blocks."""
-    scene = pressure_scene(time=1.0, target_sigma_T=0.3, target_torque=0.5, min_time=0.2, segment_time=0.1,
-                           transient_method="mser")
+    # LIGGGHTS in fewer, longer segments: each starts the engine again (about 1 s) and makes its cylinder anew
+    time, segment = (1.0, 0.1) if engine == "lammps" else (0.6, 0.2)
+    scene = pressure_scene(time=time, target_sigma_T=0.3, target_torque=0.5, min_time=0.2, segment_time=segment,
+                           transient_method="mser", engine=engine)
     assert scene.adaptive and "n_until" in render_deck(scene)
     run_dir = tmp_path / "run"
     run_dir.mkdir()
@@ -140,15 +196,17 @@ def test_accuracy_on_demand_under_pressure_control(tmp_path):
 # gas's own pressure exceeds the target at the box's largest radius (low pressure, fast ring), the
 # run stops as unstable with that reason, without losing a particle.
 @pytest.mark.engine
-@pytest.mark.parametrize("pressure, omega, agitation, expected", [
-    (10 * STANDARD, 0.1, 0.1, "held"),
-    (10 * STANDARD, 100.0, 0.1, "held"),
-    (STANDARD, 0.1, 0.1, "held"),
-    (0.1 * STANDARD, 0.1, 0.01, "held"),
-    (0.1 * STANDARD, 100.0, 0.1, "unstable"),
+@pytest.mark.parametrize("engine, pressure, omega, agitation, expected", [
+    ("lammps", 10 * STANDARD, 0.1, 0.1, "held"),
+    ("lammps", 10 * STANDARD, 100.0, 0.1, "held"),
+    ("lammps", STANDARD, 0.1, 0.1, "held"),
+    ("lammps", 0.1 * STANDARD, 0.1, 0.01, "held"),
+    ("lammps", 0.1 * STANDARD, 100.0, 0.1, "unstable"),
+    ("liggghts", 10 * STANDARD, 100.0, 0.1, "held"),
+    ("liggghts", 0.1 * STANDARD, 100.0, 0.1, "unstable"),
 ])
-def test_extremes(pressure, omega, agitation, expected, tmp_path):
-    scene = pressure_scene(pressure=pressure, omega=omega, agitation=agitation)
+def test_extremes(engine, pressure, omega, agitation, expected, tmp_path):
+    scene = pressure_scene(pressure=pressure, omega=omega, agitation=agitation, engine=engine)
     run_dir = run_scene(scene, tmp_path / "run")
     _, _, summary = analyse(load_run(run_dir, scene.analysis_parameters()))
     if expected == "unstable":

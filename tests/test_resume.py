@@ -21,9 +21,10 @@ from shearcell.analysis import analyse
 from conftest import TINY, analysis_of, make_scene
 
 def scene_for(engine="lammps"):
-    """The resume scene; engine ``pressure``: on LAMMPS under pressure control (the servo wall's state)."""
-    extra = dict(control="pressure", pressure=10.0, solid_fraction=0.7) if engine == "pressure" else {}
-    engine = "lammps" if engine == "pressure" else engine
+    """The resume scene; engine ``pressure`` (``liggghts-pressure``): on LAMMPS (LIGGGHTS) under pressure control."""
+    pressure = engine in ("pressure", "liggghts-pressure")
+    extra = dict(control="pressure", pressure=10.0, solid_fraction=0.7) if pressure else {}
+    engine = {"pressure": "lammps", "liggghts-pressure": "liggghts"}.get(engine, engine)
     return make_scene(**{**TINY, "time": 0.2, "transient": 0.02, "sample_interval": 0.01, "engine": engine,
                          "inertia": "disc" if engine == "liggghts" else "sphere", **extra})
 
@@ -43,8 +44,10 @@ def _run(run_dir, kw, engine="lammps"):
                        meta_path=run_dir / "run.json", **kw)
 
 
-ENGINES = ["lammps", "pressure", pytest.param("liggghts", marks=pytest.mark.skipif(
-    shutil.which("liggghts") is None and not os.environ.get("CI"), reason="LIGGGHTS not installed"))]
+NO_LIGGGHTS = pytest.mark.skipif(shutil.which("liggghts") is None and not os.environ.get("CI"),
+                                 reason="LIGGGHTS not installed")
+ENGINES = ["lammps", "pressure", pytest.param("liggghts", marks=NO_LIGGGHTS),
+           pytest.param("liggghts-pressure", marks=NO_LIGGGHTS)]
 
 
 @pytest.fixture(scope="module", params=ENGINES)

@@ -145,8 +145,8 @@ properties:
           pressure - the outer ring moves radially under a servo so that the time-mean radial
           stress on it equals pressure. The gap and solid_fraction then give the initial packing
           (a loose one that the servo compresses); the wall may grow to inner_radius + 2 gap, where
-          the run stops as unstable. LAMMPS, planar mode (docs/rheology.md,
-          "Pressure control").
+          the run stops as unstable. Planar mode, either engine (docs/rheology.md,
+          "Pressure control"; on LIGGGHTS the ring follows the servo in steps, docs/engines.md).
       pressure:
         type: [number, "null"]
         minimum: 0.001

@@ -323,7 +323,7 @@ STUDY_SUMMARY: tuple[Column, ...] = (
     Column("pressure", "Pa", "target radial stress on the outer ring under pressure control (empty otherwise)"),
     Column("wall_pressure_mean", "Pa", "its time mean over the averaging window (`pressure_control.mean`)"),
     Column("outer_radius_mean", "m", "the servo wall's mean radius over the window (`pressure_control.radius_mean`)"),
-    Column("pressure_held", "-", "`pressure_control.held`: the time mean within 2 % of the target"),
+    Column("pressure_held", "-", "`pressure_control.held`: the time mean within 2 % or 2 standard errors of the target"),
     Column("wall_time_s", "s", "wall time of the engine run"),
     Column("atom_steps_per_s", "atom-steps/s", "engine throughput: particles × steps / wall time"),
     Column("setting", "-", "the setting the run is a replica of (its name without `_r<k>`; the run's own name "
@@ -577,7 +577,8 @@ PRESSURE_CONTROL: tuple[Column, ...] = (
     Column("mean", "Pa", "time mean of `wall_pressure` over the averaging window"),
     Column("mean_err", "Pa", "its standard error (block averaging)"),
     Column("deviation", "-", "(mean − target) / target"),
-    Column("held", "-", "true when |deviation| ≤ 2 % (`shearcell.analysis.run.PRESSURE_TOLERANCE`)"),
+    Column("held", "-", "true when |deviation| ≤ 2 % or |mean − target| ≤ 2 mean_err "
+                        "(`shearcell.analysis.run.pressure_held`)"),
     Column("binned_radius", "m", "the outer radius the bins span: the mean wall radius over the second half "
                                  "of the run (`Scene.wall_radius`)"),
     Column("radius_mean", "m", "mean wall radius over the averaging window"),

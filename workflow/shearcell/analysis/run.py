@@ -17,6 +17,7 @@ hold NaN and its summary ``status: unstable`` with the reason.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -46,8 +47,10 @@ MOVING_AVERAGE_WINDOW = 0.4
 MSER_BATCH = 5
 #: Sign that makes the torque profile positive when it carries the inner ring's drive.
 TORQUE_SIGN = 1.0
-#: The servo holds its pressure when the time mean is within this fraction of the target (issue 21).
+#: The servo holds its pressure when the time mean is within this fraction of the target (issue 21) ...
 PRESSURE_TOLERANCE = 0.02
+#: ... or within this many of its standard errors: a deviation the run cannot resolve is not one.
+PRESSURE_SIGMAS = 2.0
 #: summary.json's torque_balance keys of the circle torque, from the profile keys of the same rule.
 CIRCLE_BALANCE_KEYS = {"mean": "profile_mean", "mean_err": "profile_mean_err", "chi2_dof": "chi2_dof"}
 #: The torque profiles whose contact part is the inner ring's torque less the engine's chunk sums: every
@@ -519,7 +522,7 @@ class RunAnalysis(SnapshotAnalysis):
         radius = ts["outer_radius"].to_numpy()
         deviation = (pressure.mean - s.pressure) / s.pressure
         return {"target": s.pressure, "mean": float(pressure.mean), "mean_err": float(pressure.error),
-                "deviation": float(deviation), "held": bool(abs(deviation) <= PRESSURE_TOLERANCE),
+                "deviation": float(deviation), "held": pressure_held(pressure.mean, pressure.error, s.pressure),
                 "binned_radius": s.outer_radius, "radius_mean": float(np.mean(radius[kept])),
                 "radius_std": float(np.std(radius[kept])), "radius_min": float(np.nanmin(radius)),
                 "radius_max": float(np.nanmax(radius)), "wall_mass": s.wall_mass, "wall_drag": s.wall_drag}
@@ -537,6 +540,25 @@ class RunAnalysis(SnapshotAnalysis):
         self._timeseries = pd.DataFrame({c: [] for c in columns.timeseries_names(s.pressure_controlled)})
         self._summary = RunSummary.unstable(s, reason)
         self._summary.accuracy = stopping.unstable_block(s, self._meta())
+
+
+def pressure_held(mean: float, error: float, target: float) -> bool:
+    """Whether the servo held its target: the time mean within 2 % of it, or within 2 standard errors.
+
+    The second clause keeps a run whose pressure is consistent with its target
+    from being called off: the servo's mean also carries the drag on the
+    wall's net motion (drag x mean velocity over its circumference), which a
+    packing that still compacts or dilates makes a few per cent.
+
+    Parameters
+    ----------
+    mean, error : float
+        Time mean of the wall's pressure and its standard error [Pa] (error NaN: no error bar).
+    target : float
+        The scene's ``pressure`` [Pa].
+    """
+    off = abs(mean - target)
+    return bool(off <= PRESSURE_TOLERANCE * target or (math.isfinite(error) and off <= PRESSURE_SIGMAS * error))
 
 
 def _finite_or_none(x: Any) -> float | None:

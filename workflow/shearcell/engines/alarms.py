@@ -15,6 +15,17 @@ import re
 NUMERICAL_ERRORS = re.compile(r"Lost atoms|Out of range atoms|Neighbor list overflow|"
                               r"Too many neighbor bins|Non-numeric|[Nn]a[Nn]\b|inf\b")
 
+#: How the reason of a run whose servo wall (pressure control) reached its limit begins, on either engine.
+SERVO_LIMIT = "the servo wall grew to the largest outer radius, inner_radius + 2 gap"
+#: The smallest ``Scene.speed_ratio`` measured to end so (25.4 on the test cell; 20.3 held): docs/rheology.md.
+GAS_SPEED_RATIO = 25.0
+
+
+def servo_reason(line: str) -> str:
+    """The reason of a run stopped by its servo wall's limit (the runner adds the speed ratio)."""
+    return (f"{SERVO_LIMIT}: the flow's pressure there still exceeds the target (raise pressure or gap, or "
+            f"lower omega): {line}")
+
 
 def engine_reason(errors: list[str]) -> str | None:
     """The engine error line that marks numerical trouble, or None (adapters add their own alarms)."""

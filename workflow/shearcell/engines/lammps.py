@@ -35,10 +35,6 @@ BAND_SPEED_FACTOR = 4.0
 BAND_HALT = "Fix halt condition for fix-id bands"
 #: The deck's fix halt on the servo wall (pressure control) grown to the box's largest radius.
 WALL_HALT = "Fix halt condition for fix-id wall_limit"
-#: How the reason of a run whose servo wall reached its limit begins.
-SERVO_LIMIT = "the servo wall grew to the largest outer radius, inner_radius + 2 gap"
-#: The smallest ``Scene.speed_ratio`` measured to end so (25.4 on the test cell; 20.3 held): docs/rheology.md.
-GAS_SPEED_RATIO = 25.0
 #: Wall fixes of the deck whose contact arrays older dumps hold, and their codes.
 WALL_FIXES = (("f_wall_in", Wall.INNER), ("f_wall_out", Wall.OUTER), ("f_wall_base", Wall.BASE))
 
@@ -146,8 +142,7 @@ class Lammps(Engine):
                 return ("an atom outside a ring band came half way to its ring between regroupings "
                         f"(faster than {BAND_SPEED_FACTOR / 2:g} x the impact speed): {line}")
             if line.startswith("ERROR") and WALL_HALT in line:
-                return (f"{SERVO_LIMIT}: the flow's pressure there still exceeds the target (raise pressure or "
-                        f"gap, or lower omega): {line}")
+                return alarms.servo_reason(line)
             if alarms.engine_reason([line]):
                 return line
         return None

@@ -5,6 +5,7 @@ Facts measured on this engine are in docs/engines.md.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shlex
@@ -18,6 +19,8 @@ import numpy as np
 import pandas as pd
 
 from .. import contact
+from . import alarms
+from ..safe import number
 from .base import Engine, Frame, Wall
 from .readers import column, read, ring_contacts
 
@@ -35,6 +38,10 @@ GENERIC_LAUNCHERS = ("mpiexec", "mpirun")
 #: OpenMPI's launchers, which refuse to start as root without :data:`AS_ROOT`.
 OPENMPI_LAUNCHERS = (OPENMPI, "mpiexec.openmpi", "orterun")
 AS_ROOT = "--allow-run-as-root"
+#: The line the deck prints (one word: it is quoted three deep) before it quits when the servo wall passed R_max.
+SERVO_HALT = "ERROR:servo_wall_past_max_outer_radius"
+#: The outer cylinder is made again at the servo wall's radius at least this many times per pressure time t_P.
+SERVO_MOVES_PER_PRESSURE_TIME = 50
 
 
 class Liggghts(Engine):
@@ -56,20 +63,18 @@ class Liggghts(Engine):
     per_atom_profiles = True
 
     def refuse(self, scene: "Scene") -> str | None:
-        """Its 2D ``nve/sphere`` integrates discs: a planar scene must have ``inertia: disc``; no pressure control.
-
-        LIGGGHTS's rings are primitive walls of a fixed radius (``fix wall/gran
-        ... zcylinder``), and its servo walls (``mesh/surface/stress/servo``)
-        move a rigid mesh along an axis: neither can grow a ring's radius.
-        """
-        if scene.pressure_controlled:
-            return ("scene.control = pressure is not available with engine liggghts (its ring walls have a fixed "
-                    "radius, and its servo walls move rigid meshes, which cannot widen a ring); allowed: control "
-                    "volume, or engine lammps")
+        """Its 2D ``nve/sphere`` integrates discs: a planar scene must have ``inertia: disc``."""
         if scene.inertia not in self.planar_inertias and not scene.monolayer:
             return (f"scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
                     f"nve/sphere integrates discs); allowed: {', '.join(self.planar_inertias)}")
         return None
+
+    def numerical_reason(self, errors: list[str]) -> str | None:
+        """Numerical errors, and the deck's servo limit explained (its ERROR line, then exit status 1)."""
+        for line in errors:
+            if line.startswith(SERVO_HALT):
+                return alarms.servo_reason(line)
+        return alarms.engine_reason(errors)
 
     def launcher(self, mpi: str) -> list[str]:
         """The launcher of Debian's OpenMPI for a plain ``mpiexec`` or ``mpirun``; any other as given.
@@ -122,8 +127,30 @@ class Liggghts(Engine):
         touch particles, so only row and column 1 matter.
         """
         partners = ["${mu}", "${mu_in}", "${mu_out}"] + (["${mu_base}"] if monolayer else [])
-        return {"walls": ["wall_in", "wall_out"] + (["wall_floor", "wall_lid"] if monolayer else []),
+        servo = ({"servo_every": number(self.servo_every(scene), "servo_every"), "servo_halt": SERVO_HALT}
+                 if scene.pressure_controlled else {})
+        return {**servo, "walls": ["wall_in", "wall_out"] + (["wall_floor", "wall_lid"] if monolayer else []),
                 "friction_matrix": [partners] + [[p] + ["0"] * (len(partners) - 1) for p in partners[1:]]}
+
+    @staticmethod
+    def servo_every(scene: "Scene") -> int:
+        """Steps between the outer cylinder's moves to the servo wall's radius, a divisor of ``scene.sample_every``.
+
+        LIGGGHTS's primitive cylinder has a fixed radius, so the deck makes it
+        again at the wall's radius every this many steps (the wall itself moves
+        at every step, as on LAMMPS). The largest divisor of the snapshot
+        interval within 1/:data:`SERVO_MOVES_PER_PRESSURE_TIME` of the pressure
+        time t_P is taken, so that snapshots, restarts and segment ends fall on
+        a move. Between moves the wall is pushed against a cylinder that does
+        not follow it: at t_P/8 the test cell's wall ran away to the box's
+        edge (docs/engines.md). The snapshot interval is a multiple of the
+        torque samples (about one collision time), so this is at least that
+        where t_P/50 is.
+        """
+        n = scene.sample_every
+        limit = int(scene.pressure_time / (SERVO_MOVES_PER_PRESSURE_TIME * scene.timestep))
+        divisors = {d for k in range(1, math.isqrt(n) + 1) if n % k == 0 for d in (k, n // k)}
+        return max([d for d in divisors if d <= limit], default=1)
 
     def read_frames(self, run_dir: str | Path, timestep: float,
                     ring_radii: tuple[float, float], outer_moves: bool = False) -> Iterator[Frame]:
@@ -144,13 +171,16 @@ class Liggghts(Engine):
         ring_radii : tuple of float
             Inner and outer ring radius [m].
         outer_moves : bool
-            Never true: this adapter refuses pressure control (:meth:`refuse`).
+            The outer ring is the servo wall (pressure control): its contacts lie
+            on the particles' surfaces, at ``(|x| + r) x / |x|`` (to the overlap),
+            not on the mean radius.
         """
-        return read(run_dir, timestep, _walls_reader(ring_radii), _contacts, (12, 26))
+        rings = (ring_radii[0], None if outer_moves else ring_radii[1])
+        return read(run_dir, timestep, _walls_reader(rings), _contacts, (12, 26))
 
 
-def _walls_reader(ring_radii: tuple[float, float]):
-    """The ring, floor and lid contacts of one LIGGGHTS atom frame."""
+def _walls_reader(ring_radii: tuple[float, float | None]):
+    """The ring, floor and lid contacts of one LIGGGHTS atom frame (a ring radius None: on the particle's surface)."""
 
     def walls_of(columns: list[str], values: np.ndarray, atoms: pd.DataFrame, path: Path) -> list[pd.DataFrame]:
         x, y = atoms["x"].to_numpy(), atoms["y"].to_numpy()

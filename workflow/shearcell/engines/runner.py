@@ -22,7 +22,8 @@ from ..errors import RunDirError
 from . import alarms, resume
 from .base import Engine, EngineError
 from .cores import Share
-from .lammps import GAS_SPEED_RATIO, SERVO_LIMIT, Lammps
+from .alarms import GAS_SPEED_RATIO, SERVO_LIMIT
+from .lammps import Lammps
 from .liggghts import Liggghts
 
 #: The adapters, by the config's ``engine`` value.
