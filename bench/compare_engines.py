@@ -6,8 +6,8 @@ Usage::
 
 Prints a markdown table of sigma_T, deviatoric fraction and u_theta/(Omega R)
 per bin with standard errors, the difference in units of the combined error,
-and the runs' headline numbers (torque profile, ring torque, wall time,
-atom-steps/s).
+and the runs' headline numbers (verdict, torque profile, ring torques, under
+pressure control the wall's pressure and radius, wall time, atom-steps/s).
 """
 
 from __future__ import annotations
@@ -40,9 +40,10 @@ def main(argv: list[str]) -> int:
     print()
     print("| | " + a_dir.name + " | " + b_dir.name + " |")
     print("| --- | --- | --- |")
-    for key in ("status", "steady_state_start", "sigma_T_mean", "sigma_D_mean", "torque_profile", "torque_inner",
-                "torque_outer", "torque_balance", "shear_band_width_d", "n_spikes", "wall_time_s",
-                "atom_steps_per_s"):
+    servo = [k for k in ("wall_pressure_mean", "outer_radius_mean", "pressure_held") if pd.notna(sa.get(k))]
+    for key in ("status", "verdict", "steady_state_start", "sigma_T_mean", "sigma_T_mean_err", "sigma_D_mean",
+                "torque_profile", "torque_inner", "torque_inner_err", "torque_outer", "torque_balance",
+                "shear_band_width_d", "n_spikes", *servo, "wall_time_s", "atom_steps_per_s"):
         va, vb = sa[key], sb[key]
         fmt = (lambda v: f"{v:.4g}") if isinstance(va, (float, np.floating)) else str
         print(f"| {key} | {fmt(va)} | {fmt(vb)} |")

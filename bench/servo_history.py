@@ -24,8 +24,17 @@ and runs, from the same packing:
 Printed per deck: the wall time of the engine, and the inner and outer ring
 torques (``ring_torque.dat``, mean and block error over the samples after
 ``--transient``). The two fixed-ring runs part after a few thousand steps (a
-chaotic flow), so their torques compare within errors, as two seeds would:
-the difference over the combined error is printed.
+chaotic flow), so their torques compare as two seeds would, and the seed
+scatter of a dense flow exceeds the runs' own error bars (issue 32): the
+difference over the combined error is printed, but it cannot separate the
+reset from the scatter.
+
+``--phases`` measures the reset within one trajectory instead: the remade
+deck also writes both ring torques at every step, and the mean outer torque
+is printed against the steps since the ring was last made again (its
+contacts' history age). Without an effect of the history every phase has the
+same mean; the chunk's mean against its last quarter's is the reset's
+cost, and the early phases show how fast the history builds up again.
 """
 
 from __future__ import annotations
@@ -57,6 +66,24 @@ def remade_every(deck: str, every: int) -> str:
     line = (f'run             ${{n_steps}} post no every {every} "echo none" "unfix wall_out" "{wall.group(0)}" '
             '"unfix plane" "fix plane all enforce2d"')
     return deck[:run.start()] + line + deck[run.end():]
+
+
+def with_every_step_torques(deck: str) -> str:
+    """The deck that also writes both ring torques at every step (``torque_steps.dat``), before its run."""
+    run = re.search(r"(?m)^run +\$\{n_steps\} post no every", deck)
+    if run is None or "compute         ring_torque all reduce sum v_tz_wall_in v_tz_wall_out" not in deck:
+        raise SystemExit("bench: the remade deck has no ring-torque compute or no 'run ... every' line")
+    line = "fix             every_step all ave/time 1 1 1 c_ring_torque[1] c_ring_torque[2] file torque_steps.dat\n"
+    return deck[:run.start()] + line + deck[run.start():]
+
+
+def phases(folder: Path, timestep: float, transient: float, every: int) -> np.ndarray:
+    """Mean inner and outer torque [N m] per step since the ring was made again (rows: 1 .. every)."""
+    steps = np.loadtxt(folder / "torque_steps.dat", ndmin=2)
+    steps = steps[steps[:, 0] * timestep > transient]
+    # a move happens after each multiple of ``every``: the step there still had the old ring (age every)
+    age = (steps[:, 0].astype(np.int64) - 1) % every + 1
+    return np.array([steps[age == a, 1:3].mean(axis=0) for a in range(1, every + 1)])
 
 
 def one(scene, folder: Path, deck: str | None = None) -> tuple[float, np.ndarray]:
@@ -91,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="the pressure [Pa] whose servo interval is the default --every")
     ap.add_argument("--pressure", type=float, default=None, help="also run the servo deck at this pressure [Pa]")
     ap.add_argument("--no-remade", action="store_true", help="leave out the remade deck (the servo's cost only)")
+    ap.add_argument("--phases", action="store_true",
+                    help="only the remade deck, with the outer torque against the steps since each move")
     args = ap.parse_args(argv)
     scene = scene_for(args.time, args.solid_fraction, "liggghts")
     liggghts = engines.get("liggghts")
@@ -106,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
         runs = [("fixed", scene, None)] + ([] if args.no_remade else [("remade", scene, None)])
+        if args.phases:
+            runs = [("remade", scene, None)]
         if args.pressure is not None:
             runs.append(("servo", under_pressure(args.pressure), None))
         for name, sc, _ in runs:
@@ -113,12 +144,24 @@ def main(argv: list[str] | None = None) -> int:
             if name == "remade":
                 write_run_inputs(sc, base / "render.lmp", base / "render.data", base / "render.json")
                 deck = remade_every((base / "render.lmp").read_text(encoding="utf-8"), every)
+                if args.phases:
+                    deck = with_every_step_torques(deck)
             wall, table = one(sc, base / name, deck)
+            if args.phases:
+                by_age = phases(base / name, sc.timestep, args.transient, every)
+                late = by_age[3 * every // 4:].mean(axis=0)
+                print(f"{'steps since the move':>22} {'inner / late':>13} {'outer / late':>13}")
+                edges = sorted({1, 2, 3, 5, 10, 20, every // 4, every // 2, 3 * every // 4, every + 1})
+                for lo, hi in zip(edges[:-1], edges[1:]):
+                    m = by_age[lo - 1:hi - 1].mean(axis=0) / late
+                    print(f"{f'{lo}-{hi - 1}':>22} {m[0]:13.4f} {m[1]:13.4f}")
+                whole = by_age.mean(axis=0) / late
+                print(f"{'all (the chunk mean)':>22} {whole[0]:13.4f} {whole[1]:13.4f}")
             inner, outer = torques(table, sc.timestep, args.transient)
             results[name] = (inner, outer)
             print(f"{name:>8} {wall:8.1f} {1e3 * inner.mean:9.3f} ± {1e3 * inner.error:6.3f} "
                   f"{1e3 * outer.mean:9.3f} ± {1e3 * outer.error:6.3f}", flush=True)
-    for k, label in ((0, "inner"), (1, "outer")) if "remade" in results else ():
+    for k, label in ((0, "inner"), (1, "outer")) if {"fixed", "remade"} <= set(results) else ():
         a, b = results["fixed"][k], results["remade"][k]
         z = (b.mean - a.mean) / float(np.hypot(a.error, b.error))
         print(f"remade - fixed, {label} torque: {1e3 * (b.mean - a.mean):+.3f} mN m "

@@ -183,6 +183,27 @@ def test_two_liggghts_ranks_give_the_serial_runs_dumps(tmp_path):
     assert np.mean(same) > 0.9  # the boundary pairs are few (measured: 9 of 520)
 
 
+@pytest.mark.engine
+@pytest.mark.skipif(shutil.which("liggghts") is None and not os.environ.get("CI"), reason="LIGGGHTS not installed")
+def test_two_liggghts_ranks_move_the_servo_wall_as_the_serial_run(tmp_path):
+    """Under pressure control on 2 ranks the wall atom lives on one rank and the cylinder is made again on
+    both: the serial run's wall radius, wall pressure and snapshots, byte for byte."""
+    scene = make_scene(**{**TINY, "time": 0.02, "engine": "liggghts", "inertia": "disc", "solid_fraction": 0.7,
+                          "control": "pressure", "pressure": 10.0})
+    for name, mpi, tasks in (("serial", "", 1), ("mpi", "mpiexec", 2)):
+        (tmp_path / name).mkdir()
+        packing = write_run_inputs(scene, tmp_path / name / "deck.lmp", tmp_path / name / "atoms.data",
+                                   tmp_path / name / "scene.json")
+        meta = engines.run("liggghts", tmp_path / name, "deck.lmp", tmp_path / name / "simulate.log",
+                           n_steps=scene.n_steps, n_atoms=packing.n, mpi=mpi, tasks=tasks,
+                           meta_path=tmp_path / name / "run.json")
+        assert meta["status"] == "ok" and meta["ranks"] == tasks
+    torque = np.loadtxt(tmp_path / "mpi" / "ring_torque.dat", ndmin=2)
+    assert torque.shape[1] == 5 and np.ptp(torque[:, 3]) > 0  # the wall moved
+    for name in ("atoms.dump", "ring_torque.dat", "profile_atoms.dump"):
+        assert (tmp_path / "mpi" / name).read_bytes() == (tmp_path / "serial" / name).read_bytes(), name
+
+
 def _pairs(contacts):
     """Pair contacts with i < j (the force and branch vector turned with a swap), sorted by (i, j)."""
     c = contacts.copy()
