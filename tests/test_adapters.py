@@ -100,3 +100,24 @@ def test_the_ranks_in_the_log_are_checked(tmp_path):
         _check_ranks("lammps", tmp_path, _segment([2]), cmd[:3] + ["4"] + cmd[4:], 4, 0)
     with pytest.raises(EngineError, match="no 'Loop time of ... on N procs' line"):
         _check_ranks("lammps", tmp_path, _segment([]), cmd, 2, 0)
+
+
+
+def test_progress_tells_the_simulated_time_from_the_step(tmp_path, capsys):
+    """A LIGGGHTS deck's guard run (run 0) prints a thermo line in the default style (step, atoms, ke, cpu):
+    the progress line's time is step x dt from the run's scene.json, not that line's atom count."""
+    import sys
+
+    from shearcell.decks import write_run_inputs
+    from shearcell.engines import runner
+
+    from conftest import TINY, make_scene
+
+    scene = make_scene(**TINY, engine="liggghts", inertia="disc")
+    write_run_inputs(scene, tmp_path / "deck.lmp", tmp_path / "atoms.data", tmp_path / "scene.json")
+    lines = ["       0     1705   0.0085595349              0 ", f"{scene.n_steps // 2} 0.5 0.0079 0"]
+    cmd = [sys.executable, "-c", f"print({chr(10).join(lines)!r})"]
+    runner._stream(cmd, tmp_path, tmp_path / "simulate.log", scene.n_steps, "s/r", engines.get("liggghts"))
+    shown = capsys.readouterr().err.splitlines()
+    assert shown[0].startswith("[s/r]   0%  t = 0 s"), shown
+    assert shown[1].startswith(f"[s/r]  50%  t = {scene.n_steps // 2 * scene.timestep:.4g} s"), shown

@@ -1,6 +1,7 @@
 """Pressure control: the servo wall holds the outer ring's time-mean radial stress, on real runs of both engines."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -21,6 +22,9 @@ CELL = dict(inner_radius=0.05, gap=0.06, solid_fraction=0.70, time=2.0, sample_i
             transient_method="fixed", control="pressure")
 #: The standard pressure of these tests [Pa] (I about 0.1-1 at the ring at omega 10 on this cell).
 STANDARD = 10.0
+#: A snapshot interval [s] whose 900 steps give LIGGGHTS an interval for its cylinder's moves at 10 x STANDARD
+#: (25 steps; the 979 steps of 0.01 s have none there: Liggghts.servo_every).
+HIGH_PRESSURE_INTERVAL = 0.0092
 
 
 def pressure_scene(**over):
@@ -74,20 +78,31 @@ def test_servo_wall_follows_the_stated_rule():
 
 def test_liggghts_moves_its_cylinder_to_the_wall_often_enough():
     """LIGGGHTS's outer cylinder is made again at the wall's radius every n_servo steps: a divisor of the
-    snapshot interval, at least 50 times per pressure time; the wall atom (type 3) meets no particle."""
-    for pressure in (STANDARD, 100 * STANDARD):
-        s = pressure_scene(engine="liggghts", pressure=pressure)
-        k = engines.get("liggghts").servo_every(s)
-        assert s.sample_every % k == 0 and k * s.timestep <= s.pressure_time / 50
-        # the largest such divisor: the next one up would move it too seldom
-        larger = [d for d in range(k + 1, s.sample_every + 1) if s.sample_every % d == 0]
-        assert not larger or larger[0] * s.timestep > s.pressure_time / 50
+    snapshot interval, at least 50 times per pressure time, prime to the torque samples' steps (which also
+    sample the push), the profile samples' phases at most half a collision time apart; the largest such."""
+    liggghts = engines.get("liggghts")
+    for over in (dict(pressure=STANDARD), dict(pressure=10 * STANDARD, sample_interval=HIGH_PRESSURE_INTERVAL)):
+        s = pressure_scene(engine="liggghts", **over)
+        k = liggghts.servo_every(s)
+
+        def fits(d):
+            return (s.sample_every % d == 0 and 5 <= d and d * s.timestep <= s.pressure_time / 50
+                    and math.gcd(d, s.torque_every) == 1 and math.gcd(d, s.profile_every) <= s.torque_every // 2)
+
+        assert fits(k) and not any(fits(d) for d in range(k + 1, s.sample_every + 1)), (over, k)
         deck = render_deck(s)
         assert f"variable n_servo   equal {k}" in deck and "every ${n_servo}" in deck
         assert "neigh_modify    delay 0 exclude type 1 3" in deck
         assert "zcylinder ${R_ring} 0 0 store_force yes" in deck
-    assert k < engines.get("liggghts").servo_every(pressure_scene(engine="liggghts"))
     assert "n_servo" not in render_deck(make_scene(**{**CELL, "control": "volume", "engine": "liggghts"}))
+    # where the snapshot interval has no such divisor, start-up says so in one line
+    scene = {**CELL, "pressure": 10 * STANDARD, "target_sigma_T": None, "target_torque": None}
+    config = {"engine": "liggghts", "results": "results", "scene": {**scene, "inertia": "disc"},
+              "studies": {"p": {"description": "pressure control", "vary": {"omega": [1.0]}}}}
+    with pytest.raises(ConfigError, match=r"scene.pressure = 100 with engine liggghts: the snapshot interval "
+                                          r"of \d+ steps has no divisor from 5 to \d+ .*sample_interval") as err:
+        sc_config.expand(config)
+    assert "\n" not in str(err.value)
 
 
 @pytest.fixture(scope="module")
@@ -202,11 +217,13 @@ def test_accuracy_on_demand_under_pressure_control(engine, tmp_path):
     ("lammps", STANDARD, 0.1, 0.1, "held"),
     ("lammps", 0.1 * STANDARD, 0.1, 0.01, "held"),
     ("lammps", 0.1 * STANDARD, 100.0, 0.1, "unstable"),
-    ("liggghts", 10 * STANDARD, 100.0, 0.1, "held"),
+    ("liggghts", 10 * STANDARD, 100.0, 0.1, "held"),  # at HIGH_PRESSURE_INTERVAL
     ("liggghts", 0.1 * STANDARD, 100.0, 0.1, "unstable"),
 ])
 def test_extremes(engine, pressure, omega, agitation, expected, tmp_path):
-    scene = pressure_scene(pressure=pressure, omega=omega, agitation=agitation, engine=engine)
+    high = engine == "liggghts" and pressure > STANDARD
+    scene = pressure_scene(pressure=pressure, omega=omega, agitation=agitation, engine=engine,
+                           **({"sample_interval": HIGH_PRESSURE_INTERVAL} if high else {}))
     run_dir = run_scene(scene, tmp_path / "run")
     _, _, summary = analyse(load_run(run_dir, scene.analysis_parameters()))
     if expected == "unstable":

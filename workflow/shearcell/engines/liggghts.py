@@ -42,6 +42,8 @@ AS_ROOT = "--allow-run-as-root"
 SERVO_HALT = "ERROR:servo_wall_past_max_outer_radius"
 #: The outer cylinder is made again at the servo wall's radius at least this many times per pressure time t_P.
 SERVO_MOVES_PER_PRESSURE_TIME = 50
+#: Fewer steps between the cylinder's moves are refused: each move sets the whole run up again.
+MIN_SERVO_EVERY = 5
 
 
 class Liggghts(Engine):
@@ -63,10 +65,17 @@ class Liggghts(Engine):
     per_atom_profiles = True
 
     def refuse(self, scene: "Scene") -> str | None:
-        """Its 2D ``nve/sphere`` integrates discs: a planar scene must have ``inertia: disc``."""
+        """Its 2D ``nve/sphere`` integrates discs (``inertia: disc``); a servo needs an interval to move its ring in."""
         if scene.inertia not in self.planar_inertias and not scene.monolayer:
             return (f"scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
                     f"nve/sphere integrates discs); allowed: {', '.join(self.planar_inertias)}")
+        if scene.pressure_controlled and self.servo_every(scene) is None:
+            limit = int(scene.pressure_time / (SERVO_MOVES_PER_PRESSURE_TIME * scene.timestep))
+            return (f"scene.pressure = {scene.pressure:g} with engine liggghts: the snapshot interval of "
+                    f"{scene.sample_every} steps has no divisor from {MIN_SERVO_EVERY} to {limit} (t_P/"
+                    f"{SERVO_MOVES_PER_PRESSURE_TIME}) prime to the torque samples' {scene.torque_every} steps "
+                    "to move the outer ring in (docs/engines.md); allowed: another sample_interval, a lower "
+                    "pressure, or engine lammps")
         return None
 
     def numerical_reason(self, errors: list[str]) -> str | None:
@@ -133,24 +142,37 @@ class Liggghts(Engine):
                 "friction_matrix": [partners] + [[p] + ["0"] * (len(partners) - 1) for p in partners[1:]]}
 
     @staticmethod
-    def servo_every(scene: "Scene") -> int:
-        """Steps between the outer cylinder's moves to the servo wall's radius, a divisor of ``scene.sample_every``.
+    def servo_every(scene: "Scene") -> int | None:
+        """Steps between the outer cylinder's moves to the servo wall's radius (None: no such interval).
 
         LIGGGHTS's primitive cylinder has a fixed radius, so the deck makes it
         again at the wall's radius every this many steps (the wall itself moves
-        at every step, as on LAMMPS). The largest divisor of the snapshot
-        interval within 1/:data:`SERVO_MOVES_PER_PRESSURE_TIME` of the pressure
-        time t_P is taken, so that snapshots, restarts and segment ends fall on
-        a move. Between moves the wall is pushed against a cylinder that does
-        not follow it: at t_P/8 the test cell's wall ran away to the box's
-        edge (docs/engines.md). The snapshot interval is a multiple of the
-        torque samples (about one collision time), so this is at least that
-        where t_P/50 is.
+        at every step, as on LAMMPS). Taken: the largest divisor of the
+        snapshot interval (so that snapshots, restarts and segment ends fall on
+        a move) that is
+
+        * within 1/:data:`SERVO_MOVES_PER_PRESSURE_TIME` of the pressure time
+          t_P: between moves the wall is pushed against a cylinder that does
+          not follow it, and at t_P/8 the test cell's wall ran away to the
+          box's edge;
+        * prime to the steps between the torque samples, which also sample
+          the wall's push for the servo: each move resets the ring's contacts'
+          tangential history, and the torque takes about a collision time to
+          build up again, so the samples must fall on every step of the
+          interval alike (at 60 steps with samples every 12, the servo read
+          its push at five phases only, and the standard cell's wall pumped
+          the packing to five times its kinetic energy; docs/engines.md); the
+          profiles' samples, fewer, at phases at most half a collision time
+          (half the torque samples' steps) apart;
+        * at least :data:`MIN_SERVO_EVERY`.
         """
         n = scene.sample_every
         limit = int(scene.pressure_time / (SERVO_MOVES_PER_PRESSURE_TIME * scene.timestep))
         divisors = {d for k in range(1, math.isqrt(n) + 1) if n % k == 0 for d in (k, n // k)}
-        return max([d for d in divisors if d <= limit], default=1)
+        fit = [d for d in divisors if MIN_SERVO_EVERY <= d <= limit
+               and math.gcd(d, scene.torque_every) == 1
+               and math.gcd(d, scene.profile_every) <= scene.torque_every // 2]
+        return max(fit, default=None)
 
     def read_frames(self, run_dir: str | Path, timestep: float,
                     ring_radii: tuple[float, float], outer_moves: bool = False) -> Iterator[Frame]:

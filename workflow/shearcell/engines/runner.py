@@ -143,7 +143,10 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
     env = engine_environment()
     version, errors, started = None, [], False
     loops: list[tuple[int, str]] = []
-    progress = progress if progress is not None else _Progress()
+    # the simulated time from the step where the scene is known: a LIGGGHTS deck's guard run (run 0)
+    # prints a thermo line in the default style, whose second column is the atom count
+    if progress is None:
+        progress = _Progress(timestep=rundir.derived_value(run_dir, "timestep", float))
     with open(log_path, "a", encoding="utf-8", errors="replace") as log:
         log.write("$ " + " ".join(shlex.quote(c) for c in cmd) + "\n")
         log.flush()
