@@ -70,9 +70,8 @@ class Liggghts(Engine):
             return (f"scene.inertia = {scene.inertia} is not available with engine liggghts (its 2D "
                     f"nve/sphere integrates discs); allowed: {', '.join(self.planar_inertias)}")
         if scene.pressure_controlled and self.servo_every(scene) is None:
-            limit = int(scene.pressure_time / (SERVO_MOVES_PER_PRESSURE_TIME * scene.timestep))
             return (f"scene.pressure = {scene.pressure:g} with engine liggghts: the snapshot interval of "
-                    f"{scene.sample_every} steps has no divisor from {MIN_SERVO_EVERY} to {limit} (t_P/"
+                    f"{scene.sample_every} steps has no divisor from {MIN_SERVO_EVERY} to {_servo_limit(scene)} (t_P/"
                     f"{SERVO_MOVES_PER_PRESSURE_TIME}) prime to the torque samples' {scene.torque_every} steps "
                     "to move the outer ring in (docs/engines.md); allowed: another sample_interval, a lower "
                     "pressure, or engine lammps")
@@ -166,8 +165,7 @@ class Liggghts(Engine):
           (half the torque samples' steps) apart;
         * at least :data:`MIN_SERVO_EVERY`.
         """
-        n = scene.sample_every
-        limit = int(scene.pressure_time / (SERVO_MOVES_PER_PRESSURE_TIME * scene.timestep))
+        n, limit = scene.sample_every, _servo_limit(scene)
         divisors = {d for k in range(1, math.isqrt(n) + 1) if n % k == 0 for d in (k, n // k)}
         fit = [d for d in divisors if MIN_SERVO_EVERY <= d <= limit
                and math.gcd(d, scene.torque_every) == 1
@@ -199,6 +197,11 @@ class Liggghts(Engine):
         """
         rings = (ring_radii[0], None if outer_moves else ring_radii[1])
         return read(run_dir, timestep, _walls_reader(rings), _contacts, (12, 26))
+
+
+def _servo_limit(scene: "Scene") -> int:
+    """The most steps between the servo cylinder's moves: t_P / :data:`SERVO_MOVES_PER_PRESSURE_TIME`."""
+    return int(scene.pressure_time / (SERVO_MOVES_PER_PRESSURE_TIME * scene.timestep))
 
 
 def _walls_reader(ring_radii: tuple[float, float | None]):
