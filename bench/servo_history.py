@@ -45,6 +45,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -82,16 +83,31 @@ def phases(folder: Path, timestep: float, transient: float, every: int) -> np.nd
     steps = np.loadtxt(folder / "torque_steps.dat", ndmin=2)
     steps = steps[steps[:, 0] * timestep > transient]
     # a move happens after each multiple of ``every``: the step there still had the old ring (age every)
-    age = (steps[:, 0].astype(np.int64) - 1) % every + 1
-    return np.array([steps[age == a, 1:3].mean(axis=0) for a in range(1, every + 1)])
+    age = (steps[:, 0].astype(np.int64) - 1) % every
+    count = np.bincount(age, minlength=every)
+    return np.stack([np.bincount(age, steps[:, k], minlength=every) / count for k in (1, 2)], axis=1)
 
 
-def one(scene, folder: Path, deck: str | None = None) -> tuple[float, np.ndarray]:
-    """Run the scene's deck (or ``deck``) in ``folder``: engine wall time [s] and the ring-torque table."""
+def print_phases(by_age: np.ndarray) -> None:
+    """The torques per step since the move, in groups of steps, over their means in the interval's last quarter."""
+    every = len(by_age)
+    late = by_age[3 * every // 4:].mean(axis=0)
+    print(f"{'steps since the move':>22} {'inner / late':>13} {'outer / late':>13}")
+    edges = sorted({1, 2, 3, 5, 10, 20, every // 4, every // 2, 3 * every // 4, every + 1})
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = by_age[lo - 1:hi - 1].mean(axis=0) / late
+        print(f"{f'{lo}-{hi - 1}':>22} {m[0]:13.4f} {m[1]:13.4f}")
+    whole = by_age.mean(axis=0) / late
+    print(f"{'all (the chunk mean)':>22} {whole[0]:13.4f} {whole[1]:13.4f}")
+
+
+def one(scene, folder: Path, edit: Callable[[str], str] | None = None) -> tuple[float, np.ndarray]:
+    """Run the scene's deck in ``folder`` (``edit``: changed so first): engine wall time [s] and the torque table."""
     folder.mkdir(parents=True)
     write_run_inputs(scene, folder / "deck.lmp", folder / "atoms.data", folder / "scene.json")
-    if deck is not None:
-        (folder / "deck.lmp").write_text(deck, encoding="utf-8")
+    if edit is not None:
+        deck = folder / "deck.lmp"
+        deck.write_text(edit(deck.read_text(encoding="utf-8")), encoding="utf-8")
     t0 = time.perf_counter()
     out = subprocess.run(command(scene.engine, "deck.lmp", log="log.bench") + ["-screen", "none"], cwd=folder,
                          capture_output=True, text=True, encoding="utf-8", errors="replace")
@@ -128,35 +144,28 @@ def main(argv: list[str] | None = None) -> int:
         return sc_config.scene_from("bench", "servo", {**scene.parameters(), "control": "pressure", "pressure": p})
 
     every = args.every or liggghts.servo_every(under_pressure(args.reference_pressure))
+    if every is None:
+        raise SystemExit(f"bench: the servo has no interval at {args.reference_pressure:g} Pa on this cell "
+                         "(Liggghts.servo_every); give --every")
     print(f"standard cell, LIGGGHTS, alpha {args.solid_fraction:g}, {args.time:g} s, means after "
           f"{args.transient:g} s; the ring made again every {every} steps ({every * scene.timestep * 1e3:.3g} ms)")
     print(f"{'deck':>8} {'wall s':>8} {'inner mN m':>18} {'outer mN m':>18}")
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
-        runs = [("fixed", scene, None)] + ([] if args.no_remade else [("remade", scene, None)])
+        def remade(deck: str) -> str:
+            deck = remade_every(deck, every)
+            return with_every_step_torques(deck) if args.phases else deck
+
+        runs = [("fixed", scene, None)] + ([] if args.no_remade else [("remade", scene, remade)])
         if args.phases:
-            runs = [("remade", scene, None)]
+            runs = [("remade", scene, remade)]
         if args.pressure is not None:
             runs.append(("servo", under_pressure(args.pressure), None))
-        for name, sc, _ in runs:
-            deck = None
-            if name == "remade":
-                write_run_inputs(sc, base / "render.lmp", base / "render.data", base / "render.json")
-                deck = remade_every((base / "render.lmp").read_text(encoding="utf-8"), every)
-                if args.phases:
-                    deck = with_every_step_torques(deck)
-            wall, table = one(sc, base / name, deck)
+        for name, sc, edit in runs:
+            wall, table = one(sc, base / name, edit)
             if args.phases:
-                by_age = phases(base / name, sc.timestep, args.transient, every)
-                late = by_age[3 * every // 4:].mean(axis=0)
-                print(f"{'steps since the move':>22} {'inner / late':>13} {'outer / late':>13}")
-                edges = sorted({1, 2, 3, 5, 10, 20, every // 4, every // 2, 3 * every // 4, every + 1})
-                for lo, hi in zip(edges[:-1], edges[1:]):
-                    m = by_age[lo - 1:hi - 1].mean(axis=0) / late
-                    print(f"{f'{lo}-{hi - 1}':>22} {m[0]:13.4f} {m[1]:13.4f}")
-                whole = by_age.mean(axis=0) / late
-                print(f"{'all (the chunk mean)':>22} {whole[0]:13.4f} {whole[1]:13.4f}")
+                print_phases(phases(base / name, sc.timestep, args.transient, every))
             inner, outer = torques(table, sc.timestep, args.transient)
             results[name] = (inner, outer)
             print(f"{name:>8} {wall:8.1f} {1e3 * inner.mean:9.3f} ± {1e3 * inner.error:6.3f} "

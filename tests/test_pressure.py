@@ -31,6 +31,12 @@ def pressure_scene(**over):
     return make_scene(**{**CELL, "pressure": STANDARD, **over})
 
 
+def study_config(engine: str, scene: dict) -> dict:
+    """A config of one study of ``scene`` (scene keys, ``engine`` left out) on ``engine``."""
+    return {"engine": engine, "results": "results", "scene": {k: v for k, v in scene.items() if k != "engine"},
+            "studies": {"p": {"description": "pressure control", "vary": {"omega": [1.0]}}}}
+
+
 @pytest.mark.parametrize("over, key", [
     (dict(pressure=None), "scene.pressure"),
     (dict(control="volume", pressure=10.0), "scene.pressure"),
@@ -42,11 +48,8 @@ def pressure_scene(**over):
 ])
 def test_bad_pressure_settings_are_refused_in_one_line(over, key):
     scene = {**CELL, "pressure": STANDARD, "target_sigma_T": None, "target_torque": None, **over}
-    config = {"engine": over.get("engine", "lammps"), "results": "results",
-              "scene": {k: v for k, v in scene.items() if k != "engine"},
-              "studies": {"p": {"description": "pressure control", "vary": {"omega": [1.0]}}}}
     with pytest.raises(ConfigError) as err:
-        sc_config.expand(config)
+        sc_config.expand(study_config(over.get("engine", "lammps"), scene))
     message = str(err.value)
     assert key in message and "\n" not in message
 
@@ -96,12 +99,10 @@ def test_liggghts_moves_its_cylinder_to_the_wall_often_enough():
         assert "zcylinder ${R_ring} 0 0 store_force yes" in deck
     assert "n_servo" not in render_deck(make_scene(**{**CELL, "control": "volume", "engine": "liggghts"}))
     # where the snapshot interval has no such divisor, start-up says so in one line
-    scene = {**CELL, "pressure": 10 * STANDARD, "target_sigma_T": None, "target_torque": None}
-    config = {"engine": "liggghts", "results": "results", "scene": {**scene, "inertia": "disc"},
-              "studies": {"p": {"description": "pressure control", "vary": {"omega": [1.0]}}}}
+    scene = {**CELL, "pressure": 10 * STANDARD, "target_sigma_T": None, "target_torque": None, "inertia": "disc"}
     with pytest.raises(ConfigError, match=r"scene.pressure = 100 with engine liggghts: the snapshot interval "
                                           r"of \d+ steps has no divisor from 5 to \d+ .*sample_interval") as err:
-        sc_config.expand(config)
+        sc_config.expand(study_config("liggghts", scene))
     assert "\n" not in str(err.value)
 
 

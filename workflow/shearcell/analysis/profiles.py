@@ -142,14 +142,8 @@ def interval_sigma_t(table: ChunkProfiles, means: dict[str, np.ndarray], edges: 
 
     Parameters
     ----------
-    table, means : ChunkProfiles, dict
+    table, means, edges, method, mean_radius
         As for :class:`SampledBins`.
-    edges : numpy.ndarray
-        Bin edges [m].
-    method : str
-        The weights' area rule.
-    mean_radius : float
-        The scene's mean particle radius [m].
     thickness : float
         Cell thickness [m].
 
