@@ -1,5 +1,6 @@
 """Accuracy on demand: the segment decisions on constructed series, and adaptive runs of the real engine."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -13,7 +14,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from shearcell import accuracy, config as sc_config, engines, load_run, steady
+from shearcell import accuracy, config as sc_config, engines, load_run, steady, stopping
 from shearcell.engines import resume
 from shearcell.analysis import RunAnalysis
 from shearcell.decks import render_deck, write_run_inputs
@@ -93,6 +94,46 @@ def test_trouble_in_the_snapshots_stops_the_run():
     assert d.stop and d.because == accuracy.UNSTABLE and d.record["unstable"] == "an atom left the cell"
 
 
+def test_a_warmup_is_never_judged_and_late_counts_from_its_end():
+    # 900 snapshots of a steady series whose first 600 (30 s) sit 20 % high: a warm-up of 30 s leaves
+    # them out, the start lies after it, and a start just after the warm-up is not "late" although it
+    # lies at 2/3 of the record
+    rng = np.random.default_rng(8)
+    t, series = _series(900, rng)
+    for k in series:
+        series[k][:600] *= 1.2
+    ends = np.arange(20, 900, 20)
+    ev = accuracy.evaluate(t, series, ends, {"sigma_T": 0.05}, warmup=30.0)
+    assert ev["start"] >= 30.0 - 1e-9 and not ev["late"] and "warming_up" not in ev
+    i0 = int(round(ev["start"] / 0.05))
+    expected = steady.stopping_rule(series["sigma_T"][i0:], ends[ends > i0] - i0, 0.05)
+    assert ev["targets"]["sigma_T"]["mean"] == pytest.approx(expected.mean, rel=1e-12)
+    assert ev["targets"]["sigma_T"]["mean"] == pytest.approx(10.0, rel=0.05)  # the plateau's, not the warm-up's
+    d = accuracy.decide(36000, 45.0, ev, min_reached=True, budget_reached=False)
+    assert d.stop and d.because == accuracy.TARGETS_MET
+    # without the warm-up the same record is judged from the start the five MSERs find, and late counts
+    # from the first snapshot: the high part is the part the warm-up exists for
+    assert steady.late_start(600, 900) and not steady.late_start(600, 900, first=600)
+
+
+def test_a_run_still_warming_up_goes_on_until_the_budget():
+    rng = np.random.default_rng(9)
+    t, series = _series(400, rng)
+    ev = accuracy.evaluate(t, series, np.arange(20, 400, 20), {"sigma_T": 0.05}, warmup=19.8)  # 4 snapshots left
+    assert ev["warming_up"] == 19.8 and ev["targets"] == {}
+    d = accuracy.decide(8000, 20.0, ev, min_reached=True, budget_reached=False)
+    assert not d.stop and d.because == "warming up" and "warming up until 19.8 s" in d.detail
+    d = accuracy.decide(8000, 20.0, ev, min_reached=True, budget_reached=True)
+    assert d.stop and d.because == accuracy.MAX_TIME
+    # the segment controller's entry point hands the scene's warm-up on
+    scene = make_scene(**{**TINY, "time": 30.0, "sample_interval": 0.05, "target_sigma_T": 0.05,
+                          "warmup": 19.8})
+    steps = np.rint(t / scene.timestep).astype(int)
+    d = stopping.at_segment_end(scene, int(steps[-1]) + 1, steps, series)
+    assert d.because == "warming up"
+    assert steady.warmup_skip(t, 0.0) == 1 and steady.warmup_skip(t, 19.8) == 396
+
+
 # ---------------------------------------------------------------- the scene and the config
 def test_a_fixed_time_run_keeps_its_parameters_and_hash():
     fixed = make_scene(**TINY)
@@ -106,6 +147,14 @@ def test_a_fixed_time_run_keeps_its_parameters_and_hash():
                      "seed": 1, "n_res": 12, "time": 10, "transient": 2, "sample_interval": 0.05, "n_bins": 13},
            "studies": {"solid_fraction": {"vary": {"solid_fraction": [0.77]}}}}
     assert sc_config.expand(cfg)["solid_fraction"][0].hash == "660f31a3b9cb"
+
+
+def test_a_warmup_is_a_simulation_key_only_where_it_is_set():
+    adaptive = dict(TINY, target_sigma_T=0.1)
+    none, some = make_scene(**adaptive), make_scene(**adaptive, warmup=0.004)
+    # an adaptive run of before the key keeps its hash; a warm-up changes the decisions, so the run
+    assert "warmup" not in none.simulation_parameters() and some.simulation_parameters()["warmup"] == 0.004
+    assert none.hash != some.hash
 
 
 def test_the_budget_is_a_whole_number_of_segments_and_the_deck_runs_them():
@@ -129,6 +178,9 @@ def test_the_budget_is_a_whole_number_of_segments_and_the_deck_runs_them():
     ({"segment_time": -1}, "segment_time"),
     ({"target_sigma_T": 0.05, "segment_time": 0.1}, "scene.segment_time"),   # 2 snapshot intervals
     ({"target_sigma_T": 0.05, "segment_time": 20, "time": 10}, "scene.segment_time"),
+    ({"warmup": 5}, "scene.warmup"),                                 # without a target
+    ({"target_sigma_T": 0.05, "warmup": 9.8, "time": 10}, "scene.warmup"),  # 4 snapshots left to judge
+    ({"target_sigma_T": 0.05, "warmup": -1}, "warmup"),
 ])
 def test_bad_accuracy_keys_are_refused_in_one_line(over, key):
     cfg = {"studies": {"s": {"scene": over, "vary": {"solid_fraction": [0.8]}}}}
@@ -228,6 +280,23 @@ def test_the_analysis_leaves_out_the_segment_ends_and_reports_the_last_decisions
     snapshots = a.timeseries["sigma_T"].to_numpy()[i0:].mean()
     judged = last["targets"]["sigma_T"]["mean"]
     assert abs(judged - reported) < abs(snapshots - reported) and judged != pytest.approx(snapshots, rel=1e-6)
+
+
+def test_the_analysis_of_a_run_with_a_warmup_averages_nothing_before_it(adaptive_runs, tmp_path):
+    # the same snapshots read as a run whose scene had a warm-up of 0.2 s (of its 0.5 s): every window starts after it
+    scene, whole, _, _, _ = adaptive_runs
+    copy = tmp_path / "warm"
+    shutil.copytree(whole, copy)
+    rec = json.loads((copy / "scene.json").read_text(encoding="utf-8"))
+    rec["parameters"]["warmup"] = 0.2
+    rec["hash"] = dataclasses.replace(scene, warmup=0.2).hash
+    (copy / "scene.json").write_text(json.dumps(rec), encoding="utf-8")
+    a = RunAnalysis(load_run(copy, scene.analysis_parameters())).run()
+    t = a.timeseries["time"].to_numpy()
+    assert a.summary.steady_state_start >= 0.2 - 1e-9 and a.summary.steady["start"] >= 0.2 - 1e-9
+    assert a.summary.n_steady == int(np.sum(t >= a.summary.steady_state_start - 1e-12))
+    assert a.timeseries["steady"].to_numpy()[t < 0.2 - 1e-9].sum() == 0
+    assert a.summary.accuracy["achieved_analysis"]["sigma_T"] is not None
 
 
 def test_a_killed_adaptive_run_ends_with_the_same_segments_and_tables(adaptive_runs):

@@ -249,6 +249,18 @@ properties:
           intervals (at least 5, and at most time: the budget is whole segments, never more than
           time); each segment ends with a restart file, which a killed run resumes from, and the
           snapshot at a segment end is not analysed.
+      warmup:
+        type: number
+        minimum: 0
+        maximum: 1.0e+5
+        default: 0
+        description: >
+          With a target, the simulated time a run neither judges nor averages [s]: the stopping
+          rule's window, the drift test and the reported means all start after it (at the steady
+          start where that is later), so that a slow transient the steady-state test cannot see in
+          a short window is paid before anything is judged. A monodisperse packing at solid
+          fraction 0.77 goes on ordering for about 70 s, and its stresses with it
+          (docs/statistics-results.md); 0 judges from the first snapshot. Less than time.
       transient:
         maximum: 1.0e+5
         type: number

@@ -28,6 +28,7 @@ import yaml
 from . import engines, layout, resources
 from .errors import ShearcellError
 from .scene import Scene
+from .steady import MSER_BATCH
 
 #: The schema file, shipped with the package (:mod:`shearcell.resources`).
 SCHEMA = "config.schema.yaml"
@@ -536,6 +537,16 @@ def _physics_checks(scene: Scene, where: str) -> None:
         raise ConfigError(
             f"{where}scene.segment_time = {scene.segment_time:g} s with an accuracy target; allowed: "
             f"segment_time <= time = {scene.time:g} s (the budget)")
+    if scene.warmup and not scene.adaptive:
+        raise ConfigError(
+            f"{where}scene.warmup = {scene.warmup:g} s without an accuracy target; allowed: 0, or a "
+            "target_sigma_T or target_torque (a fixed-time run sets its window by transient_method: fixed "
+            "and transient)")
+    judged = 2 * MSER_BATCH * scene.sample_interval  # two MSER batches of snapshots: the least a decision reads
+    if scene.warmup and scene.warmup > scene.time - judged:
+        raise ConfigError(
+            f"{where}scene.warmup = {scene.warmup:g} s leaves too little of the budget time = {scene.time:g} s "
+            f"to judge; allowed: warmup <= time - {judged:g} s")
     if scene.adaptive and scene.min_time > scene.time:
         raise ConfigError(
             f"{where}scene.min_time = {scene.min_time:g} s with an accuracy target; allowed: min_time <= time "

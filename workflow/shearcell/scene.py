@@ -37,7 +37,7 @@ def _phi(z: float) -> float:
 
 
 #: The keys of accuracy on demand (simulation keys: they set how long the engine runs).
-ACCURACY_KEYS = ("target_sigma_T", "target_torque", "min_time", "segment_time")
+ACCURACY_KEYS = ("target_sigma_T", "target_torque", "min_time", "segment_time", "warmup")
 
 @dataclass(frozen=True)
 class Scene:
@@ -90,6 +90,8 @@ class Scene:
     target_torque: float | None = None
     min_time: float = 2.0
     segment_time: float = 1.0
+    # the simulated time an adaptive run never judges nor averages; left out of the parameters where 0
+    warmup: float = 0.0
     # pressure control (a servo on the outer ring); left out of the parameters and the hash under volume control
     control: str = "volume"
     pressure: float | None = None
@@ -427,6 +429,8 @@ class Scene:
         if not self.adaptive:
             for k in ACCURACY_KEYS:
                 d.pop(k)
+        elif not self.warmup:
+            d.pop("warmup")  # the runs of before the key keep their hash
         if not self.continuous:
             d.pop("size_spread")
         return d

@@ -191,6 +191,41 @@ def steady_start(series: Mapping[str, np.ndarray], batch: int = MSER_BATCH, skip
     return SteadyStart(int(starts[name]), name, starts, tuple(skipped))
 
 
+def warmup_skip(time: np.ndarray, warmup: float) -> int:
+    """Leading snapshots an analysis leaves out: the contact-free first one, and every one before ``warmup``.
+
+    Parameters
+    ----------
+    time : numpy.ndarray
+        Snapshot times [s], increasing.
+    warmup : float
+        Simulated time never judged nor averaged (scene key ``warmup``) [s].
+
+    Returns
+    -------
+    int
+        ``max(1, the number of snapshots before warmup)``; with ``warmup`` 0, 1.
+    """
+    t = np.asarray(time, dtype=float)
+    # a snapshot written at the warm-up's end belongs to the judged part (times carry rounding)
+    return max(1, int(np.searchsorted(t, warmup - 1e-9 * max(1.0, warmup)))) if warmup > 0 else 1
+
+
+def late_start(start: int, n: int, first: int = 0) -> bool:
+    """Whether a steady start lies in the last ``1 - LATE_START_FRACTION`` of the snapshots it was sought in.
+
+    Parameters
+    ----------
+    start : int
+        The steady start (a snapshot index).
+    n : int
+        Snapshots in all.
+    first : int
+        The first snapshot that counts: 0, or the first after a warm-up (:func:`warmup_skip`).
+    """
+    return bool(start - first >= LATE_START_FRACTION * (n - first))
+
+
 # ---------------------------------------------------------------- drift test
 @dataclass(frozen=True)
 class DriftTest:
@@ -391,7 +426,7 @@ def trend(time: np.ndarray, x: np.ndarray) -> Trend:
 
 
 def report(time: np.ndarray, series: Mapping[str, np.ndarray], window: np.ndarray,
-           threshold: float = DRIFT_Z) -> dict:
+           threshold: float = DRIFT_Z, skip: int = 1) -> dict:
     """Is a run's averaging window steady? The multi-observable start and the drift test of each observable.
 
     Parameters
@@ -406,6 +441,9 @@ def report(time: np.ndarray, series: Mapping[str, np.ndarray], window: np.ndarra
         Indices of the averaged snapshots.
     threshold : float
         |z| above it is a drift.
+    skip : int
+        Leading snapshots left out of the MSER starts (1: the contact-free
+        first one; more where a warm-up is never judged, :func:`warmup_skip`).
 
     Returns
     -------
@@ -418,7 +456,7 @@ def report(time: np.ndarray, series: Mapping[str, np.ndarray], window: np.ndarra
         ``drifting``, or ``too short`` (no observable could be tested).
     """
     time = np.asarray(time, dtype=float)
-    start = steady_start(series, skip=1)
+    start = steady_start(series, skip=skip)
     drift: dict[str, float | None] = {}
     for name, x in series.items():
         x = np.asarray(x, dtype=float)[window]

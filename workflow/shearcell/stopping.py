@@ -9,7 +9,9 @@ answers with the tests of :mod:`shearcell.steady`, in this order:
 1. numerical trouble in the snapshots → stop, ``unstable``;
 2. the steady state (MSER-5 on sigma_D, sigma_T, kinetic energy, the
    particles' angular momentum and the ring torque, the latest start) starts
-   in the last 55 % of the snapshots → go on ("not yet steady");
+   in the last 55 % of the snapshots → go on ("not yet steady"); with a
+   ``warmup``, the snapshots before it are never judged: the start is sought
+   after it and the 55 % count from it;
 3. any of the five drifts over the kept window (``|z| > 2``), or a third of
    the window is too short to test → go on;
 4. every target met by :func:`shearcell.steady.stopping_rule` (at least 100
@@ -54,7 +56,7 @@ class Decision:
         Stop (True) or go on.
     because : str
         ``targets met``, ``max_time``, ``unstable``, or why the run goes on:
-        ``min_time``, ``not yet steady``, ``drifting``, ``above target``, ...
+        ``min_time``, ``warming up``, ``not yet steady``, ``drifting``, ``above target``, ...
     detail : str
         One line with the numbers (steady start, drifting observables, each
         target's relative error against it).
@@ -70,7 +72,8 @@ class Decision:
 
 
 def evaluate(time: np.ndarray, series: Mapping[str, np.ndarray], ends: np.ndarray,
-             targets: Mapping[str, float], judged: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
+             targets: Mapping[str, float], judged: Mapping[str, np.ndarray] | None = None,
+             warmup: float = 0.0) -> dict[str, Any]:
     """The steady state, drift test and each target's stopping rule on the snapshots so far.
 
     Parameters
@@ -89,6 +92,10 @@ def evaluate(time: np.ndarray, series: Mapping[str, np.ndarray], ends: np.ndarra
         run reports (σ_T from the engine's profiles, per interval,
         :func:`shearcell.analysis.profiles.interval_sigma_t`). The steady
         start and the drift test stay on ``series``.
+    warmup : float
+        Simulated time judged by nothing [s] (scene key ``warmup``): the
+        steady start is sought after it, and "late" counts from it. Fewer
+        than two MSER batches after it: nothing yet (:func:`too_few`).
 
     Returns
     -------
@@ -99,10 +106,14 @@ def evaluate(time: np.ndarray, series: Mapping[str, np.ndarray], ends: np.ndarra
         ``tau_int``, ``met`` and ``reason`` (:class:`shearcell.steady.StopDecision`).
     """
     n = time.size
-    i0 = steady.steady_start(series, skip=1).index
-    late = bool(i0 >= steady.LATE_START_FRACTION * n)
+    skip = steady.warmup_skip(time, warmup)
+    if warmup > 0 and n - skip < 2 * steady.MSER_BATCH:
+        return too_few(time, warmup)
+    i0 = steady.steady_start(series, skip=skip).index
+    # without a warm-up "late" counts from the first snapshot, as it always has
+    late = steady.late_start(i0, n, skip if warmup > 0 else 0)
     window = {k: np.asarray(v, float)[i0:] for k, v in series.items()}
-    rep = steady.report(time, series, np.arange(i0, n))
+    rep = steady.report(time, series, np.arange(i0, n), skip=skip)
     in_window = np.asarray([e - i0 for e in ends if e - i0 > 0], dtype=int)
     got = {}
     for name, target in targets.items():
@@ -122,10 +133,15 @@ def evaluate(time: np.ndarray, series: Mapping[str, np.ndarray], ends: np.ndarra
             "drifting": rep["drifting"], "untested": untested, "targets": got}
 
 
-def too_few(time: np.ndarray) -> dict[str, Any]:
-    """What :func:`evaluate` would say of fewer snapshots than two MSER batches: nothing yet, not steady."""
-    return {"start": float(time[0]) if time.size else 0.0, "set_by": None, "late": True, "drift_z": {},
-            "drifting": [], "untested": [], "targets": {}}
+def too_few(time: np.ndarray, warmup: float = 0.0) -> dict[str, Any]:
+    """What :func:`evaluate` would say of fewer snapshots than two MSER batches (after ``warmup``): not steady.
+
+    With a warm-up, the record says so (``warming_up``: the time it ends), and the decision goes on as
+    ``warming up``.
+    """
+    out = {"start": float(time[0]) if time.size else 0.0, "set_by": None, "late": True, "drift_z": {},
+           "drifting": [], "untested": [], "targets": {}}
+    return {**out, "warming_up": float(warmup)} if warmup > 0 else out
 
 
 def _num(v: float) -> float | None:
@@ -148,7 +164,8 @@ def decide(step: int, t_end: float, evaluation: dict[str, Any], *, min_reached: 
         Numerical trouble seen in the snapshots: stop.
     """
     ev = evaluation
-    parts = [f"t = {t_end:.4g} s", f"steady from {ev['start']:.3g} s ({ev['set_by']})"]
+    parts = [f"t = {t_end:.4g} s", f"steady from {ev['start']:.3g} s ({ev['set_by']})"
+             if "warming_up" not in ev else f"warming up until {ev['warming_up']:.4g} s"]
     if ev["drifting"]:
         parts.append("drifting: " + ", ".join(f"{k} z = {ev['drift_z'][k]:.2f}" for k in ev["drifting"]))
     if ev.get("untested"):
@@ -160,7 +177,8 @@ def decide(step: int, t_end: float, evaluation: dict[str, Any], *, min_reached: 
     if unstable:
         stop, because = True, UNSTABLE
     elif ev["late"]:
-        stop, because = budget_reached, MAX_TIME if budget_reached else "not yet steady"
+        stop = budget_reached
+        because = MAX_TIME if budget_reached else ("warming up" if "warming_up" in ev else "not yet steady")
     elif ev["drifting"] or ev["untested"]:
         stop, because = budget_reached, MAX_TIME if budget_reached else (
             "drifting" if ev["drifting"] else "drift not yet testable")
@@ -199,8 +217,8 @@ def at_segment_end(scene: Scene, end: int, steps: np.ndarray, series: Mapping[st
     dt = scene.timestep
     time = np.asarray(steps, float) * dt
     ends = segment_ends(np.asarray(steps), scene.segment_every, end)
-    ev = (too_few(time) if time.size < 2 * steady.MSER_BATCH
-          else evaluate(time, series, ends, scene.targets, judged))
+    ev = (too_few(time, scene.warmup) if time.size < 2 * steady.MSER_BATCH
+          else evaluate(time, series, ends, scene.targets, judged, scene.warmup))
     return decide(end, end * dt, ev, min_reached=end >= scene.min_steps, budget_reached=end >= scene.n_steps,
                   unstable=unstable)
 
@@ -229,7 +247,7 @@ def summary_block(scene: Scene, time: np.ndarray, series: Mapping[str, np.ndarra
     targets = scene.targets
     if scene.adaptive:
         ends = segment_ends(steps, scene.segment_every, meta.get("n_steps", scene.n_steps))
-        ev = evaluate(time, series, ends, targets, judged)
+        ev = evaluate(time, series, ends, targets, judged, scene.warmup)
         again = {k: v["rel_error"] for k, v in ev["targets"].items()}
         # what the stopping rule judged (the decisions use the default analysis keys); the same
         # rule on this analysis's series beside it, equal where the analysis keys are the defaults

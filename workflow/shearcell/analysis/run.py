@@ -84,6 +84,8 @@ class Window:
         MSER-5 start on sigma_D and on the kinetic energy (after the first snapshot).
     t_steady, t_cut : float
         Time of the MSER start, and of the cut used (MSER's, or the fixed transient) [s].
+    first : int
+        The first snapshot a "late" start counts from: 0, or the first after an adaptive run's ``warmup``.
     """
 
     idx: np.ndarray
@@ -91,6 +93,7 @@ class Window:
     i_steady_ke: int
     t_steady: float
     t_cut: float
+    first: int = 0
 
 
 class RunAnalysis(SnapshotAnalysis):
@@ -256,21 +259,23 @@ class RunAnalysis(SnapshotAnalysis):
 
         MSER-5 on sigma_D after the first snapshot (the contact-free packing, never
         part of a steady state); the same rule on the kinetic energy is reported beside it.
+        An adaptive run's ``warmup`` is never averaged: the starts are sought after it.
         """
         s, t = self.scene, ts["time"].to_numpy()
-        i_steady = 1 + stats.mser_start(ts["sigma_D"].to_numpy()[1:], batch=MSER_BATCH)
+        skip = steady.warmup_skip(t, s.warmup)
+        i_steady = skip + stats.mser_start(ts["sigma_D"].to_numpy()[skip:], batch=MSER_BATCH)
         if s.adaptive:
             # the window the segment controller judged (shearcell.stopping): the latest start of the five observables
-            i_steady = steady.steady_start({k: ts[k].to_numpy() for k in steady.OBSERVABLES}, skip=1).index
-        i_steady_ke = 1 + stats.mser_start(ts["kinetic_energy"].to_numpy()[1:], batch=MSER_BATCH)
+            i_steady = steady.steady_start({k: ts[k].to_numpy() for k in steady.OBSERVABLES}, skip=skip).index
+        i_steady_ke = skip + stats.mser_start(ts["kinetic_energy"].to_numpy()[skip:], batch=MSER_BATCH)
         t_steady = float(t[i_steady])
-        t_cut = t_steady if s.transient_method == "mser" else s.transient
+        t_cut = t_steady if s.transient_method == "mser" else max(s.transient, s.warmup)
         use = t >= t_cut - 1e-9 * s.timestep
         if use.sum() < 2:
             raise DumpError(f"{self.run_dir.data_path / layout.ATOMS_DUMP}: fewer than 2 snapshots after the cut "
                             f"at {t_cut:g} s; expected a transient shorter than the run")
         ts["steady"] = use.astype(int)
-        return Window(np.flatnonzero(use), i_steady, i_steady_ke, t_steady, float(t_cut))
+        return Window(np.flatnonzero(use), i_steady, i_steady_ke, t_steady, float(t_cut), skip if s.warmup else 0)
 
     def _spikes(self, ts: pd.DataFrame, window: Window, snap: dict[str, np.ndarray]) -> list[dict[str, float]]:
         """Flag the spikes among the averaged snapshots (``ts.spike``) and describe each."""
@@ -469,7 +474,7 @@ class RunAnalysis(SnapshotAnalysis):
         rings = idx[np.isfinite(ts["torque_inner"].to_numpy()[idx])]  # the first snapshot has no interval mean
         inner, outer = (stats.block_mean(ts[c].to_numpy()[rings]) for c in ("torque_inner", "torque_outer"))
         base = stats.block_mean(ts["torque_base"].to_numpy()[rings]) if s.monolayer else None
-        late = window.i_steady >= steady.LATE_START_FRACTION * t.size
+        late = steady.late_start(window.i_steady, t.size, window.first)
         # from the snapshot that opens the first averaged ring-torque interval to the last
         ends = np.r_[rings[0] - 1, rings] if rings.size and rings[0] > 0 else rings
         spun = steady.trend(t[ends], ts["angular_momentum"].to_numpy()[ends])
@@ -480,7 +485,8 @@ class RunAnalysis(SnapshotAnalysis):
         out.hexatic_order = self._order_block(t, idx)
         out.n_snapshots, out.n_steady = int(t.size), int(idx.size)
         out.steady_state_start, out.steady_state_start_ke = window.t_steady, float(t[window.i_steady_ke])
-        out.steady = steady.report(t, {k: ts[k].to_numpy() for k in steady.OBSERVABLES}, idx)
+        out.steady = steady.report(t, {k: ts[k].to_numpy() for k in steady.OBSERVABLES}, idx,
+                                   skip=max(1, window.first))
         out.cut = window.t_cut
         out.n_eff_median = float(np.nanmedian(bins["n_eff"].to_numpy()))
         out.torque_balance = {**torque_balance(profile_mean, inner, outer, late, base,
