@@ -4,7 +4,7 @@ Usage::
 
     python bench/replica_coverage.py --alphas 0.77 0.81 --seeds 6 [--time 40] [--fixed]
                                      [--engine lammps] [--work DIR] [--json out.json]
-    python bench/replica_coverage.py --analyse bench_replicas/results/cov_a0p77 [...]
+    python bench/replica_coverage.py --analyse bench_replicas/results/cov_a0p77 [...] [--replay 60]
 
 The first form writes a config with one study per solid fraction, each the
 default study's standard case with ``replicas: k`` (seeds 1..k), accuracy on
@@ -23,7 +23,9 @@ study it prints:
 * each seed's window in two halves (:func:`halves`): whether a seed's offset
   persists from one half to the next (a state of its own) and whether the
   halves drift (a residual transient);
-* the routes' paired z of each run (summary.json ``routes``).
+* the routes' paired z of each run (summary.json ``routes``);
+* with ``--replay W``: accuracy on demand with a warm-up of W seconds replayed
+  on each fixed-time run's snapshots (:func:`replay`), and R of what it would report.
 
 Simulations are long (the standard case at α = 0.77 to the default targets:
 8–21 s simulated each, about 20 s of wall time per simulated second on the
@@ -45,7 +47,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "workflow"))
 
-from shearcell import load_run, stats  # noqa: E402
+from shearcell import load_run, stats, steady, stopping  # noqa: E402
 from shearcell.study.ensemble import scatter, scatter_limit  # noqa: E402
 
 #: Reported scalars: name -> how to read (value, error) from a run.
@@ -149,6 +151,67 @@ def coverage(run_dirs: list[Path]) -> dict[str, Any]:
     return out
 
 
+#: The default study's accuracy keys, which :func:`replay` decides with.
+REPLAY_TARGETS = {"sigma_T": 0.10, "torque_inner": 0.05}
+REPLAY_SEGMENT, REPLAY_MIN_TIME = 1.0, 4.0
+
+
+def replay(run: Any, warmup: float, targets: dict[str, float] = REPLAY_TARGETS,
+           segment: float = REPLAY_SEGMENT, min_time: float = REPLAY_MIN_TIME) -> dict[str, Any]:
+    """Accuracy on demand with a warm-up, replayed on a fixed-time run's snapshots.
+
+    At every ``segment`` the stopping decision (:func:`shearcell.stopping.evaluate`
+    and :func:`~shearcell.stopping.decide`, ``warmup`` as the scene key) sees the
+    snapshots before it, as a segment controller would; the run "stops" at the
+    first segment end it says so (or at the end of the record, ``max_time``).
+    Two approximations, both of which an adaptive run does otherwise: σ_T's
+    target judges the snapshots' σ_T (an adaptive LAMMPS run judges the
+    profiles'), and the snapshot at a segment end is not left out.
+
+    Returns
+    -------
+    dict
+        ``stopped`` (time [s]), ``because``, ``start`` (the window's [s]) and,
+        for ``sigma_T`` and ``torque_inner``, the window's mean and block error
+        (:func:`shearcell.stats.block_mean`, as the tables report them).
+    """
+    ts = run.timeseries
+    t = ts["time"].to_numpy()
+    series = {k: ts[k].to_numpy() for k in steady.OBSERVABLES}
+    ends_all = np.arange(segment, t[-1] + 1e-9, segment)
+    ev, n, end = None, t.size, float(t[-1])
+    for end in ends_all:
+        n = int(np.searchsorted(t, end - 1e-9))
+        ends = np.searchsorted(t, ends_all[ends_all < end] - 1e-9)
+        ev = (stopping.too_few(t[:n], warmup) if n < 2 * steady.MSER_BATCH
+              else stopping.evaluate(t[:n], {k: v[:n] for k, v in series.items()}, ends, targets, warmup=warmup))
+        d = stopping.decide(0, float(end), ev, min_reached=end >= min_time, budget_reached=end >= ends_all[-1])
+        if d.stop:
+            break
+    i0 = int(np.searchsorted(t, ev["start"] - 1e-9))
+    out: dict[str, Any] = {"stopped": float(end), "because": d.because, "start": float(ev["start"])}
+    for col in ("sigma_T", "torque_inner"):
+        x = series[col][i0:n]
+        got = stats.block_mean(x[np.isfinite(x)])
+        out[col] = (float(got.mean), float(got.error))
+    return out
+
+
+def replay_coverage(run_dirs: list[Path], warmup: float) -> dict[str, Any]:
+    """R of σ_T and the inner-ring torque over seeds whose runs :func:`replay` stops."""
+    runs = [r for r in (load_run(d) for d in run_dirs) if r.summary["status"] == "ok"]
+    got = [replay(r, warmup) for r in runs]
+    out: dict[str, Any] = {"warmup": warmup, "k": len(got), "runs": [r.path.name for r in runs],
+                           "stopped": [g["stopped"] for g in got], "because": [g["because"] for g in got],
+                           "start": [g["start"] for g in got]}
+    for col in ("sigma_T", "torque_inner"):
+        pairs = np.array([g[col] for g in got], float)
+        sc = scatter(pairs[:, 0], pairs[:, 1])
+        out[col] = {"values": pairs[:, 0].tolist(), "errors": pairs[:, 1].tolist(), "mean": sc["mean"],
+                    "seed_err": sc["err"], "R": sc["ratio"]}
+    return out
+
+
 def _config(alphas: list[float], seeds: int, time: float, fixed: bool, engine: str, results: Path) -> dict:
     base = yaml.safe_load((ROOT / "config.yaml").read_text(encoding="utf-8"))
     base["engine"], base["results"] = engine, str(results)
@@ -191,6 +254,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--work", type=Path, default=Path("bench_replicas"), help="folder of the config and results")
     p.add_argument("--analyse", type=Path, nargs="+", help="only read these study folders")
     p.add_argument("--json", type=Path, help="also write the numbers to this file")
+    p.add_argument("--replay", type=float, metavar="WARMUP",
+                   help="also replay accuracy on demand (the default targets) with this warm-up [s] on the "
+                        "runs' snapshots: where each would stop, and R of what it would report")
     args = p.parse_args(argv)
     if args.analyse:
         studies = {d.name: d for d in args.analyse}
@@ -207,6 +273,15 @@ def main(argv: list[str] | None = None) -> int:
         run_dirs = sorted(d for d in folder.iterdir() if (d / "summary.json").exists())
         found[study] = coverage(run_dirs)
         _print(study, found[study])
+        if args.replay is not None:
+            r = found[study]["replay"] = replay_coverage(run_dirs, args.replay)
+            lo, hi = honest_range(r["k"])
+            print(f"  replayed with warmup {r['warmup']:g} s: stopped at {r['stopped']} s ({set(r['because'])}), "
+                  f"windows from {[round(x, 1) for x in r['start']]} s")
+            for col in ("sigma_T", "torque_inner"):
+                q = r[col]
+                print(f"    {col:<13} mean {q['mean']:.4g} seed err {q['seed_err']:.2g}  R {q['R']:.2f} "
+                      f"(honest {lo:.2f}-{hi:.2f}); values {[round(v, 4) for v in q['values']]}")
     if args.json:
         args.json.write_text(json.dumps(found, indent=1, default=float), encoding="utf-8")
     return 0

@@ -64,6 +64,25 @@ def test_replica_coverage_bin_z_is_one_for_honest_errors_and_scales_with_them():
     assert replica_coverage.rms_bin_z(x, e) == pytest.approx(1.0, abs=0.03)
 
 
+def test_replica_coverage_replay_stops_past_its_warmup_and_on_the_late_level():
+    # a fixed-time record of 60 s whose first 25 s sit 25 % above the level that follows: accuracy on demand
+    # replayed without a warm-up stops inside the high part; with a warm-up of 25 s it reports the late level
+    import pandas as pd
+    from shearcell import steady
+
+    rng = np.random.default_rng(11)
+    t = np.arange(1200) * 0.05
+    level = np.where(t < 25.0, 1.25, 1.0)
+    ts = pd.DataFrame({"time": t, **{k: level * (1 + 0.2 * rng.standard_normal(t.size))
+                                     for k in steady.OBSERVABLES}})
+    run = type("Run", (), {"timeseries": ts})()
+    early, late = replica_coverage.replay(run, 0.0), replica_coverage.replay(run, 25.0)
+    assert early["because"] == late["because"] == "targets met"
+    assert early["stopped"] < 25.0 and early["torque_inner"][0] == pytest.approx(1.25, rel=0.03)
+    assert late["start"] >= 25.0 and late["stopped"] > 25.0
+    assert late["torque_inner"][0] == pytest.approx(1.0, abs=3 * late["torque_inner"][1])
+
+
 def test_servo_history_remakes_the_fixed_ring_as_the_servo_deck_does():
     """bench/servo_history.py's deck: the volume deck whose run makes the same ring again every K steps."""
     scene = make_scene(engine="liggghts", inertia="disc")
