@@ -153,7 +153,8 @@ def order_note(summary: Mapping[str, Any]) -> str | None:
     z, mean = order.get("drift_z"), order.get("mean")
     got = f" (|psi6| {mean:.3f}, drift z = {z:+.1f})" if finite_number(z) and finite_number(mean) else ""
     return (f"the packing is still ordering{got}: its stresses may still be relaxing with it, which a longer "
-            "run tells (docs/statistics-results.md#why-seeds-disagree-the-packing-orders-itself)")
+            "run, or a warm-up past it (scene key warmup), tells "
+            "(docs/statistics-results.md#why-seeds-disagree-the-packing-orders-itself)")
 
 
 #: How the verdict names the headline quantities of summary.json ``slow_modes``.
