@@ -260,7 +260,9 @@ properties:
           start where that is later), so that a slow transient the steady-state test cannot see in
           a short window is paid before anything is judged. A monodisperse packing at solid
           fraction 0.77 goes on ordering for about 70 s, and its stresses with it
-          (docs/statistics-results.md); 0 judges from the first snapshot. Less than time.
+          (docs/statistics-results.md); a warm-up removes that bias from a run's mean, not the
+          scatter between seeds (replicas measure it). 0 judges from the first snapshot; at most
+          time less 10 snapshot intervals.
       transient:
         maximum: 1.0e+5
         type: number
