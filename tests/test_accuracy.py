@@ -285,6 +285,8 @@ def test_the_analysis_leaves_out_the_segment_ends_and_reports_the_last_decisions
 def test_the_analysis_of_a_run_with_a_warmup_averages_nothing_before_it(adaptive_runs, tmp_path):
     # the same snapshots read as a run whose scene had a warm-up of 0.2 s (of its 0.5 s): every window starts after it
     scene, whole, _, _, _ = adaptive_runs
+    if scene.engine != "lammps":
+        pytest.skip("the window is the analysis's, the same for both engines: one engine's run tests it")
     copy = tmp_path / "warm"
     shutil.copytree(whole, copy)
     rec = json.loads((copy / "scene.json").read_text(encoding="utf-8"))
