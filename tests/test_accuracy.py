@@ -113,7 +113,7 @@ def test_a_warmup_is_never_judged_and_late_counts_from_its_end():
     assert d.stop and d.because == accuracy.TARGETS_MET
     # without the warm-up the same record is judged from the start the five MSERs find, and late counts
     # from the first snapshot: the high part is the part the warm-up exists for
-    assert steady.late_start(600, 900) and not steady.late_start(600, 900, first=600)
+    assert steady.late_start(600, t) and not steady.late_start(600, t, warmup=30.0)
 
 
 def test_a_run_still_warming_up_goes_on_until_the_budget():

@@ -211,19 +211,21 @@ def warmup_skip(time: np.ndarray, warmup: float) -> int:
     return max(1, int(np.searchsorted(t, warmup - 1e-9 * max(1.0, warmup)))) if warmup > 0 else 1
 
 
-def late_start(start: int, n: int, first: int = 0) -> bool:
+def late_start(start: int, time: np.ndarray, warmup: float = 0.0) -> bool:
     """Whether a steady start lies in the last ``1 - LATE_START_FRACTION`` of the snapshots it was sought in.
 
     Parameters
     ----------
     start : int
         The steady start (a snapshot index).
-    n : int
-        Snapshots in all.
-    first : int
-        The first snapshot that counts: 0, or the first after a warm-up (:func:`warmup_skip`).
+    time : numpy.ndarray
+        The snapshots' times [s].
+    warmup : float
+        The scene key ``warmup`` [s]: with one, the snapshots count from the first after it
+        (:func:`warmup_skip`); without, from the first snapshot, as they always have.
     """
-    return bool(start - first >= LATE_START_FRACTION * (n - first))
+    first = warmup_skip(time, warmup) if warmup > 0 else 0
+    return bool(start - first >= LATE_START_FRACTION * (len(time) - first))
 
 
 # ---------------------------------------------------------------- drift test

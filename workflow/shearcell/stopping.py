@@ -110,8 +110,7 @@ def evaluate(time: np.ndarray, series: Mapping[str, np.ndarray], ends: np.ndarra
     if warmup > 0 and n - skip < 2 * steady.MSER_BATCH:
         return too_few(time, warmup)
     i0 = steady.steady_start(series, skip=skip).index
-    # without a warm-up "late" counts from the first snapshot, as it always has
-    late = steady.late_start(i0, n, skip if warmup > 0 else 0)
+    late = steady.late_start(i0, time, warmup)
     window = {k: np.asarray(v, float)[i0:] for k, v in series.items()}
     rep = steady.report(time, series, np.arange(i0, n), skip=skip)
     in_window = np.asarray([e - i0 for e in ends if e - i0 > 0], dtype=int)

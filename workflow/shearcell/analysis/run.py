@@ -84,8 +84,6 @@ class Window:
         MSER-5 start on sigma_D and on the kinetic energy (after the first snapshot).
     t_steady, t_cut : float
         Time of the MSER start, and of the cut used (MSER's, or the fixed transient) [s].
-    first : int
-        The first snapshot a "late" start counts from: 0, or the first after an adaptive run's ``warmup``.
     """
 
     idx: np.ndarray
@@ -93,7 +91,6 @@ class Window:
     i_steady_ke: int
     t_steady: float
     t_cut: float
-    first: int = 0
 
 
 class RunAnalysis(SnapshotAnalysis):
@@ -275,7 +272,7 @@ class RunAnalysis(SnapshotAnalysis):
             raise DumpError(f"{self.run_dir.data_path / layout.ATOMS_DUMP}: fewer than 2 snapshots after the cut "
                             f"at {t_cut:g} s; expected a transient shorter than the run")
         ts["steady"] = use.astype(int)
-        return Window(np.flatnonzero(use), i_steady, i_steady_ke, t_steady, float(t_cut), skip if s.warmup else 0)
+        return Window(np.flatnonzero(use), i_steady, i_steady_ke, t_steady, float(t_cut))
 
     def _spikes(self, ts: pd.DataFrame, window: Window, snap: dict[str, np.ndarray]) -> list[dict[str, float]]:
         """Flag the spikes among the averaged snapshots (``ts.spike``) and describe each."""
@@ -474,7 +471,7 @@ class RunAnalysis(SnapshotAnalysis):
         rings = idx[np.isfinite(ts["torque_inner"].to_numpy()[idx])]  # the first snapshot has no interval mean
         inner, outer = (stats.block_mean(ts[c].to_numpy()[rings]) for c in ("torque_inner", "torque_outer"))
         base = stats.block_mean(ts["torque_base"].to_numpy()[rings]) if s.monolayer else None
-        late = steady.late_start(window.i_steady, t.size, window.first)
+        late = steady.late_start(window.i_steady, t, s.warmup)
         # from the snapshot that opens the first averaged ring-torque interval to the last
         ends = np.r_[rings[0] - 1, rings] if rings.size and rings[0] > 0 else rings
         spun = steady.trend(t[ends], ts["angular_momentum"].to_numpy()[ends])
@@ -486,7 +483,7 @@ class RunAnalysis(SnapshotAnalysis):
         out.n_snapshots, out.n_steady = int(t.size), int(idx.size)
         out.steady_state_start, out.steady_state_start_ke = window.t_steady, float(t[window.i_steady_ke])
         out.steady = steady.report(t, {k: ts[k].to_numpy() for k in steady.OBSERVABLES}, idx,
-                                   skip=max(1, window.first))
+                                   skip=steady.warmup_skip(t, s.warmup))
         out.cut = window.t_cut
         out.n_eff_median = float(np.nanmedian(bins["n_eff"].to_numpy()))
         out.torque_balance = {**torque_balance(profile_mean, inner, outer, late, base,

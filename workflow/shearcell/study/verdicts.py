@@ -165,8 +165,7 @@ def ensemble_lines(folder: str | Path) -> list[str]:
 #: The last screen's line under a study that runs each setting once.
 ONE_SEED = ("  one seed per setting: each error bar is its own run's, and a dense flow's states can outlast a "
             "run (seeds scattered 1.9-5 times their errors at alpha 0.77-0.81, also past a 60 s warm-up); "
-            "`replicas: k` in the study "
-            "measures it (docs/statistics.md#error-bars-across-seeds-replicas)")
+            "`replicas: k` in the study measures it (docs/statistics.md#error-bars-across-seeds-replicas)")
 
 
 def seed_lines(folder: str | Path) -> list[str]:
