@@ -47,13 +47,37 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import scipy.stats
 
 #: MAD -> standard deviation for a normal distribution, 1 / Phi^-1(3/4) (what
 #: ``scipy.stats.median_abs_deviation(scale="normal")`` divides by; kept for callers that scale a MAD).
 MAD_TO_SIGMA = 1.482602218505602
 #: Default spike threshold in robust standard deviations.
 SPIKE_SIGMAS = 6.0
+
+# scipy is imported inside the functions that use it: this module is on every script's import path
+# (config -> steady -> stats), and scipy.stats and scipy.signal add 0.4-0.7 s to each process's start,
+# which the scripts that render, simulate or plot never need
+
+
+def t_quantile(p: float, df: float) -> float:
+    """Student's t quantile ``t.ppf(p, df)`` (:data:`scipy.stats.t`)."""
+    import scipy.stats
+
+    return float(scipy.stats.t.ppf(p, df))
+
+
+def chi2_quantile(p: float, df: float | np.ndarray) -> float | np.ndarray:
+    """The chi-squared quantile ``chi2.ppf(p, df)`` (:data:`scipy.stats.chi2`)."""
+    import scipy.stats
+
+    return scipy.stats.chi2.ppf(p, df)
+
+
+def detrend(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    """``x`` less its least-squares straight line along ``axis`` (:func:`scipy.signal.detrend`)."""
+    import scipy.signal
+
+    return scipy.signal.detrend(x, axis=axis)
 
 
 def autocorrelation_times(x: np.ndarray, window: float = 5.0) -> np.ndarray:
@@ -165,7 +189,7 @@ def long_blocks(flat: np.ndarray, block: np.ndarray, error: np.ndarray) -> tuple
         k = n // L
         means = np.ascontiguousarray(flat[: k * L, cols].T).reshape(cols.size, k, L).mean(axis=2)
         e_long = means.std(axis=1, ddof=1) / np.sqrt(k)
-        hit = e_long > np.sqrt(scipy.stats.chi2.ppf(SLOW_LEVEL, k - 1) / (k - 1)) * out[cols]
+        hit = e_long > np.sqrt(chi2_quantile(SLOW_LEVEL, k - 1) / (k - 1)) * out[cols]
         out[cols[hit]], slow[cols[hit]] = e_long[hit], True
     return out, slow
 
@@ -252,6 +276,8 @@ def robust_sigma(x: np.ndarray) -> float:
     """Robust standard deviation: the median absolute deviation scaled to a normal's sigma (NaN ignored)."""
     # scale=1 times the constant, not scale="normal" (which divides by Phi^-1(3/4)): the two differ
     # in the last bit, and the spike tables of earlier versions are reproduced to the digit
+    import scipy.stats
+
     mad = scipy.stats.median_abs_deviation(np.asarray(x, float), scale=1.0, nan_policy="omit")
     return float(mad * MAD_TO_SIGMA)
 
@@ -337,6 +363,8 @@ def permutation_pvalue(a: np.ndarray, b: np.ndarray, statistic: Callable[[np.nda
         return statistic(pool[ia].mean(axis=ia.ndim - 1), pool[ib].mean(axis=ib.ndim - 1))
 
     labels = (np.arange(len(a)), np.arange(len(a), len(pool)))
+    import scipy.stats
+
     res = scipy.stats.permutation_test(labels, means, permutation_type="samples" if paired else "independent",
                                        vectorized=True, n_resamples=n_max, alternative="greater",
                                        random_state=np.random.default_rng(seed))
@@ -368,5 +396,7 @@ def fdr_qvalues(p: np.ndarray) -> np.ndarray:
     finite = np.isfinite(p)
     # scipy has no NaN policy here: the missing tests are left out of the family, not counted as tests
     if finite.any():
+        import scipy.stats
+
         q[finite] = scipy.stats.false_discovery_control(p[finite], method="bh")
     return q

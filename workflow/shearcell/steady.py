@@ -34,7 +34,6 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
-import scipy.signal
 
 from . import stats
 from .stats import BLOCK_TAUS, autocorrelation_times, mser_start
@@ -283,7 +282,7 @@ def _detrended_tau(flat: np.ndarray) -> np.ndarray:
     (NaN where that is not positive: too short).
     """
     n = flat.shape[0]
-    t_hat = autocorrelation_times(scipy.signal.detrend(flat, axis=0))
+    t_hat = autocorrelation_times(stats.detrend(flat, axis=0))
     shrink = 1 - 2 * (2 * np.ceil(5 * t_hat) + 1) / n
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(shrink > 0, t_hat / shrink, np.nan)

@@ -21,9 +21,6 @@ is seen from above).
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
-from scipy.spatial import cKDTree
-from scipy.stats import t as student_t
 
 from .. import stats
 from ..scene import Scene
@@ -49,6 +46,8 @@ def hexatic(xy: np.ndarray, diameter: float) -> np.ndarray:
     numpy.ndarray
         Shape ``(n,)``, in [0, 1]; 0 for a particle without neighbours.
     """
+    from scipy.spatial import cKDTree  # here only: the module is on the simulate script's import path
+
     xy = np.asarray(xy, float)
     pairs = cKDTree(xy).query_pairs(NEIGHBOUR * diameter, output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]
@@ -90,7 +89,7 @@ TREND_LEVEL = 0.975
 
 def trend_limit() -> float:
     """|z| above which the order drifts: Student's t(TREND_LEVEL, TREND_BLOCKS - 2), 2.45."""
-    return float(student_t.ppf(TREND_LEVEL, TREND_BLOCKS - 2))
+    return stats.t_quantile(TREND_LEVEL, TREND_BLOCKS - 2)
 
 
 def order_trend(time: np.ndarray, x: np.ndarray) -> tuple[float, float, float]:
@@ -119,7 +118,7 @@ def order_trend(time: np.ndarray, x: np.ndarray) -> tuple[float, float, float]:
     if t.size < 2 * TREND_BLOCKS or t[-1] <= t[0]:
         return float("nan"), float("nan"), float("nan")
     rate = float(np.polyfit(t, x, 1)[0])
-    tau = stats.autocorrelation_time(scipy.signal.detrend(x))
+    tau = stats.autocorrelation_time(stats.detrend(x))
     size = t.size // TREND_BLOCKS
     if size < stats.BLOCK_TAUS * tau:
         return rate, float("nan"), float("nan")

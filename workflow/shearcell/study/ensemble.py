@@ -29,8 +29,6 @@ from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
-from scipy.stats import chi2
-from scipy.stats import t as student_t
 
 from .. import stats
 
@@ -51,7 +49,7 @@ def scatter_limit(k: int, level: float = AGREE_LEVEL) -> float:
     """
     if k < 2:
         return float("nan")
-    return float(np.sqrt(chi2.ppf(level, k - 1) / (k - 1)))
+    return float(np.sqrt(stats.chi2_quantile(level, k - 1) / (k - 1)))
 
 
 def seeds_needed(k: int, rel_err: float, target: float) -> int | None:
@@ -95,7 +93,7 @@ def scatter(values: Sequence[float], errors: Sequence[float] | None = None) -> d
     if n < 2:
         return out
     out["err"] = err
-    out["t95"] = float(student_t.ppf(0.975, n - 1)) * err
+    out["t95"] = stats.t_quantile(0.975, n - 1) * err
     e = e[np.isfinite(e)]
     if e.size:
         out["ratio"] = float(err * np.sqrt(n) / np.sqrt(np.mean(e**2)))
