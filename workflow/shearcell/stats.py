@@ -55,8 +55,8 @@ MAD_TO_SIGMA = 1.482602218505602
 SPIKE_SIGMAS = 6.0
 
 # scipy is imported inside the functions that use it: this module is on every script's import path
-# (config -> steady -> stats), and scipy.stats and scipy.signal add 0.4-0.7 s to each process's start,
-# which the scripts that render, simulate or plot never need
+# (config -> steady -> stats), and scipy.stats and scipy.signal would add 0.8 s to the start of each,
+# most of which (render, simulate, plot) never call them
 
 
 def t_quantile(p: float, df: float) -> float:
