@@ -353,6 +353,8 @@ def permutation_pvalue(a: np.ndarray, b: np.ndarray, statistic: Callable[[np.nda
         statistic), so 5 seeds against 5 can reach 0.008, 5 paired seeds only
         0.0625.
     """
+    import scipy.stats
+
     a, b = np.asarray(a, float), np.asarray(b, float)
     if paired and a.shape != b.shape:
         raise ValueError(f"paired replicas must match: {a.shape} against {b.shape}")
@@ -363,8 +365,6 @@ def permutation_pvalue(a: np.ndarray, b: np.ndarray, statistic: Callable[[np.nda
         return statistic(pool[ia].mean(axis=ia.ndim - 1), pool[ib].mean(axis=ib.ndim - 1))
 
     labels = (np.arange(len(a)), np.arange(len(a), len(pool)))
-    import scipy.stats
-
     res = scipy.stats.permutation_test(labels, means, permutation_type="samples" if paired else "independent",
                                        vectorized=True, n_resamples=n_max, alternative="greater",
                                        random_state=np.random.default_rng(seed))
