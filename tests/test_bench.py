@@ -1,6 +1,7 @@
 """The benchmarks take the rendered decks apart: their edits must still match the templates."""
 
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -126,3 +127,18 @@ import hexatic_order  # noqa: E402
 def test_hexatic_order_bench_splits_the_gap_in_radial_thirds():
     xy = np.array([[0.11, 0.0], [0.0, 0.16], [-0.24, 0.0]])
     assert hexatic_order.thirds(xy, 0.1, 0.15).tolist() == [0, 1, 2]
+
+
+import startup  # noqa: E402
+
+
+def test_startup_names_each_process_by_its_script():
+    assert startup.script_name("/w/.snakemake/scripts/tmpab_3x9q.bin_run.py") == "bin_run"
+    assert startup.script_name("/v/lib/python3.11/site-packages/snakemake/__main__.py") == "snakemake"
+    assert startup.script_name("/v/bin/lmp") == "lmp"
+
+
+def test_startup_reads_the_modules_own_line():
+    assert startup.import_time("colorsys") > 0  # found its line (a missing one raises)
+    with pytest.raises(subprocess.CalledProcessError):
+        startup.import_time("no_such_module_here")
