@@ -50,7 +50,7 @@ atexit.register(_report)
 def import_time(module: str) -> float:
     """Seconds a fresh interpreter takes to import ``module`` and what it imports (``-X importtime``)."""
     out = subprocess.run([sys.executable, "-X", "importtime", "-c", f"import {module}"], capture_output=True,
-                         text=True, check=True, timeout=120)
+                         text=True, encoding="utf-8", check=True, timeout=120)
     # the module's own line is the last one naming it: "import time: self | cumulative | name" in microseconds
     rows = [line.split("|") for line in out.stderr.splitlines() if line.startswith("import time:")]
     mine = [int(r[1]) for r in rows if len(r) == 3 and r[2].strip() == module]

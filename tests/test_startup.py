@@ -28,8 +28,8 @@ print(json.dumps(out))
 
 def _scipy_imported_by(*names: str) -> dict[str, list[str]]:
     """For each module, in a fresh interpreter and in this order, the scipy modules its import added."""
-    out = subprocess.run([sys.executable, "-c", PROBE, *names], capture_output=True, text=True, timeout=120,
-                         check=True)
+    out = subprocess.run([sys.executable, "-c", PROBE, *names], capture_output=True, text=True, encoding="utf-8",
+                         timeout=120, check=True)
     return json.loads(out.stdout)
 
 
