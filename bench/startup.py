@@ -10,7 +10,7 @@ Every rule's script is a Python process of its own, and the Snakefile and every 
 processes, 14 scripts and Snakemake itself). The first table is each module's import time in a fresh
 interpreter (``python -X importtime``'s cumulative time of the module, median of ``--repeats``). The second
 runs ``studies/smoke.yaml`` through ``snakemake --cores 2`` in a temporary folder, with a ``sitecustomize``
-on ``PYTHONPATH`` that writes each Python process's wall and CPU time when it ends (the engines are not
+on ``PYTHONPATH`` that writes each Python process's CPU time when it ends (the engines are not
 Python and are left out), and prints them by script with Snakemake's own wall and CPU time. Measurements of
 25 December 2026: docs/benchmarks.md "Tests and CI".
 """
@@ -36,13 +36,11 @@ MODULES = ("shearcell.config", "shearcell.accuracy", "shearcell.runs", "shearcel
            "matplotlib.pyplot")
 #: Written into the probe folder: each Python process appends one JSON line when it ends.
 PROBE = """\
-import atexit, json, os, resource, sys, time
-_start = time.perf_counter()
+import atexit, json, os, resource, sys
 def _report():
     use = resource.getrusage(resource.RUSAGE_SELF)
     with open(os.environ["SHEARCELL_STARTUP_LOG"], "a", encoding="utf-8") as f:
-        f.write(json.dumps({"argv": sys.argv[:1], "wall": time.perf_counter() - _start,
-                            "cpu": use.ru_utime + use.ru_stime}) + "\\n")
+        f.write(json.dumps({"argv": sys.argv[:1], "cpu": use.ru_utime + use.ru_stime}) + "\\n")
 atexit.register(_report)
 """
 
@@ -70,7 +68,8 @@ def smoke_study(work: Path) -> tuple[float, dict[str, list[dict]]]:
     (probe / "sitecustomize.py").write_text(PROBE, encoding="utf-8")
     log = work / "startup.jsonl"
     shutil.copy(ROOT / "studies" / "smoke.yaml", work / "smoke.yaml")
-    env = {**os.environ, "PYTHONPATH": str(probe), "SHEARCELL_STARTUP_LOG": str(log)}
+    path = os.pathsep.join(filter(None, (str(probe), os.environ.get("PYTHONPATH"))))
+    env = {**os.environ, "PYTHONPATH": path, "SHEARCELL_STARTUP_LOG": str(log)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     subprocess.run([sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(work),
                     "--configfile", str(work / "smoke.yaml"), "--cores", "2", "--quiet"],
