@@ -10,9 +10,10 @@ Every rule's script is a Python process of its own, and the Snakefile and every 
 processes, 14 scripts and Snakemake itself). The first table is each module's import time in a fresh
 interpreter (``python -X importtime``'s cumulative time of the module, median of ``--repeats``). The second
 runs ``studies/smoke.yaml`` through ``snakemake --cores 2`` in a temporary folder, with a ``sitecustomize``
-on ``PYTHONPATH`` that writes each Python process's CPU time when it ends (the engines are not
-Python and are left out), and prints them by script with Snakemake's own wall and CPU time. Measurements of
-25 December 2026: docs/benchmarks.md "Tests and CI".
+on ``PYTHONPATH`` that writes each Python process's CPU time when it ends, and prints them by script
+(Snakemake's own process is the row ``snakemake``; ``lmp`` is PyPI LAMMPS's Python launcher, the engine it
+starts is not Python and is counted only in the last line, the CPU of everything Snakemake started).
+Measurements of 25 December 2026: docs/benchmarks.md "Tests and CI".
 """
 
 from __future__ import annotations
