@@ -52,7 +52,7 @@ from throughput import scene_for
 from shearcell.decks import render_deck, write_run_inputs
 from shearcell.packing import Packing
 from shearcell import engines
-from shearcell.engines import command
+from shearcell.engines import command, resume
 
 #: (pattern, replacement) edits per engine and step, applied cumulatively to the
 #: pipeline deck; a pattern that matches nothing is an error.
@@ -116,7 +116,11 @@ def settle(scene, inputs: Path, seconds: float) -> int:
     print(f"  settling: {steps} steps ({seconds:g} s)", file=sys.stderr)
     subprocess.run(command(scene.engine, "settle.lmp", log="log.settle") + ["-screen", "none"], cwd=inputs,
                    capture_output=True, text=True, encoding="utf-8", errors="replace")
-    if not (inputs / f"restart.{steps}.bin").exists():
+    # the deck writes its restart files as parts; this one is whole once the engine has ended
+    written = inputs / (resume.restart_name(steps) + resume.PART)
+    if written.exists():
+        written.replace(inputs / resume.restart_name(steps))
+    if not (inputs / resume.restart_name(steps)).exists():
         raise SystemExit("bench: the settling run wrote no restart file; see its log:\n"
                          + (inputs / "log.settle").read_text(encoding="utf-8", errors="replace")[-2000:])
     return steps

@@ -232,11 +232,11 @@ def adaptive_runs(request, tmp_path_factory):
     proc = subprocess.Popen([sys.executable, "-c", _RUN, str(killed)], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 300
-    while time.time() < deadline and len(resume.restart_files(killed)) < 4:
+    while time.time() < deadline and len(resume.restart_files(killed, parts=True)) < 4:
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert len(resume.restart_files(killed)) >= 4, "the run ended before it could be killed"
+    assert len(resume.restart_files(killed, parts=True)) >= 4, "the run ended before it could be killed"
     assert not (killed / "run.json").exists()
     resumed = _run(killed)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
@@ -254,7 +254,7 @@ def test_an_adaptive_run_goes_in_segments_and_logs_each_decision(adaptive_runs):
     assert all(not s["stop"] for s in segments[:-1]) and segments[-1]["stop"]
     assert meta["restart_frames"] == [s["step"] for s in segments[:-1]]
     assert stderr.count("[test] segment ") == len(segments)
-    assert not resume.restart_files(whole) and (whole / "atoms.dump").exists()
+    assert not resume.restart_files(whole, parts=True) and (whole / "atoms.dump").exists()
 
 
 def test_the_analysis_leaves_out_the_segment_ends_and_reports_the_last_decisions_numbers(adaptive_runs):

@@ -84,7 +84,7 @@ def _kill(proc: subprocess.Popen) -> None:
 
 
 def _n_restarts(run_dir: Path) -> int:
-    return len(resume.restart_files(run_dir))
+    return len(resume.restart_files(run_dir, parts=True))  # every one the engine has begun
 
 
 def _steps(path: Path) -> list[int]:
@@ -146,7 +146,7 @@ def test_a_killed_run_resumes_to_the_planned_output(when, whole, tmp_path):
     _wait_for(lambda: KILLS[when](run_dir), proc)
     _kill(proc)
     assert not (run_dir / "run.json").exists() and not (run_dir / "atoms.dump").exists()
-    restarts = [s for s, _ in resume.restart_files(run_dir)]  # newest first
+    restarts = [s for s, _ in resume.restart_files(run_dir, parts=True)]  # newest first
     meta = _run(run_dir, kw)
     if when == "before the first restart":
         assert restarts == [] and meta["resumed_from_step"] == 0
@@ -166,8 +166,8 @@ def _killed(tmp_path_factory) -> tuple[Path, dict, list[int]]:
     _kill(proc)
     # the newest restart file may be cut by the kill: drop it, so that the
     # restarts left are all whole and each case's expected step is exact
-    resume.restart_files(run_dir)[0][1].unlink()
-    return run_dir, kw, sorted(s for s, _ in resume.restart_files(run_dir))
+    resume.restart_files(run_dir, parts=True)[0][1].unlink()
+    return run_dir, kw, sorted(s for s, _ in resume.restart_files(run_dir, parts=True))
 
 
 @pytest.fixture(scope="module")

@@ -65,18 +65,28 @@ def killed_and_resumed(request, tmp_path_factory):
     proc = subprocess.Popen([sys.executable, "-c", code, str(killed)], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
-    while time.time() < deadline and len(resume.restart_files(killed)) < 3:
+    while time.time() < deadline and len(resume.restart_files(killed, parts=True)) < 3:
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGKILL)  # the job and the engine, as a scheduler would
     proc.wait()
-    assert len(resume.restart_files(killed)) >= 3, "the run ended before it could be killed"
+    assert len(resume.restart_files(killed, parts=True)) >= 3, "the run ended before it could be killed"
     assert not (killed / "atoms.dump").exists() and (killed / "atoms.dump.part").exists()
-    killed_at, newest = resume.restart_files(killed)[0]
-    # a kill can land while the newest restart file is being written: cut it in
-    # half so that every run of this test takes the fall-back to the one before
+    killed_at, newest = resume.restart_files(killed, parts=True)[0]
+    assert newest.name == f"restart.{killed_at}.bin.part"  # the engine never ended: none is known whole
+    # as a kill while the newest restart file was written leaves it: the file cut and nothing
+    # written after its step, so that every run of this test takes the fall-back to the one before
     newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
+    for name in resume.written_by(killed, "deck.lmp"):
+        part = killed / (name + resume.PART)
+        if name in resume.TABLES:
+            resume.truncate_table(part, killed_at, name)
+        else:
+            resume.truncate_dump(part, killed_at + 1)
     meta = _run(killed, kw, engine)
-    assert (killed / "simulate.log").read_text().count("cannot resume") == 1
+    log = (killed / "simulate.log").read_text()
+    # the cut file is never given to the engine (LIGGGHTS 3.8 can hang on one, or run on from garbage)
+    assert log.count(f"restart.{killed_at}.bin.part may be cut") == 1 and "cannot resume" not in log
+    assert f"-var restart_file restart.{killed_at}.bin" not in log
     return whole, killed, killed_at, meta, scene
 
 
@@ -86,7 +96,7 @@ def test_resumed_run_continues_from_its_restart(killed_and_resumed):
     steps = [s for s, _, _ in read_frames(killed / "atoms.dump")]
     assert steps == [s for s, _, _ in read_frames(whole / "atoms.dump")]  # no frame lost or repeated
     assert [s for s, _, _ in read_frames(killed / "contacts.dump")] == steps
-    assert not resume.restart_files(killed) and not (killed / "atoms.dump.part").exists()
+    assert not resume.restart_files(killed, parts=True) and not (killed / "atoms.dump.part").exists()
     # the ring-torque table: one row per snapshot interval, none lost or repeated,
     # those before the restart as in the uninterrupted run
     t_whole, t_killed = (np.loadtxt(d / layout.TORQUE, ndmin=2) for d in (whole, killed))
@@ -226,6 +236,49 @@ def test_the_means_dump_of_a_twice_killed_run_keeps_the_runs_own_frames(tmp_path
     assert "holds 5 complete frames, planned 6" in resume.missing(tmp_path, 60, 10, (name,))
     resume.finish(tmp_path)
     assert (tmp_path / name).read_text() == "".join(_means_frame(s, s / 10) for s in (0, 10, 20, 30, 40, 50))
+
+
+def test_a_restart_part_is_used_only_when_the_engine_wrote_on_past_it(tmp_path):
+    """Killed while a restart file was written, the engine leaves nothing after its step: that file may be
+    cut and is removed unread; one the parts reach past (a later table row, any byte of a dump after its
+    frame) gets its final name; a normal exit seals every part; a resume drops those after its step."""
+    head = "# Time-averaged data for fix ring_torque\n# TimeStep c_ring_torque[1] c_ring_torque[2]\n"
+    atoms, torque = tmp_path / (layout.ATOMS_DUMP + resume.PART), tmp_path / (layout.TORQUE + resume.PART)
+    deck = tmp_path / "deck.lmp"
+    deck.write_text(f"dump a all custom 10 {atoms.name}\nfix t all ave/time 1 10 10 c_t file {torque.name}\n")
+    (tmp_path / resume.DIGEST_FILE).write_text(resume.deck_digest(tmp_path, "deck.lmp") + "\n")
+    names = resume.written_by(tmp_path, "deck.lmp")
+    assert names == (layout.ATOMS_DUMP, layout.TORQUE)
+    atoms.write_text("".join(_means_frame(s, 0) for s in (0, 10, 20)))
+    torque.write_text(head + "10 1 -1\n20 2 -2\n")
+    for step in (10, 20):
+        (tmp_path / (resume.restart_name(step) + resume.PART)).write_bytes(b"\0" * 64)
+    # the parts end with step 20's frame and row: the restart of 20 may have been cut as it was written
+    assert resume.written_after(tmp_path, 10, names) and not resume.written_after(tmp_path, 20, names)
+    found, dropped = resume.candidates(tmp_path, "deck.lmp")
+    assert found == [(10, tmp_path / "restart.10.bin")]
+    assert dropped == ["restart.20.bin.part may be cut (the engine wrote nothing after it before it stopped): "
+                       "removed, not read"]
+    assert sorted(p.name for p in tmp_path.glob("restart.*")) == ["restart.10.bin", "restart.deck.sha256"]
+    # two bytes of the next frame, or a later table row, show the engine went on past step 20
+    for evidence in (lambda: atoms.write_text(atoms.read_text() + "IT"),
+                     lambda: torque.write_text(torque.read_text() + "30 3 -3\n")):
+        atoms.write_text("".join(_means_frame(s, 0) for s in (0, 10, 20)))
+        torque.write_text(head + "10 1 -1\n20 2 -2\n")
+        evidence()
+        assert resume.written_after(tmp_path, 20, names)
+    # a normal exit: every part is whole
+    for step in (20, 30):
+        (tmp_path / (resume.restart_name(step) + resume.PART)).write_bytes(b"\0")
+    resume.seal_restarts(tmp_path)
+    assert [s for s, _ in resume.restart_files(tmp_path)] == [30, 20, 10]
+    assert resume.restart_files(tmp_path) == resume.restart_files(tmp_path, parts=True)
+    # resuming from 10: the later ones are written again, any part goes
+    (tmp_path / (resume.restart_name(40) + resume.PART)).write_bytes(b"\0")
+    resume.prepare_resume(tmp_path, 10)
+    assert resume.restart_files(tmp_path, parts=True) == [(10, tmp_path / "restart.10.bin")]
+    resume.finish(tmp_path)
+    assert not list(tmp_path.glob("restart.*"))
 
 
 def test_the_servo_wall_resumes_where_it_was(killed_and_resumed):

@@ -29,6 +29,7 @@ import pandas as pd
 import pytest
 
 from conftest import ROOT
+from shearcell.engines import resume
 
 
 def _cluster_up() -> bool:
@@ -227,7 +228,10 @@ def test_a_cancelled_job_is_retried_then_reported_failed(tmp_path):
     # 30 s: the first restart file after 3 s simulated, the retry never done before the second scancel
     with workflow(tmp_path, slow_study(tmp_path, seconds=30, sample_interval=0.05), "--retries", "1") as wf:
         first = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
-        wait_for(lambda: list(run_dir.glob("restart.*.bin")), 300, "restart file", interval=2)
+        # a restart file the engine has written on past (a kill while it is written would leave it cut)
+        wait_for(lambda: run_dir.exists() and [s for s, _ in resume.restart_files(run_dir, parts=True)
+                                                if resume.written_after(run_dir, s, resume.written_by(run_dir, "deck.lmp"))],
+                 300, "whole restart file", interval=2)
         scancel(first)
         t_cancel = time.monotonic()
         second = wait_for(lambda: wf.running("simulate", exclude={first}), 240, "second simulate job")

@@ -3,8 +3,13 @@
 While a run goes, the engine writes its dumps to ``*.part`` files, its log to
 ``<log>.part<step>`` (one per segment; ``<log>`` is the engine's, ``log.lammps`` or
 ``log.liggghts``) and a restart file
-``restart.<step>.bin`` every 10 % of the run. None of these is a declared
-Snakemake output, so a killed job leaves them in place. When the job runs
+``restart.<step>.bin.part`` every 10 % of the run. None of these is a declared
+Snakemake output, so a killed job leaves them in place. A restart file gets its
+final name, ``restart.<step>.bin``, once it is known whole: when the engine that
+wrote it has exited normally, or, after a kill, when the parts show the engine
+wrote on past its step (:func:`written_after`); one that a kill may have cut is
+removed, never read (LIGGGHTS 3.8 reading a cut restart file can hang, print a
+warning without end, or run on from garbage: docs/engines.md). When the job runs
 again with the same deck, the runner resumes from the newest restart file whose
 step the partial files reach (:func:`usable`: complete, contiguous frames at
 exactly the planned snapshot steps before it, and the torque rows up to it),
@@ -48,6 +53,7 @@ CHUNK_TABLES = (layout.CIRCLE, layout.PROFILES)
 FRAME_TABLES = (layout.PROFILE_ATOMS,)
 DIGEST_FILE = "restart.deck.sha256"
 _RESTART = re.compile(r"^restart\.(\d+)\.bin$")
+_RESTART_PART = re.compile(r"^restart\.(\d+)\.bin\.part$")
 _SEGMENT = re.compile(rf"^({'|'.join(map(re.escape, layout.ENGINE_LOGS.values()))})\.part(\d+)$")
 
 
@@ -61,10 +67,60 @@ def deck_digest(run_dir: Path, deck: str) -> str:
     return h.hexdigest()
 
 
-def restart_files(run_dir: Path) -> list[tuple[int, Path]]:
-    """Restart files of a run directory, newest (highest step) first."""
-    found = [(int(m.group(1)), p) for p in Path(run_dir).iterdir() if (m := _RESTART.match(p.name))]
+def restart_name(step: int) -> str:
+    """The final name of the restart file of ``step``; the engine writes it as this plus :data:`PART`."""
+    return f"restart.{int(step)}.bin"
+
+
+def restart_files(run_dir: Path, *, parts: bool = False) -> list[tuple[int, Path]]:
+    """Restart files of a run directory known whole, newest (highest step) first.
+
+    With ``parts``, also those not (yet) known whole, ``restart.<step>.bin.part``:
+    every restart file the engine has begun to write.
+    """
+    patterns = (_RESTART, _RESTART_PART) if parts else (_RESTART,)
+    found = [(int(m.group(1)), p) for p in Path(run_dir).iterdir()
+             for pattern in patterns if (m := pattern.match(p.name))]
     return sorted(found, reverse=True)
+
+
+def seal_restarts(run_dir: Path) -> None:
+    """Give every restart part its final name: the engine that wrote them has exited normally (each file closed)."""
+    for step, p in restart_files(run_dir, parts=True):
+        if p.name.endswith(PART):
+            p.replace(Path(run_dir) / restart_name(step))
+
+
+def written_after(run_dir: Path, step: int, names: tuple[str, ...]) -> bool:
+    """Whether a part of ``names`` holds output the engine wrote after its restart file of ``step``.
+
+    At a step, both engines write their sampled tables (fix ave/time and
+    ave/chunk, at the end of the step), then their dumps, then the restart file,
+    then the thermo line (``Output::write``), flushing the dumps and tables as
+    they go. So a table row at a later step, or any byte of a dump after its
+    frame of ``step``, was written after the restart file was closed: the file
+    is whole. A kill while it was written leaves nothing after it.
+    """
+    run_dir = Path(run_dir)
+    for name in names:
+        if name in TABLES:
+            if any(s > step for s in table_rows(run_dir, name)):
+                return True
+            continue
+        path = run_dir / (name + PART)
+        frames = complete_frames(path)
+        if any(s > step for s, _ in frames):
+            return True
+        if any(s == step and end < path.stat().st_size for s, end in frames):
+            return True
+    return False
+
+
+def drop_restarts_after(run_dir: Path, step: int) -> None:
+    """Remove the restart files after ``step`` and every restart part: the run goes on from ``step`` and writes them again."""
+    for s, p in restart_files(run_dir, parts=True):
+        if s > step or p.name.endswith(PART):
+            p.unlink()
 
 
 def _segments(run_dir: Path) -> list[tuple[int, Path]]:
@@ -74,28 +130,42 @@ def _segments(run_dir: Path) -> list[tuple[int, Path]]:
 def clear(run_dir: Path) -> None:
     """Remove the parts, log segments and restart files of an earlier attempt."""
     run_dir = Path(run_dir)
-    for _, p in restart_files(run_dir) + _segments(run_dir):
+    for _, p in restart_files(run_dir, parts=True) + _segments(run_dir):
         p.unlink()
     for name in layout.DUMPS + TABLES + tuple(t + RESUMED for t in TABLES):
         (run_dir / (name + PART)).unlink(missing_ok=True)
     (run_dir / DIGEST_FILE).unlink(missing_ok=True)
 
 
-def candidates(run_dir: Path, deck: str) -> list[tuple[int, Path]]:
-    """Restart files a run may resume from (newest first); [] means start over.
+def candidates(run_dir: Path, deck: str) -> tuple[list[tuple[int, Path]], list[str]]:
+    """Restart files a run may resume from (newest first; [] means start over), and why any part was dropped.
 
-    A run directory whose restart files belong to another deck is cleared.
+    A run directory whose restart files belong to another deck is cleared. A
+    restart part the parts show the engine wrote past (:func:`written_after`)
+    gets its final name; the others may have been cut by a kill and are
+    removed, each with a line for the log.
     """
     run_dir = Path(run_dir)
     digest = deck_digest(run_dir, deck)
     stamp = run_dir / DIGEST_FILE
+    dropped: list[str] = []
     if stamp.exists() and stamp.read_text(encoding="utf-8").strip() == digest:
+        names = written_by(run_dir, deck)
+        for step, p in restart_files(run_dir, parts=True):
+            if not p.name.endswith(PART):
+                continue
+            if written_after(run_dir, step, names):
+                p.replace(run_dir / restart_name(step))
+            else:
+                p.unlink()
+                dropped.append(f"{p.name} may be cut (the engine wrote nothing after it before it stopped): "
+                               "removed, not read")
         found = restart_files(run_dir)
         if found:
-            return found
+            return found, dropped
     clear(run_dir)
     atomic.write_text(stamp, digest + "\n")
-    return []
+    return [], dropped
 
 
 def _rows(name: str, text: str) -> tuple[str, list[tuple[int, str]]]:
@@ -402,8 +472,12 @@ def _truncate_frames(path: Path, step: int) -> None:
 
 
 def prepare_resume(run_dir: Path, step: int) -> None:
-    """Cut the partial dumps, the sampled tables and log segments back to ``step`` before resuming from it."""
+    """Cut the partial dumps, the sampled tables and log segments back to ``step`` before resuming from it.
+
+    The restart files after ``step`` (and any part) go too: the resumed run writes them again.
+    """
     run_dir = Path(run_dir)
+    drop_restarts_after(run_dir, step)
     for name in layout.DUMPS:
         truncate_dump(run_dir / (name + PART), step)
     join_tables(run_dir)
@@ -499,7 +573,7 @@ def finish(run_dir: Path, log_name: str | None = None) -> list[int]:
             (run_dir / other).unlink(missing_ok=True)
         for _, p in segments:
             p.unlink()
-    for _, p in restart_files(run_dir):
+    for _, p in restart_files(run_dir, parts=True):
         p.unlink()
     (run_dir / DIGEST_FILE).unlink(missing_ok=True)
     return [start for start, _ in segments if start > 0]

@@ -165,6 +165,9 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
                 errors.append(line.strip())
             _progress(line, n_steps, label, progress, sys.stderr)
         rc = proc.wait()
+    if rc == 0:
+        # an engine that exited normally has closed every file: its restart files are whole
+        resume.seal_restarts(run_dir)
     return _Segment(rc, errors, version, started, loops)
 
 
@@ -196,9 +199,7 @@ def _check_ranks(engine: str, run_dir: Path, seg: _Segment, cmd: list[str], rank
     wrong = [(n, line) for n, line in seg.loops if n != ranks]
     if not wrong and (ranks == 1 or seg.loops or _failed(seg)):
         return
-    for step, restart_file in resume.restart_files(run_dir):
-        if step > start:
-            restart_file.unlink()
+    resume.drop_restarts_after(run_dir, start)
     launcher = shlex.join(cmd[:cmd.index("-n")]) if "-n" in cmd[:-1] else "no launcher"
     if not wrong:
         said = "no 'Loop time of ... on N procs' line"
@@ -239,8 +240,14 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
     (:mod:`shearcell.engines.cores`).
     """
     adapter = get(engine)
-    attempts: list[tuple[int, Path] | None] = list(resume.candidates(run_dir, deck)) if resume_deck else []
-    if not resume_deck:
+    attempts: list[tuple[int, Path] | None] = []
+    if resume_deck:
+        found, dropped = resume.candidates(run_dir, deck)
+        attempts.extend(found)
+        if dropped:
+            with open(log_path, "a", encoding="utf-8", errors="replace") as log:
+                log.writelines(f"shearcell: {line}\n" for line in dropped)
+    else:
         resume.clear(run_dir)
     if sample_every and attempts:
         names = resume.written_by(run_dir, deck)
@@ -317,7 +324,7 @@ def _run_segments(engine: str, run_dir: Path, deck: str, log_path: str | Path, n
             resume.continue_at(run_dir, end)
         except ValueError as exc:
             raise EngineError(f"{engine} run in {run_dir}: {exc}; the parts are kept for a resume") from None
-        restart_file = run_dir / f"restart.{end}.bin"
+        restart_file = run_dir / resume.restart_name(end)
         if not restart_file.exists():
             raise EngineError(f"{engine} run in {run_dir}: the segment that ended at step {end} wrote no "
                               f"{restart_file.name}; expected one at every segment end")
