@@ -129,7 +129,7 @@ def settle(scene, inputs: Path, seconds: float) -> int:
 def resumed(scene, outputs: str, inputs: Path, start: int, steps: int) -> str:
     """The resume deck of ``outputs`` that runs ``steps`` steps on from ``inputs/restart.<start>.bin``."""
     deck = with_steps(render_deck(scene, outputs, resume=True), start + steps)
-    return deck.replace("${restart_file}", str(inputs / f"restart.{start}.bin"))
+    return deck.replace("${restart_file}", str(inputs / resume.restart_name(start)))
 
 
 def timed_decks(scene, inputs: Path, steps: int, seconds: float) -> tuple[Packing, int, str, str]:

@@ -87,6 +87,7 @@ def test_the_ranks_in_the_log_are_checked(tmp_path):
     _check_ranks("liggghts", tmp_path, _segment([], rc=1), cmd, 2, 0)  # failed anyway: its own message
     for step in (100, 200, 300):
         (tmp_path / f"restart.{step}.bin").write_text("")
+    (tmp_path / "restart.400.bin.part").write_text("")
     with pytest.raises(EngineError) as caught:
         _check_ranks("liggghts", tmp_path, _segment([1, 1]), cmd, 2, 100)
     assert str(caught.value) == (
@@ -94,7 +95,7 @@ def test_the_ranks_in_the_log_are_checked(tmp_path):
         "times (serial copies of the engine: a launcher of another MPI than the engine's); launcher: "
         "/usr/bin/mpirun.openmpi --allow-run-as-root (docs/running.md#mpi)")
     # the copies' restart files are gone, the one the run resumed from stays
-    assert sorted(p.name for p in tmp_path.glob("restart.*.bin")) == ["restart.100.bin"]
+    assert sorted(p.name for p in tmp_path.glob("restart.*")) == ["restart.100.bin"]
     with pytest.raises(EngineError, match=r"asked for 4 MPI ranks, but its log says 'Loop time of 0.00 on 2 "
                                           r"procs'; launcher"):
         _check_ranks("lammps", tmp_path, _segment([2]), cmd[:3] + ["4"] + cmd[4:], 4, 0)

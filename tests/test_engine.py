@@ -10,6 +10,7 @@ from numpy.testing import assert_allclose
 
 from shearcell import contact, engines, load_run
 from shearcell.decks import write_run_inputs
+from shearcell.engines import resume
 from shearcell.engines.dumps import DumpError, read_frames
 from shearcell.analysis import SNAPSHOT_COLUMNS, snapshot_table
 from shearcell.analysis import analyse
@@ -247,7 +248,7 @@ def test_a_launcher_that_starts_serial_copies_is_refused(engine, tmp_path):
                      r"\(serial copies", message), message
     assert f"launcher: {mpi}" in message
     assert not (run_dir / "run.json").exists()
-    assert not list(run_dir.glob("restart.*.bin"))  # nothing the next attempt would resume from
+    assert not resume.restart_files(run_dir, parts=True)  # nothing the next attempt would resume from
 
 
 @pytest.mark.engine

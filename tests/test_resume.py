@@ -238,6 +238,39 @@ def test_the_means_dump_of_a_twice_killed_run_keeps_the_runs_own_frames(tmp_path
     assert (tmp_path / name).read_text() == "".join(_means_frame(s, s / 10) for s in (0, 10, 20, 30, 40, 50))
 
 
+@pytest.mark.engine
+@pytest.mark.parametrize("engine", ["lammps", pytest.param("liggghts", marks=NO_LIGGGHTS)])
+def test_a_resume_that_fails_after_it_read_its_restart_keeps_it(engine, tmp_path):
+    """Only a resumed segment that fails before its time loop blames its restart file (removed, an older
+    one tried); one that fails later is the run's failure, and the restart stays for the next attempt.
+    LIGGGHTS 3.8 prints "Setting up run", not LAMMPS's "Setting up Verlet run": its failures once fell
+    back from every restart in turn to step 0."""
+    scene = scene_for(engine)
+    run_dir = tmp_path / "r"
+    kw = _inputs(run_dir, scene)
+    # the whole run by hand: every restart file, whole (the engine exited), and the parts
+    subprocess.run(engines.command(engine, "deck.lmp", log="log.first"), cwd=run_dir, capture_output=True,
+                   env=engines.engine_environment(), timeout=300)
+    resume.seal_restarts(run_dir)
+    restarts = resume.restart_files(run_dir)
+    assert len(restarts) >= 3, sorted(p.name for p in run_dir.iterdir())
+    restarts[0][1].unlink()  # the one at the last step: resume from the one before
+    step = restarts[1][0]
+    (run_dir / resume.DIGEST_FILE).write_text(resume.deck_digest(run_dir, "deck.lmp") + "\n")
+    deck = run_dir / "resume.lmp"
+    deck.write_text(deck.read_text() + "print ${no_such_variable}\n")  # fails once the run is done
+    with pytest.raises(engines.EngineError) as caught:
+        _run(run_dir, kw, engine)
+    msg = str(caught.value)
+    assert f"{engine} run in {run_dir} failed: " in msg and "\n" not in msg
+    # LIGGGHTS 3.8 ends this one in MPI_Abort, its unflushed ERROR line lost: "exit status 1, no ERROR line"
+    assert engine == "liggghts" or "no_such_variable" in msg
+    log = (run_dir / "simulate.log").read_text()
+    assert f"-var restart_file {resume.restart_name(step)}" in log and "cannot resume" not in log
+    assert log.count("$ ") == 1  # no other attempt, from an older restart or from the start
+    assert (run_dir / resume.restart_name(step)).exists()
+
+
 def test_a_restart_part_is_used_only_when_the_engine_wrote_on_past_it(tmp_path):
     """Killed while a restart file was written, the engine leaves nothing after its step: that file may be
     cut and is removed unread; one the parts reach past (a later table row, any byte of a dump after its

@@ -221,6 +221,13 @@ def test_smoke_study_through_slurm(tmp_path):
         assert re.search(r"Loop time of \S+ on 2 procs", log), run
 
 
+def _whole_restart(run_dir: Path) -> bool:
+    """Whether the run has a restart file known whole: one before the newest, or the newest the engine wrote past."""
+    written = resume.restart_files(run_dir, parts=True) if run_dir.exists() else []
+    return len(written) >= 2 or bool(written) and resume.written_after(
+        run_dir, written[0][0], resume.written_by(run_dir, "deck.lmp"))
+
+
 def test_a_cancelled_job_is_retried_then_reported_failed(tmp_path):
     """scancel kills the simulation; Snakemake submits it again (retries: 1), the retry resumes from the
     killed run's restart file; a second scancel ends the workflow, failed, and status.csv names the job."""
@@ -229,9 +236,7 @@ def test_a_cancelled_job_is_retried_then_reported_failed(tmp_path):
     with workflow(tmp_path, slow_study(tmp_path, seconds=30, sample_interval=0.05), "--retries", "1") as wf:
         first = wait_for(lambda: wf.running("simulate"), 300, "running simulate job")
         # a restart file the engine has written on past (a kill while it is written would leave it cut)
-        wait_for(lambda: run_dir.exists() and [s for s, _ in resume.restart_files(run_dir, parts=True)
-                                                if resume.written_after(run_dir, s, resume.written_by(run_dir, "deck.lmp"))],
-                 300, "whole restart file", interval=2)
+        wait_for(lambda: _whole_restart(run_dir), 300, "whole restart file", interval=2)
         scancel(first)
         t_cancel = time.monotonic()
         second = wait_for(lambda: wf.running("simulate", exclude={first}), 240, "second simulate job")

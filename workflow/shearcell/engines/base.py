@@ -94,6 +94,9 @@ class Engine:
     template: ClassVar[str]
     #: The version line the engine prints first (group 1: the version).
     version_line: ClassVar[re.Pattern[str]]
+    #: How the line the engine prints as it sets up a time loop (a ``run``) starts: once it
+    #: shows, a resumed segment has read its restart file.
+    setup_line: ClassVar[str]
     #: Rotational inertias its planar (2D) integrator has; the first is what benchmarks use.
     planar_inertias: ClassVar[tuple[str, ...]] = ("sphere", "disc")
     #: Why the deck does not sum the contact torques in radial chunks (``circle_torque.dat``);

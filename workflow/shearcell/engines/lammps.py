@@ -47,6 +47,7 @@ class Lammps(Engine):
     install_hint = "pip install 'lammps[mpi]'"
     template = "lammps.in.j2"
     version_line = re.compile(r"^LAMMPS \((.+?)(?:,.*)?\)")
+    setup_line = "Setting up Verlet run"
 
     def native_executable(self) -> list[str]:
         """The ``lmp`` binary inside the ``lammps`` package (the console script is a Python wrapper)."""

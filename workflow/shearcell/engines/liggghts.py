@@ -54,6 +54,7 @@ class Liggghts(Engine):
     install_hint = "apt-get install liggghts"
     template = "liggghts.in.j2"
     version_line = re.compile(r"^LIGGGHTS \((?:Version )?(.+?)(?:,.*)?\)")
+    setup_line = "Setting up run"  # 3.8.0: "Setting up run at <date>", no integrator named
     #: Its 2D ``nve/sphere`` integrates discs.
     planar_inertias = ("disc",)
     #: LIGGGHTS 3.8.0 (a fork of LAMMPS from before 2014) has no ``compute chunk/atom``;

@@ -78,17 +78,20 @@ def restart_files(run_dir: Path, *, parts: bool = False) -> list[tuple[int, Path
     With ``parts``, also those not (yet) known whole, ``restart.<step>.bin.part``:
     every restart file the engine has begun to write.
     """
-    patterns = (_RESTART, _RESTART_PART) if parts else (_RESTART,)
-    found = [(int(m.group(1)), p) for p in Path(run_dir).iterdir()
-             for pattern in patterns if (m := pattern.match(p.name))]
+    found = [(int(m.group(1)), p) for p in Path(run_dir).iterdir() if (m := _RESTART.match(p.name))]
+    return sorted(found + (_restart_parts(run_dir) if parts else []), reverse=True)
+
+
+def _restart_parts(run_dir: Path) -> list[tuple[int, Path]]:
+    """The restart files not known whole (``restart.<step>.bin.part``), newest first."""
+    found = [(int(m.group(1)), p) for p in Path(run_dir).iterdir() if (m := _RESTART_PART.match(p.name))]
     return sorted(found, reverse=True)
 
 
 def seal_restarts(run_dir: Path) -> None:
     """Give every restart part its final name: the engine that wrote them has exited normally (each file closed)."""
-    for step, p in restart_files(run_dir, parts=True):
-        if p.name.endswith(PART):
-            p.replace(Path(run_dir) / restart_name(step))
+    for step, p in _restart_parts(run_dir):
+        p.replace(Path(run_dir) / restart_name(step))
 
 
 def written_after(run_dir: Path, step: int, names: tuple[str, ...]) -> bool:
@@ -96,8 +99,8 @@ def written_after(run_dir: Path, step: int, names: tuple[str, ...]) -> bool:
 
     At a step, both engines write their sampled tables (fix ave/time and
     ave/chunk, at the end of the step), then their dumps, then the restart file,
-    then the thermo line (``Output::write``), flushing the dumps and tables as
-    they go. So a table row at a later step, or any byte of a dump after its
+    then the thermo line (``Output::write``), flushing the dumps (``dump_modify
+    flush``, on by default) and tables as they go. So a table row at a later step, or any byte of a dump after its
     frame of ``step``, was written after the restart file was closed: the file
     is whole. A kill while it was written leaves nothing after it.
     """
@@ -117,10 +120,15 @@ def written_after(run_dir: Path, step: int, names: tuple[str, ...]) -> bool:
 
 
 def drop_restarts_after(run_dir: Path, step: int) -> None:
-    """Remove the restart files after ``step`` and every restart part: the run goes on from ``step`` and writes them again."""
-    for s, p in restart_files(run_dir, parts=True):
-        if s > step or p.name.endswith(PART):
+    """Remove the restart files after ``step`` and every restart part.
+
+    The run goes on from ``step`` and writes them again.
+    """
+    for s, p in restart_files(run_dir):
+        if s > step:
             p.unlink()
+    for _, p in _restart_parts(run_dir):
+        p.unlink()
 
 
 def _segments(run_dir: Path) -> list[tuple[int, Path]]:
@@ -138,28 +146,35 @@ def clear(run_dir: Path) -> None:
 
 
 def candidates(run_dir: Path, deck: str) -> tuple[list[tuple[int, Path]], list[str]]:
-    """Restart files a run may resume from (newest first; [] means start over), and why any part was dropped.
+    """Restart files a run may resume from, and why a restart part was removed.
 
-    A run directory whose restart files belong to another deck is cleared. A
-    restart part the parts show the engine wrote past (:func:`written_after`)
-    gets its final name; the others may have been cut by a kill and are
-    removed, each with a line for the log.
+    A run directory whose restart files belong to another deck is cleared.
+    The restart parts left by a killed engine all come from its process (a
+    resume removes any before the engine starts: :func:`drop_restarts_after`),
+    which wrote them one after another, so each but the newest is whole; the
+    newest is whole where the parts show the engine wrote on past it
+    (:func:`written_after`), else a kill may have cut it and it is removed.
+
+    Returns
+    -------
+    found : list of (int, Path)
+        The restart files known whole, newest first; [] means start over.
+    dropped : list of str
+        A line for the log for the restart part removed, if one was.
     """
     run_dir = Path(run_dir)
     digest = deck_digest(run_dir, deck)
     stamp = run_dir / DIGEST_FILE
     dropped: list[str] = []
     if stamp.exists() and stamp.read_text(encoding="utf-8").strip() == digest:
-        names = written_by(run_dir, deck)
-        for step, p in restart_files(run_dir, parts=True):
-            if not p.name.endswith(PART):
-                continue
-            if written_after(run_dir, step, names):
-                p.replace(run_dir / restart_name(step))
-            else:
-                p.unlink()
-                dropped.append(f"{p.name} may be cut (the engine wrote nothing after it before it stopped): "
-                               "removed, not read")
+        parts = _restart_parts(run_dir)
+        if parts and not written_after(run_dir, parts[0][0], written_by(run_dir, deck)):
+            _, newest = parts.pop(0)
+            newest.unlink()
+            dropped.append(f"{newest.name} may be cut (the engine wrote nothing after it before it stopped): "
+                           "removed, not read")
+        for step, p in parts:
+            p.replace(run_dir / restart_name(step))
         found = restart_files(run_dir)
         if found:
             return found, dropped

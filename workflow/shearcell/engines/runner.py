@@ -159,7 +159,7 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
                 version = m.group(1)
             if (loop := adapter.ranks_run(line)) is not None:
                 loops.append(loop)
-            if line.startswith("Setting up Verlet run"):
+            if line.startswith(adapter.setup_line):
                 started = True
             if _ERROR_LINE.match(line):
                 errors.append(line.strip())
@@ -169,6 +169,20 @@ def _stream(cmd: list[str], run_dir: Path, log_path: str | Path, n_steps: int, l
         # an engine that exited normally has closed every file: its restart files are whole
         resume.seal_restarts(run_dir)
     return _Segment(rc, errors, version, started, loops)
+
+
+def _set_up(seg: _Segment, engine_log: Path, adapter: Engine) -> bool:
+    """Whether a segment's engine set up a time loop (so had read its restart file).
+
+    From its output, or else from its own log (``engine_log``), which the decks
+    flush at every thermo line: LIGGGHTS 3.8 block-buffers its output to a pipe
+    and loses what it holds when it aborts, so that a resumed segment that
+    failed late could look as if it never read its restart file.
+    """
+    if seg.started:
+        return True
+    text = engine_log.read_text(encoding="utf-8", errors="replace") if engine_log.exists() else ""
+    return any(line.startswith(adapter.setup_line) for line in text.splitlines())
 
 
 def _failed(seg: _Segment) -> bool:
@@ -283,7 +297,7 @@ def _attempt_until_done(engine: str, run_dir: Path, deck: str, log_path: str | P
         _check_ranks(engine, run_dir, seg, cmd, _ranks(mpi, tasks), start)
         if not _failed(seg) or adapter.numerical_reason(seg.errors):
             return seg, cmd, start
-        if attempt is not None and not seg.started:
+        if attempt is not None and not _set_up(seg, run_dir / f"{adapter.log_name}.part{start}", adapter):
             with open(log_path, "a", encoding="utf-8", errors="replace") as log:
                 log.write(f"shearcell: cannot resume from {attempt[1].name}; trying an older restart\n")
             attempt[1].unlink()
