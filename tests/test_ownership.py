@@ -165,11 +165,15 @@ def test_two_configs_started_together_on_one_results_folder_never_mix(tmp_path):
         assert time.time() < deadline
         for name, (proc, err) in procs.items():
             if name not in ended and proc.poll() is not None:
-                # what the folder held as this invocation ended (the other may still be running)
                 ended[name] = (proc.returncode, time.time())
                 err.close()
-                shutil.copytree(results, tmp_path / f"as_{name}_ended", dirs_exist_ok=True,
-                                ignore=shutil.ignore_patterns("*.dump", "*.dat", "*.png", "*.data", "*.lmp", "*.part*"))
+                if proc.returncode == 0:
+                    # what the folder held as this invocation ended: only one that ended 0 is read, and
+                    # the other, stopped at its start-up, no longer writes (a copy while it did could
+                    # meet a temporary file that is gone by the time it is copied)
+                    shutil.copytree(results, tmp_path / f"as_{name}_ended", dirs_exist_ok=True,
+                                    ignore=shutil.ignore_patterns("*.dump", "*.dat", "*.png", "*.data", "*.lmp",
+                                                                  "*.part*", "*.tmp"))
         time.sleep(0.02)
     codes = {name: rc for name, (rc, _) in ended.items()}
     assert sorted(codes.values()) == [0, 1], codes

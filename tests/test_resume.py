@@ -244,7 +244,7 @@ def test_a_resume_that_fails_after_it_read_its_restart_keeps_it(engine, tmp_path
     """Only a resumed segment that fails before its time loop blames its restart file (removed, an older
     one tried); one that fails later is the run's failure, and the restart stays for the next attempt.
     LIGGGHTS 3.8 prints "Setting up run", not LAMMPS's "Setting up Verlet run": its failures once fell
-    back from every restart in turn to step 0."""
+    back from every restart in turn to step 0, and its ERROR line was lost with its buffered output."""
     scene = scene_for(engine)
     run_dir = tmp_path / "r"
     kw = _inputs(run_dir, scene)
@@ -263,8 +263,8 @@ def test_a_resume_that_fails_after_it_read_its_restart_keeps_it(engine, tmp_path
         _run(run_dir, kw, engine)
     msg = str(caught.value)
     assert f"{engine} run in {run_dir} failed: " in msg and "\n" not in msg
-    # LIGGGHTS 3.8 ends this one in MPI_Abort, its unflushed ERROR line lost: "exit status 1, no ERROR line"
-    assert engine == "liggghts" or "no_such_variable" in msg
+    # LIGGGHTS 3.8 ends this one in an MPI abort: its ERROR line reaches the runner only line-buffered
+    assert "Substitution for illegal variable" in msg
     log = (run_dir / "simulate.log").read_text()
     assert f"-var restart_file {resume.restart_name(step)}" in log and "cannot resume" not in log
     assert log.count("$ ") == 1  # no other attempt, from an older restart or from the start

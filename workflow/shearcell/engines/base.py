@@ -124,6 +124,10 @@ class Engine:
             raise EngineError(f"{self.name} executable '{name}' not found; install it with: {self.install_hint}")
         return found
 
+    def program(self) -> list[str]:
+        """How the engine's command line starts: its executable (and what runs it, where the engine needs that)."""
+        return [self.executable()]
+
     def native_executable(self) -> list[str]:
         """The engine binary itself (for profilers that cannot follow a wrapper script)."""
         return [self.executable()]

@@ -65,6 +65,16 @@ class Liggghts(Engine):
     #: into the chunks by shearcell at the particle's mean distance from the axis.
     per_atom_profiles = True
 
+    def program(self) -> list[str]:
+        """``stdbuf -oL`` and the executable, where coreutils' stdbuf is found.
+
+        3.8.0 block-buffers its output to a pipe: the progress lines of the
+        tiny test run came in two bursts, and an ERROR line printed before an
+        MPI abort was lost with the buffer. Line-buffered, they come as printed.
+        """
+        stdbuf = shutil.which("stdbuf")
+        return ([stdbuf, "-oL"] if stdbuf else []) + [self.executable()]
+
     def refuse(self, scene: "Scene") -> str | None:
         """Its 2D ``nve/sphere`` integrates discs (``inertia: disc``); a servo needs an interval to move its ring in."""
         if scene.inertia not in self.planar_inertias and not scene.monolayer:

@@ -58,7 +58,7 @@ def command(engine: str, deck: str, mpi: str = "", tasks: int = 1, log: str | No
     runner, never taken from a config). ``log`` defaults to the engine's log name.
     """
     adapter = get(engine)
-    cmd = [adapter.executable(), "-in", deck, "-log", log or adapter.log_name]
+    cmd = adapter.program() + ["-in", deck, "-log", log or adapter.log_name]
     for name, value in (variables or {}).items():
         cmd += ["-var", name, value]
     if mpi and tasks > 1:
