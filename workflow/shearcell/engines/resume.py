@@ -100,9 +100,10 @@ def written_after(run_dir: Path, step: int, names: tuple[str, ...]) -> bool:
     At a step, both engines write their sampled tables (fix ave/time and
     ave/chunk, at the end of the step), then their dumps, then the restart file,
     then the thermo line (``Output::write``), flushing the dumps (``dump_modify
-    flush``, on by default) and tables as they go. So a table row at a later step, or any byte of a dump after its
-    frame of ``step``, was written after the restart file was closed: the file
-    is whole. A kill while it was written leaves nothing after it.
+    flush``, on by default) and tables as they go. So a table row at a later
+    step, or any byte of a dump after its frame of ``step``, was written after
+    the restart file was closed: the file is whole. A kill while it was written
+    leaves nothing after it.
     """
     run_dir = Path(run_dir)
     for name in names:
