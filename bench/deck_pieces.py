@@ -116,10 +116,7 @@ def settle(scene, inputs: Path, seconds: float) -> int:
     print(f"  settling: {steps} steps ({seconds:g} s)", file=sys.stderr)
     subprocess.run(command(scene.engine, "settle.lmp", log="log.settle") + ["-screen", "none"], cwd=inputs,
                    capture_output=True, text=True, encoding="utf-8", errors="replace")
-    # the deck writes its restart files as parts; this one is whole once the engine has ended
-    written = inputs / (resume.restart_name(steps) + resume.PART)
-    if written.exists():
-        written.replace(inputs / resume.restart_name(steps))
+    resume.seal_restarts(inputs)  # the deck writes its restart files as parts; the engine has ended
     if not (inputs / resume.restart_name(steps)).exists():
         raise SystemExit("bench: the settling run wrote no restart file; see its log:\n"
                          + (inputs / "log.settle").read_text(encoding="utf-8", errors="replace")[-2000:])
